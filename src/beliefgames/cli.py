@@ -1,0 +1,191 @@
+"""The ``beliefgames`` command line.
+
+Exit codes: 0 success; 1 the game failed numerically or is unbounded (the iterations
+finished before the failure are still printed and written); 2 bad usage or bad input;
+130 interrupted (what finished is written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from . import __version__
+from .dynamics import DynamicsResult, best_response_dynamics
+from .errors import BeliefGamesError, GameFileError, InvalidGameError
+from .examples import EXAMPLES
+from .io import game_to_toml, load_game
+
+__all__ = ["main"]
+
+EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 130
+
+_EXAMPLE_HELP = ", ".join(EXAMPLES)
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _nonnegative_float(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative number, got {text!r}")
+    return value
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(
+        prog="beliefgames",
+        description="Best-response dynamics for two-player zero-sum stochastic LQ games in which "
+                    "each player sees only its own noisy measurements.",
+    )
+    parser.add_argument("--version", action="version", version=f"beliefgames {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    run = sub.add_parser(
+        "run", help="run best-response dynamics on a game and certify the value bracket",
+        description="Alternate LQG best responses (the paper's algorithm). Prints one row per "
+                    "iteration: the orders of both strategies, both best-response values, their gap "
+                    "(the exploitability of the pair, which brackets the game's value) and the time.",
+        epilog=f"Game files: .toml ([game] table), .json, .npz, .mat; template: 'beliefgames example paper'. "
+               f"Built-in examples: {_EXAMPLE_HELP}.",
+    )
+    source = run.add_mutually_exclusive_group(required=True)
+    source.add_argument("game_file", nargs="?", metavar="GAME_FILE", help="game file (.toml, .json, .npz or .mat)")
+    source.add_argument("--example", choices=list(EXAMPLES), help="use a built-in example instead of a file")
+    run.add_argument("--iterations", "-k", type=_positive_int, required=True, metavar="K",
+                     help="largest number of iterations (each is two best responses)")
+    run.add_argument("--first", choices=("min", "max"), default="min",
+                     help="who responds first to the other's zero strategy (default: min; max needs a stable A)")
+    run.add_argument("--tol", type=_nonnegative_float, default=None, metavar="EPS",
+                     help="stop once the gap is at most EPS")
+    run.add_argument("--out", type=Path, default=None, metavar="DIR",
+                     help="write DIR/result.json (nothing is written without --out)")
+    run.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
+    run.set_defaults(handler=_run)
+
+    example = sub.add_parser(
+        "example", help="print a built-in example as a TOML game file",
+        description="Print a built-in game as TOML, a template for your own game files. "
+                    "Without NAME, list the examples.",
+    )
+    example.add_argument("name", nargs="?", choices=list(EXAMPLES), metavar="NAME",
+                         help=f"one of: {_EXAMPLE_HELP}")
+    example.set_defaults(handler=_example)
+    return parser
+
+
+_HEADER = f"{'k':>3} {'order_min':>9} {'order_max':>9} {'cost_min':>18} {'cost_max':>18} {'gap':>11} {'seconds':>8}"
+
+
+def _row(it):
+    return (f"{it.k:>3} {it.order_min:>9} {it.order_max:>9} {it.cost_min:>18.12g} "
+            f"{it.cost_max:>18.12g} {it.gap:>11.3e} {it.seconds:>8.3f}")
+
+
+def _dumps(value, indent=0):
+    """JSON with one key per line but every list of numbers (a matrix row) on one line."""
+    pad = "  " * (indent + 1)
+    if isinstance(value, dict) and value:
+        items = [f"{pad}{json.dumps(k)}: {_dumps(v, indent + 1)}" for k, v in value.items()]
+        return "{\n" + ",\n".join(items) + "\n" + "  " * indent + "}"
+    if isinstance(value, list) and value and any(isinstance(v, dict) for v in value):
+        return "[\n" + ",\n".join(pad + _dumps(v, indent + 1) for v in value) + "\n" + "  " * indent + "]"
+    return json.dumps(value, allow_nan=False)
+
+
+def _write_json(path, data):
+    """Write ``data`` as JSON atomically (never a half-written file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(_dumps(data) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _run(args):
+    game = EXAMPLES[args.example]() if args.example else load_game(args.game_file)
+    done = []
+
+    def show(it):
+        done.append(it)
+        if not args.quiet:
+            print(_row(it), flush=True)
+
+    if not args.quiet:
+        print(_HEADER, flush=True)
+    try:
+        result = best_response_dynamics(game, args.iterations, first=args.first, tol=args.tol,
+                                        throw=False, callback=show)
+    except KeyboardInterrupt:
+        result = DynamicsResult(game=game, first=args.first, iterations=tuple(done),
+                                status="interrupted", failure=None, tol=args.tol)
+    _summarise(result)
+    if args.out is not None:
+        _write_json(args.out / "result.json", result.to_dict())
+        print(f"wrote {args.out / 'result.json'}")
+    if result.failure is not None:
+        print(f"beliefgames: error: {result.failure}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_INTERRUPTED if result.status == "interrupted" else 0
+
+
+def _summarise(result):
+    bracket = result.value_bracket
+    if bracket is not None:
+        low, high = bracket
+        print(f"value bracket after {len(result.iterations)} iteration(s): [{low:.12g}, {high:.12g}] "
+              f"(width {high - low:.3e})")
+    print(f"status: {result.status}")
+
+
+def _summary_line(function):
+    return (function.__doc__ or "").strip().splitlines()[0].replace("``", "")
+
+
+def _example(args):
+    if args.name is None:
+        for name, make in EXAMPLES.items():
+            print(f"{name:16} {_summary_line(make)}")
+        return 0
+    game = EXAMPLES[args.name]()
+    comment = f"beliefgames example '{args.name}': {_summary_line(EXAMPLES[args.name])}"
+    sys.stdout.write(game_to_toml(game, comment=comment))
+    return 0
+
+
+def main(argv=None):
+    """Entry point of the ``beliefgames`` command; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.handler(args)
+    except (InvalidGameError, GameFileError) as exc:
+        print(f"beliefgames: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except BeliefGamesError as exc:  # SolverError and anything else the library detects
+        print(f"beliefgames: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("beliefgames: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as exc:
+        print(f"beliefgames: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,187 @@
+"""Best-response dynamics: the paper's algorithm with certified value brackets (DESIGN §4)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from .best_response import best_response
+from .errors import InvalidGameError, SolverError
+from .strategy import LinearStrategy
+
+__all__ = ["Iteration", "DynamicsResult", "best_response_dynamics"]
+
+
+@dataclass(frozen=True, eq=False)
+class Iteration:
+    """One iteration of best-response dynamics.
+
+    Attributes
+    ----------
+    k : int
+        Iteration number, from 1.
+    order_min, order_max : int
+        Orders of the minimiser's and the maximiser's strategies of this iteration.
+    cost_min : float
+        The minimiser's best-response value (paper J_k^{1*}); with ``first="min"``
+        ``J(s_min_k, s_max_{k-1})``, with ``first="max"`` ``J(s_min_k, s_max_k)``.
+    cost_max : float
+        The maximiser's best-response value (paper J_k^{2*}); with ``first="min"``
+        ``J(s_min_k, s_max_k)``, with ``first="max"`` ``J(s_min_{k-1}, s_max_k)``.
+    gap : float
+        ``cost_max - cost_min``: the exploitability of the pair the two best responses
+        answered.  ``cost_min <= lower value <= upper value <= cost_max``.
+    seconds : float
+        Wall-clock time of the iteration's two best responses.
+    strategy_min, strategy_max : LinearStrategy
+    """
+
+    k: int
+    order_min: int
+    order_max: int
+    cost_min: float
+    cost_max: float
+    gap: float
+    seconds: float
+    strategy_min: LinearStrategy
+    strategy_max: LinearStrategy
+
+    def to_dict(self):
+        return {"k": self.k, "order_min": self.order_min, "order_max": self.order_max,
+                "cost_min": self.cost_min, "cost_max": self.cost_max, "gap": self.gap,
+                "seconds": self.seconds}
+
+
+@dataclass(frozen=True, eq=False)
+class DynamicsResult:
+    """Result of :func:`best_response_dynamics`.
+
+    Attributes
+    ----------
+    game : LQGame
+    first : {"min", "max"}
+    iterations : tuple of Iteration
+        The completed iterations (all of them, also when a later one failed).
+    status : {"completed", "converged", "failed"}
+        ``"converged"`` when the gap fell below ``tol``; ``"failed"`` when an iteration
+        raised (then ``failure`` says why, and ``iterations`` holds those before it).
+    failure : SolverError or None
+    tol : float or None
+    """
+
+    game: object
+    first: str
+    iterations: tuple
+    status: str
+    failure: SolverError | None
+    tol: float | None
+
+    @property
+    def value_bracket(self):
+        """``(largest cost_min, smallest cost_max)`` over the iterations: the game's lower
+        and upper values lie in it.  None before the first completed iteration."""
+        if not self.iterations:
+            return None
+        return (max(it.cost_min for it in self.iterations), min(it.cost_max for it in self.iterations))
+
+    @property
+    def last(self):
+        """The last completed :class:`Iteration` (None if there is none)."""
+        return self.iterations[-1] if self.iterations else None
+
+    def to_dict(self, include_game=True):
+        """The JSON layout of DESIGN §9 (plus ``first``, ``status``, ``tol``, ``failure``)."""
+        from .io import game_to_dict
+
+        out = {}
+        if include_game:
+            out["game"] = game_to_dict(self.game)
+        out["first"] = self.first
+        out["tol"] = self.tol
+        out["status"] = self.status
+        out["iterations"] = [it.to_dict() for it in self.iterations]
+        out["value_bracket"] = None if self.value_bracket is None else list(self.value_bracket)
+        out["failure"] = None if self.failure is None else {
+            "type": type(self.failure).__name__, "message": str(self.failure),
+            "iteration": self.failure.iteration, "player": self.failure.player,
+            "matrix": self.failure.matrix,
+        }
+        return out
+
+
+def best_response_dynamics(game, iterations=10, first="min", tol=None, *, throw=True, callback=None):
+    """Alternate best responses, starting from the zero strategy of the second mover.
+
+    With ``first="min"`` iteration k computes ``s_min_k = BR_min(s_max_{k-1})`` and then
+    ``s_max_k = BR_max(s_min_k)`` (``s_max_0 = 0``); orders grow as (2k-1)n and 2kn.
+    ``first="max"`` swaps the roles (and needs a stable A).
+
+    Parameters
+    ----------
+    game : LQGame
+    iterations : int
+        Largest number of iterations (each is two best responses).
+    first : {"min", "max"}
+        Who responds first, to the other's zero strategy.
+    tol : float, optional
+        Stop after the first iteration whose gap is at most ``tol``.
+    throw : bool
+        If True (default) a failing iteration raises its :class:`SolverError`, with the
+        partial :class:`DynamicsResult` in the exception's ``result`` attribute; if
+        False the result is returned with ``status="failed"`` and ``failure`` set.
+    callback : callable, optional
+        Called with each completed :class:`Iteration` (e.g. to print progress).
+
+    Returns
+    -------
+    DynamicsResult
+
+    Examples
+    --------
+    >>> import beliefgames as bg
+    >>> result = bg.best_response_dynamics(bg.examples.paper_game(), iterations=4)
+    >>> [it.order_min for it in result.iterations]
+    [2, 6, 10, 14]
+    >>> low, high = result.value_bracket
+    >>> bool(0 <= high - low < 1e-3)
+    True
+    """
+    if first not in ("min", "max"):
+        raise InvalidGameError(f"first must be 'min' or 'max', not {first!r}")
+    if int(iterations) != iterations or iterations < 1:
+        raise InvalidGameError(f"iterations must be a positive integer, not {iterations!r}")
+    if tol is not None and not tol >= 0:
+        raise InvalidGameError(f"tol must be a non-negative number, not {tol!r}")
+    second = "max" if first == "min" else "min"
+    previous = LinearStrategy.zero(second, game)  # the second mover's last strategy
+    done = []
+    status, failure = "completed", None
+    for k in range(1, int(iterations) + 1):
+        start = time.perf_counter()
+        try:
+            leader = best_response(game, first, previous)
+            follower = best_response(game, second, leader)
+        except SolverError as exc:
+            status, failure = "failed", exc.located(iteration=k)
+            break
+        seconds = time.perf_counter() - start
+        s_min, s_max = (leader, follower) if first == "min" else (follower, leader)
+        record = Iteration(
+            k=k, order_min=s_min.order, order_max=s_max.order,
+            cost_min=s_min.model.cost, cost_max=s_max.model.cost,
+            gap=s_max.model.cost - s_min.model.cost, seconds=seconds,
+            strategy_min=s_min, strategy_max=s_max,
+        )
+        done.append(record)
+        if callback is not None:
+            callback(record)
+        previous = follower
+        if tol is not None and record.gap <= tol:
+            status = "converged"
+            break
+    result = DynamicsResult(game=game, first=first, iterations=tuple(done), status=status,
+                            failure=failure, tol=tol)
+    if failure is not None and throw:
+        failure.result = result
+        raise failure
+    return result

@@ -1,0 +1,95 @@
+"""Typed exceptions of beliefgames.
+
+Every failure the library can detect is raised as a subclass of
+:class:`BeliefGamesError`.  Input problems are :class:`InvalidGameError`
+(also a :class:`ValueError`) or :class:`GameFileError`; numerical and
+game-theoretic failures of a best response are :class:`SolverError`
+subclasses, which carry *where* it happened (player, iteration, matrix) and
+*what* condition failed, so a message reads like
+
+    iteration 3, player 'max': matrix R + B'PB: the maximiser's value is
+    unbounded: R2 + B'PB must be negative definite, its largest eigenvalue is 0.41
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "BeliefGamesError",
+    "InvalidGameError",
+    "GameFileError",
+    "SolverError",
+    "RiccatiError",
+    "LyapunovError",
+    "UnboundedGameError",
+]
+
+
+class BeliefGamesError(Exception):
+    """Base class of every error raised by beliefgames."""
+
+
+class InvalidGameError(BeliefGamesError, ValueError):
+    """The data of a game or a strategy are malformed (shape, finiteness, definiteness)."""
+
+
+class GameFileError(BeliefGamesError):
+    """A game file cannot be read or does not describe a game."""
+
+
+class SolverError(BeliefGamesError):
+    """A Riccati or Lyapunov solve, or a condition on its solution, failed.
+
+    Parameters
+    ----------
+    condition : str
+        The violated condition, in words.
+    matrix : str, optional
+        The matrix the condition is about (``"P"``, ``"Sigma"``, ``"R + B'PB"``, ...).
+    player : {"min", "max"}, optional
+        The best-responding player, when known.
+    iteration : int, optional
+        The best-response iteration, when known.
+    """
+
+    def __init__(self, condition, *, matrix=None, player=None, iteration=None):
+        super().__init__(condition)
+        self.condition = condition
+        self.matrix = matrix
+        self.player = player
+        self.iteration = iteration
+        self.result = None  # partial results attached by best_response_dynamics
+
+    def located(self, *, player=None, iteration=None):
+        """Fill in the player and iteration where they are not yet known; return self."""
+        if self.player is None:
+            self.player = player
+        if self.iteration is None:
+            self.iteration = iteration
+        return self
+
+    def __str__(self):
+        where = []
+        if self.iteration is not None:
+            where.append(f"iteration {self.iteration}")
+        if self.player is not None:
+            where.append(f"player {self.player!r}")
+        prefix = ", ".join(where)
+        if self.matrix is not None:
+            prefix = f"{prefix}: matrix {self.matrix}" if prefix else f"matrix {self.matrix}"
+        return f"{prefix}: {self.condition}" if prefix else self.condition
+
+
+class RiccatiError(SolverError):
+    """No acceptable stabilising solution of an algebraic Riccati equation."""
+
+
+class LyapunovError(SolverError):
+    """A discrete Lyapunov equation has no acceptable solution (unstable matrix, residual)."""
+
+
+class UnboundedGameError(SolverError):
+    """A best responder's value is unbounded: the game's boundedness condition fails.
+
+    For the maximiser this is the paper's condition R2 + B'PB < 0 (Section III-B),
+    which needs R2 sufficiently negative definite.
+    """

@@ -1,0 +1,132 @@
+"""Built-in games: the paper's example, planar pursuit-evasion (with and without sensor
+spoofing) and a seeded random-game generator.
+
+``EXAMPLES`` maps the names accepted by ``beliefgames example NAME`` and
+``beliefgames run --example NAME`` to their constructors.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .game import LQGame
+from .linalg import spectral_radius
+
+__all__ = ["paper_game", "pursuit_evasion", "pursuit_evasion_spoofing", "random_game", "EXAMPLES"]
+
+
+def paper_game(R2=-7.5):
+    """The example of the paper's Section V (n = 2, scalar inputs and outputs).
+
+    Parameters
+    ----------
+    R2 : float
+        The maximiser's input weight; the paper uses -7.5.  With -0.5 the maximiser's
+        best response is unbounded.
+    """
+    return LQGame(
+        A=[[-0.3063, -0.3580], [0.5575, -0.5273]],
+        B1=[[1.0], [1.0]], B2=[[1.0], [1.0]],
+        C1=[[1.0, 1.0]], C2=[[1.0, 1.0]],
+        W=np.eye(2), V1=[[1.0]], V2=[[1.0]],
+        Q=np.eye(2), R1=[[1.0]], R2=[[float(R2)]],
+    )
+
+
+def _double_integrators(dt=0.1):
+    A = np.block([[np.eye(2), dt * np.eye(2)], [np.zeros((2, 2)), np.eye(2)]])
+    B = np.vstack([np.zeros((2, 2)), dt * np.eye(2)])
+    C = np.hstack([np.eye(2), np.zeros((2, 2))])
+    return A, B, C
+
+
+def pursuit_evasion(R2=-9.3):
+    """Planar pursuit-evasion in relative coordinates ``x = pursuer - evader``.
+
+    Each player is a 2-D double integrator with step 0.1; the state is
+    ``[px, py, vx, vy]``.  The pursuer (``"min"``) pushes the relative state with
+    ``B1 = [0; 0.1 I]``, the evader (``"max"``) the other way, ``B2 = -B1``.  Both
+    measure the relative position with noise ``V = 100 I``; ``W = diag(0, 0, 2, 2)``,
+    ``Q = 0.01 I``, ``R1 = I``, ``R2 = -9.3 I``.
+    """
+    A, B, C = _double_integrators()
+    return LQGame(
+        A=A, B1=B, B2=-B, C1=C, C2=C,
+        W=np.diag([0.0, 0.0, 2.0, 2.0]), V1=100 * np.eye(2), V2=100 * np.eye(2),
+        Q=0.01 * np.eye(4), R1=np.eye(2), R2=float(R2) * np.eye(2),
+    )
+
+
+def pursuit_evasion_spoofing():
+    """Pursuit-evasion where the evader also spoofs the pursuer's position measurement.
+
+    The evader has two more inputs that enter only the pursuer's measurement,
+    ``y1 = C1 x + D12 u2 + v1`` with ``D12 = [0 I]``; ``B1`` and ``B2`` are padded with two
+    zero columns, ``R1 = I4`` and ``R2 = diag(-10, -10, -10, -0.6)`` (spoofing is cheap).
+    """
+    A, B, C = _double_integrators()
+    pad = np.zeros((4, 2))
+    return LQGame(
+        A=A, B1=np.hstack([B, pad]), B2=np.hstack([-B, pad]), C1=C, C2=C,
+        W=np.diag([0.0, 0.0, 2.0, 2.0]), V1=100 * np.eye(2), V2=100 * np.eye(2),
+        Q=0.01 * np.eye(4), R1=np.eye(4), R2=np.diag([-10.0, -10.0, -10.0, -0.6]),
+        D12=np.hstack([np.zeros((2, 2)), np.eye(2)]),
+    )
+
+
+def _hinf_norm_squared(A, B, Q, grid=4096):
+    """``max_w ||Q^{1/2} (e^{jw} I - A)^{-1} B||_2^2`` on a frequency grid (A stable)."""
+    lam, U = np.linalg.eigh(Q)
+    Q_half = (U * np.sqrt(np.clip(lam, 0.0, None))) @ U.T
+    w = np.concatenate([np.linspace(0.0, np.pi, grid), np.abs(np.angle(np.linalg.eigvals(A)))])
+    eye = np.eye(A.shape[0])
+    return max(float(np.linalg.norm(Q_half @ np.linalg.solve(z * eye - A, B), 2) ** 2)
+               for z in np.exp(1j * w))
+
+
+def random_game(seed=0, n=2, m1=1, m2=1, p1=1, p2=1, spectral_radius_A=0.9, r2=None, r2_margin=3.0):
+    """A seeded random game: A, B1, B2, C1, C2 with standard-normal entries.
+
+    ``A`` is rescaled to spectral radius ``spectral_radius_A``; ``W``, ``V1``, ``V2``,
+    ``Q``, ``R1`` are identities.  ``R2 = r2 I`` if ``r2`` is given (a negative number)
+    or a matrix; otherwise ``R2 = -r2_margin * gamma I`` with gamma the squared H-infinity
+    norm of ``Q^{1/2} (zI - A)^{-1} B2``, the least penalty for which the maximiser's
+    best response to the zero strategy is bounded.  That heuristic does not guarantee
+    every later best response to be bounded; failures are reported by the dynamics.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of ``numpy.random.default_rng``.
+    n, m1, m2, p1, p2 : int
+        Dimensions.
+    spectral_radius_A : float
+        Target spectral radius of ``A`` (0 < value; below 1 for a stable game).
+    r2 : float or array_like, optional
+    r2_margin : float
+        Multiple of the threshold used when ``r2`` is None.
+    """
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((n, n))
+    A *= spectral_radius_A / max(spectral_radius(A), np.finfo(float).tiny)
+    B1, B2 = rng.standard_normal((n, m1)), rng.standard_normal((n, m2))
+    C1, C2 = rng.standard_normal((p1, n)), rng.standard_normal((p2, n))
+    Q = np.eye(n)
+    if r2 is None:
+        if spectral_radius_A >= 1:
+            raise ValueError("an automatic R2 needs a stable A (spectral_radius_A < 1); pass r2")
+        R2 = -r2_margin * _hinf_norm_squared(A, B2, Q) * np.eye(m2)
+    elif np.ndim(r2) == 0:
+        R2 = float(r2) * np.eye(m2)
+    else:
+        R2 = np.asarray(r2, dtype=float)
+    return LQGame(A=A, B1=B1, B2=B2, C1=C1, C2=C2, W=np.eye(n), V1=np.eye(p1), V2=np.eye(p2),
+                  Q=Q, R1=np.eye(m1), R2=R2)
+
+
+EXAMPLES = {
+    "paper": paper_game,
+    "pursuit-evasion": pursuit_evasion,
+    "spoofing": pursuit_evasion_spoofing,
+    "random": random_game,
+}
