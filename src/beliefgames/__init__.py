@@ -18,6 +18,7 @@ from .errors import BeliefGamesError as BeliefGamesError
 from .errors import GameFileError as GameFileError
 from .errors import InvalidGameError as InvalidGameError
 from .errors import LyapunovError as LyapunovError
+from .errors import NoStabilisingSolutionError as NoStabilisingSolutionError
 from .errors import RiccatiError as RiccatiError
 from .errors import SolverError as SolverError
 from .errors import UnboundedGameError as UnboundedGameError
@@ -40,6 +41,6 @@ __all__ = [
     "LQGame", "LinearStrategy", "BeliefModel", "best_response", "evaluate", "exploitability",
     "Evaluation", "Exploitability", "best_response_dynamics", "DynamicsResult", "Iteration",
     "load_game", "game_to_toml", "examples", "BeliefGamesError", "InvalidGameError",
-    "GameFileError", "SolverError", "RiccatiError", "LyapunovError", "UnboundedGameError",
+    "GameFileError", "SolverError", "RiccatiError", "NoStabilisingSolutionError", "LyapunovError", "UnboundedGameError",
     "__version__",
 ]

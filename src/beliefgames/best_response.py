@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .errors import SolverError, UnboundedGameError
+from .errors import NoStabilisingSolutionError, SolverError, UnboundedGameError
 from .game import opponent_of
 from .linalg import is_schur_stable, solve_control_dare, solve_filter_dare, spectral_radius
 from .strategy import BeliefModel, LinearStrategy
@@ -116,7 +116,10 @@ def best_response(game, player, opponent):
         If the responder's value is unbounded: for the maximiser, ``R2 + B'PB`` is not
         negative definite (paper, Section III-B: R2 not negative enough), or its open-loop
         model is unstable (leaving an unstable mode alone already drives J to +inf);
-        for the minimiser, ``R1 + B'PB`` is not positive definite.
+        for the minimiser, ``R1 + B'PB`` is not positive definite (its state weight is
+        indefinite from iteration 2 on); for either player with a stable model, the
+        Riccati equation has no stabilising solution (by the discrete KYP lemma the Popov
+        function is then not positive: a sinusoidal input has a net gain).
     RiccatiError
         If a Riccati equation has no acceptable stabilising solution.
     InvalidGameError
@@ -140,14 +143,27 @@ def best_response(game, player, opponent):
 
 def _lqg(system, player, sign, V):
     A, B, C = system.A, system.B, system.C
-    if sign < 0 and not is_schur_stable(A):
+    stable = is_schur_stable(A)
+    if sign < 0 and not stable:
         raise UnboundedGameError(
             "the maximiser's value is unbounded: its open-loop model is unstable (spectral radius "
             f"{spectral_radius(A):.6g} >= 1), so leaving the unstable mode alone drives J to +infinity "
             "(with first='max' the game's A must be stable)",
             matrix="Abar",
         )
-    control = solve_control_dare(A, B, sign * system.Q, sign * system.R, name="P")
+    try:
+        control = solve_control_dare(A, B, sign * system.Q, sign * system.R, name="P")
+    except NoStabilisingSolutionError:
+        if not stable:
+            raise
+        # discrete KYP lemma: for a stable model a stabilising solution with
+        # sign (R + B'PB) > 0 exists iff the Popov function is positive on the unit circle
+        raise UnboundedGameError(
+            f"the {_ROLE[player]}'s value is unbounded: its model is stable but the Riccati equation has "
+            "no stabilising solution, so at some frequency a sinusoidal input gains more than it "
+            f"pays{_R2_HINT[player]}",
+            matrix="P",
+        ) from None
     _check_bounded(player, control.M)
     P = sign * control.X
     M = sign * control.M  # R + B'PB in the sign of J
@@ -160,6 +176,11 @@ def _lqg(system, player, sign, V):
         Q=system.Q, R=system.R, K=K, L=L, P=P, Sigma=Sigma, cost=cost,
     )
     return LinearStrategy.from_belief_filter(A, B, C, K, L, player=player, model=model)
+
+
+_ROLE = {"min": "minimiser", "max": "maximiser"}
+_R2_HINT = {"min": " (the maximiser's inputs are rewarded too much: make R2 more negative)",
+            "max": " (R2 is not negative enough)"}
 
 
 def _check_bounded(player, M):

@@ -19,6 +19,7 @@ __all__ = [
     "GameFileError",
     "SolverError",
     "RiccatiError",
+    "NoStabilisingSolutionError",
     "LyapunovError",
     "UnboundedGameError",
 ]
@@ -81,6 +82,11 @@ class SolverError(BeliefGamesError):
 
 class RiccatiError(SolverError):
     """No acceptable stabilising solution of an algebraic Riccati equation."""
+
+
+class NoStabilisingSolutionError(RiccatiError):
+    """The Riccati equation has no stabilising solution (its pencil has eigenvalues on,
+    or numerically too close to, the unit circle)."""
 
 
 class LyapunovError(SolverError):

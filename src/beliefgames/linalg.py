@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .errors import LyapunovError, RiccatiError
+from .errors import LyapunovError, NoStabilisingSolutionError, RiccatiError
 
 __all__ = [
     "RESIDUAL_RTOL",
@@ -184,8 +184,10 @@ def solve_control_dare(A, B, Q, R, *, name="P"):
 
     Raises
     ------
+    NoStabilisingSolutionError
+        If no stabilising solution is found.
     RiccatiError
-        If no stabilising solution is found, the solution is not finite or not
+        If the solution is not finite or not
         symmetric, its relative residual exceeds ``RESIDUAL_RTOL`` after Newton
         refinement, ``R + B'XB`` is singular, or ``A + BK`` is not Schur stable.
     """
@@ -196,7 +198,7 @@ def solve_control_dare(A, B, Q, R, *, name="P"):
     try:
         X = sla.solve_discrete_are(A, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise RiccatiError(
+        raise NoStabilisingSolutionError(
             f"no stabilising solution of the Riccati equation for {name} ({exc})", matrix=name
         ) from None
     if not np.all(np.isfinite(X)):

@@ -1,0 +1,28 @@
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))  # for tests/reference.py
+
+import beliefgames as bg  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def paper():
+    return bg.examples.paper_game()
+
+
+@pytest.fixture(scope="session")
+def pursuit():
+    return bg.examples.pursuit_evasion()
+
+
+@pytest.fixture(scope="session")
+def spoofing():
+    return bg.examples.pursuit_evasion_spoofing()
+
+
+@pytest.fixture(scope="session")
+def paper_run(paper):
+    return bg.best_response_dynamics(paper, iterations=12)

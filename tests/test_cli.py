@@ -1,0 +1,119 @@
+"""The command line: tables, result.json, exit codes and one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import beliefgames as bg
+from beliefgames.cli import main
+
+
+def run_cli(*args):
+    """Run the real console entry point in a subprocess (what a user sees)."""
+    return subprocess.run([sys.executable, "-m", "beliefgames.cli", *map(str, args)],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.fixture
+def paper_file(tmp_path):
+    path = tmp_path / "paper.toml"
+    path.write_text(bg.game_to_toml(bg.examples.paper_game()))
+    return path
+
+
+def test_run_writes_result_json(tmp_path, paper_file, paper_run):
+    out = tmp_path / "out"
+    proc = run_cli("run", paper_file, "--iterations", 12, "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
+    lines = proc.stdout.splitlines()
+    assert lines[0].split() == ["k", "order_min", "order_max", "cost_min", "cost_max", "gap", "seconds"]
+    assert lines[1].split()[:3] == ["1", "2", "4"] and lines[12].split()[:3] == ["12", "46", "48"]
+    data = json.loads((out / "result.json").read_text())
+    assert set(data) >= {"game", "iterations", "value_bracket"}
+    assert data["game"]["A"] == [[-0.3063, -0.358], [0.5575, -0.5273]]
+    assert [it["k"] for it in data["iterations"]] == list(range(1, 13))
+    for row, it in zip(data["iterations"], paper_run.iterations):
+        assert set(row) >= {"k", "order_min", "order_max", "cost_min", "cost_max", "gap", "seconds"}
+        assert row["cost_min"] == pytest.approx(it.cost_min, rel=1e-12)
+        assert row["cost_max"] == pytest.approx(it.cost_max, rel=1e-12)
+    assert data["value_bracket"] == pytest.approx(list(paper_run.value_bracket), rel=1e-12)
+    assert bg.load_game(out / "result.json").R2[0, 0] == -7.5  # a result is a game file
+
+
+def test_run_example_with_tol(tmp_path):
+    proc = run_cli("run", "--example", "pursuit-evasion", "-k", 20, "--tol", "1e-6", "--quiet")
+    assert proc.returncode == 0
+    assert "status: converged" in proc.stdout and "after 6 iteration(s)" in proc.stdout
+
+
+def test_nothing_written_without_out(tmp_path, paper_file):
+    proc = subprocess.run([sys.executable, "-m", "beliefgames.cli", "run", str(paper_file), "-k", "1"],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["paper.toml"]
+
+
+def test_unbounded_game_is_one_line_error_and_keeps_partial_result(tmp_path):
+    path = tmp_path / "g.toml"
+    path.write_text(bg.game_to_toml(bg.examples.paper_game(R2=-5.0)))
+    proc = run_cli("run", path, "-k", 6, "--out", tmp_path / "out")
+    assert proc.returncode == 1
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.count("\n") == 1
+    assert proc.stderr.startswith("beliefgames: error: iteration 3, player 'max'")
+    data = json.loads((tmp_path / "out" / "result.json").read_text())
+    assert data["status"] == "failed" and len(data["iterations"]) == 2
+    assert data["failure"]["type"] == "UnboundedGameError"
+
+
+@pytest.mark.parametrize(
+    "content, words",
+    [
+        ("[game]\nA = [[1, 2]\n", ["cannot read TOML"]),
+        ("[game]\nA = 1\n", ["missing key"]),
+        (None, ["no such file"]),
+    ],
+)
+def test_bad_files_give_clear_errors(tmp_path, content, words):
+    path = tmp_path / "bad.toml"
+    if content is not None:
+        path.write_text(content)
+    proc = run_cli("run", path, "-k", 2)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1
+    for word in words:
+        assert word in proc.stderr
+
+
+def test_asymmetric_covariance_is_rejected(tmp_path):
+    text = bg.game_to_toml(bg.examples.paper_game()).replace("W = [[1.0, 0.0], [0.0, 1.0]]",
+                                                              "W = [[1.0, 0.3], [0.0, 1.0]]")
+    path = tmp_path / "w.toml"
+    path.write_text(text)
+    proc = run_cli("run", path, "-k", 2)
+    assert proc.returncode == 2 and "W (the process-noise covariance) must be symmetric" in proc.stderr
+
+
+@pytest.mark.parametrize("command", [[], ["run"], ["example"]])
+def test_help(command):
+    proc = run_cli(*command, "--help")
+    assert proc.returncode == 0 and "usage: beliefgames" in proc.stdout
+
+
+def test_example_lists_and_prints_loadable_toml(tmp_path, capsys):
+    assert main(["example"]) == 0
+    listing = capsys.readouterr().out
+    assert all(name in listing for name in bg.examples.EXAMPLES)
+    assert main(["example", "spoofing"]) == 0
+    path = tmp_path / "s.toml"
+    path.write_text(capsys.readouterr().out)
+    assert bg.load_game(path).D12.tolist() == [[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+
+
+def test_usage_errors_exit_2():
+    assert run_cli("run").returncode == 2
+    assert run_cli("run", "--example", "paper", "-k", "0").returncode == 2
+    assert run_cli("run", "--example", "nope", "-k", "1").returncode == 2

@@ -1,0 +1,122 @@
+"""Best-response dynamics: orders, brackets, stopping, failures, and invariants on random games."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import beliefgames as bg
+
+
+def test_orders_grow_as_in_the_paper(paper_run):
+    n = paper_run.game.n
+    for it in paper_run.iterations:
+        assert it.order_min == (2 * it.k - 1) * n
+        assert it.order_max == 2 * it.k * n
+        assert it.strategy_min.order == it.order_min and it.strategy_max.order == it.order_max
+
+
+def test_gap_is_exploitability_of_the_answered_pair(paper, paper_run):
+    """gap[k] = exploitability(s_min_k, s_max_{k-1}) recomputed from scratch."""
+    previous = bg.LinearStrategy.zero("max", paper)
+    for it in paper_run.iterations[:4]:
+        ex = bg.exploitability(paper, it.strategy_min, previous)
+        assert ex.total == pytest.approx(it.gap, rel=1e-8, abs=1e-13)
+        assert ex.upper == pytest.approx(it.cost_max, rel=1e-12)
+        assert ex.lower == pytest.approx(it.cost_min, rel=1e-12)
+        assert ex.min_improvement == pytest.approx(0.0, abs=1e-12)  # s_min_k is already a best response
+        assert ex.max_improvement == pytest.approx(it.gap, rel=1e-8)
+        previous = it.strategy_max
+
+
+def test_value_bracket_contains_every_iteration(paper_run):
+    low, high = paper_run.value_bracket
+    assert low == max(it.cost_min for it in paper_run.iterations)
+    assert high == min(it.cost_max for it in paper_run.iterations)
+    assert 0 <= high - low < 5e-6
+    gaps = [it.gap for it in paper_run.iterations]
+    assert all(b < a for a, b in zip(gaps, gaps[1:]))  # this example contracts monotonically
+
+
+def test_first_max_brackets_the_same_value(paper, paper_run):
+    other = bg.best_response_dynamics(paper, iterations=12, first="max")
+    assert other.iterations[0].order_max == paper.n and other.iterations[0].order_min == 2 * paper.n
+    low, high = other.value_bracket
+    low0, high0 = paper_run.value_bracket
+    assert max(low, low0) <= min(high, high0) + 1e-12  # both intervals contain the value
+    ex = bg.exploitability(paper, bg.LinearStrategy.zero("min", paper), other.iterations[0].strategy_max)
+    assert ex.total == pytest.approx(other.iterations[0].gap, rel=1e-9)
+
+
+def test_tol_stops_early(pursuit):
+    result = bg.best_response_dynamics(pursuit, iterations=20, tol=1e-6)
+    assert result.status == "converged"
+    assert result.last.gap <= 1e-6 and all(it.gap > 1e-6 for it in result.iterations[:-1])
+    assert len(result.iterations) == 6
+
+
+def test_failure_keeps_finished_iterations(paper):
+    """R2 = -5 is bounded for two iterations; the maximiser's third best response is not."""
+    g = paper.replace(R2=[[-5.0]])
+    result = bg.best_response_dynamics(g, iterations=5, throw=False)
+    assert result.status == "failed" and len(result.iterations) == 2
+    assert isinstance(result.failure, bg.UnboundedGameError)
+    assert result.failure.iteration == 3 and result.failure.player == "max"
+    data = result.to_dict()
+    assert data["failure"]["iteration"] == 3 and len(data["iterations"]) == 2
+    with pytest.raises(bg.UnboundedGameError) as info:
+        bg.best_response_dynamics(g, iterations=5)
+    assert len(info.value.result.iterations) == 2
+
+
+@pytest.mark.parametrize("bad", [{"iterations": 0}, {"first": "both"}, {"tol": -1.0}, {"iterations": 1.5}])
+def test_bad_arguments(paper, bad):
+    kwargs = {"iterations": 2, **bad}
+    with pytest.raises(bg.InvalidGameError):
+        bg.best_response_dynamics(paper, **kwargs)
+
+
+def test_result_to_dict_layout(paper_run):
+    data = paper_run.to_dict()
+    assert set(data) >= {"game", "iterations", "value_bracket"}
+    assert set(data["iterations"][0]) >= {"k", "order_min", "order_max", "cost_min", "cost_max", "gap", "seconds"}
+    assert data["value_bracket"] == list(paper_run.value_bracket)
+
+
+def _check_invariants(g, iterations):
+    result = bg.best_response_dynamics(g, iterations=iterations, throw=False)
+    for it in result.iterations:
+        scale = max(1.0, abs(it.cost_max))
+        assert it.gap >= -1e-9 * scale
+        assert it.cost_min <= it.cost_max + 1e-9 * scale
+    if result.iterations:
+        low, high = result.value_bracket
+        assert low <= high + 1e-9 * max(1.0, abs(high))
+    return result
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 3), m1=st.integers(1, 2), m2=st.integers(1, 2),
+       p1=st.integers(1, 2), p2=st.integers(1, 2))
+def test_invariants_on_random_games(seed, n, m1, m2, p1, p2):
+    g = bg.examples.random_game(seed=seed, n=n, m1=m1, m2=m2, p1=p1, p2=p2)
+    _check_invariants(g, iterations=4)
+
+
+def test_random_games_mostly_succeed():
+    """The automatic R2 (3x the H-infinity threshold) keeps most random games bounded."""
+    statuses = [_check_invariants(bg.examples.random_game(seed=s, n=2), 6).status for s in range(30)]
+    assert statuses.count("completed") >= 25
+
+
+def test_best_response_values_bound_random_perturbations():
+    """cost_min[k] <= J(pi, s_max_{k-1}) for perturbed pi; J(s_min_k, mu) <= cost_max[k]."""
+    rng = np.random.default_rng(5)
+    g = bg.examples.random_game(seed=11, n=3, m1=2, m2=1, p1=2, p2=1)
+    it = bg.best_response_dynamics(g, iterations=2).iterations[-1]
+    for _ in range(20):
+        mu = bg.LinearStrategy(it.strategy_max.F + 1e-3 * rng.standard_normal(it.strategy_max.F.shape),
+                               it.strategy_max.G, it.strategy_max.H)
+        e = bg.evaluate(g, it.strategy_min, mu)
+        if e.stable:
+            assert e.cost <= it.cost_max + 1e-10 * abs(it.cost_max)

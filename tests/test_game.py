@@ -1,0 +1,91 @@
+"""LQGame validation: every malformed input is refused with a message naming the matrix."""
+
+import numpy as np
+import pytest
+
+import beliefgames as bg
+
+
+def paper_data(**changes):
+    data = bg.examples.paper_game().matrices()
+    data.update(changes)
+    return data
+
+
+def test_dimensions_and_defaults(paper):
+    assert (paper.n, paper.m1, paper.m2, paper.p1, paper.p2) == (2, 1, 1, 1, 1)
+    assert np.array_equal(paper.D12, np.zeros((1, 1)))
+    assert np.array_equal(paper.D21, np.zeros((1, 1)))
+    assert np.array_equal(paper.x0_mean, np.zeros(2))
+
+
+def test_matrices_are_read_only(paper):
+    with pytest.raises(ValueError):
+        paper.A[0, 0] = 1.0
+
+
+def test_replace_validates(paper):
+    assert paper.replace(R2=[[-10.0]]).R2[0, 0] == -10.0
+    with pytest.raises(bg.InvalidGameError, match="R2"):
+        paper.replace(R2=[[1.0]])
+
+
+@pytest.mark.parametrize(
+    "changes, words",
+    [
+        ({"B1": np.ones((3, 1))}, ["B1", "2 x 1", "3 x 1"]),
+        ({"C2": np.ones((1, 3))}, ["C2", "1 x 2"]),
+        ({"A": np.ones((2, 3))}, ["A", "square"]),
+        ({"W": [[1.0, 0.0], [0.0, np.nan]]}, ["W", "non-finite"]),
+        ({"Q": [[1.0, np.inf], [0.0, 1.0]]}, ["Q", "non-finite"]),
+        ({"W": [[1.0, 0.5], [0.0, 1.0]]}, ["W", "symmetric"]),
+        ({"W": [[1.0, 0.0], [0.0, -1.0]]}, ["W", "positive semidefinite", "-1"]),
+        ({"Q": [[-1.0, 0.0], [0.0, 1.0]]}, ["Q", "positive semidefinite"]),
+        ({"V1": [[0.0]]}, ["V1", "positive definite"]),
+        ({"V2": [[-2.0]]}, ["V2", "positive definite"]),
+        ({"R1": [[0.0]]}, ["R1", "positive definite"]),
+        ({"R2": [[0.5]]}, ["R2", "negative definite", "0.5"]),
+        ({"R2": [[0.0]]}, ["R2", "negative definite"]),
+        ({"D12": np.ones((2, 1))}, ["D12", "p1 x m2"]),
+        ({"A": "abc"}, ["A", "real matrix"]),
+        ({"A": [1.0, 2.0]}, ["A", "2-D"]),
+        ({"x0_mean": [1.0]}, ["x0_mean", "2 entries"]),
+    ],
+)
+def test_invalid_games_name_the_matrix(changes, words):
+    with pytest.raises(bg.InvalidGameError) as info:
+        bg.LQGame(**paper_data(**changes))
+    for word in words:
+        assert word in str(info.value)
+
+
+def test_symmetry_tolerance_is_relative():
+    big = 1e8 * np.eye(2)
+    big[0, 1] = 1e-3  # relative asymmetry 1e-11: accepted and symmetrised
+    g = bg.LQGame(**paper_data(Q=big))
+    assert np.array_equal(g.Q, g.Q.T)
+
+
+def test_invalid_game_error_is_value_error():
+    assert issubclass(bg.InvalidGameError, ValueError)
+    assert issubclass(bg.UnboundedGameError, bg.SolverError)
+    assert issubclass(bg.SolverError, bg.BeliefGamesError)
+
+
+def test_zero_strategy_shapes(spoofing):
+    z = bg.LinearStrategy.zero("max", spoofing)
+    assert (z.order, z.n_inputs, z.n_outputs) == (0, 4, 2)
+
+
+def test_strategy_shape_errors(paper):
+    with pytest.raises(bg.InvalidGameError, match="G must have q = 2 rows"):
+        bg.LinearStrategy(np.eye(2), np.ones((3, 1)), np.ones((1, 2)))
+    reads_two_outputs = bg.LinearStrategy(np.eye(1) * 0.5, np.ones((1, 2)), np.ones((1, 1)))
+    with pytest.raises(bg.InvalidGameError, match="1 measurement"):
+        bg.best_response(paper, "max", reads_two_outputs)
+
+
+def test_random_game_is_seeded():
+    a, b = bg.examples.random_game(seed=3, n=3), bg.examples.random_game(seed=3, n=3)
+    assert np.array_equal(a.A, b.A) and np.array_equal(a.R2, b.R2)
+    assert abs(bg.linalg.spectral_radius(a.A) - 0.9) < 1e-12

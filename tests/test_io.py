@@ -1,0 +1,111 @@
+"""Game files: exact round trips in four formats, and clear errors for bad files."""
+
+import json
+
+import numpy as np
+import pytest
+import scipy.io
+
+import beliefgames as bg
+from beliefgames.io import game_to_dict
+
+
+def _same(a, b):
+    return all(np.array_equal(x, y) for x, y in zip(a.matrices().values(), b.matrices().values()))
+
+
+@pytest.mark.parametrize("name", list(bg.examples.EXAMPLES))
+def test_toml_round_trip_is_exact(tmp_path, name):
+    g = bg.examples.EXAMPLES[name]()
+    path = tmp_path / "g.toml"
+    path.write_text(bg.game_to_toml(g, comment="a comment\nover two lines"))
+    assert _same(bg.load_game(path), g)
+
+
+def test_json_npz_mat_round_trips(tmp_path, spoofing):
+    data = game_to_dict(spoofing)
+    (tmp_path / "g.json").write_text(json.dumps(data))
+    (tmp_path / "r.json").write_text(json.dumps({"game": data, "iterations": []}))
+    np.savez(tmp_path / "g.npz", **{k: np.asarray(v) for k, v in data.items()})
+    scipy.io.savemat(tmp_path / "g.mat", {k: np.asarray(v) for k, v in data.items()})
+    for name in ("g.json", "r.json", "g.npz", "g.mat"):
+        assert _same(bg.load_game(tmp_path / name), spoofing), name
+
+
+def test_scalars_and_flat_vectors(tmp_path, paper):
+    path = tmp_path / "short.toml"
+    path.write_text("""[game]
+A = [[-0.3063, -0.3580], [0.5575, -0.5273]]
+B1 = [1, 1]
+B2 = [1, 1]
+C1 = [1, 1]
+C2 = [1, 1]
+W = [[1, 0], [0, 1]]
+V1 = 1
+V2 = 1.0
+Q = [[1, 0], [0, 1]]
+R1 = 1
+R2 = -7.5
+""")
+    assert _same(bg.load_game(path), paper)
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("[game]\nA = 1\n", ["missing key", "'B1'"]),
+        ("[game]\nA = 1\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = 1\nV1 = 1\nV2 = 1\nQ = 1\nR1 = 1\nR2 = -1\nR3 = 1\n",
+         ["unknown key", "'R3'"]),
+        ("[game]\nA = 1\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = nan\nV1 = 1\nV2 = 1\nQ = 1\nR1 = 1\nR2 = -1\n",
+         ["W", "non-finite"]),
+        ("[game]\nA = 1\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = 1\nV1 = 1\nV2 = 1\nQ = [1, 2]\nR1 = 1\nR2 = -1\n",
+         ["'Q'", "flat list of 2", "1 x 1"]),
+        ("[game]\nA = 1\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = 1\nV1 = 1\nV2 = 1\nQ = 1\nR1 = 1\nR2 = 'x'\n",
+         ["'R2'", "matrix of numbers"]),
+        ("[game]\nA = [[1, 2], [3]]\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = 1\nV1 = 1\nV2 = 1\nQ = 1\nR1 = 1\nR2 = -1\n",
+         ["'A'", "matrix of numbers"]),
+    ],
+)
+def test_bad_content_names_the_key(tmp_path, text, words):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(bg.InvalidGameError) as info:
+        bg.load_game(path)
+    assert str(info.value).startswith(str(path))
+    for word in words:
+        assert word in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "name, content, words",
+    [
+        ("g.toml", "[game\nA = 1", ["cannot read TOML"]),
+        ("g.toml", "A = 1\n", ["unknown top-level key", "[game]"]),
+        ("g.toml", "", ["no [game] table"]),
+        ("g.json", "{not json", ["cannot read JSON"]),
+        ("g.json", "[1, 2]", ["object of matrices"]),
+        ("g.npz", "garbage", ["cannot read NPZ"]),
+        ("g.mat", "garbage", ["cannot read MAT"]),
+        ("g.yaml", "A: 1", ["unknown game-file format"]),
+    ],
+)
+def test_unreadable_files(tmp_path, name, content, words):
+    path = tmp_path / name
+    path.write_text(content)
+    with pytest.raises(bg.GameFileError) as info:
+        bg.load_game(path)
+    for word in words:
+        assert word in str(info.value)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(bg.GameFileError, match="no such file"):
+        bg.load_game(tmp_path / "absent.toml")
+
+
+def test_npz_never_unpickles(tmp_path, paper):
+    data = {k: np.asarray(v) for k, v in game_to_dict(paper).items()}
+    data["A"] = np.array([{"evil": 1}], dtype=object)
+    np.savez(tmp_path / "p.npz", **data)
+    with pytest.raises(bg.GameFileError, match="cannot read NPZ"):
+        bg.load_game(tmp_path / "p.npz")

@@ -1,0 +1,67 @@
+"""The checked solvers: residuals, stabilising solutions, and loud failures."""
+
+import numpy as np
+import pytest
+
+import beliefgames as bg
+from beliefgames.linalg import solve_control_dare, solve_dlyap, solve_filter_dare
+
+
+def test_dlyap_residual_and_orientation():
+    rng = np.random.default_rng(0)
+    A = rng.standard_normal((6, 6))
+    A *= 0.95 / bg.linalg.spectral_radius(A)
+    Q = rng.standard_normal((6, 6))
+    Q = Q @ Q.T
+    X = solve_dlyap(A, Q)
+    assert np.allclose(X, X.T, rtol=0, atol=0)
+    assert np.linalg.norm(A @ X @ A.T + Q - X) <= 1e-12 * np.linalg.norm(X)
+    # series definition, truncated where A^k is negligible
+    S, Ak = np.zeros_like(Q), np.eye(6)
+    for _ in range(2000):
+        S += Ak @ Q @ Ak.T
+        Ak = Ak @ A
+    assert np.allclose(X, S, rtol=1e-10, atol=1e-12 * np.abs(S).max())
+
+
+def test_dlyap_unstable_raises():
+    with pytest.raises(bg.LyapunovError, match="not Schur stable"):
+        solve_dlyap(np.array([[1.0, 0.1], [0.0, 1.0]]), np.eye(2))
+
+
+def test_scalar_dare_closed_form():
+    # x+ = a x + b u, cost q x^2 + r u^2: p solves b^2 p^2 + (r - a^2 r - q b^2) p - q r = 0
+    a, b, q, r = 1.3, 0.7, 2.0, 0.5
+    sol = solve_control_dare([[a]], [[b]], [[q]], [[r]])
+    c1, c0 = r - a * a * r - q * b * b, -q * r
+    p = (-c1 + np.sqrt(c1 * c1 - 4 * b * b * c0)) / (2 * b * b)
+    assert sol.X[0, 0] == pytest.approx(p, rel=1e-13)
+    assert sol.K[0, 0] == pytest.approx(-a * b * p / (r + b * b * p), rel=1e-13)
+    assert sol.closed_loop_radius < 1
+
+
+def test_dare_indefinite_weight_is_accepted():
+    # the minimiser's weight from iteration 2 on: Q indefinite, solution stabilising
+    A = np.array([[0.5, 0.2], [0.0, 0.3]])
+    B = np.array([[1.0], [0.5]])
+    Q = np.diag([1.0, -0.2])
+    sol = solve_control_dare(A, B, Q, [[1.0]])
+    assert np.min(np.linalg.eigvalsh(sol.X)) < 0 or np.min(np.linalg.eigvalsh(Q)) < 0
+    assert sol.residual < 1e-12 and sol.closed_loop_radius < 1
+
+
+def test_dare_unstabilisable_raises():
+    with pytest.raises(bg.RiccatiError, match="P"):
+        solve_control_dare([[2.0]], [[0.0]], [[1.0]], [[1.0]], name="P")
+
+
+def test_filter_dare_is_dual():
+    A = np.array([[0.9, 0.3], [-0.2, 0.8]])
+    C = np.array([[1.0, 0.0]])
+    W, V = np.eye(2), np.array([[0.5]])
+    S, L, res = solve_filter_dare(A, C, W, V)
+    assert res < 1e-12
+    innovation = V + C @ S @ C.T
+    assert np.allclose(L, A @ S @ C.T @ np.linalg.inv(innovation), rtol=1e-13)
+    assert np.allclose(S, A @ S @ A.T + W - L @ innovation @ L.T, rtol=1e-12)
+    assert bg.linalg.spectral_radius(A - L @ C) < 1
