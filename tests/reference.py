@@ -53,27 +53,28 @@ def paper_transcription(g, iterations):
             Ab1, Bb1, Cb1 = A, B1, C1
             F1, W1cov, Qb1 = np.eye(n), g.W, g.Q
         else:
-            Ab2, Bb2, Cb2, K2, L2 = prev2
-            Ab1 = np.block([[A, B2 @ K2], [L2 @ C2, Ab2 + Bb2 @ K2 - L2 @ Cb2]])
-            Bb1 = np.vstack([B1, np.zeros((Ab2.shape[0], B1.shape[1]))])
-            Cb1 = np.hstack([C1, np.zeros((C1.shape[0], Ab2.shape[0]))])
-            F1 = sla.block_diag(np.eye(n), L2)
-            W1cov = sla.block_diag(g.W, g.V2)
-            Qb1 = sla.block_diag(g.Q, K2.T @ g.R2 @ K2)
+            Ab1, Bb1, Cb1, F1, W1cov, Qb1 = _belief_system(g, B1, C1, B2, C2, g.V2, g.R2, *prev2)
         K1, L1, _ = _lqg_gains(Ab1, Bb1, Cb1, Qb1, g.R1, F1 @ W1cov @ F1.T, g.V1)
         J1 = _paper_cost(Ab1, Bb1, Cb1, K1, L1, F1, W1cov, g.V1, Qb1, g.R1)
         # --- maximiser (Prop. 2), solved as "minimise -J"
-        Ab2 = np.block([[A, B1 @ K1], [L1 @ C1, Ab1 + Bb1 @ K1 - L1 @ Cb1]])
-        Bb2 = np.vstack([B2, np.zeros((Ab1.shape[0], B2.shape[1]))])
-        Cb2 = np.hstack([C2, np.zeros((C2.shape[0], Ab1.shape[0]))])
-        F2 = sla.block_diag(np.eye(n), L1)
-        W2cov = sla.block_diag(g.W, g.V1)
-        Qb2 = sla.block_diag(g.Q, K1.T @ g.R1 @ K1)
+        Ab2, Bb2, Cb2, F2, W2cov, Qb2 = _belief_system(g, B2, C2, B1, C1, g.V1, g.R1, Ab1, Bb1, Cb1, K1, L1)
         K2, L2, _ = _lqg_gains(Ab2, Bb2, Cb2, -Qb2, -g.R2, F2 @ W2cov @ F2.T, g.V2)
         J2 = _paper_cost(Ab2, Bb2, Cb2, K2, L2, F2, W2cov, g.V2, Qb2, g.R2)
         out.append({"J1": J1, "J2": J2, "K1": K1, "L1": L1, "K2": K2, "L2": L2})
         prev2 = (Ab2, Bb2, Cb2, K2, L2)
     return out
+
+
+def _belief_system(g, Bi, Ci, Bj, Cj, Vj, Rj, Abj, Bbj, Cbj, Kj, Lj):
+    """Paper Prop. 1/2: responder i's model given opponent j's last (Abar, Bbar, Cbar, K, L)."""
+    q = Abj.shape[0]
+    Ab = np.block([[g.A, Bj @ Kj], [Lj @ Cj, Abj + Bbj @ Kj - Lj @ Cbj]])
+    Bb = np.vstack([Bi, np.zeros((q, Bi.shape[1]))])
+    Cb = np.hstack([Ci, np.zeros((Ci.shape[0], q))])
+    F = sla.block_diag(np.eye(g.n), Lj)
+    Wcov = sla.block_diag(g.W, Vj)
+    Qb = sla.block_diag(g.Q, Kj.T @ Rj @ Kj)
+    return Ab, Bb, Cb, F, Wcov, Qb
 
 
 def textbook_lqg(A, B, C, Q, R, W, V, steps=20000, tol=1e-15):

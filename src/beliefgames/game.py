@@ -16,7 +16,7 @@ import numpy as np
 
 from .errors import InvalidGameError
 
-__all__ = ["LQGame", "PLAYERS", "Player", "opponent_of"]
+__all__ = ["LQGame", "PLAYERS", "Player", "opponent_of", "frozen_matrix"]
 
 #: The two players, in the order of the paper (player 1 minimises, player 2 maximises).
 PLAYERS = ("min", "max")
@@ -75,19 +75,22 @@ def _check_player(player):
         raise InvalidGameError(f"player must be 'min' or 'max', not {player!r}")
 
 
-def _as_matrix(name, value):
+def frozen_matrix(value, what):
+    """``value`` as a read-only finite 2-D float array; ``what`` names it in errors."""
     try:
         M = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise InvalidGameError(f"{name} ({_DESCRIPTION[name]}) must be a real matrix of numbers") from None
+        raise InvalidGameError(f"{what} must be a real matrix of numbers") from None
     if M.ndim != 2:
-        raise InvalidGameError(
-            f"{name} ({_DESCRIPTION[name]}) must be a 2-D matrix, got an array with {M.ndim} dimension(s)"
-        )
+        raise InvalidGameError(f"{what} must be a 2-D matrix, got an array with {M.ndim} dimension(s)")
     if not np.all(np.isfinite(M)):
-        raise InvalidGameError(f"{name} ({_DESCRIPTION[name]}) has non-finite entries (NaN or infinity)")
+        raise InvalidGameError(f"{what} has non-finite entries (NaN or infinity)")
     M.flags.writeable = False
     return M
+
+
+def _as_matrix(name, value):
+    return frozen_matrix(value, f"{name} ({_DESCRIPTION[name]})")
 
 
 def _check_definiteness(name, M):

@@ -16,21 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InvalidGameError
+from .game import frozen_matrix
 
 __all__ = ["LinearStrategy", "BeliefModel"]
-
-
-def _frozen(name, value):
-    try:
-        M = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidGameError(f"strategy matrix {name} must be a real matrix of numbers") from None
-    if M.ndim != 2:
-        raise InvalidGameError(f"strategy matrix {name} must be 2-D, got {M.ndim} dimension(s)")
-    if not np.all(np.isfinite(M)):
-        raise InvalidGameError(f"strategy matrix {name} has non-finite entries")
-    M.flags.writeable = False
-    return M
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,7 +110,7 @@ class LinearStrategy:
 
     def __post_init__(self):
         for name in ("F", "G", "H"):
-            object.__setattr__(self, name, _frozen(name, getattr(self, name)))
+            object.__setattr__(self, name, frozen_matrix(getattr(self, name), f"strategy matrix {name}"))
         q = self.F.shape[0]
         if self.F.shape != (q, q):
             raise InvalidGameError(f"strategy matrix F must be square, got shape {self.F.shape}")
