@@ -17,7 +17,7 @@ import scipy.linalg as sla
 
 from .errors import NoStabilisingSolutionError, SolverError, UnboundedGameError
 from .game import opponent_of
-from .linalg import is_schur_stable, solve_control_dare, solve_filter_dare, spectral_radius
+from .linalg import is_schur_stable, solve_control_dare, solve_filter_dare, spectral_radius, with_blas_threads
 from .strategy import BeliefModel, LinearStrategy
 
 __all__ = ["AugmentedSystem", "augmented_system", "best_response"]
@@ -88,6 +88,7 @@ def augmented_system(game, responder, fixed):
     return AugmentedSystem(A, B, C, N, noise_cov, Q, me.R)
 
 
+@with_blas_threads
 def best_response(game, player, opponent):
     """The LQG best response of ``player`` to the fixed ``opponent`` strategy.
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from .best_response import best_response
 from .errors import InvalidGameError, SolverError
+from .linalg import with_blas_threads
 from .strategy import LinearStrategy
 
 __all__ = ["Iteration", "DynamicsResult", "best_response_dynamics"]
@@ -109,6 +110,7 @@ class DynamicsResult:
         return out
 
 
+@with_blas_threads
 def best_response_dynamics(game, iterations=10, first="min", tol=None, *, throw=True, callback=None):
     """Alternate best responses, starting from the zero strategy of the second mover.
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .best_response import augmented_system, best_response
-from .linalg import is_schur_stable, solve_dlyap, spectral_radius
+from .linalg import is_schur_stable, solve_dlyap, spectral_radius, with_blas_threads
 from .strategy import LinearStrategy
 
 __all__ = ["Evaluation", "Exploitability", "evaluate", "exploitability", "closed_loop"]
@@ -81,6 +81,7 @@ def closed_loop(game, strategy_min, strategy_max):
     return augmented_system(game, None, [("min", strategy_min), ("max", strategy_max)])
 
 
+@with_blas_threads
 def evaluate(game, strategy_min, strategy_max):
     """Ergodic cost J of a strategy pair from one discrete Lyapunov equation.
 
@@ -106,6 +107,7 @@ def evaluate(game, strategy_min, strategy_max):
     return Evaluation(stable=True, cost=cost, spectral_radius=radius, covariance=Sigma)
 
 
+@with_blas_threads
 def exploitability(game, strategy_min, strategy_max):
     """Exact exploitability of an arbitrary strategy pair (DESIGN §5).
 

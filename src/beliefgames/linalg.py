@@ -20,6 +20,9 @@ naming the matrix and the condition; nothing is printed, nothing returns NaN.
 
 from __future__ import annotations
 
+import functools
+import os
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +33,11 @@ from .errors import LyapunovError, NoStabilisingSolutionError, RiccatiError
 __all__ = [
     "RESIDUAL_RTOL",
     "STABILITY_MARGIN",
+    "flops",
+    "blas_threads",
+    "with_blas_threads",
     "spectral_radius",
+    "spectral_radius_bound",
     "is_schur_stable",
     "symmetrize",
     "solve_dlyap",
@@ -47,6 +54,78 @@ STABILITY_MARGIN = 1e-10
 SYMMETRY_RTOL = 1e-8
 
 _NEWTON_STEPS = 4
+_EPS = np.finfo(float).eps
+
+
+#: Environment variable that sets the BLAS threads used during solves ("0" leaves BLAS alone).
+THREADS_ENV = "BELIEFGAMES_BLAS_THREADS"
+_controller = None
+
+
+@contextmanager
+def blas_threads(limit=None):
+    """Limit BLAS/LAPACK threads inside the block (default: ``$BELIEFGAMES_BLAS_THREADS`` or 1).
+
+    The solves here are many medium-sized factorisations; on this project's 2-core
+    machines one thread was 1.1-2.5x faster than two at every size measured (N = 90 to 840,
+    see benchmarks/), because threads contend on small LAPACK kernels and a busy machine.
+    ``limit=0`` leaves the BLAS library's own setting untouched.
+    """
+    global _controller
+    if limit is None:
+        limit = int(os.environ.get(THREADS_ENV, "1"))
+    if limit <= 0:
+        yield
+        return
+    if _controller is None:
+        from threadpoolctl import ThreadpoolController
+
+        _controller = ThreadpoolController()
+    with _controller.limit(limits=limit, user_api="blas"):
+        yield
+
+
+def with_blas_threads(function):
+    """Decorator: run ``function`` under :func:`blas_threads` (cheap: a few microseconds)."""
+
+    @functools.wraps(function)
+    def wrapper(*args, **kwargs):
+        with blas_threads():
+            return function(*args, **kwargs)
+
+    return wrapper
+
+
+def _quiet_overflow(function):
+    """Divergence of an iteration is detected by finiteness checks, not by warnings."""
+
+    @functools.wraps(function)
+    def wrapper(*args, **kwargs):
+        with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+            return function(*args, **kwargs)
+
+    return wrapper
+
+
+class FlopCounter:
+    """Estimated floating-point operations of the solves in this module.
+
+    For benchmarks: compare wall time with ``total / (matrix-multiply rate)``.  Counts use
+    the standard operation counts (an N x N product is 2N^3, an LU factorisation 2N^3/3).
+    """
+
+    def __init__(self):
+        self.total = 0.0
+
+    def add(self, amount):
+        self.total += amount
+
+    def reset(self):
+        self.total = 0.0
+
+
+#: The module's flop counter (``beliefgames.linalg.flops.total``).
+flops = FlopCounter()
 
 
 def spectral_radius(A):
@@ -54,12 +133,38 @@ def spectral_radius(A):
     A = np.asarray(A, dtype=float)
     if A.size == 0:
         return 0.0
+    flops.add(10.0 * A.shape[0] ** 3)
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
+@_quiet_overflow
+def spectral_radius_bound(A, squarings=10):
+    """An upper bound on the spectral radius, cheap when ``A`` is comfortably stable.
+
+    ``rho(A) <= ||A^(2^j)||_F^(2^-j)`` for every j; the bound is tightened by repeated
+    squaring (2N^3 flops each) until it certifies ``rho < 1 - STABILITY_MARGIN``.  If it does
+    not within ``squarings`` steps, the exact spectral radius from the eigenvalues is returned.
+    """
+    A = np.asarray(A, dtype=float)
+    if A.size == 0:
+        return 0.0
+    S, best = A, np.inf
+    for j in range(squarings + 1):
+        norm = _fro(S)
+        if not np.isfinite(norm) or norm > 1e100:
+            break
+        best = min(best, norm ** (0.5**j))
+        if best < 1.0 - STABILITY_MARGIN:
+            return best
+        if j < squarings:
+            S = S @ S
+            flops.add(2.0 * A.shape[0] ** 3)
+    return spectral_radius(A)
+
+
 def is_schur_stable(A, margin=STABILITY_MARGIN):
-    """True when every eigenvalue of ``A`` lies strictly inside the unit circle."""
-    return spectral_radius(A) < 1.0 - margin
+    """True when every eigenvalue of ``A`` lies strictly inside the unit circle (by margin)."""
+    return spectral_radius_bound(A) < 1.0 - margin
 
 
 def symmetrize(X):
@@ -109,31 +214,59 @@ def solve_dlyap(A, Q, *, name="X"):
     Q = symmetrize(np.asarray(Q, dtype=float))
     if A.shape[0] == 0:
         return np.zeros((0, 0))
-    rho = spectral_radius(A)
+    rho = spectral_radius_bound(A)
     if not rho < 1.0 - STABILITY_MARGIN:
         raise LyapunovError(
             f"the Lyapunov equation {name} = A {name} A' + Q has no bounded solution: "
             f"A is not Schur stable (spectral radius {rho:.6g} >= 1)",
             matrix=name,
         )
-    X = sla.solve_discrete_lyapunov(A, Q)
-    if not np.all(np.isfinite(X)):
-        raise LyapunovError("the Lyapunov solver returned non-finite entries", matrix=name)
-    X = symmetrize(X)
+    X = _smith_doubling(A, Q)
+    if X is None or _lyapunov_residual(A, Q, X) > RESIDUAL_RTOL:
+        X = _refined_lyapunov(A, Q, name)
     residual = _lyapunov_residual(A, Q, X)
-    for _ in range(_NEWTON_STEPS):
-        if residual <= RESIDUAL_RTOL:
-            break
-        # iterative refinement: the correction solves the same equation with the residual
-        E = X - A @ X @ A.T - Q
-        X = symmetrize(X - sla.solve_discrete_lyapunov(A, E))
-        residual = _lyapunov_residual(A, Q, X)
     if residual > RESIDUAL_RTOL:
         raise LyapunovError(
             f"relative residual {residual:.2e} of {name} = A {name} A' + Q exceeds "
-            f"{RESIDUAL_RTOL:.0e} (spectral radius of A {rho:.6g})",
+            f"{RESIDUAL_RTOL:.0e} (spectral radius of A at most {rho:.6g})",
             matrix=name,
         )
+    return X
+
+
+@_quiet_overflow
+def _smith_doubling(A, Q, maxit=64):
+    """``X = sum_k A^k Q A'^k`` by doubling: ``X <- X + A X A'``, ``A <- A^2``.
+
+    Matrix-multiply speed; each step doubles the number of terms summed.  Returns None
+    if the terms have not become negligible after ``maxit`` steps.
+    """
+    X, Ak = Q.copy(), A.copy()
+    step_flops = 6.0 * A.shape[0] ** 3
+    for _ in range(maxit):
+        flops.add(step_flops)
+        term = Ak @ X @ Ak.T
+        X += term
+        if _fro(term) <= _EPS * _fro(X):
+            return symmetrize(X)
+        Ak = Ak @ Ak
+        if not np.all(np.isfinite(Ak)):
+            return None
+    return None
+
+
+def _refined_lyapunov(A, Q, name):
+    """scipy's Bartels-Stewart solver with iterative refinement (the robust fallback)."""
+    X = sla.solve_discrete_lyapunov(A, Q, method="bilinear" if A.shape[0] > 10 else "direct")
+    if not np.all(np.isfinite(X)):
+        raise LyapunovError("the Lyapunov solver returned non-finite entries", matrix=name)
+    X = symmetrize(X)
+    for _ in range(_NEWTON_STEPS):
+        if _lyapunov_residual(A, Q, X) <= RESIDUAL_RTOL:
+            break
+        # the correction solves the same equation with the residual on the right
+        E = X - A @ X @ A.T - Q
+        X = symmetrize(X - sla.solve_discrete_lyapunov(A, E, method="bilinear"))
     return X
 
 
@@ -152,7 +285,8 @@ class DareSolution:
     residual : float
         Relative residual of the solution.
     closed_loop_radius : float
-        Spectral radius of ``A + B K``.
+        An upper bound on the spectral radius of ``A + B K`` (below 1), see
+        :func:`spectral_radius_bound`.
     """
 
     X: np.ndarray
@@ -163,6 +297,7 @@ class DareSolution:
 
 
 def _dare_terms(A, B, Q, R, X):
+    flops.add(4.0 * A.shape[0] ** 3)
     AXB = A.T @ X @ B
     M = symmetrize(R + B.T @ X @ B)
     K = -np.linalg.solve(M, AXB.T)
@@ -195,6 +330,56 @@ def solve_control_dare(A, B, Q, R, *, name="P"):
     B = np.asarray(B, dtype=float)
     Q = symmetrize(np.asarray(Q, dtype=float))
     R = symmetrize(np.asarray(R, dtype=float))
+    fast = _sda(A, B, Q, R)
+    if fast is not None:
+        try:
+            K, M, residual = _dare_terms(A, B, Q, R, fast)
+        except np.linalg.LinAlgError:
+            residual = np.inf
+        if residual <= RESIDUAL_RTOL:
+            radius = spectral_radius_bound(A + B @ K)
+            if radius < 1.0 - STABILITY_MARGIN:
+                return DareSolution(X=fast, K=K, M=M, residual=residual, closed_loop_radius=radius)
+    return _robust_dare(A, B, Q, R, name)
+
+
+@_quiet_overflow
+def _sda(A, B, Q, R, maxit=80):
+    """Structure-preserving doubling for the stabilising DARE solution (R invertible).
+
+    With ``G = B R^-1 B'``: ``A+ = A W^-1 A``, ``G+ = G + A W^-1 G A'``,
+    ``H+ = H + A' H W^-1 A``, ``W = I + G H``; ``H`` converges quadratically to the
+    stabilising solution when it exists (``A`` contracts like ``(A + BK)^(2^k)``).
+    ``Q`` may be indefinite.  Returns None when it does not converge (the caller then
+    uses the robust solver).
+    """
+    try:
+        G = symmetrize(B @ np.linalg.solve(R, B.T))
+    except np.linalg.LinAlgError:
+        return None
+    H, Ak, eye = Q.copy(), A.copy(), np.eye(A.shape[0])
+    step_flops = (50.0 / 3.0) * A.shape[0] ** 3
+    for _ in range(maxit):
+        flops.add(step_flops)
+        try:
+            lu = sla.lu_factor(eye + G @ H, check_finite=False)
+        except (np.linalg.LinAlgError, ValueError):
+            return None
+        WA = sla.lu_solve(lu, Ak, check_finite=False)  # W^-1 A
+        WG = sla.lu_solve(lu, G, check_finite=False)  # W^-1 G
+        step = WA.T @ (H @ Ak)  # A' H W^-1 A = A' W^-T H A (G, H symmetric)
+        G = symmetrize(G + Ak @ WG @ Ak.T)
+        H = symmetrize(H + step)
+        Ak = Ak @ WA
+        if not np.all(np.isfinite(H)):
+            return None
+        if _fro(step) <= 4 * _EPS * _fro(H) or _fro(Ak) <= _EPS:
+            return H
+    return None
+
+
+def _robust_dare(A, B, Q, R, name):
+    """scipy's generalised-eigenvalue DARE solver plus Newton refinement and all checks."""
     try:
         X = sla.solve_discrete_are(A, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
@@ -223,7 +408,7 @@ def solve_control_dare(A, B, Q, R, *, name="P"):
             f"relative residual {residual:.2e} of the Riccati equation exceeds {RESIDUAL_RTOL:.0e}",
             matrix=name,
         )
-    radius = spectral_radius(A + B @ K)
+    radius = spectral_radius_bound(A + B @ K)
     if not radius < 1.0 - STABILITY_MARGIN:
         raise RiccatiError(
             f"the Riccati solution is not stabilising: A + BK has spectral radius {radius:.6g}",
