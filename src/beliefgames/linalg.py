@@ -371,7 +371,7 @@ def _sda(A, B, Q, R, maxit=80):
         G = symmetrize(G + Ak @ WG @ Ak.T)
         H = symmetrize(H + step)
         Ak = Ak @ WA
-        if not np.all(np.isfinite(H)):
+        if not np.all(np.isfinite(H)) or _fro(Ak) > 1e100:  # diverging: no stabilising solution
             return None
         if _fro(step) <= 4 * _EPS * _fro(H) or _fro(Ak) <= _EPS:
             return H
