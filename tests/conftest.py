@@ -4,6 +4,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))  # for tests/reference.py
+sys.path.insert(0, str(Path(__file__).parent.parent / "benchmarks"))  # for the paper transcription
 
 import beliefgames as bg  # noqa: E402
 

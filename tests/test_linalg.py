@@ -65,3 +65,65 @@ def test_filter_dare_is_dual():
     assert np.allclose(L, A @ S @ C.T @ np.linalg.inv(innovation), rtol=1e-13)
     assert np.allclose(S, A @ S @ A.T + W - L @ innovation @ L.T, rtol=1e-12)
     assert bg.linalg.spectral_radius(A - L @ C) < 1
+
+
+def _random_problem(seed, N, m, rho=0.95):
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((N, N))
+    A *= rho / bg.linalg.spectral_radius(A)
+    B = rng.standard_normal((N, m))
+    Q = np.diag(np.concatenate([np.ones(N // 2), -0.05 * np.ones(N - N // 2)]))  # indefinite
+    return A, B, Q
+
+
+@pytest.mark.parametrize("seed, N, m", [(0, 30, 2), (1, 60, 1), (2, 120, 3)])
+def test_fast_dare_agrees_with_scipy(seed, N, m):
+    import scipy.linalg as sla
+
+    A, B, Q = _random_problem(seed, N, m)
+    R = np.eye(m)
+    sol = solve_control_dare(A, B, Q, R)
+    ref = sla.solve_discrete_are(A, B, Q, R)
+    assert np.linalg.norm(sol.X - ref) <= 1e-10 * np.linalg.norm(ref)
+    assert sol.residual <= bg.linalg.RESIDUAL_RTOL
+
+
+def test_fallback_when_fast_solver_cannot_run():
+    """R singular: SDA needs R^-1, the robust generalized-eigenvalue solver does not."""
+    import scipy.linalg as sla
+
+    A, B, Q = _random_problem(3, 8, 2)
+    Q = np.eye(8)
+    R = np.diag([1.0, 0.0])
+    sol = solve_control_dare(A, B, Q, R)
+    ref = sla.solve_discrete_are(A, B, Q, R)
+    assert np.allclose(sol.X, ref, rtol=1e-9)
+
+
+def test_smith_doubling_near_the_unit_circle():
+    theta = 0.3
+    rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    A = np.kron(np.eye(3), 0.9995 * rot) + np.diag(np.full(5, 0.3), 1)
+    Q = np.eye(6)
+    X = solve_dlyap(A, Q)
+    assert np.linalg.norm(A @ X @ A.T + Q - X) <= 1e-10 * np.linalg.norm(X)
+
+
+@pytest.mark.parametrize("rho", [0.5, 0.99, 0.9999999, 1.0, 1.5])
+def test_spectral_radius_bound_is_an_upper_bound(rho):
+    rng = np.random.default_rng(7)
+    A = rng.standard_normal((40, 40))
+    A *= rho / bg.linalg.spectral_radius(A)
+    bound = bg.linalg.spectral_radius_bound(A)
+    assert bound >= rho - 1e-12
+    assert bg.linalg.is_schur_stable(A) == (rho < 1)
+
+
+def test_blas_threads_setting(monkeypatch):
+    from threadpoolctl import threadpool_info
+
+    with bg.linalg.blas_threads(1):
+        assert all(p["num_threads"] == 1 for p in threadpool_info() if p["user_api"] == "blas")
+    monkeypatch.setenv(bg.linalg.THREADS_ENV, "0")
+    with bg.linalg.blas_threads():  # leaves BLAS alone
+        pass

@@ -13,7 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 
 from .errors import NoStabilisingSolutionError, SolverError, UnboundedGameError
 from .game import opponent_of
@@ -38,6 +37,18 @@ class AugmentedSystem:
     noise_cov: np.ndarray
     Q: np.ndarray
     R: np.ndarray | None
+
+
+def block_diag(*blocks):
+    """Block-diagonal matrix of 2-D blocks (empty blocks allowed); scipy's is slow for small ones."""
+    rows = sum(b.shape[0] for b in blocks)
+    cols = sum(b.shape[1] for b in blocks)
+    out = np.zeros((rows, cols))
+    r = c = 0
+    for b in blocks:
+        out[r:r + b.shape[0], c:c + b.shape[1]] = b
+        r, c = r + b.shape[0], c + b.shape[1]
+    return out
 
 
 def augmented_system(game, responder, fixed):
@@ -77,9 +88,9 @@ def augmented_system(game, responder, fixed):
         for l, (pl, sl) in enumerate(fixed):
             if l != j:
                 A[blocks[j], blocks[l]] = sj.G @ game.feedthrough(pj, pl) @ sl.H
-    N = sla.block_diag(np.eye(n), *[s.G for _, s in fixed])
-    noise_cov = sla.block_diag(game.W, *[game.player(p).V for p, _ in fixed])
-    Q = sla.block_diag(game.Q, *[s.H.T @ game.player(p).R @ s.H for p, s in fixed])
+    N = block_diag(np.eye(n), *[s.G for _, s in fixed])
+    noise_cov = block_diag(game.W, *[game.player(p).V for p, _ in fixed])
+    Q = block_diag(game.Q, *[s.H.T @ game.player(p).R @ s.H for p, s in fixed])
     if responder is None:
         return AugmentedSystem(A, None, None, N, noise_cov, Q, None)
     me = game.player(responder)

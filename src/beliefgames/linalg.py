@@ -21,6 +21,7 @@ naming the matrix and the condition; nothing is printed, nothing returns NaN.
 from __future__ import annotations
 
 import functools
+import math
 import os
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -173,7 +174,8 @@ def symmetrize(X):
 
 
 def _fro(X):
-    return float(np.linalg.norm(X)) if X.size else 0.0
+    """Frobenius norm (without np.linalg.norm's dispatch overhead; this is called a lot)."""
+    return math.sqrt(float(np.vdot(X, X))) if X.size else 0.0
 
 
 def _relative_asymmetry(X):
@@ -357,16 +359,16 @@ def _sda(A, B, Q, R, maxit=80):
         G = symmetrize(B @ np.linalg.solve(R, B.T))
     except np.linalg.LinAlgError:
         return None
-    H, Ak, eye = Q.copy(), A.copy(), np.eye(A.shape[0])
-    step_flops = (50.0 / 3.0) * A.shape[0] ** 3
+    N = A.shape[0]
+    H, Ak, eye = Q.copy(), A.copy(), np.eye(N)
+    step_flops = (50.0 / 3.0) * N**3
     for _ in range(maxit):
         flops.add(step_flops)
-        try:
-            lu = sla.lu_factor(eye + G @ H, check_finite=False)
-        except (np.linalg.LinAlgError, ValueError):
+        try:  # one LU of W = I + G H for both right-hand sides
+            WAG = np.linalg.solve(eye + G @ H, np.hstack([Ak, G]))
+        except np.linalg.LinAlgError:
             return None
-        WA = sla.lu_solve(lu, Ak, check_finite=False)  # W^-1 A
-        WG = sla.lu_solve(lu, G, check_finite=False)  # W^-1 G
+        WA, WG = WAG[:, :N], WAG[:, N:]  # W^-1 A, W^-1 G
         step = WA.T @ (H @ Ak)  # A' H W^-1 A = A' W^-T H A (G, H symmetric)
         G = symmetrize(G + Ak @ WG @ Ak.T)
         H = symmetrize(H + step)
