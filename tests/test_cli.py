@@ -117,3 +117,16 @@ def test_usage_errors_exit_2():
     assert run_cli("run").returncode == 2
     assert run_cli("run", "--example", "paper", "-k", "0").returncode == 2
     assert run_cli("run", "--example", "nope", "-k", "1").returncode == 2
+
+
+def test_run_analyse_adds_spectra(tmp_path, paper_file):
+    proc = run_cli("run", paper_file, "-k", 3, "--analyse", "--out", tmp_path, "-q")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "result.json").read_text())
+    for it in data["iterations"]:
+        for player, order in (("min", it["order_min"]), ("max", it["order_max"])):
+            a = it["analysis"][player]
+            for key in ("wc_eigs", "wo_eigs", "hsv", "cholesky_ratios", "eig_ratios", "floor"):
+                assert key in a
+            assert len(a["hsv"]) == order and a["hsv"] == sorted(a["hsv"], reverse=True)
+            assert a["theorem1_holds"] is True

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .analysis import analyse_dynamics
 from .dynamics import DynamicsResult, best_response_dynamics
 from .errors import BeliefGamesError, GameFileError, InvalidGameError
 from .examples import EXAMPLES
@@ -75,6 +76,9 @@ def build_parser():
                      help="stop once the gap is at most EPS")
     run.add_argument("--out", type=Path, default=None, metavar="DIR",
                      help="write DIR/result.json (nothing is written without --out)")
+    run.add_argument("--analyse", action="store_true",
+                     help="add to each iteration of result.json the Gramian eigenvalues, Hankel singular values, "
+                          "Cholesky estimates and Theorem 1 check of both players' belief models")
     run.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
     run.set_defaults(handler=_run)
 
@@ -135,7 +139,8 @@ def _run(args):
                                 status="interrupted", failure=None, tol=args.tol)
     _summarise(result)
     if args.out is not None:
-        _write_json(args.out / "result.json", result.to_dict())
+        analysis = analyse_dynamics(result) if args.analyse else None
+        _write_json(args.out / "result.json", result.to_dict(analysis=analysis))
         print(f"wrote {args.out / 'result.json'}")
     if result.failure is not None:
         print(f"beliefgames: error: {result.failure}", file=sys.stderr)

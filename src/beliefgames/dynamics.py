@@ -90,8 +90,12 @@ class DynamicsResult:
         """The last completed :class:`Iteration` (None if there is none)."""
         return self.iterations[-1] if self.iterations else None
 
-    def to_dict(self, include_game=True):
-        """The JSON layout of DESIGN §9 (plus ``first``, ``status``, ``tol``, ``failure``)."""
+    def to_dict(self, include_game=True, analysis=None):
+        """The JSON layout of DESIGN §9 (plus ``first``, ``status``, ``tol``, ``failure``).
+
+        ``analysis``, the output of :func:`beliefgames.analysis.analyse_dynamics`, adds to each
+        iteration a key ``"analysis"`` = ``{"min": {...}, "max": {...}}``.
+        """
         from .io import game_to_dict
 
         out = {}
@@ -101,6 +105,8 @@ class DynamicsResult:
         out["tol"] = self.tol
         out["status"] = self.status
         out["iterations"] = [it.to_dict() for it in self.iterations]
+        for row, extra in zip(out["iterations"], analysis or []):
+            row["analysis"] = {player: part.to_dict() for player, part in extra.items()}
         out["value_bracket"] = None if self.value_bracket is None else list(self.value_bracket)
         out["failure"] = None if self.failure is None else {
             "type": type(self.failure).__name__, "message": str(self.failure),

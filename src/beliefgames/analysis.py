@@ -1,0 +1,374 @@
+"""Analysis of the belief dynamics (paper Section IV, DESIGN §6).
+
+For a discrete-time system (A, B, C) with A Schur stable:
+
+* controllability and observability Gramians ``Wc = A Wc A' + BB'``, ``Wo = A' Wo A + C'C``,
+  computed as square factors ``Wc = Sc Sc'``, ``Wo = So So'`` by a square-root Smith
+  doubling (each step a QR of ``[S, A^(2^j) S]'``), so small eigenvalues are resolved down to
+  about ``(N eps)^2`` of the largest, not ``N eps``;
+* Hankel singular values by the square-root method, ``svd(So' Sc)``, not
+  ``sqrt(eig(Wc Wo))`` (which floors near ``sqrt(eps) ~ 1e-8`` of the largest);
+* the paper's Cholesky estimates ``delta_l`` (greedy ordering), the Cauchy matrix
+  ``C_hj = -1 / (mu_h + conj(mu_j))`` of ``mu = (lambda - 1)/(lambda + 1)`` and its LDL*
+  factorisation by generator-based (Schur-algorithm) elimination, which is exact in the
+  displacement structure ``D C + C D* = -1 1'`` and loses nothing to cancellation;
+* the rank-l approximation ``Wc_hat_l = sum_{j<=l} delta_j Z_j Z_j*`` and the Theorem 1 bound,
+  on the bilinear transform ``Ac = (A - I)(A + I)^-1``, ``Bc = sqrt(2) (A + I)^-1 B``, whose
+  continuous-time Gramian equals the discrete one (the paper's printed pair lacks the inverses).
+
+Round-off: every spectrum comes with ``floor``, the level below which its values are
+round-off of the computation; values below it are reported as computed, never clipped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from .errors import LyapunovError
+from .linalg import flops, is_schur_stable, spectral_radius_bound
+
+__all__ = [
+    "gramian_factor",
+    "Spectra",
+    "spectra",
+    "cholesky_estimates",
+    "cauchy_matrix",
+    "cauchy_ldl",
+    "bilinear_transform",
+    "CholeskyAnalysis",
+    "cholesky_analysis",
+    "BeliefAnalysis",
+    "analyse_system",
+    "analyse_dynamics",
+]
+
+_EPS = np.finfo(float).eps
+
+
+def gramian_factor(A, B, *, maxit=64):
+    """Square factor S (N x N, upper-triangular transpose) with ``S S' = sum_k A^k B B' A'^k``.
+
+    Square-root Smith doubling: ``S <- R'`` with ``[S, A_j S]' = Q R`` and ``A_j <- A_j^2``.
+    Every step is orthogonal, so S is accurate to about ``eps ||S||`` entrywise.
+
+    Raises
+    ------
+    LyapunovError
+        If A is not Schur stable or the doubling does not converge.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    N = A.shape[0]
+    if not is_schur_stable(A):
+        raise LyapunovError(f"the Gramian needs a Schur-stable A (spectral radius {spectral_radius_bound(A):.6g})",
+                            matrix="W")
+    S = _compress(B, N)
+    Aj = A.copy()
+    for _ in range(maxit):
+        term = Aj @ S
+        flops.add(2.0 * N**3 + (10.0 / 3.0) * N**3 + 2.0 * N**3)
+        if np.linalg.norm(term) <= _EPS * np.linalg.norm(S):
+            return S
+        S = _compress(np.hstack([S, term]), N)
+        Aj = Aj @ Aj
+    raise LyapunovError("square-root Smith doubling did not converge", matrix="W")
+
+
+def _compress(M, N):
+    """An N x N matrix S with S S' = M M' (from the R factor of a QR of M')."""
+    if M.shape[1] == 0:
+        return np.zeros((N, N))
+    R = np.linalg.qr(M.T, mode="r")
+    S = R.T
+    if S.shape[1] < N:
+        S = np.hstack([S, np.zeros((N, N - S.shape[1]))])
+    return S
+
+
+@dataclass(frozen=True, eq=False)
+class Spectra:
+    """Gramian eigenvalues and Hankel singular values of one system, all descending.
+
+    Attributes
+    ----------
+    wc_eigs, wo_eigs : ndarray
+        Eigenvalues of the controllability and observability Gramians (squared singular
+        values of their factors).
+    hsv : ndarray
+        Hankel singular values ``svd(So' Sc)``.
+    floor : dict
+        ``{"wc": ..., "wo": ..., "hsv": ...}``: the absolute level below which the values
+        are round-off of this computation (about ``N eps`` times the largest factor singular
+        value, squared for the eigenvalues; ``N eps sigma_1`` for the HSV).
+    Sc, So : ndarray
+        The Gramian factors.
+    """
+
+    wc_eigs: np.ndarray
+    wo_eigs: np.ndarray
+    hsv: np.ndarray
+    floor: dict
+    Sc: np.ndarray
+    So: np.ndarray
+
+    def to_dict(self):
+        return {"wc_eigs": self.wc_eigs.tolist(), "wo_eigs": self.wo_eigs.tolist(),
+                "hsv": self.hsv.tolist(), "floor": dict(self.floor)}
+
+
+def spectra(A, B, C):
+    """Gramian eigenvalues and Hankel singular values by the square-root method."""
+    A, B, C = (np.asarray(M, dtype=float) for M in (A, B, C))
+    N = A.shape[0]
+    Sc = gramian_factor(A, B)
+    So = gramian_factor(A.T, C.T)
+    sc = np.linalg.svd(Sc, compute_uv=False)
+    so = np.linalg.svd(So, compute_uv=False)
+    hsv = np.linalg.svd(So.T @ Sc, compute_uv=False)
+    level = N * _EPS
+    floor = {"wc": float((level * sc[0]) ** 2), "wo": float((level * so[0]) ** 2),
+             "hsv": float(level * sc[0] * so[0])}
+    return Spectra(wc_eigs=sc**2, wo_eigs=so**2, hsv=hsv, floor=floor, Sc=Sc, So=So)
+
+
+# --- Cholesky estimates -------------------------------------------------------------------
+
+def _continuous_eigenvalues(A):
+    lam = np.linalg.eigvals(np.asarray(A, dtype=float))
+    return lam, (lam - 1.0) / (lam + 1.0)
+
+
+def cholesky_estimates(eigenvalues):
+    """The paper's delta_l with its greedy ordering, from the eigenvalues of a stable A.
+
+    ``delta_l = -1/(2 Re mu_l) prod_{j<l} |(mu_l - mu_j)/(mu_l + conj(mu_j))|^2`` with
+    ``mu = (lambda - 1)/(lambda + 1)``; equal to the paper's formula in lambda.  Each step
+    picks the remaining eigenvalue with the largest value (complete pivoting).
+
+    Returns
+    -------
+    delta : ndarray
+        Descending-by-construction pivots (real, positive).
+    order : ndarray of int
+        ``order[l]`` is the index (into ``eigenvalues``) chosen at step l.
+    """
+    lam = np.asarray(eigenvalues, dtype=complex)
+    mu = (lam - 1.0) / (lam + 1.0)
+    delta, order, _ = _greedy_generator_elimination(mu)
+    return delta, order
+
+
+def _greedy_generator_elimination(mu):
+    """Schur algorithm on the Cauchy-like matrix -g_h conj(g_j)/(mu_h + conj(mu_j)), g = 1.
+
+    Returns the pivots delta (the diagonal of Delta), the pivot order, and the unit lower
+    triangular factor L (in pivot order) with ``C[order][:, order] = L diag(delta) L*``.
+    """
+    N = mu.size
+    g = np.ones(N, dtype=complex)
+    remaining = np.ones(N, dtype=bool)
+    order = np.empty(N, dtype=int)
+    delta = np.empty(N)
+    L = np.zeros((N, N), dtype=complex)  # rows indexed by original position
+    for l in range(N):
+        diag = np.where(remaining, np.abs(g) ** 2 / (-2.0 * mu.real), -np.inf)
+        p = int(np.argmax(diag))
+        order[l], delta[l] = p, diag[p]
+        # column l of L: C^(l)_hp / C^(l)_pp = (g_h/g_p) * (-2 Re mu_p) / -(mu_h + conj(mu_p)) ...
+        L[:, l] = np.where(remaining, (g / g[p]) * (2.0 * mu[p].real) / (mu + np.conj(mu[p])), 0.0)
+        remaining[p] = False
+        g = g * (mu - mu[p]) / (mu + np.conj(mu[p]))
+    return delta, order, L[order]
+
+
+def cauchy_matrix(eigenvalues):
+    """The paper's eq. (cauchy), ``C_hj = -(l_h + 1)(conj(l_j) + 1) / (2 (l_h conj(l_j) - 1))``."""
+    lam = np.asarray(eigenvalues, dtype=complex)
+    return -np.outer(lam + 1.0, np.conj(lam) + 1.0) / (2.0 * (np.outer(lam, np.conj(lam)) - 1.0))
+
+
+def cauchy_ldl(eigenvalues):
+    """LDL* of the Cauchy matrix in the greedy order, by generator-based elimination.
+
+    Returns
+    -------
+    L : (N, N) complex ndarray
+        Unit lower triangular, ``|L_hj| <= 1`` (so ``||L e_j||_inf = 1``).
+    delta : (N,) ndarray
+        The diagonal of Delta: the Cholesky estimates.
+    order : (N,) ndarray of int
+        With ``C[np.ix_(order, order)] = L diag(delta) L*``.
+    """
+    lam = np.asarray(eigenvalues, dtype=complex)
+    delta, order, L = _greedy_generator_elimination((lam - 1.0) / (lam + 1.0))
+    return L, delta, order
+
+
+def bilinear_transform(A, B):
+    """Continuous-time pair with the same controllability Gramian as the discrete (A, B).
+
+    ``Ac = (A - I)(A + I)^-1`` and ``Bc = sqrt(2) (A + I)^-1 B`` (Glover 1984, Sec. 2.2),
+    so ``Ac W + W Ac' + Bc Bc' = 0`` exactly when ``W = A W A' + BB'``.  Needs -1 not an
+    eigenvalue of A.
+    """
+    A = np.asarray(A, dtype=float)
+    eye = np.eye(A.shape[0])
+    lu = sla.lu_factor(A + eye)
+    Ac = sla.lu_solve(lu, (A - eye).T, trans=1).T  # (A - I)(A + I)^-1
+    Bc = np.sqrt(2.0) * sla.lu_solve(lu, np.asarray(B, dtype=float))
+    return Ac, Bc
+
+
+@dataclass(frozen=True, eq=False)
+class CholeskyAnalysis:
+    """Cholesky estimates of the controllability Gramian and the Theorem 1 check.
+
+    Attributes
+    ----------
+    delta : ndarray
+        delta_l in the greedy order.
+    ratios : ndarray
+        delta_l / delta_1.
+    ldl_diagonal_error : float
+        ``max |diag(Delta) - delta| / delta_1`` between the product formula and the
+        generator-based LDL* (should be round-off).
+    errors : ndarray
+        ``||Wc - Wc_hat_l||_inf`` for l = 1..N (rank-l approximations of Theorem 1).
+    bounds : ndarray
+        The Theorem 1 right-hand side for each l, with ``eps = delta_l/delta_1``.
+    holds : bool
+        Whether ``errors <= bounds`` for every l (up to round-off of Wc).
+    roundoff : float
+        Round-off level of the errors (``10 N eps ||Wc||_inf kappa^2``).
+    looseness : ndarray
+        ``bounds / errors`` for the l whose error is above round-off (how loose the bound is;
+        empty when every error is round-off).
+    kappa : float
+        ``kappa_inf(X)`` of the unit-norm eigenvector matrix.
+    reconstruction_error : float
+        ``||Wc - Wc_hat_N||_inf / ||Wc||_inf``: the full sum reproduces the Gramian.
+    """
+
+    delta: np.ndarray
+    ratios: np.ndarray
+    ldl_diagonal_error: float
+    errors: np.ndarray
+    bounds: np.ndarray
+    holds: bool
+    roundoff: float
+    looseness: np.ndarray
+    kappa: float
+    reconstruction_error: float
+
+    def to_dict(self):
+        return {"cholesky_ratios": self.ratios.tolist(), "delta": self.delta.tolist(),
+                "theorem1_errors": self.errors.tolist(), "theorem1_bounds": self.bounds.tolist(),
+                "theorem1_holds": self.holds, "theorem1_roundoff": self.roundoff,
+                "theorem1_looseness_min": float(self.looseness.min()) if self.looseness.size else None,
+                "theorem1_looseness_median": float(np.median(self.looseness)) if self.looseness.size else None,
+                "kappa_inf_X": self.kappa, "ldl_diagonal_error": self.ldl_diagonal_error,
+                "reconstruction_error": self.reconstruction_error}
+
+
+def _delta_by_formula(lam, order):
+    """The paper's eq. for delta_l, literally, in a given order (an independent check)."""
+    lam = lam[order]
+    out = np.empty(lam.size)
+    for l in range(lam.size):
+        first = -1.0 / (2.0 * ((lam[l] - 1.0) / (lam[l] + 1.0)).real)
+        prod = 1.0
+        for j in range(l):
+            prod *= abs((lam[l] - lam[j]) * (np.conj(lam[l]) + 1.0)
+                        / ((np.conj(lam[l]) * lam[j] - 1.0) * (lam[l] + 1.0))) ** 2
+        out[l] = first * prod
+    return out
+
+
+def cholesky_analysis(A, B, Wc=None):
+    """Cholesky estimates, the rank-l approximations and the Theorem 1 bound for (A, B).
+
+    Parameters
+    ----------
+    A, B : array_like
+        Stable, diagonalisable A (Theorem 1's assumptions; kappa reports how far from
+        defective it is).
+    Wc : array_like, optional
+        The discrete controllability Gramian, if already known.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    N, m = B.shape
+    if Wc is None:
+        S = gramian_factor(A, B)
+        Wc = S @ S.T
+    lam, X = np.linalg.eig(A)
+    X = X / np.linalg.norm(X, axis=0)
+    L, delta, order = cauchy_ldl(lam)
+    diag_error = float(np.max(np.abs(_delta_by_formula(lam, order) - delta)) / delta[0])
+    Ac, Bc = bilinear_transform(A, B)
+    Xo = X[:, order]
+    coeff = np.linalg.solve(Xo, Bc.astype(complex))  # X^-1 b_p, one column per input
+    # Z_j = [X_1 L e_j, ..., X_m L e_j] with X_p = X diag(X^-1 b_p)
+    Wc_hat = np.zeros((N, N), dtype=complex)
+    errors = np.empty(N)
+    for j in range(N):
+        Z = Xo @ (coeff * L[:, [j]])  # N x m: column p is X diag(X^-1 b_p) L e_j
+        Wc_hat += delta[j] * (Z @ Z.conj().T)
+        errors[j] = np.linalg.norm(Wc - Wc_hat, np.inf)
+    kappa = float(np.linalg.norm(Xo, np.inf) * np.linalg.norm(np.linalg.inv(Xo), np.inf))
+    b1 = float(np.linalg.norm(Bc, 1))
+    ls = np.arange(1, N + 1)
+    bounds = delta * (m * N) * (N - ls) * (kappa * b1) ** 2  # eps delta_1 = delta_l
+    roundoff = 10 * N * _EPS * np.linalg.norm(Wc, np.inf) * max(kappa, 1.0) ** 2
+    holds = bool(np.all(errors <= bounds + roundoff))
+    return CholeskyAnalysis(
+        delta=delta, ratios=delta / delta[0], ldl_diagonal_error=diag_error, errors=errors,
+        bounds=bounds, holds=holds, roundoff=float(roundoff),
+        looseness=bounds[errors > roundoff] / errors[errors > roundoff], kappa=kappa,
+        reconstruction_error=float(errors[-1] / np.linalg.norm(Wc, np.inf)),
+    )
+
+
+# --- one system, and a whole dynamics run --------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class BeliefAnalysis:
+    """Spectra and Cholesky estimates of one player's belief model at one iteration."""
+
+    order: int
+    spectra: Spectra
+    cholesky: CholeskyAnalysis | None
+
+    def to_dict(self):
+        s = self.spectra
+        out = {"order": self.order, "wc_eigs": s.wc_eigs.tolist(), "wo_eigs": s.wo_eigs.tolist(),
+               "hsv": s.hsv.tolist(), "eig_ratios": (s.wc_eigs / s.wc_eigs[0]).tolist(),
+               "floor": dict(s.floor)}
+        if self.cholesky is not None:
+            out.update(self.cholesky.to_dict())
+        return out
+
+
+def analyse_system(A, B, C, *, cholesky=True):
+    """Spectra (and, if requested, Cholesky estimates and Theorem 1) of one system."""
+    s = spectra(A, B, C)
+    chol = cholesky_analysis(A, B, Wc=s.Sc @ s.Sc.T) if cholesky else None
+    return BeliefAnalysis(order=np.asarray(A).shape[0], spectra=s, cholesky=chol)
+
+
+def analyse_dynamics(result, *, cholesky=True):
+    """Analysis of both players' open-loop belief models (Abar, Bbar, Cbar) at every iteration.
+
+    Returns
+    -------
+    list of dict
+        ``[{"min": BeliefAnalysis, "max": BeliefAnalysis}, ...]``, one per iteration.
+    """
+    out = []
+    for it in result.iterations:
+        out.append({p: analyse_system(s.model.A, s.model.B, s.model.C, cholesky=cholesky)
+                    for p, s in (("min", it.strategy_min), ("max", it.strategy_max))})
+    return out
