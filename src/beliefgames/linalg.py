@@ -380,8 +380,48 @@ def _sda(A, B, Q, R, maxit=80):
     return None
 
 
+#: Eigenvalues of the symplectic pencil closer than this to the unit circle mean that the
+#: DARE has no stabilising solution (they come in pairs exactly on it when none exists).
+UNIT_CIRCLE_TOL = 1e-6
+
+
+def unit_circle_distance(A, B, Q, R):
+    """Distance to the unit circle of the finite eigenvalues of the DARE's extended pencil.
+
+    The pencil ``lambda [[I,0,0],[0,A',0],[0,-B',0]] - [[A,0,B],[-Q,I,0],[0,0,R]]`` (the
+    optimality conditions of the LQ problem) has its finite eigenvalues in pairs
+    ``(lambda, 1/conj(lambda))``; a stabilising solution exists only when none lies on the
+    unit circle.  For a stable A this is the discrete KYP condition.
+    """
+    n, m = B.shape
+    H = np.zeros((2 * n + m, 2 * n + m))
+    J = np.zeros_like(H)
+    H[:n, :n], H[:n, 2 * n:], H[n:2 * n, :n], H[n:2 * n, n:2 * n], H[2 * n:, 2 * n:] = A, B, -Q, np.eye(n), R
+    J[:n, :n], J[n:2 * n, n:2 * n], J[2 * n:, n:2 * n] = np.eye(n), A.T, -B.T
+    flops.add(30.0 * (2 * n + m) ** 3)
+    w = sla.eigvals(H, J)
+    w = w[np.isfinite(w)]
+    return float(np.min(np.abs(np.abs(w) - 1.0))) if w.size else np.inf
+
+
 def _robust_dare(A, B, Q, R, name):
-    """scipy's generalised-eigenvalue DARE solver plus Newton refinement and all checks."""
+    """scipy's generalised-eigenvalue solver with refinement; failures are classified by
+    the pencil: eigenvalues on the unit circle mean there is no stabilising solution."""
+    try:
+        return _scipy_dare(A, B, Q, R, name)
+    except (RiccatiError, LyapunovError) as exc:
+        distance = unit_circle_distance(A, B, Q, R)
+        if distance < UNIT_CIRCLE_TOL:
+            raise NoStabilisingSolutionError(
+                f"no stabilising solution of the Riccati equation for {name}: its symplectic pencil "
+                f"has eigenvalues on the unit circle (distance {distance:.1e})", matrix=name) from None
+        if isinstance(exc, NoStabilisingSolutionError):
+            raise
+        raise RiccatiError(f"{exc.condition} (pencil eigenvalues {distance:.1e} from the unit circle)",
+                           matrix=name) from None
+
+
+def _scipy_dare(A, B, Q, R, name):
     try:
         X = sla.solve_discrete_are(A, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
@@ -398,7 +438,13 @@ def _robust_dare(A, B, Q, R, name):
     X = symmetrize(X)
     try:
         K, M, residual = _dare_terms(A, B, Q, R, X)
-        for _ in range(_NEWTON_STEPS):
+        radius = spectral_radius_bound(A + B @ K)
+        if not radius < 1.0 - STABILITY_MARGIN:
+            raise RiccatiError(
+                f"the Riccati solution is not stabilising: A + BK has spectral radius {radius:.6g}",
+                matrix=name,
+            )
+        for _ in range(_NEWTON_STEPS):  # Newton refinement from a stabilising start
             if residual <= RESIDUAL_RTOL:
                 break
             X = _hewer_step(A, B, Q, R, K, name)

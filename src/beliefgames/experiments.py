@@ -1,0 +1,407 @@
+"""The paper's Table I study as a resumable, parallel sweep over random games.
+
+Choices the paper leaves open, made explicit (all are :class:`SweepSettings` fields):
+
+* instance ``i`` of seed ``s`` draws ``A, B1, B2, C1, C2`` with standard-normal entries from
+  ``numpy.random.default_rng([s, i])``; ``W, V1, V2, Q, R1`` are identities;
+* ``A`` is rescaled to spectral radius at most ``spectral_radius`` (0.95) when it is larger;
+* ``R2 = -r I`` with ``r`` the smallest value on the geometric grid ``ratio^j``
+  (ratio ``10^0.1``) for which every best response of ``iterations`` iterations is
+  bounded, times ``r2_margin``.  The scan starts at the grid point below the k = 1
+  threshold (the squared H-infinity norm of the maximiser's first model, a lower bound
+  of the answer) and moves up while a best response is unbounded;
+* an instance whose best response fails numerically (residual, stability of a Riccati
+  solution) is recorded as ``"numerical"`` with the iteration and reason, never dropped;
+  a belief model that is not stable has no Gramians and is counted as missing.
+
+Results are written to an SQLite store, one row per instance, a chunk of instances per
+transaction, so an interrupted sweep resumes where it stopped and recomputes nothing it
+finished.  Chunks run on local processes or on a Dask cluster; each chunk is computed with
+:mod:`beliefgames.batch` and its results do not depend on where or when it ran.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sqlite3
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from .batch import batch_dynamics, batch_spectra, first_maximiser_models
+from .errors import BeliefGamesError, UnboundedGameError
+from .game import LQGame
+from .linalg import spectral_radius
+
+__all__ = ["SweepSettings", "SweepStore", "SweepStoreError", "instance_game", "run_chunk", "run_sweep",
+           "table1", "SPECTRA", "THRESHOLDS", "PAPER_TABLE1"]
+
+#: The six spectra of Table I: (name, player, which).
+SPECTRA = (("Wc_min", "min", "wc"), ("Wo_min", "min", "wo"), ("Wc_max", "max", "wc"),
+           ("Wo_max", "max", "wo"), ("HSV_min", "min", "hsv"), ("HSV_max", "max", "hsv"))
+THRESHOLDS = (1e-5, 1e-10)
+#: The paper's Table I, percent of values at most 1e-5 and 1e-10.
+PAPER_TABLE1 = {"Wc_min": (73.67, 54.67), "Wo_min": (75.12, 55.79), "Wc_max": (73.99, 55.65),
+                "Wo_max": (76.08, 56.22), "HSV_min": (78.21, 20.43), "HSV_max": (77.93, 36.65)}
+
+
+class SweepStoreError(BeliefGamesError):
+    """A sweep store cannot be used (different settings, unreadable)."""
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """Everything that determines a sweep's results (stored with them)."""
+
+    instances: int = 1000
+    iterations: int = 10
+    seed: int = 0
+    n: int = 1
+    m1: int = 1
+    m2: int = 1
+    p1: int = 1
+    p2: int = 1
+    spectral_radius: float = 0.95
+    r2_grid_ratio: float = 10 ** 0.1
+    r2_margin: float = 1.0
+    convergence_tol: float = 1e-6
+    chunk_size: int = 50
+
+    def __post_init__(self):
+        for f in ("instances", "iterations", "n", "m1", "m2", "p1", "p2", "chunk_size"):
+            if int(getattr(self, f)) != getattr(self, f) or getattr(self, f) < 1:
+                raise BeliefGamesError(f"sweep setting {f} must be a positive integer, not {getattr(self, f)!r}")
+        if not 0 < self.spectral_radius < 1:
+            raise BeliefGamesError("sweep setting spectral_radius must lie in (0, 1)")
+        if not self.r2_grid_ratio > 1 or not self.r2_margin > 0 or not self.convergence_tol > 0:
+            raise BeliefGamesError("sweep settings need r2_grid_ratio > 1, r2_margin > 0, convergence_tol > 0")
+
+    def to_dict(self):
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data):
+        return cls(**{f.name: data[f.name] for f in fields(cls) if f.name in data})
+
+    @property
+    def chunks(self):
+        return [(start, min(start + self.chunk_size, self.instances))
+                for start in range(0, self.instances, self.chunk_size)]
+
+
+# --- instances ------------------------------------------------------------------------------
+
+_R2_EXPONENTS = (-60, 80)  # grid r = ratio^j for j in this range (1e-6 .. 1e8 at ratio 10^0.1)
+
+
+def instance_game(settings, index, r2=1.0):
+    """Instance ``index`` of a sweep, with ``R2 = -r2 I``."""
+    s = settings
+    rng = np.random.default_rng([s.seed, index])
+    A = rng.standard_normal((s.n, s.n))
+    rho = spectral_radius(A)
+    if rho > s.spectral_radius:
+        A *= s.spectral_radius / rho
+    return LQGame(A=A, B1=rng.standard_normal((s.n, s.m1)), B2=rng.standard_normal((s.n, s.m2)),
+                  C1=rng.standard_normal((s.p1, s.n)), C2=rng.standard_normal((s.p2, s.n)),
+                  W=np.eye(s.n), V1=np.eye(s.p1), V2=np.eye(s.p2), Q=np.eye(s.n),
+                  R1=np.eye(s.m1), R2=-float(r2) * np.eye(s.m2))
+
+
+def _first_threshold(games, grid=512):
+    """Lower bound of the k = 1 threshold on r: the largest squared gain
+    ``||Q^1/2 (zI - A)^-1 B||`` of the maximiser's first model over a frequency grid
+    (sampling can only underestimate the maximum, so the bound stays a lower bound)."""
+    A, B, Q, items = first_maximiser_models(games)
+    bound = np.zeros(len(games))
+    if items.size == 0:
+        return bound
+    lam, U = np.linalg.eigh(Q)
+    Qh = (U * np.sqrt(np.clip(lam, 0, None))[:, None, :]) @ np.swapaxes(U, 1, 2)
+    eye = np.eye(A.shape[1])
+    gains = np.zeros(items.size)
+    for z in np.exp(1j * np.linspace(0, np.pi, grid)):
+        T = Qh @ np.linalg.solve(z * eye - A, B.astype(complex))
+        gains = np.maximum(gains, np.linalg.norm(T, ord=2, axis=(1, 2)) ** 2)
+    bound[items] = gains
+    return bound
+
+
+def _counts(values, floor):
+    out = {"total": int(values.size), "below_floor": int(np.sum(values <= floor))}
+    for t in THRESHOLDS:
+        out[f"below_{t:g}"] = int(np.sum(values <= t))
+    return out
+
+
+def _add(total, part):
+    for key, value in part.items():
+        total[key] = total.get(key, 0) + value
+
+
+def _spectra_counts(models, rows):
+    """Per row (instance position), counts of Table I values over all iterations and players."""
+    counts = {r: {name: {} for name, _, _ in SPECTRA} for r in rows}
+    naive = {r: {name: {} for name, _, _ in SPECTRA} for r in rows}
+    missing = {r: 0 for r in rows}
+    for model in models:
+        items = list(model["items"])
+        pos = [items.index(r) for r in rows if r in items]
+        keep = [r for r in rows if r in items]
+        if not keep:
+            continue
+        for player in ("min", "max"):
+            A, B, C = (M[pos] for M in model[player])
+            wc, wo, hsv, ok, floor = batch_spectra(A, B, C)
+            Wc_naive, Wo_naive, hsv_naive = _naive(A, B, C, ok)
+            for j, r in enumerate(keep):
+                if not ok[j]:
+                    missing[r] += 1
+                    continue
+                values = {"wc": (wc[j], floor[j, 0], Wc_naive[j]), "wo": (wo[j], floor[j, 1], Wo_naive[j]),
+                          "hsv": (hsv[j], floor[j, 2], hsv_naive[j])}
+                for name, p, which in SPECTRA:
+                    if p == player:
+                        v, fl, nv = values[which]
+                        _add(counts[r][name], _counts(np.abs(v), fl))
+                        _add(naive[r][name], {k: v2 for k, v2 in _counts(np.abs(nv), 0.0).items() if k != "below_floor"})
+    return counts, naive, missing
+
+
+def _naive(A, B, C, ok):
+    """Eigenvalues of the explicitly formed Gramians and sqrt(|eig(Wc Wo)|), for comparison."""
+    from .batch import _gramian_factors
+
+    Sc, _ = _gramian_factors(A, B)
+    So, _ = _gramian_factors(np.swapaxes(A, 1, 2), np.swapaxes(C, 1, 2))
+    Wc, Wo = Sc @ np.swapaxes(Sc, 1, 2), So @ np.swapaxes(So, 1, 2)
+    return (np.linalg.eigvalsh(Wc)[:, ::-1], np.linalg.eigvalsh(Wo)[:, ::-1],
+            np.sort(np.sqrt(np.abs(np.linalg.eigvals(Wc @ Wo))), axis=1)[:, ::-1])
+
+
+def _converged_at(cost_min, cost_max, tol):
+    for k, (lo, hi) in enumerate(zip(cost_min, cost_max), start=1):
+        if hi - lo <= tol * max(1.0, abs(hi)):
+            return k
+    return None
+
+
+def run_chunk(settings_dict, start, stop):
+    """Compute instances ``start..stop-1``; returns ``[(index, record), ...]``.
+
+    A record is a JSON-ready dict (see the module docstring); it contains no timing, so
+    the same settings always give the same records.
+    """
+    s = SweepSettings.from_dict(settings_dict)
+    indices = list(range(start, stop))
+    base = [instance_game(s, i) for i in indices]
+    lower = _first_threshold(base)
+    log_ratio = math.log(s.r2_grid_ratio)
+    level = {pos: max(_R2_EXPONENTS[0], math.ceil(math.log(max(lower[pos], 1e-300)) / log_ratio))
+             for pos in range(len(indices))}
+    records, pending = {}, set(range(len(indices)))
+    while pending:
+        order = sorted(pending)
+        r_values = {pos: s.r2_grid_ratio ** level[pos] * s.r2_margin for pos in order}
+        games = [instance_game(s, indices[pos], r_values[pos]) for pos in order]
+        result = batch_dynamics(games, s.iterations, keep_models=True)
+        done = [j for j in range(len(order)) if j not in result.failures]
+        counts, naive, missing = _spectra_counts(result.models, done)
+        for j, pos in enumerate(order):
+            record = {"index": indices[pos], "r2": -r_values[pos], "r2_threshold": -r_values[pos] / s.r2_margin,
+                      "r2_lower_bound": -float(lower[pos]), "margin": s.r2_margin}
+            if j in result.failures:
+                k, exc = result.failures[j]
+                if isinstance(exc, UnboundedGameError) and s.r2_margin == 1.0:
+                    level[pos] += 1
+                    if level[pos] <= _R2_EXPONENTS[1]:
+                        continue
+                    record.update(status="no_r2", reason="no R2 on the grid keeps every best response bounded")
+                else:
+                    kind = "unbounded" if isinstance(exc, UnboundedGameError) else "numerical"
+                    record.update(status=kind, reason=str(exc), failed_iteration=k, failure_type=type(exc).__name__)
+            else:
+                cmin, cmax = result.cost_min[j], result.cost_max[j]
+                record.update(
+                    status="completed", cost_min=cmin, cost_max=cmax,
+                    gap_rel=[(hi - lo) / max(1.0, abs(hi)) for lo, hi in zip(cmin, cmax)],
+                    converged_at=_converged_at(cmin, cmax, s.convergence_tol),
+                    spectra=counts[j], spectra_naive=naive[j], spectra_missing=missing[j],
+                )
+            records[pos] = record
+            pending.discard(pos)
+        if s.r2_margin != 1.0:  # with a margin the grid search is not repeated
+            break
+    return [(indices[pos], records[pos]) for pos in sorted(records)]
+
+
+# --- the store ------------------------------------------------------------------------------
+
+class SweepStore:
+    """SQLite store of a sweep: settings, one row per finished instance, chunk timings."""
+
+    def __init__(self, path, settings):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.db = sqlite3.connect(self.path)
+            self.db.executescript(
+                "CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);"
+                "CREATE TABLE IF NOT EXISTS instances (idx INTEGER PRIMARY KEY, record TEXT NOT NULL);"
+                "CREATE TABLE IF NOT EXISTS timings (start INTEGER PRIMARY KEY, seconds REAL NOT NULL);")
+            row = self.db.execute("SELECT value FROM meta WHERE key = 'settings'").fetchone()
+        except sqlite3.DatabaseError as exc:
+            raise SweepStoreError(f"{self.path}: not a sweep store ({exc})") from None
+        wanted = json.dumps(settings.to_dict(), sort_keys=True)
+        if row is None:
+            with self.db:
+                self.db.execute("INSERT INTO meta VALUES ('settings', ?)", (wanted,))
+        elif row[0] != wanted:
+            raise SweepStoreError(f"{self.path} holds a sweep with other settings ({row[0]}); "
+                                  "use another output directory to start a new sweep")
+        self.settings = settings
+
+    def done(self):
+        return {idx for (idx,) in self.db.execute("SELECT idx FROM instances")}
+
+    def add(self, start, rows, seconds):
+        with self.db:  # one transaction: the chunk's instances land together or not at all
+            self.db.executemany("INSERT OR REPLACE INTO instances VALUES (?, ?)",
+                                [(idx, json.dumps(rec, sort_keys=True)) for idx, rec in rows])
+            self.db.execute("INSERT OR REPLACE INTO timings VALUES (?, ?)", (start, seconds))
+
+    def records(self):
+        return [json.loads(r) for (r,) in self.db.execute("SELECT record FROM instances ORDER BY idx")]
+
+    def seconds(self):
+        return float(self.db.execute("SELECT COALESCE(SUM(seconds), 0) FROM timings").fetchone()[0])
+
+    def close(self):
+        self.db.close()
+
+
+def _timed_chunk(settings_dict, start, stop):
+    t = time.perf_counter()
+    rows = run_chunk(settings_dict, start, stop)
+    return start, rows, time.perf_counter() - t
+
+
+class _Progress:
+    """A tqdm bar with an ETA on a terminal; silent otherwise."""
+
+    def __init__(self, total, initial, enabled):
+        self.bar = None
+        if enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=initial, unit="game", desc="sweep", file=sys.stderr)
+
+    def update(self, n):
+        if self.bar is not None:
+            self.bar.update(n)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run_sweep(settings, store_path, *, workers=None, scheduler=None, progress=True):
+    """Run (or resume) a sweep into ``store_path``; returns the :class:`SweepStore`.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Local worker processes (default: the number of CPUs; 1 runs in this process).
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler address (or client): chunks then run on that cluster.
+    """
+    store = SweepStore(store_path, settings)
+    done = store.done()
+    todo = [(a, b) for a, b in settings.chunks if not set(range(a, b)) <= done]
+    bar = _Progress(settings.instances, len(done), progress)
+    args = settings.to_dict()
+    try:
+        if scheduler is not None:
+            _run_dask(scheduler, args, todo, store, bar)
+        elif (workers or os.cpu_count() or 1) <= 1 or len(todo) <= 1:
+            for a, b in todo:
+                start, rows, seconds = _timed_chunk(args, a, b)
+                store.add(start, rows, seconds)
+                bar.update(len(rows))
+        else:
+            with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+                futures = [pool.submit(_timed_chunk, args, a, b) for a, b in todo]
+                try:
+                    for future in as_completed(futures):
+                        start, rows, seconds = future.result()
+                        store.add(start, rows, seconds)
+                        bar.update(len(rows))
+                except BaseException:
+                    for f in futures:
+                        f.cancel()
+                    raise
+    finally:
+        bar.close()
+    return store
+
+
+def _run_dask(scheduler, args, todo, store, bar):
+    from dask.distributed import Client, as_completed as dask_completed
+
+    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    try:
+        futures = [client.submit(_timed_chunk, args, a, b, pure=False) for a, b in todo]
+        for future in dask_completed(futures):
+            start, rows, seconds = future.result()
+            store.add(start, rows, seconds)
+            bar.update(len(rows))
+    finally:
+        if client is not scheduler:
+            client.close()
+
+
+# --- Table I --------------------------------------------------------------------------------
+
+def table1(records, settings):
+    """Table I from a sweep's records (the layout of ``table1.json``).
+
+    Percentages pool every value of every completed instance over all iterations (each
+    instance contributes the same number of values, so this equals the average of the
+    per-instance percentages).  Values are magnitudes, as in the paper; those below the
+    round-off floor are counted as computed (never clipped), and ``round_off`` says how many.
+    """
+    status = {}
+    for r in records:
+        status[r["status"]] = status.get(r["status"], 0) + 1
+    completed = [r for r in records if r["status"] == "completed"]
+    out, counts, naive = {}, {}, {}
+    for name, _, _ in SPECTRA:
+        total, nv = {}, {}
+        for r in completed:
+            _add(total, r["spectra"][name])
+            _add(nv, r["spectra_naive"][name])
+        n_values = max(total.get("total", 0), 1)
+        out[name] = [100.0 * total.get(f"below_{t:g}", 0) / n_values for t in THRESHOLDS]
+        counts[name] = total
+        naive[name] = [100.0 * nv.get(f"below_{t:g}", 0) / n_values for t in THRESHOLDS]
+    conv = [r["converged_at"] for r in completed]
+    failures = [{"index": r["index"], "status": r["status"], "reason": r.get("reason"),
+                 "iteration": r.get("failed_iteration")} for r in records if r["status"] != "completed"]
+    out.update(
+        instances=len(records), status=status, counts=counts, failures=failures,
+        naive_method=naive,
+        missing_gramians=sum(r["spectra_missing"] for r in completed),
+        converged=sum(c is not None for c in conv),
+        converged_at_median=(float(np.median([c for c in conv if c is not None]))
+                             if any(c is not None for c in conv) else None),
+        settings=settings.to_dict(), thresholds=list(THRESHOLDS),
+        round_off={"method": "square-root (Gramian factors by QR-based Smith doubling, HSV = svd(So'Sc))",
+                   "values_below_floor": {name: counts[name].get("below_floor", 0) for name in counts}},
+    )
+    return out
