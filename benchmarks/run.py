@@ -29,6 +29,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 import beliefgames as bg  # noqa: E402
 from transcription import paper_transcription  # noqa: E402
 
+from beliefgames.batch import batch_dynamics  # noqa: E402
+
 TABLE1_GAMES = 1000
 TABLE1_K = 10
 
@@ -58,6 +60,9 @@ def _table1_games():
 
 
 def _ours(games, k):
+    if len(games) > 1:  # many equal-sized games: the batched engine the sweeps use
+        result = batch_dynamics(games, k)
+        return [list(zip(a, b)) for a, b in zip(result.cost_min, result.cost_max)]
     return [[(it.cost_min, it.cost_max) for it in bg.best_response_dynamics(g, k).iterations] for g in games]
 
 
