@@ -82,6 +82,31 @@ def build_parser():
     run.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
     run.set_defaults(handler=_run)
 
+    sweep = sub.add_parser(
+        "sweep", help="the paper's Table I study on random games (resumable, parallel)",
+        description="Random games with standard-normal A, B1, B2, C1, C2 (A rescaled to spectral radius "
+                    "<= 0.95; W, V, Q, R1 identities), R2 the least negative value on a geometric grid for "
+                    "which every best response up to K is bounded (times --margin). Records the costs, "
+                    "convergence and the Gramian eigenvalues and Hankel singular values of both players' "
+                    "belief models in DIR/store.sqlite, one row per instance, and writes DIR/table1.json. "
+                    "Run the same command again to resume an interrupted sweep.",
+    )
+    sweep.add_argument("--instances", type=_positive_int, default=1000, metavar="N", help="number of games (default 1000)")
+    sweep.add_argument("--iterations", "-k", type=_positive_int, default=10, metavar="K", help="iterations per game (default 10)")
+    sweep.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the generator (default 0)")
+    sweep.add_argument("--out", type=Path, required=True, metavar="DIR", help="directory for store.sqlite and table1.json")
+    for dim in ("n", "m1", "m2", "p1", "p2"):
+        sweep.add_argument(f"--{dim}", type=_positive_int, default=1, help=f"dimension {dim} (default 1)")
+    sweep.add_argument("--margin", type=float, default=1.0,
+                       help="multiply the least bounded R2 by this (default 1: no grid search beyond it)")
+    sweep.add_argument("--chunk-size", type=_positive_int, default=50, help="games per task (default 50)")
+    sweep.add_argument("--workers", type=_positive_int, default=None, metavar="W",
+                       help="local worker processes (default: all CPUs)")
+    sweep.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="run on the Dask cluster at ADDRESS (e.g. tcp://host:8786) instead")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sweep.set_defaults(handler=_sweep)
+
     example = sub.add_parser(
         "example", help="print a built-in example as a TOML game file",
         description="Print a built-in game as TOML, a template for your own game files. "
@@ -155,6 +180,37 @@ def _summarise(result):
         print(f"value bracket after {len(result.iterations)} iteration(s): [{low:.12g}, {high:.12g}] "
               f"(width {high - low:.3e})")
     print(f"status: {result.status}")
+
+
+def _sweep(args):
+    from .experiments import PAPER_TABLE1, SPECTRA, SweepSettings, run_sweep, table1
+
+    settings = SweepSettings(instances=args.instances, iterations=args.iterations, seed=args.seed,
+                             n=args.n, m1=args.m1, m2=args.m2, p1=args.p1, p2=args.p2,
+                             r2_margin=args.margin, chunk_size=args.chunk_size)
+    store_path = args.out / "store.sqlite"
+    try:
+        store = run_sweep(settings, store_path, workers=args.workers, scheduler=args.scheduler,
+                          progress=not args.no_progress)
+    except KeyboardInterrupt:
+        from .experiments import SweepStore
+
+        kept = len(SweepStore(store_path, settings).done())
+        print(f"beliefgames: interrupted: {kept} of {settings.instances} games are stored in {store_path}; "
+              "run the same command to resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    table = table1(store.records(), settings)
+    _write_json(args.out / "table1.json", table)
+    print(f"{'':10} {'<= 1e-5':>9} {'<= 1e-10':>9}   paper: {'<= 1e-5':>8} {'<= 1e-10':>9}")
+    for name, _, _ in SPECTRA:
+        a, b = table[name]
+        pa, pb = PAPER_TABLE1[name]
+        print(f"{name:10} {a:>8.2f}% {b:>8.2f}%   {'':7}{pa:>7.2f}% {pb:>8.2f}%")
+    print(f"instances: {table['instances']} ({', '.join(f'{k} {v}' for k, v in sorted(table['status'].items()))}); "
+          f"gap below {settings.convergence_tol:g} (relative) within K: {table['converged']}")
+    print(f"compute time {store.seconds():.2f} s (sum over tasks); wrote {args.out / 'table1.json'}")
+    store.close()
+    return 0
 
 
 def _summary_line(function):

@@ -1,0 +1,132 @@
+"""The Table I sweep: determinism, resumption after SIGINT/SIGKILL, Dask, and independent checks."""
+
+import json
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import beliefgames as bg
+from beliefgames.batch import batch_dynamics, batch_spectra
+from beliefgames.experiments import SweepSettings, SweepStoreError, instance_game, run_chunk, run_sweep, table1
+
+SMALL = SweepSettings(instances=24, iterations=5, chunk_size=4)
+
+
+def _rows(path):
+    with sqlite3.connect(path) as db:
+        return db.execute("SELECT idx, record FROM instances ORDER BY idx").fetchall()
+
+
+@pytest.fixture(scope="module")
+def reference_store(tmp_path_factory):
+    path = tmp_path_factory.mktemp("ref") / "store.sqlite"
+    run_sweep(SMALL, path, workers=1, progress=False).close()
+    return path
+
+
+def test_batch_engine_matches_the_library():
+    games = [bg.examples.random_game(seed=s, n=2, m1=1, m2=2, p1=2, p2=1) for s in range(30)]
+    result = batch_dynamics(games, 4)
+    for i, g in enumerate(games):
+        single = bg.best_response_dynamics(g, 4, throw=False)
+        assert [it.cost_min for it in single.iterations] == pytest.approx(result.cost_min[i], rel=1e-12)
+        assert [it.cost_max for it in single.iterations] == pytest.approx(result.cost_max[i], rel=1e-12)
+        assert (single.failure is None) == (i not in result.failures)
+        if single.failure is not None:
+            k, exc = result.failures[i]
+            assert (k, type(exc)) == (single.failure.iteration, type(single.failure))
+
+
+def test_batch_spectra_match_the_library(paper_run):
+    from beliefgames.analysis import spectra
+
+    models = [paper_run.iterations[k].strategy_max.model for k in (2, 2)]
+    A, B, C = (np.stack([getattr(m, x) for m in models]) for x in "ABC")
+    wc, wo, hsv, ok, _ = batch_spectra(A, B, C)
+    s = spectra(models[0].A, models[0].B, models[0].C)
+    assert ok.all()
+    assert np.allclose(wc[0], s.wc_eigs, rtol=1e-9, atol=1e-25) and np.allclose(hsv[1], s.hsv, rtol=1e-9, atol=1e-25)
+
+
+def test_chosen_r2_is_the_least_bounded_grid_value(reference_store):
+    """Checked with the scalar library: R2 bounds every best response up to K, and the next
+    grid value towards zero does not."""
+    s = SMALL
+    records = [json.loads(r) for _, r in _rows(reference_store)]
+    for rec in records[:8]:
+        assert rec["status"] == "completed"
+        r = -rec["r2"]
+        game = instance_game(s, rec["index"], r)
+        ok = bg.best_response_dynamics(game, s.iterations)
+        assert [it.cost_min for it in ok.iterations] == pytest.approx(rec["cost_min"], rel=1e-12)
+        weaker = bg.best_response_dynamics(instance_game(s, rec["index"], r / s.r2_grid_ratio), s.iterations,
+                                           throw=False)
+        assert isinstance(weaker.failure, bg.UnboundedGameError)
+        assert r >= -rec["r2_lower_bound"] * (1 - 1e-12)
+
+
+def test_results_do_not_depend_on_chunking_or_workers(tmp_path, reference_store):
+    other = SweepSettings(**{**SMALL.to_dict(), "chunk_size": 7})
+    run_sweep(other, tmp_path / "b.sqlite", workers=2, progress=False).close()
+    a = [json.loads(r) for _, r in _rows(reference_store)]
+    b = [json.loads(r) for _, r in _rows(tmp_path / "b.sqlite")]
+    assert a == b
+
+
+def test_store_refuses_other_settings(tmp_path):
+    run_sweep(SMALL, tmp_path / "s.sqlite", workers=1, progress=False).close()
+    with pytest.raises(SweepStoreError, match="other settings"):
+        run_sweep(SweepSettings(**{**SMALL.to_dict(), "seed": 1}), tmp_path / "s.sqlite", workers=1)
+
+
+def test_table1_layout_and_counts(reference_store):
+    records = [json.loads(r) for _, r in _rows(reference_store)]
+    t = table1(records, SMALL)
+    for name in ("Wc_min", "Wo_min", "Wc_max", "Wo_max", "HSV_min", "HSV_max"):
+        low, high = t[name]
+        assert 0 <= high <= low <= 100
+        c = t["counts"][name]
+        assert c["total"] > 0 and low == pytest.approx(100 * c["below_1e-05"] / c["total"])
+    assert t["instances"] == SMALL.instances and sum(t["status"].values()) == SMALL.instances
+
+
+def _sweep_cmd(out, *extra):
+    return [sys.executable, "-m", "beliefgames.cli", "sweep", "--instances", "150", "--iterations", "8",
+            "--seed", "3", "--chunk-size", "3", "--workers", "1", "--no-progress", "--out", str(out), *extra]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+def test_interrupted_sweep_resumes_to_the_same_store(tmp_path, sig):
+    full, cut = tmp_path / "full", tmp_path / "cut"
+    assert subprocess.run(_sweep_cmd(full), capture_output=True).returncode == 0
+    proc = subprocess.Popen(_sweep_cmd(cut), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    store, deadline = cut / "store.sqlite", time.time() + 60
+    while time.time() < deadline:  # wait until some, not all, chunks are stored
+        try:
+            if len(_rows(store)) >= 3:
+                break
+        except sqlite3.Error:
+            pass
+        time.sleep(0.005)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    partial = len(_rows(store))
+    assert 0 < partial < 150, "the sweep finished before it could be interrupted"
+    if sig == signal.SIGINT:
+        assert proc.returncode == 130 and b"run the same command to resume" in err and b"Traceback" not in err
+    resumed = subprocess.run(_sweep_cmd(cut), capture_output=True)
+    assert resumed.returncode == 0, resumed.stderr
+    assert _rows(store) == _rows(full / "store.sqlite")
+    assert json.loads((cut / "table1.json").read_text())["Wc_min"] == json.loads((full / "table1.json").read_text())["Wc_min"]
+
+
+def test_dask_gives_the_local_results(tmp_path, reference_store):
+    import distributed  # part of the test extra: a missing Dask must fail, not skip
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        run_sweep(SMALL, tmp_path / "d.sqlite", scheduler=cluster.scheduler_address, progress=False).close()
+    assert _rows(tmp_path / "d.sqlite") == _rows(reference_store)
