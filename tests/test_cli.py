@@ -130,3 +130,33 @@ def test_run_analyse_adds_spectra(tmp_path, paper_file):
                 assert key in a
             assert len(a["hsv"]) == order and a["hsv"] == sorted(a["hsv"], reverse=True)
             assert a["theorem1_holds"] is True
+
+
+def test_paper_command_writes_figures_and_report(tmp_path):
+    out = tmp_path / "study"
+    proc = run_cli("paper", "--out", out, "--instances", 8, "--iterations", 3, "--workers", 1, "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    for name in ("fig1_costs", "fig2a_gramians", "fig2b_cholesky", "fig3_margin"):
+        for ext in ("png", "pdf"):
+            path = out / f"{name}.{ext}"
+            assert path.stat().st_size > 5000, path
+    report = (out / "report.md").read_text()
+    for needle in ("![Fig. 1](fig1_costs.png)", "73.67 %", "54.67 %", "Sensitivity to K", "margin", "Theorem 1"):
+        assert needle in report
+    table = json.loads((out / "sweeps" / "table1" / "table1.json").read_text())
+    assert table["instances"] == 8 and set(table) >= {"Wc_min", "Wo_min", "Wc_max", "Wo_max", "HSV_min", "HSV_max"}
+    example = json.loads((out / "paper_example.json").read_text())
+    assert example["iterations"][0]["cost_min"] == pytest.approx(3.254775934607684, rel=1e-12)
+    rerun = run_cli("paper", "--out", out, "--instances", 8, "--iterations", 3, "--workers", 1, "--no-progress")
+    assert rerun.returncode == 0  # stores are reused, not refused
+
+
+def test_sweep_command(tmp_path):
+    proc = run_cli("sweep", "--instances", 10, "--iterations", 3, "--seed", 2, "--out", tmp_path, "--workers", 1,
+                   "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    assert "Wc_min" in proc.stdout and "73.67%" in proc.stdout
+    table = json.loads((tmp_path / "table1.json").read_text())
+    assert table["settings"]["seed"] == 2 and len(table["Wc_min"]) == 2
+    clash = run_cli("sweep", "--instances", 10, "--iterations", 4, "--seed", 2, "--out", tmp_path, "--workers", 1)
+    assert clash.returncode == 2 and "other settings" in clash.stderr and "Traceback" not in clash.stderr

@@ -18,6 +18,7 @@ from .analysis import analyse_dynamics
 from .dynamics import DynamicsResult, best_response_dynamics
 from .errors import BeliefGamesError, GameFileError, InvalidGameError
 from .examples import EXAMPLES
+from .experiments import SweepStoreError
 from .io import game_to_toml, load_game
 
 __all__ = ["main"]
@@ -106,6 +107,22 @@ def build_parser():
                        help="run on the Dask cluster at ADDRESS (e.g. tcp://host:8786) instead")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.set_defaults(handler=_sweep)
+
+    paper = sub.add_parser(
+        "paper", help="reproduce and extend the paper's Section V: figures, Table I and report.md",
+        description="Runs the paper's example with the belief analysis (Fig. 1, Fig. 2a, Fig. 2b), the "
+                    "Table I sweep, its sensitivity to K and to the sampling, and the convergence against "
+                    "the margin on R2 (Fig. 3), and writes DIR/report.md with every figure and table beside "
+                    "the paper's values. Sweeps are stored under DIR/sweeps/ and resume when rerun.",
+    )
+    paper.add_argument("--out", type=Path, default=Path("paper-study"), metavar="DIR",
+                       help="output directory (default ./paper-study)")
+    paper.add_argument("--instances", type=_positive_int, default=1000, metavar="N", help="games per sweep (default 1000)")
+    paper.add_argument("--iterations", "-k", type=_positive_int, default=10, metavar="K",
+                       help="iterations for the example and the sweeps (default 10)")
+    paper.add_argument("--workers", type=_positive_int, default=None, metavar="W", help="local worker processes")
+    paper.add_argument("--no-progress", action="store_true", help="no progress bars")
+    paper.set_defaults(handler=_paper)
 
     example = sub.add_parser(
         "example", help="print a built-in example as a TOML game file",
@@ -213,6 +230,20 @@ def _sweep(args):
     return 0
 
 
+def _paper(args):
+    from .report import run_paper_study
+
+    try:
+        path = run_paper_study(args.out, instances=args.instances, iterations=args.iterations,
+                               workers=args.workers, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print(f"beliefgames: interrupted; finished sweeps are kept under {args.out / 'sweeps'}: "
+              "run the same command to resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(f"wrote {path}")
+    return 0
+
+
 def _summary_line(function):
     return (function.__doc__ or "").strip().splitlines()[0].replace("``", "")
 
@@ -234,7 +265,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         return args.handler(args)
-    except (InvalidGameError, GameFileError) as exc:
+    except (InvalidGameError, GameFileError, SweepStoreError) as exc:
         print(f"beliefgames: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except BeliefGamesError as exc:  # SolverError and anything else the library detects

@@ -149,6 +149,7 @@ def _spectra_counts(models, rows):
     """Per row (instance position), counts of Table I values over all iterations and players."""
     counts = {r: {name: {} for name, _, _ in SPECTRA} for r in rows}
     naive = {r: {name: {} for name, _, _ in SPECTRA} for r in rows}
+    floors = {r: {name: 0.0 for name, _, _ in SPECTRA} for r in rows}
     missing = {r: 0 for r in rows}
     for model in models:
         items = list(model["items"])
@@ -170,7 +171,11 @@ def _spectra_counts(models, rows):
                     if p == player:
                         v, fl, nv = values[which]
                         _add(counts[r][name], _counts(np.abs(v), fl))
+                        floors[r][name] = max(floors[r][name], float(fl))
                         _add(naive[r][name], {k: v2 for k, v2 in _counts(np.abs(nv), 0.0).items() if k != "below_floor"})
+    for r in rows:
+        for name in counts[r]:
+            counts[r][name]["floor_max"] = floors[r][name]
     return counts, naive, missing
 
 
@@ -192,53 +197,69 @@ def _converged_at(cost_min, cost_max, tol):
     return None
 
 
+def _failure(exc, k):
+    kind = "unbounded" if isinstance(exc, UnboundedGameError) else "numerical"
+    return {"status": kind, "reason": str(exc), "failed_iteration": k, "failure_type": type(exc).__name__}
+
+
+def _completed(s, cmin, cmax, counts, naive, missing):
+    return {"status": "completed", "cost_min": cmin, "cost_max": cmax,
+            "gap_rel": [(hi - lo) / max(1.0, abs(hi)) for lo, hi in zip(cmin, cmax)],
+            "converged_at": _converged_at(cmin, cmax, s.convergence_tol),
+            "spectra": counts, "spectra_naive": naive, "spectra_missing": missing}
+
+
+def _run_at(s, indices, r_values):
+    """Batched dynamics and spectra for the given instances at R2 = -r; per position the
+    completed record part, or (iteration, exception)."""
+    games = [instance_game(s, i, r) for i, r in zip(indices, r_values)]
+    result = batch_dynamics(games, s.iterations, keep_models=True)
+    done = [j for j in range(len(games)) if j not in result.failures]
+    counts, naive, missing = _spectra_counts(result.models, done)
+    return [result.failures[j] if j in result.failures else
+            _completed(s, result.cost_min[j], result.cost_max[j], counts[j], naive[j], missing[j])
+            for j in range(len(games))]
+
+
 def run_chunk(settings_dict, start, stop):
     """Compute instances ``start..stop-1``; returns ``[(index, record), ...]``.
 
-    A record is a JSON-ready dict (see the module docstring); it contains no timing, so
+    First the R2 grid search (at margin 1): from the grid point at the k = 1 lower bound
+    upwards while a best response is unbounded.  Then, if ``r2_margin != 1``, the dynamics
+    again at ``R2 = -margin * r``.  A record is a JSON-ready dict with no timing in it, so
     the same settings always give the same records.
     """
     s = SweepSettings.from_dict(settings_dict)
     indices = list(range(start, stop))
-    base = [instance_game(s, i) for i in indices]
-    lower = _first_threshold(base)
+    lower = _first_threshold([instance_game(s, i) for i in indices])
     log_ratio = math.log(s.r2_grid_ratio)
-    level = {pos: max(_R2_EXPONENTS[0], math.ceil(math.log(max(lower[pos], 1e-300)) / log_ratio))
-             for pos in range(len(indices))}
-    records, pending = {}, set(range(len(indices)))
+    level = [max(_R2_EXPONENTS[0], math.ceil(math.log(max(b, 1e-300)) / log_ratio)) for b in lower]
+    found, pending = {}, list(range(len(indices)))
     while pending:
-        order = sorted(pending)
-        r_values = {pos: s.r2_grid_ratio ** level[pos] * s.r2_margin for pos in order}
-        games = [instance_game(s, indices[pos], r_values[pos]) for pos in order]
-        result = batch_dynamics(games, s.iterations, keep_models=True)
-        done = [j for j in range(len(order)) if j not in result.failures]
-        counts, naive, missing = _spectra_counts(result.models, done)
-        for j, pos in enumerate(order):
-            record = {"index": indices[pos], "r2": -r_values[pos], "r2_threshold": -r_values[pos] / s.r2_margin,
-                      "r2_lower_bound": -float(lower[pos]), "margin": s.r2_margin}
-            if j in result.failures:
-                k, exc = result.failures[j]
-                if isinstance(exc, UnboundedGameError) and s.r2_margin == 1.0:
-                    level[pos] += 1
-                    if level[pos] <= _R2_EXPONENTS[1]:
-                        continue
-                    record.update(status="no_r2", reason="no R2 on the grid keeps every best response bounded")
-                else:
-                    kind = "unbounded" if isinstance(exc, UnboundedGameError) else "numerical"
-                    record.update(status=kind, reason=str(exc), failed_iteration=k, failure_type=type(exc).__name__)
-            else:
-                cmin, cmax = result.cost_min[j], result.cost_max[j]
-                record.update(
-                    status="completed", cost_min=cmin, cost_max=cmax,
-                    gap_rel=[(hi - lo) / max(1.0, abs(hi)) for lo, hi in zip(cmin, cmax)],
-                    converged_at=_converged_at(cmin, cmax, s.convergence_tol),
-                    spectra=counts[j], spectra_naive=naive[j], spectra_missing=missing[j],
-                )
-            records[pos] = record
-            pending.discard(pos)
-        if s.r2_margin != 1.0:  # with a margin the grid search is not repeated
-            break
-    return [(indices[pos], records[pos]) for pos in sorted(records)]
+        outcome = _run_at(s, [indices[p] for p in pending], [s.r2_grid_ratio ** level[p] for p in pending])
+        retry = []
+        for pos, out in zip(pending, outcome):
+            if isinstance(out, tuple) and isinstance(out[1], UnboundedGameError):
+                level[pos] += 1
+                if level[pos] <= _R2_EXPONENTS[1]:
+                    retry.append(pos)
+                    continue
+                out = {"status": "no_r2", "reason": "no R2 on the grid keeps every best response bounded"}
+            found[pos] = _failure(out[1], out[0]) if isinstance(out, tuple) else out
+        pending = retry
+    threshold = [s.r2_grid_ratio ** level[p] for p in range(len(indices))]
+    if s.r2_margin != 1.0:
+        redo = [p for p in range(len(indices)) if found[p]["status"] == "completed"]
+        outcome = _run_at(s, [indices[p] for p in redo], [s.r2_margin * threshold[p] for p in redo])
+        for pos, out in zip(redo, outcome):
+            found[pos] = _failure(out[1], out[0]) if isinstance(out, tuple) else out
+    rows = []
+    for pos, i in enumerate(indices):
+        record = {"index": i, "r2": -s.r2_margin * threshold[pos], "r2_threshold": -threshold[pos],
+                  "r2_lower_bound": -float(lower[pos]), "margin": s.r2_margin}
+        record.update(found[pos])
+        rows.append((i, record))
+    return rows
 
 
 # --- the store ------------------------------------------------------------------------------
@@ -382,10 +403,13 @@ def table1(records, settings):
     completed = [r for r in records if r["status"] == "completed"]
     out, counts, naive = {}, {}, {}
     for name, _, _ in SPECTRA:
-        total, nv = {}, {}
+        total, nv, floor_max = {}, {}, 0.0
         for r in completed:
-            _add(total, r["spectra"][name])
+            part = dict(r["spectra"][name])
+            floor_max = max(floor_max, part.pop("floor_max", 0.0))
+            _add(total, part)
             _add(nv, r["spectra_naive"][name])
+        total["floor_max"] = floor_max
         n_values = max(total.get("total", 0), 1)
         out[name] = [100.0 * total.get(f"below_{t:g}", 0) / n_values for t in THRESHOLDS]
         counts[name] = total
@@ -402,6 +426,7 @@ def table1(records, settings):
                              if any(c is not None for c in conv) else None),
         settings=settings.to_dict(), thresholds=list(THRESHOLDS),
         round_off={"method": "square-root (Gramian factors by QR-based Smith doubling, HSV = svd(So'Sc))",
-                   "values_below_floor": {name: counts[name].get("below_floor", 0) for name in counts}},
+                   "values_below_floor": {name: counts[name].get("below_floor", 0) for name in counts},
+                   "largest_floor": {name: counts[name]["floor_max"] for name in counts}},
     )
     return out

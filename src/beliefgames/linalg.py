@@ -23,6 +23,7 @@ from __future__ import annotations
 import functools
 import math
 import os
+import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -423,7 +424,15 @@ def _robust_dare(A, B, Q, R, name):
 
 def _scipy_dare(A, B, Q, R, name):
     try:
-        X = sla.solve_discrete_are(A, B, Q, R)
+        with warnings.catch_warnings():
+            # scipy's balancing can hit NaN scale factors on structurally singular models
+            # ("invalid value encountered in cast"); then solve without balancing
+            warnings.simplefilter("error", RuntimeWarning)
+            try:
+                X = sla.solve_discrete_are(A, B, Q, R)
+            except RuntimeWarning:
+                warnings.simplefilter("ignore", RuntimeWarning)
+                X = sla.solve_discrete_are(A, B, Q, R, balanced=False)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise NoStabilisingSolutionError(
             f"no stabilising solution of the Riccati equation for {name} ({exc})", matrix=name
