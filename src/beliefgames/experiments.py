@@ -46,6 +46,9 @@ __all__ = ["SweepSettings", "SweepStore", "SweepStoreError", "instance_game", "r
 SPECTRA = (("Wc_min", "min", "wc"), ("Wo_min", "min", "wo"), ("Wc_max", "max", "wc"),
            ("Wo_max", "max", "wo"), ("HSV_min", "min", "hsv"), ("HSV_max", "max", "hsv"))
 THRESHOLDS = (1e-5, 1e-10)
+#: A spectrum whose round-off floor exceeds this (a tenth of the smaller threshold) cannot be
+#: classified against the thresholds; it is left out of Table I and counted as unreliable.
+RELIABLE_FLOOR = 0.1 * min(THRESHOLDS)
 #: The paper's Table I, percent of values at most 1e-5 and 1e-10.
 PAPER_TABLE1 = {"Wc_min": (73.67, 54.67), "Wo_min": (75.12, 55.79), "Wc_max": (73.99, 55.65),
                 "Wo_max": (76.08, 56.22), "HSV_min": (78.21, 20.43), "HSV_max": (77.93, 36.65)}
@@ -150,6 +153,7 @@ def _spectra_counts(models, rows):
     counts = {r: {name: {} for name, _, _ in SPECTRA} for r in rows}
     naive = {r: {name: {} for name, _, _ in SPECTRA} for r in rows}
     floors = {r: {name: 0.0 for name, _, _ in SPECTRA} for r in rows}
+    unreliable = {r: {name: 0 for name, _, _ in SPECTRA} for r in rows}
     missing = {r: 0 for r in rows}
     for model in models:
         items = list(model["items"])
@@ -170,12 +174,16 @@ def _spectra_counts(models, rows):
                 for name, p, which in SPECTRA:
                     if p == player:
                         v, fl, nv = values[which]
+                        if fl > RELIABLE_FLOOR:  # round-off above the thresholds: cannot classify
+                            unreliable[r][name] += 1
+                            continue
                         _add(counts[r][name], _counts(np.abs(v), fl))
                         floors[r][name] = max(floors[r][name], float(fl))
                         _add(naive[r][name], {k: v2 for k, v2 in _counts(np.abs(nv), 0.0).items() if k != "below_floor"})
     for r in rows:
         for name in counts[r]:
             counts[r][name]["floor_max"] = floors[r][name]
+            counts[r][name]["unreliable_systems"] = unreliable[r][name]
     return counts, naive, missing
 
 
@@ -410,6 +418,7 @@ def table1(records, settings):
             _add(total, part)
             _add(nv, r["spectra_naive"][name])
         total["floor_max"] = floor_max
+        total.setdefault("unreliable_systems", 0)
         n_values = max(total.get("total", 0), 1)
         out[name] = [100.0 * total.get(f"below_{t:g}", 0) / n_values for t in THRESHOLDS]
         counts[name] = total
@@ -417,10 +426,13 @@ def table1(records, settings):
     conv = [r["converged_at"] for r in completed]
     failures = [{"index": r["index"], "status": r["status"], "reason": r.get("reason"),
                  "iteration": r.get("failed_iteration")} for r in records if r["status"] != "completed"]
+    ill = [r["index"] for r in completed if any(r["spectra"][n].get("unreliable_systems", 0) for n, _, _ in SPECTRA)]
     out.update(
         instances=len(records), status=status, counts=counts, failures=failures,
         naive_method=naive,
         missing_gramians=sum(r["spectra_missing"] for r in completed),
+        ill_conditioned={"instances": ill, "unreliable_systems": {n: counts[n]["unreliable_systems"] for n in counts},
+                         "rule": f"a spectrum whose round-off floor exceeds {RELIABLE_FLOOR:g} is left out"},
         converged=sum(c is not None for c in conv),
         converged_at_median=(float(np.median([c for c in conv if c is not None]))
                              if any(c is not None for c in conv) else None),

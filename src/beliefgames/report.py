@@ -288,6 +288,10 @@ def _report(result, analysis, table, sensitivity, margin_tables, margin_records,
         f"Instances: {status}. Wall time of this sweep: {table['seconds_wall']:.1f} s.",
         f"Belief models without Gramians (not Schur stable, so the Gramian is infinite): "
         f"{table['missing_gramians']} of {2 * settings.iterations * table['status'].get('completed', 0)}; they are left out of the percentages and counted here.",
+        "Belief models that are stable but so close to instability that a spectrum's round-off floor",
+        f"exceeds 1e-11 (its values cannot be classified against 1e-10) are left out of that column: "
+        + ", ".join(f"{k} {v}" for k, v in table["ill_conditioned"]["unreliable_systems"].items())
+        + f" systems, from {len(table['ill_conditioned']['instances'])} games (listed in `table1.json`).",
         "",
         "**Choices the paper leaves open** (all are `SweepSettings` fields, stored with the results):",
         f"instance i of seed s draws A, B1, B2, C1, C2 from `default_rng([s, i])` (standard normal); A is",
@@ -300,7 +304,8 @@ def _report(result, analysis, table, sensitivity, margin_tables, margin_records,
         "(Gramian eigenvalues are squared singular values of directly computed factors, HSV are",
         "`svd(So' Sc)`); nothing is clipped. A value is classified reliably against a threshold when the",
         "round-off floor of its computation is well below the threshold. The largest floor met in this",
-        "sweep was " + ", ".join(f"{k} {v:.1e}" for k, v in table["round_off"]["largest_floor"].items()) + ". "
+        "sweep among the systems counted was "
+        + ", ".join(f"{k} {v:.1e}" for k, v in table["round_off"]["largest_floor"].items()) + ". "
         + _reliability(table["round_off"]["largest_floor"]),
         "Values below their floor (counted as computed; their digits are not resolved): "
         + ", ".join(f"{k} {v}" for k, v in table["round_off"]["values_below_floor"].items()) + ".",
