@@ -160,3 +160,22 @@ def test_sweep_command(tmp_path):
     assert table["settings"]["seed"] == 2 and len(table["Wc_min"]) == 2
     clash = run_cli("sweep", "--instances", 10, "--iterations", 4, "--seed", 2, "--out", tmp_path, "--workers", 1)
     assert clash.returncode == 2 and "other settings" in clash.stderr and "Traceback" not in clash.stderr
+
+
+def test_reduce_command(tmp_path):
+    proc = run_cli("reduce", "--example", "pursuit-evasion", "-k", 6, "--orders", "2,8,200", "--out", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "reduce.json").read_text())
+    rows = {r["order"]: r for r in data["orders"]}
+    assert rows[2]["exploitability"] is None and "unbounded" in rows[2]["failure"]
+    assert 0 < rows[8]["exploitability"] < 1e-3 * data["value"]
+    assert (rows[200]["order_min"], rows[200]["order_max"]) == tuple(data["full_orders"])
+    assert (tmp_path / "reduce.png").stat().st_size > 5000
+
+
+def test_run_max_order(tmp_path):
+    proc = run_cli("run", "--example", "pursuit-evasion", "-k", 30, "--max-order", 8, "--out", tmp_path, "-q")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "result.json").read_text())
+    assert max(it["order_max"] for it in data["iterations"]) <= 8
+    assert all(it["best_response_order_max"] == it["order_min"] + 4 for it in data["iterations"])

@@ -360,7 +360,8 @@ def analyse_system(A, B, C, *, cholesky=True):
 
 
 def analyse_dynamics(result, *, cholesky=True):
-    """Analysis of both players' open-loop belief models (Abar, Bbar, Cbar) at every iteration.
+    """Analysis of both players' open-loop belief models (Abar, Bbar, Cbar) at every iteration
+    (the models of the full-order best responses, also in bounded-order runs).
 
     Returns
     -------
@@ -370,5 +371,5 @@ def analyse_dynamics(result, *, cholesky=True):
     out = []
     for it in result.iterations:
         out.append({p: analyse_system(s.model.A, s.model.B, s.model.C, cholesky=cholesky)
-                    for p, s in (("min", it.strategy_min), ("max", it.strategy_max))})
+                    for p, s in (("min", it.best_response_min), ("max", it.best_response_max))})
     return out

@@ -19,7 +19,7 @@ from .dynamics import DynamicsResult, best_response_dynamics
 from .errors import BeliefGamesError, GameFileError, InvalidGameError
 from .examples import EXAMPLES
 from .experiments import SweepStoreError
-from .io import game_to_toml, load_game
+from .io import game_to_dict, game_to_toml, load_game
 
 __all__ = ["main"]
 
@@ -36,6 +36,26 @@ def _positive_int(text):
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
     return value
+
+
+def _nonnegative_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
+    return value
+
+
+def _orders(text):
+    try:
+        orders = sorted({int(x) for x in text.split(",") if x.strip()})
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated orders like 1,2,4,8, got {text!r}") from None
+    if not orders or orders[0] < 0:
+        raise argparse.ArgumentTypeError(f"expected non-negative orders, got {text!r}")
+    return orders
 
 
 def _nonnegative_float(text):
@@ -77,11 +97,30 @@ def build_parser():
                      help="stop once the gap is at most EPS")
     run.add_argument("--out", type=Path, default=None, metavar="DIR",
                      help="write DIR/result.json (nothing is written without --out)")
+    run.add_argument("--max-order", type=_nonnegative_int, default=None, metavar="R",
+                     help="bounded-order dynamics: reduce every new strategy to order <= R by balanced "
+                          "truncation before the opponent answers (the gap stays exact)")
     run.add_argument("--analyse", action="store_true",
                      help="add to each iteration of result.json the Gramian eigenvalues, Hankel singular values, "
                           "Cholesky estimates and Theorem 1 check of both players' belief models")
     run.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
     run.set_defaults(handler=_run)
+
+    reduce = sub.add_parser(
+        "reduce", help="exploitability of reduced-order strategies against the order",
+        description="Runs K iterations, reduces the final pair of strategies to each order by balanced "
+                    "truncation of their stable parts (unstable modes are kept) and certifies each reduced "
+                    "pair exactly: its exploitability against true best responses in the full game.",
+    )
+    rsource = reduce.add_mutually_exclusive_group(required=True)
+    rsource.add_argument("game_file", nargs="?", metavar="GAME_FILE", help="game file (.toml, .json, .npz or .mat)")
+    rsource.add_argument("--example", choices=list(EXAMPLES), help="use a built-in example instead of a file")
+    reduce.add_argument("--iterations", "-k", type=_positive_int, required=True, metavar="K")
+    reduce.add_argument("--orders", type=_orders, default=[1, 2, 4, 8, 16, 32], metavar="R1,R2,...",
+                        help="orders to reduce to (default 1,2,4,8,16,32)")
+    reduce.add_argument("--out", type=Path, default=None, metavar="DIR",
+                        help="write DIR/reduce.json and DIR/reduce.png/.pdf")
+    reduce.set_defaults(handler=_reduce)
 
     sweep = sub.add_parser(
         "sweep", help="the paper's Table I study on random games (resumable, parallel)",
@@ -175,7 +214,7 @@ def _run(args):
         print(_HEADER, flush=True)
     try:
         result = best_response_dynamics(game, args.iterations, first=args.first, tol=args.tol,
-                                        throw=False, callback=show)
+                                        max_order=args.max_order, throw=False, callback=show)
     except KeyboardInterrupt:
         result = DynamicsResult(game=game, first=args.first, iterations=tuple(done),
                                 status="interrupted", failure=None, tol=args.tol)
@@ -194,9 +233,59 @@ def _summarise(result):
     bracket = result.value_bracket
     if bracket is not None:
         low, high = bracket
+        crossed = " (negative: the bounds meet to round-off)" if high < low else ""
         print(f"value bracket after {len(result.iterations)} iteration(s): [{low:.12g}, {high:.12g}] "
-              f"(width {high - low:.3e})")
+              f"(width {high - low:.3e}{crossed})")
     print(f"status: {result.status}")
+
+
+def _reduce(args):
+    from .reduction import order_study
+
+    game = EXAMPLES[args.example]() if args.example else load_game(args.game_file)
+    result = best_response_dynamics(game, args.iterations, throw=False)
+    if result.failure is not None:
+        print(f"beliefgames: error: {result.failure}", file=sys.stderr)
+        return EXIT_FAILED
+    last = result.last
+    rows = order_study(game, last.strategy_min, last.strategy_max, args.orders)
+    value = last.cost_max
+    print(f"pair of iteration {last.k}: orders {last.order_min} and {last.order_max}, value about {value:.10g}")
+    print(f"{'order':>5} {'min':>4} {'max':>4} {'exploitability':>15} {'relative':>10} {'bound min':>10} {'bound max':>10}")
+    for r in rows:
+        ex = r.exploitability
+        cells = (f"{ex.total:>15.4e} {ex.total / abs(value):>10.2e}" if ex is not None else f"{'unbounded':>15} {'':>10}")
+        print(f"{r.order:>5} {r.order_min:>4} {r.order_max:>4} {cells} {r.error_bound_min:>10.2e} {r.error_bound_max:>10.2e}")
+    if any(r.exploitability is None for r in rows):
+        print("unbounded: a best response against the reduced strategy drives J to infinity "
+              "(reason in reduce.json)")
+    if args.out is not None:
+        data = {"game": game_to_dict(game), "iterations": args.iterations, "value": value,
+                "full_orders": [last.order_min, last.order_max], "orders": [r.to_dict() for r in rows]}
+        _write_json(args.out / "reduce.json", data)
+        _plot_reduce(rows, value, last, args.out)
+        print(f"wrote {args.out / 'reduce.json'} and {args.out / 'reduce.png'}")
+    return 0
+
+
+def _plot_reduce(rows, value, last, out):
+    from .report import _plt, _save
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ok = [r for r in rows if r.exploitability is not None]
+    ax.semilogy([r.order for r in ok], [max(r.exploitability.total / abs(value), 1e-17) for r in ok], "o-",
+                label="exploitability / value of the reduced pair")
+    bad = [r.order for r in rows if r.exploitability is None]
+    if bad:
+        ax.plot(bad, [1.0] * len(bad), "rx", ms=8, label="unbounded (infinitely exploitable)")
+    ax.axhline(1e-6, color="0.5", ls="--", lw=1, label="1e-6")
+    ax.set_xlabel("order r of both strategies")
+    ax.set_ylabel("relative exploitability")
+    ax.set_title(f"Reduced strategies of iteration {last.k} (full orders {last.order_min}, {last.order_max})")
+    ax.legend(fontsize=8)
+    out.mkdir(parents=True, exist_ok=True)
+    _save(fig, out, "reduce")
 
 
 def _sweep(args):

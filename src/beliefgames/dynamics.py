@@ -33,8 +33,14 @@ class Iteration:
         ``cost_max - cost_min``: the exploitability of the pair the two best responses
         answered.  ``cost_min <= lower value <= upper value <= cost_max``.
     seconds : float
-        Wall-clock time of the iteration's two best responses.
+        Wall-clock time of the iteration's two best responses (and reductions).
     strategy_min, strategy_max : LinearStrategy
+        The strategies played: the best responses, or with ``max_order`` their reductions.
+    best_response_min, best_response_max : LinearStrategy
+        The full-order best responses (with their belief models) whose values are
+        cost_min and cost_max; the same objects as the strategies when nothing is reduced.
+    error_bound_min, error_bound_max : float or None
+        A-priori balanced-truncation bounds of the reductions (None when not reduced).
     """
 
     k: int
@@ -46,11 +52,20 @@ class Iteration:
     seconds: float
     strategy_min: LinearStrategy
     strategy_max: LinearStrategy
+    best_response_min: LinearStrategy = None
+    best_response_max: LinearStrategy = None
+    error_bound_min: float | None = None
+    error_bound_max: float | None = None
 
     def to_dict(self):
-        return {"k": self.k, "order_min": self.order_min, "order_max": self.order_max,
-                "cost_min": self.cost_min, "cost_max": self.cost_max, "gap": self.gap,
-                "seconds": self.seconds}
+        out = {"k": self.k, "order_min": self.order_min, "order_max": self.order_max,
+               "cost_min": self.cost_min, "cost_max": self.cost_max, "gap": self.gap,
+               "seconds": self.seconds}
+        if self.error_bound_min is not None or self.error_bound_max is not None:
+            out.update(error_bound_min=self.error_bound_min, error_bound_max=self.error_bound_max,
+                       best_response_order_min=self.best_response_min.order,
+                       best_response_order_max=self.best_response_max.order)
+        return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,8 +131,24 @@ class DynamicsResult:
         return out
 
 
+def _reducer(max_order):
+    """strategy -> (strategy played, error bound or None)."""
+    if max_order is None:
+        return lambda s: (s, None)
+    from .reduction import balanced_truncation
+
+    def reduce(strategy):
+        if strategy.order <= max_order:
+            return strategy, 0.0
+        r = balanced_truncation(strategy, max_order)
+        return r.strategy, r.error_bound
+
+    return reduce
+
+
 @with_blas_threads
-def best_response_dynamics(game, iterations=10, first="min", tol=None, *, throw=True, callback=None):
+def best_response_dynamics(game, iterations=10, first="min", tol=None, *, max_order=None, throw=True,
+                           callback=None):
     """Alternate best responses, starting from the zero strategy of the second mover.
 
     With ``first="min"`` iteration k computes ``s_min_k = BR_min(s_max_{k-1})`` and then
@@ -133,6 +164,12 @@ def best_response_dynamics(game, iterations=10, first="min", tol=None, *, throw=
         Who responds first, to the other's zero strategy.
     tol : float, optional
         Stop after the first iteration whose gap is at most ``tol``.
+    max_order : int, optional
+        Bounded-order dynamics: every new best response is reduced by balanced truncation
+        to order at most ``max_order`` (unstable modes are kept) before the opponent
+        answers it, so the orders stop growing.  ``cost_min``/``cost_max`` stay the exact
+        best-response values against the reduced strategies, so ``gap`` is the exact
+        exploitability of the reduced pair and the value bracket stays valid.
     throw : bool
         If True (default) a failing iteration raises its :class:`SolverError`, with the
         partial :class:`DynamicsResult` in the exception's ``result`` attribute; if
@@ -160,6 +197,9 @@ def best_response_dynamics(game, iterations=10, first="min", tol=None, *, throw=
         raise InvalidGameError(f"iterations must be a positive integer, not {iterations!r}")
     if tol is not None and not tol >= 0:
         raise InvalidGameError(f"tol must be a non-negative number, not {tol!r}")
+    if max_order is not None and (int(max_order) != max_order or max_order < 0):
+        raise InvalidGameError(f"max_order must be a non-negative integer, not {max_order!r}")
+    reduce = _reducer(max_order)
     second = "max" if first == "min" else "min"
     previous = LinearStrategy.zero(second, game)  # the second mover's last strategy
     done = []
@@ -167,18 +207,24 @@ def best_response_dynamics(game, iterations=10, first="min", tol=None, *, throw=
     for k in range(1, int(iterations) + 1):
         start = time.perf_counter()
         try:
-            leader = best_response(game, first, previous)
-            follower = best_response(game, second, leader)
+            leader_br = best_response(game, first, previous)
+            leader, leader_bound = reduce(leader_br)
+            follower_br = best_response(game, second, leader)
+            follower, follower_bound = reduce(follower_br)
         except SolverError as exc:
             status, failure = "failed", exc.located(iteration=k)
             break
         seconds = time.perf_counter() - start
-        s_min, s_max = (leader, follower) if first == "min" else (follower, leader)
+        played = {first: leader, second: follower}
+        responses = {first: leader_br, second: follower_br}
+        bounds = {first: leader_bound, second: follower_bound}
+        cost_min, cost_max = responses["min"].model.cost, responses["max"].model.cost
         record = Iteration(
-            k=k, order_min=s_min.order, order_max=s_max.order,
-            cost_min=s_min.model.cost, cost_max=s_max.model.cost,
-            gap=s_max.model.cost - s_min.model.cost, seconds=seconds,
-            strategy_min=s_min, strategy_max=s_max,
+            k=k, order_min=played["min"].order, order_max=played["max"].order,
+            cost_min=cost_min, cost_max=cost_max, gap=cost_max - cost_min, seconds=seconds,
+            strategy_min=played["min"], strategy_max=played["max"],
+            best_response_min=responses["min"], best_response_max=responses["max"],
+            error_bound_min=bounds["min"], error_bound_max=bounds["max"],
         )
         done.append(record)
         if callback is not None:

@@ -1,0 +1,181 @@
+"""Reduced-order strategies by balanced truncation (DESIGN §7).
+
+A strategy ``xi+ = F xi + G y``, ``u = H xi`` is an LTI system from y to u.  LQG controllers
+can be unstable, so the strategy is split (ordered real Schur form and a Sylvester
+equation) into a stable part and an unstable-or-marginal part; only the stable part is
+balanced and truncated, by the square-root method on the Gramian factors of
+:mod:`beliefgames.analysis`.  The a-priori error bound of the stable part is twice the sum
+of its discarded Hankel singular values (in the H-infinity norm of y -> u).  How much an
+order costs in the game is certified exactly by :func:`beliefgames.exploitability`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from .analysis import gramian_factor
+from .errors import InvalidGameError
+from .linalg import STABILITY_MARGIN, with_blas_threads
+from .strategy import LinearStrategy
+
+__all__ = ["ReducedStrategy", "balanced_truncation", "stable_unstable_split"]
+
+_EPS = np.finfo(float).eps
+
+
+@dataclass(frozen=True, eq=False)
+class ReducedStrategy:
+    """A strategy reduced by balanced truncation, with what it cost.
+
+    Attributes
+    ----------
+    strategy : LinearStrategy
+        The reduced strategy (same player, no belief model).
+    order, original_order : int
+    unstable_order : int
+        Number of unstable or marginal modes, kept untouched.
+    hsv : ndarray
+        Hankel singular values of the stable part (descending).
+    error_bound : float
+        ``2 * sum`` of the discarded HSV: ``||K - K_r||_inf <= error_bound`` for the transfer
+        functions y -> u.
+    limited_by_roundoff : bool
+        True when fewer states were kept than requested because the remaining HSV are
+        below the round-off floor (such states cannot be balanced).
+    """
+
+    strategy: LinearStrategy
+    order: int
+    original_order: int
+    unstable_order: int
+    hsv: np.ndarray
+    error_bound: float
+    limited_by_roundoff: bool
+
+    def to_dict(self):
+        return {"order": self.order, "original_order": self.original_order,
+                "unstable_order": self.unstable_order, "hsv": self.hsv.tolist(),
+                "error_bound": self.error_bound, "limited_by_roundoff": self.limited_by_roundoff}
+
+
+def stable_unstable_split(F, G, H):
+    """Similarity transform to ``blockdiag(Fs, Fu)``: Fs Schur stable, Fu the rest.
+
+    Returns ``(Fs, Gs, Hs), (Fu, Gu, Hu)`` with the same transfer function as the sum.
+    """
+    q = F.shape[0]
+    T, Z, ns = sla.schur(F, output="real", sort=lambda re, im: np.hypot(re, im) < 1.0 - STABILITY_MARGIN)
+    G_, H_ = Z.T @ G, H @ Z
+    if ns in (0, q):
+        return (T[:ns, :ns], G_[:ns], H_[:, :ns]), (T[ns:, ns:], G_[ns:], H_[:, ns:])
+    # decouple [[F11, F12], [0, F22]] with X solving F11 X - X F22 = -F12
+    F11, F12, F22 = T[:ns, :ns], T[:ns, ns:], T[ns:, ns:]
+    X = sla.solve_sylvester(F11, -F22, -F12)
+    # new coordinates: xi = [[I, X], [0, I]] w  ->  G' = [[I, -X], [0, I]] G, H' = H [[I, X], [0, I]]
+    Gs = G_[:ns] - X @ G_[ns:]
+    Hu = H_[:, ns:] + H_[:, :ns] @ X
+    return (F11, Gs, H_[:, :ns]), (F22, G_[ns:], Hu)
+
+
+@with_blas_threads
+def balanced_truncation(strategy, order=None, *, tol=None):
+    """Reduce a strategy by balanced truncation of its stable part.
+
+    Parameters
+    ----------
+    strategy : LinearStrategy
+    order : int, optional
+        Target order (at least the number of unstable modes, which are always kept).
+    tol : float, optional
+        Instead of ``order``: the smallest order whose error bound is at most ``tol``.
+
+    Returns
+    -------
+    ReducedStrategy
+        With ``order >= original_order`` the strategy itself (nothing truncated, bound 0).
+        Otherwise the reduced order may be smaller than asked when the remaining HSV are
+        below round-off (``limited_by_roundoff``).
+
+    Raises
+    ------
+    InvalidGameError
+        If neither or both of ``order`` and ``tol`` are given, or ``order`` is negative.
+    """
+    if (order is None) == (tol is None):
+        raise InvalidGameError("give exactly one of order and tol")
+    q = strategy.order
+    F, G, H = (np.asarray(M, dtype=float) for M in (strategy.F, strategy.G, strategy.H))
+    if q == 0 or (order is not None and order >= q):  # nothing to truncate: the same strategy
+        return ReducedStrategy(strategy, q, q, 0, np.zeros(0), 0.0, False)
+    (Fs, Gs, Hs), (Fu, Gu, Hu) = stable_unstable_split(F, G, H)
+    nu, ns = Fu.shape[0], Fs.shape[0]
+    if ns == 0:
+        return ReducedStrategy(strategy, q, q, nu, np.zeros(0), 0.0, False)
+    Sc = gramian_factor(Fs, Gs)
+    So = gramian_factor(Fs.T, Hs.T)
+    U, hsv, Vt = np.linalg.svd(So.T @ Sc)
+    resolvable = int(np.sum(hsv > ns * _EPS * hsv[0]))
+    tails = 2.0 * np.concatenate([np.cumsum(hsv[::-1])[::-1], [0.0]])  # tails[r] = 2 sum_{j>=r} hsv_j
+    if tol is not None:
+        keep = int(np.argmax(tails <= tol))
+    else:
+        if order < 0:
+            raise InvalidGameError(f"order must be non-negative, not {order}")
+        keep = min(max(order - nu, 0), ns)
+    limited = keep > resolvable
+    keep = min(keep, resolvable)
+    bound = float(tails[keep]) if keep < ns else 0.0
+    scale = 1.0 / np.sqrt(hsv[:keep])
+    T = Sc @ Vt[:keep].T * scale  # right projection
+    Ti = (scale[:, None] * U[:, :keep].T) @ So.T  # left projection, Ti T = I
+    Fr = sla.block_diag(Ti @ Fs @ T, Fu)
+    Gr = np.vstack([Ti @ Gs, Gu])
+    Hr = np.hstack([Hs @ T, Hu])
+    reduced = LinearStrategy(Fr, Gr, Hr, player=strategy.player)
+    return ReducedStrategy(reduced, keep + nu, q, nu, hsv, bound, limited)
+
+
+@dataclass(frozen=True, eq=False)
+class OrderResult:
+    """Exploitability of a strategy pair reduced to one order (DESIGN §5 certificate)."""
+
+    order: int
+    order_min: int
+    order_max: int
+    error_bound_min: float
+    error_bound_max: float
+    exploitability: object  # Exploitability, or None when a best response is unbounded
+    failure: str | None
+
+    def to_dict(self):
+        ex = self.exploitability
+        return {"order": self.order, "order_min": self.order_min, "order_max": self.order_max,
+                "error_bound_min": self.error_bound_min, "error_bound_max": self.error_bound_max,
+                "exploitability": None if ex is None else ex.total,
+                "min_improvement": None if ex is None else ex.min_improvement,
+                "max_improvement": None if ex is None else ex.max_improvement,
+                "value": None if ex is None else ex.value, "failure": self.failure}
+
+
+@with_blas_threads
+def order_study(game, strategy_min, strategy_max, orders):
+    """Reduce both strategies to each order and certify the reduced pair exactly.
+
+    An order at which a best response against a reduced strategy is unbounded (the reduced
+    strategy is infinitely exploitable) is reported with ``exploitability=None`` and the reason.
+    """
+    from .errors import UnboundedGameError
+    from .evaluation import exploitability
+
+    out = []
+    for r in orders:
+        a, b = balanced_truncation(strategy_min, r), balanced_truncation(strategy_max, r)
+        try:
+            ex, why = exploitability(game, a.strategy, b.strategy), None
+        except UnboundedGameError as exc:
+            ex, why = None, str(exc)
+        out.append(OrderResult(r, a.order, b.order, a.error_bound, b.error_bound, ex, why))
+    return out

@@ -1,0 +1,99 @@
+"""Balanced truncation of strategies, exact certificates of reduced pairs, bounded-order dynamics."""
+
+import numpy as np
+import pytest
+
+import beliefgames as bg
+from beliefgames.reduction import balanced_truncation, order_study
+
+
+def _frequency_response(s, w):
+    eye = np.eye(s.order)
+    return np.array([s.H @ np.linalg.solve(np.exp(1j * x) * eye - s.F, s.G) for x in w])
+
+
+def _hinf_error(a, b, grid=6000):
+    w = np.linspace(0, np.pi, grid)
+    return max(np.linalg.norm(d, 2) for d in _frequency_response(a, w) - _frequency_response(b, w))
+
+
+def _random_strategy(seed, q=12, p=2, m=2, rho=0.95, unstable=0):
+    rng = np.random.default_rng(seed)
+    F = rng.standard_normal((q, q))
+    F *= rho / bg.linalg.spectral_radius(F)
+    if unstable:
+        F[:unstable, :] = 0.0
+        F[:unstable, :unstable] = np.diag(np.linspace(1.05, 1.3, unstable))
+    return bg.LinearStrategy(F, rng.standard_normal((q, p)), rng.standard_normal((m, q)))
+
+
+@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("r", [2, 5, 8])
+def test_truncation_error_within_bound(seed, r):
+    s = _random_strategy(seed)
+    red = balanced_truncation(s, r)
+    err = _hinf_error(s, red.strategy)
+    assert red.order == r
+    assert err <= red.error_bound * (1 + 1e-8) + 1e-12
+    assert err >= 0.9 * red.hsv[r]  # Hankel-norm lower bound (sampled, so with slack)
+
+
+def test_tolerance_picks_the_smallest_order():
+    s = _random_strategy(7)
+    red = balanced_truncation(s, tol=1e-3)
+    assert red.error_bound <= 1e-3
+    assert balanced_truncation(s, red.order - 1).error_bound > 1e-3
+
+
+def test_unstable_modes_are_kept():
+    s = _random_strategy(3, q=10, unstable=2)
+    red = balanced_truncation(s, 5)
+    lam = np.linalg.eigvals(s.F)
+    lam_r = np.linalg.eigvals(red.strategy.F)
+    assert red.unstable_order == 2 and red.order == 5
+    assert np.allclose(np.sort(lam[np.abs(lam) > 1]), np.sort(lam_r[np.abs(lam_r) > 1]), rtol=1e-10)
+    assert _hinf_error(s, red.strategy) <= red.error_bound * (1 + 1e-8) + 1e-12
+
+
+def test_truncating_nothing_keeps_the_strategy(paper_run):
+    game = paper_run.game
+    it = paper_run.iterations[3]
+    same = balanced_truncation(it.strategy_min, it.order_min)
+    assert same.strategy is it.strategy_min and same.error_bound == 0.0
+    # truncating only what round-off cannot resolve leaves the costs unchanged
+    limit = balanced_truncation(it.strategy_max, it.order_max - 1)
+    base = bg.evaluate(game, it.strategy_min, it.strategy_max).cost
+    assert bg.evaluate(game, it.strategy_min, limit.strategy).cost == pytest.approx(base, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["paper", "pursuit-evasion"])
+def test_reduced_pairs_reach_the_full_gap(name):
+    game = bg.examples.EXAMPLES[name]()
+    last = bg.best_response_dynamics(game, 6).iterations[-1]
+    full = bg.exploitability(game, last.strategy_min, last.strategy_max).total
+    rows = order_study(game, last.strategy_min, last.strategy_max, [2, 4, 8, 1000])
+    for r in rows:
+        if r.exploitability is not None:
+            assert r.exploitability.total >= -1e-10 * abs(r.exploitability.upper)
+    assert rows[-1].exploitability.total == pytest.approx(full, rel=1e-9, abs=1e-12)
+    assert (rows[-1].order_min, rows[-1].order_max) == (last.order_min, last.order_max)
+
+
+def test_bounded_order_dynamics_gaps_are_exact(pursuit):
+    result = bg.best_response_dynamics(pursuit, 8, max_order=6)
+    previous = bg.LinearStrategy.zero("max", pursuit)
+    for it in result.iterations:
+        assert it.order_min <= 6 and it.order_max <= 6
+        assert it.best_response_max.order == pursuit.n + it.order_min
+        ex = bg.exploitability(pursuit, it.strategy_min, previous)
+        assert ex.total == pytest.approx(it.gap, rel=1e-8, abs=1e-12)
+        previous = it.strategy_max
+    low, high = result.value_bracket
+    full_low, full_high = bg.best_response_dynamics(pursuit, 10).value_bracket
+    assert low <= full_high + 1e-9 and high >= full_low - 1e-9  # both brackets contain the value
+
+
+def test_bounded_order_runs_many_iterations(pursuit):
+    result = bg.best_response_dynamics(pursuit, 100, max_order=16)
+    assert len(result.iterations) == 100 and max(it.order_max for it in result.iterations) <= 16
+    assert abs(result.last.gap) < 1e-9 * result.last.cost_max
