@@ -96,32 +96,43 @@ def test_table1_layout_and_counts(reference_store):
 
 
 def _sweep_cmd(out, *extra):
-    return [sys.executable, "-m", "beliefgames.cli", "sweep", "--instances", "150", "--iterations", "8",
+    return [sys.executable, "-m", "beliefgames.cli", "sweep", "--instances", "300", "--iterations", "8",
             "--seed", "3", "--chunk-size", "3", "--workers", "1", "--no-progress", "--out", str(out), *extra]
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
-def test_interrupted_sweep_resumes_to_the_same_store(tmp_path, sig):
-    full, cut = tmp_path / "full", tmp_path / "cut"
-    assert subprocess.run(_sweep_cmd(full), capture_output=True).returncode == 0
-    proc = subprocess.Popen(_sweep_cmd(cut), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    store, deadline = cut / "store.sqlite", time.time() + 60
-    while time.time() < deadline:  # wait until some, not all, chunks are stored
+def _interrupt(out, sig):
+    """Start a sweep, signal it once some (not all) chunks are stored; the stored count."""
+    proc = subprocess.Popen(_sweep_cmd(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    store, deadline = out / "store.sqlite", time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
         try:
             if len(_rows(store)) >= 3:
                 break
         except sqlite3.Error:
             pass
-        time.sleep(0.005)
+        time.sleep(0.002)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    partial = len(_rows(store))
-    assert 0 < partial < 150, "the sweep finished before it could be interrupted"
+    return len(_rows(store)), proc.returncode, err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+def test_interrupted_sweep_resumes_to_the_same_store(tmp_path, sig):
+    full = tmp_path / "full"
+    assert subprocess.run(_sweep_cmd(full), capture_output=True).returncode == 0
+    for attempt in range(3):  # a run that finishes before the signal lands proves nothing: retry
+        cut = tmp_path / f"cut{attempt}"
+        partial, code, err = _interrupt(cut, sig)
+        if partial < 300:
+            break
+    assert 0 < partial < 300, "the sweep finished before it could be interrupted, three times"
     if sig == signal.SIGINT:
-        assert proc.returncode == 130 and b"run the same command to resume" in err and b"Traceback" not in err
+        assert code == 130 and b"run the same command to resume" in err and b"Traceback" not in err
+    else:
+        assert code == -signal.SIGKILL
     resumed = subprocess.run(_sweep_cmd(cut), capture_output=True)
     assert resumed.returncode == 0, resumed.stderr
-    assert _rows(store) == _rows(full / "store.sqlite")
+    assert _rows(cut / "store.sqlite") == _rows(full / "store.sqlite")
     assert json.loads((cut / "table1.json").read_text())["Wc_min"] == json.loads((full / "table1.json").read_text())["Wc_min"]
 
 

@@ -148,12 +148,12 @@ def best_response(game, player, opponent):
     system = augmented_system(game, player, [(other, opponent)])
     sign = game.player(player).sign
     try:
-        return _lqg(system, player, sign, game.player(player).V)
+        return _lqg(system, player, sign, game.player(player).V, opponent)
     except SolverError as exc:
         raise exc.located(player=player)
 
 
-def _lqg(system, player, sign, V):
+def _lqg(system, player, sign, V, opponent=None):
     A, B, C = system.A, system.B, system.C
     stable = is_schur_stable(A)
     if sign < 0 and not stable:
@@ -185,7 +185,7 @@ def _lqg(system, player, sign, V):
     cost = float(np.trace(P @ process_cov) + np.trace(Sigma @ K.T @ M @ K))
     model = BeliefModel(
         player=player, A=A, B=B, C=C, N=system.N, noise_cov=system.noise_cov, V=V,
-        Q=system.Q, R=system.R, K=K, L=L, P=P, Sigma=Sigma, cost=cost,
+        Q=system.Q, R=system.R, K=K, L=L, P=P, Sigma=Sigma, cost=cost, opponent=opponent,
     )
     return LinearStrategy.from_belief_filter(A, B, C, K, L, player=player, model=model)
 

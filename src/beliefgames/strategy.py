@@ -52,6 +52,9 @@ class BeliefModel:
         A-priori (predictor) error covariance.
     cost : float
         The best responder's optimal value of J, ``tr(P N W N') + tr(Sigma K'(R + B'PB) K)``.
+    opponent : LinearStrategy or None
+        The opponent strategy the model was built against (its internal state is the part
+        ``X[n:]`` of the augmented state), so beliefs can be started from the prior.
     """
 
     player: str
@@ -68,6 +71,7 @@ class BeliefModel:
     P: np.ndarray
     Sigma: np.ndarray
     cost: float
+    opponent: "LinearStrategy | None" = None
 
     @property
     def process_cov(self):
