@@ -179,3 +179,24 @@ def test_run_max_order(tmp_path):
     data = json.loads((tmp_path / "result.json").read_text())
     assert max(it["order_max"] for it in data["iterations"]) <= 8
     assert all(it["best_response_order_max"] == it["order_min"] + 4 for it in data["iterations"])
+
+
+def test_simulate_command(tmp_path):
+    proc = run_cli("simulate", "--example", "pursuit-evasion", "-k", 4, "--steps", 300, "--runs", 60, "--seed", 1,
+                   "--out", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "simulation.json").read_text())
+    assert set(data) >= {"average_cost", "ci95", "analytic_cost"}
+    lo, hi = data["ci95"]
+    assert lo < data["average_cost"] < hi and data["pursuer_start"] == [0.0, 0.0] and data["evader_start"] == [100.0, 0.0]
+    for name in ("simulation_states", "simulation_positions"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 5000
+
+
+def test_run_reports_perfect_information(tmp_path):
+    proc = run_cli("run", "--example", "paper", "-k", 2, "--out", tmp_path, "-q")
+    assert "perfect-information value 2.71018185988" in proc.stdout
+    data = json.loads((tmp_path / "result.json").read_text())
+    low, high = data["value_bracket"]
+    assert data["perfect_information_value"] == pytest.approx(2.7101818598761387, rel=1e-12)
+    assert data["price_of_partial_information"] == pytest.approx([low - 2.7101818598761387, high - 2.7101818598761387])

@@ -16,7 +16,7 @@ from pathlib import Path
 from . import __version__
 from .analysis import analyse_dynamics
 from .dynamics import DynamicsResult, best_response_dynamics
-from .errors import BeliefGamesError, GameFileError, InvalidGameError
+from .errors import BeliefGamesError, GameFileError, InvalidGameError, SolverError
 from .examples import EXAMPLES
 from .experiments import SweepStoreError
 from .io import game_to_dict, game_to_toml, load_game
@@ -56,6 +56,14 @@ def _orders(text):
     if not orders or orders[0] < 0:
         raise argparse.ArgumentTypeError(f"expected non-negative orders, got {text!r}")
     return orders
+
+
+def _pair(text):
+    try:
+        a, b = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected two numbers like 100,0, got {text!r}") from None
+    return (a, b)
 
 
 def _nonnegative_float(text):
@@ -121,6 +129,29 @@ def build_parser():
     reduce.add_argument("--out", type=Path, default=None, metavar="DIR",
                         help="write DIR/reduce.json and DIR/reduce.png/.pdf")
     reduce.set_defaults(handler=_reduce)
+
+    simulate = sub.add_parser(
+        "simulate", help="Monte Carlo simulation of the final strategy pair, with beliefs and plots",
+        description="Runs K iterations of best-response dynamics, simulates the final pair on the real "
+                    "game (state, both players' filters, all noises) and writes DIR/simulation.json "
+                    "(average_cost, ci95, analytic_cost), a time plot of states and beliefs with the running "
+                    "average cost, and for a relative double-integrator game (pursuit-evasion) the absolute "
+                    "positions, each player's estimate of the other and covariance ellipses.",
+    )
+    ssource = simulate.add_mutually_exclusive_group(required=True)
+    ssource.add_argument("game_file", nargs="?", metavar="GAME_FILE", help="game file (.toml, .json, .npz or .mat)")
+    ssource.add_argument("--example", choices=list(EXAMPLES), help="use a built-in example instead of a file")
+    simulate.add_argument("--iterations", "-k", type=_positive_int, default=6, metavar="K", help="default 6")
+    simulate.add_argument("--steps", type=_positive_int, default=1000, metavar="T", help="time steps (default 1000)")
+    simulate.add_argument("--runs", type=_positive_int, default=200, metavar="R", help="independent runs (default 200)")
+    simulate.add_argument("--seed", type=int, default=0, metavar="S")
+    simulate.add_argument("--positions", action="store_true",
+                          help="plot absolute positions: the state is [px, py, vx, vy] = pursuer - evader (on by "
+                               "default for the pursuit-evasion examples)")
+    simulate.add_argument("--pursuer-start", type=_pair, default=(0.0, 0.0), metavar="X,Y", help="default 0,0")
+    simulate.add_argument("--evader-start", type=_pair, default=(100.0, 0.0), metavar="X,Y", help="default 100,0")
+    simulate.add_argument("--out", type=Path, required=True, metavar="DIR")
+    simulate.set_defaults(handler=_simulate)
 
     sweep = sub.add_parser(
         "sweep", help="the paper's Table I study on random games (resumable, parallel)",
@@ -219,14 +250,34 @@ def _run(args):
         result = DynamicsResult(game=game, first=args.first, iterations=tuple(done),
                                 status="interrupted", failure=None, tol=args.tol)
     _summarise(result)
+    extra = _perfect_information(game, result)
     if args.out is not None:
         analysis = analyse_dynamics(result) if args.analyse else None
-        _write_json(args.out / "result.json", result.to_dict(analysis=analysis))
+        _write_json(args.out / "result.json", {**result.to_dict(analysis=analysis), **extra})
         print(f"wrote {args.out / 'result.json'}")
     if result.failure is not None:
         print(f"beliefgames: error: {result.failure}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_INTERRUPTED if result.status == "interrupted" else 0
+
+
+def _perfect_information(game, result):
+    """Print and return the perfect-information value and the price of partial information."""
+    from .perfect_information import perfect_information_game
+
+    try:
+        value = perfect_information_game(game).value
+    except SolverError as exc:
+        print(f"perfect-information game: no saddle point ({exc.condition})")
+        return {"perfect_information_value": None, "perfect_information_error": str(exc)}
+    out = {"perfect_information_value": value}
+    line = f"perfect-information value {value:.12g}"
+    if result.value_bracket is not None:
+        low, high = result.value_bracket
+        out["price_of_partial_information"] = [low - value, high - value]
+        line += f"; price of partial information in [{low - value:.6g}, {high - value:.6g}]"
+    print(line)
+    return out
 
 
 def _summarise(result):
@@ -263,29 +314,66 @@ def _reduce(args):
         data = {"game": game_to_dict(game), "iterations": args.iterations, "value": value,
                 "full_orders": [last.order_min, last.order_max], "orders": [r.to_dict() for r in rows]}
         _write_json(args.out / "reduce.json", data)
-        _plot_reduce(rows, value, last, args.out)
+        from .plotting import figure_reduce
+
+        figure_reduce(rows, value, last, args.out)
         print(f"wrote {args.out / 'reduce.json'} and {args.out / 'reduce.png'}")
     return 0
 
 
-def _plot_reduce(rows, value, last, out):
-    from .report import _plt, _save
+def _simulate(args):
+    import numpy as np
 
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6, 4))
-    ok = [r for r in rows if r.exploitability is not None]
-    ax.semilogy([r.order for r in ok], [max(r.exploitability.total / abs(value), 1e-17) for r in ok], "o-",
-                label="exploitability / value of the reduced pair")
-    bad = [r.order for r in rows if r.exploitability is None]
-    if bad:
-        ax.plot(bad, [1.0] * len(bad), "rx", ms=8, label="unbounded (infinitely exploitable)")
-    ax.axhline(1e-6, color="0.5", ls="--", lw=1, label="1e-6")
-    ax.set_xlabel("order r of both strategies")
-    ax.set_ylabel("relative exploitability")
-    ax.set_title(f"Reduced strategies of iteration {last.k} (full orders {last.order_min}, {last.order_max})")
-    ax.legend(fontsize=8)
-    out.mkdir(parents=True, exist_ok=True)
-    _save(fig, out, "reduce")
+    from .plotting import figure_positions, figure_simulation
+    from .simulation import beliefs, simulate
+
+    game = EXAMPLES[args.example]() if args.example else load_game(args.game_file)
+    positions = args.positions or args.example in ("pursuit-evasion", "spoofing")
+    if positions and game.n != 4:
+        raise InvalidGameError("--positions needs a state [px, py, vx, vy] (n = 4)")
+    result = best_response_dynamics(game, args.iterations, throw=False)
+    if result.failure is not None:
+        print(f"beliefgames: error: {result.failure}", file=sys.stderr)
+        return EXIT_FAILED
+    last = result.last
+    x0_mean = game.x0_mean
+    if positions and not np.any(x0_mean):
+        x0_mean = np.array([args.pursuer_start[0] - args.evader_start[0], args.pursuer_start[1] - args.evader_start[1],
+                            0.0, 0.0])
+    sim = simulate(game, last.strategy_min, last.strategy_max, steps=args.steps, runs=args.runs, seed=args.seed,
+                   x0_mean=x0_mean)
+    b_min, b_max = (beliefs(s, xi, game.X0) for s, xi in ((last.strategy_min, sim.xi_min), (last.strategy_max, sim.xi_max)))
+    labels = ["px", "py", "vx", "vy"] if positions else None
+    figure_simulation(sim, b_min, b_max, args.out, labels)
+    data = {**sim.to_dict(), "seed": args.seed, "iterations": args.iterations,
+            "orders": [last.order_min, last.order_max], "x0_mean": list(map(float, x0_mean))}
+    if positions:
+        abs_pos = _absolute_positions(game, sim, args.pursuer_start)
+        figure_positions(abs_pos, b_min, b_max, args.out)
+        data.update(pursuer_start=list(args.pursuer_start), evader_start=list(args.evader_start),
+                    noise_assigned_to="evader")
+    _write_json(args.out / "simulation.json", data)
+    lo, hi = sim.ci95
+    print(f"average cost over {args.runs} runs of {args.steps} steps (after {sim.burn_in}): {sim.average_cost:.6g}, "
+          f"95% CI [{lo:.6g}, {hi:.6g}]; analytic {sim.analytic_cost:.6g}")
+    print(f"wrote {args.out / 'simulation.json'} and figures in {args.out}")
+    return 0
+
+
+def _absolute_positions(game, sim, pursuer_start):
+    """Pursuer from its own dynamics (x_p+ = A x_p + B1 u1), evader = pursuer - relative state.
+
+    The relative model does not say whose motion the process noise disturbs; here the evader
+    absorbs it (``e+ = A e - B2 u2 - w``).
+    """
+    import numpy as np
+
+    runs, T1, n = sim.x.shape
+    p = np.zeros((runs, T1, n))
+    p[:, 0, :2] = pursuer_start
+    for t in range(T1 - 1):
+        p[:, t + 1] = p[:, t] @ game.A.T + sim.u_min[:, t] @ game.B1.T
+    return {"pursuer": p[:, :, :2], "evader": (p - sim.x)[:, :, :2]}
 
 
 def _sweep(args):

@@ -17,30 +17,12 @@ from .analysis import analyse_dynamics
 from .dynamics import best_response_dynamics
 from .examples import paper_game
 from .experiments import PAPER_TABLE1, SPECTRA, THRESHOLDS, SweepSettings, run_sweep, table1
+from .plotting import pyplot as _plt
+from .plotting import save as _save
 
 __all__ = ["run_paper_study", "MARGINS"]
 
 MARGINS = (1.0, 1.5, 2.0, 4.0, 10.0)
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    plt.rcParams.update({"figure.dpi": 110, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9})
-    return plt
-
-
-def _save(fig, out, name):
-    paths = []
-    for ext in ("png", "pdf"):
-        path = out / f"{name}.{ext}"
-        fig.savefig(path, bbox_inches="tight")
-        paths.append(path)
-    _plt().close(fig)
-    return paths
 
 
 def figure_costs(result, out):

@@ -165,6 +165,12 @@ class LinearStrategy:
                 f"this one maps {self.n_outputs} to {self.n_inputs}"
             )
 
+    def to_statespace(self, dt=True):
+        """This strategy as a discrete ``control.StateSpace`` (needs python-control)."""
+        from .interop import to_statespace
+
+        return to_statespace(self, dt)
+
     def to_dict(self):
         """Plain-list form for JSON."""
         return {"player": self.player, "order": self.order, "F": self.F.tolist(),

@@ -1,0 +1,76 @@
+"""Optional bridge to python-control (``pip install control``).
+
+* :func:`to_statespace` / :meth:`LinearStrategy.to_statespace`: a strategy as a discrete
+  ``control.StateSpace(F, G, H, 0, dt)`` from y to u;
+* :func:`strategy_from_statespace`: back (D must be zero: strategies act on y up to t-1);
+* :func:`game_from_statespace`: a game from a discrete plant with inputs ``[u1, u2]`` and
+  outputs ``[y1, y2]``, i.e. ``B = [B1 B2]``, ``C = [C1; C2]``, ``D = [[0, D12], [D21, 0]]``.
+
+Conventions: python-control's ``dlqr`` returns ``G`` with ``u = -G x`` (ours is ``u = K x``,
+``K = -G``); its ``dlqe`` is the predictor form ``L = A P C' (C P C' + R)^-1`` like ours.
+Do not call python-control's ``balred`` or ``hsvd`` on these discrete systems (0.10.2 treats
+them as continuous or lacks them); use :mod:`beliefgames.reduction` and :mod:`beliefgames.analysis`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import InvalidGameError
+from .game import LQGame
+from .strategy import LinearStrategy
+
+__all__ = ["to_statespace", "strategy_from_statespace", "game_from_statespace"]
+
+
+def _control():
+    try:
+        import control
+    except ImportError:
+        raise InvalidGameError("this needs python-control: pip install control") from None
+    return control
+
+
+def to_statespace(strategy, dt=True):
+    """The strategy as a discrete-time ``control.StateSpace`` from y to u (``dt=True``: unspecified step)."""
+    control = _control()
+    return control.ss(strategy.F, strategy.G, strategy.H, np.zeros((strategy.n_inputs, strategy.n_outputs)), dt)
+
+
+def _discrete(sys, what):
+    if not sys.dt:
+        raise InvalidGameError(f"{what} must be a discrete-time StateSpace (dt != 0); got a continuous-time system")
+
+
+def strategy_from_statespace(sys, player=None):
+    """A :class:`LinearStrategy` from a discrete ``control.StateSpace`` with D = 0."""
+    _discrete(sys, "a strategy")
+    if np.any(np.asarray(sys.D) != 0):
+        raise InvalidGameError("a strategy must be strictly proper (D = 0): u at time t uses y up to t - 1")
+    return LinearStrategy(np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C), player=player)
+
+
+def game_from_statespace(plant, m1, p1, *, W, V1, V2, Q, R1, R2, x0_mean=None, X0=None):
+    """An :class:`LQGame` from a discrete plant with inputs ``[u1, u2]`` and outputs ``[y1, y2]``.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Discrete-time, ``m1 + m2`` inputs and ``p1 + p2`` outputs.
+    m1, p1 : int
+        Number of the minimiser's inputs and measurements (the first ones).
+    W, V1, V2, Q, R1, R2 : array_like
+        Noise covariances and cost weights (DESIGN §1).
+
+    Raises
+    ------
+    InvalidGameError
+        For a continuous-time plant, or a player's input feeding through to its own measurement.
+    """
+    _discrete(plant, "the plant")
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (plant.A, plant.B, plant.C, plant.D))
+    if np.any(D[:p1, :m1] != 0) or np.any(D[p1:, m1:] != 0):
+        raise InvalidGameError("the plant's D may couple one player's input only into the other's measurement "
+                               "(D11 = 0 and D22 = 0)")
+    return LQGame(A=A, B1=B[:, :m1], B2=B[:, m1:], C1=C[:p1], C2=C[p1:], W=W, V1=V1, V2=V2, Q=Q, R1=R1, R2=R2,
+                  D12=D[:p1, m1:], D21=D[p1:, :m1], x0_mean=x0_mean, X0=X0)

@@ -1,0 +1,122 @@
+"""Figures shared by the command line: a non-interactive pyplot, saving as PNG and PDF,
+the order study, and the closed-loop simulation (states, beliefs, running cost, positions)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["pyplot", "save", "figure_reduce", "figure_simulation", "figure_positions"]
+
+
+def pyplot():
+    """matplotlib.pyplot on the non-interactive Agg backend with the project's style."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"figure.dpi": 110, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9})
+    return plt
+
+
+def save(fig, out, name):
+    """Write ``out/name.png`` and ``out/name.pdf``; returns both paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for ext in ("png", "pdf"):
+        path = out / f"{name}.{ext}"
+        fig.savefig(path, bbox_inches="tight")
+        paths.append(path)
+    pyplot().close(fig)
+    return paths
+
+
+def figure_reduce(rows, value, last, out):
+    """Relative exploitability of reduced pairs against the order."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ok = [r for r in rows if r.exploitability is not None]
+    ax.semilogy([r.order for r in ok], [max(r.exploitability.total / abs(value), 1e-17) for r in ok], "o-",
+                label="exploitability / value of the reduced pair")
+    bad = [r.order for r in rows if r.exploitability is None]
+    if bad:
+        ax.plot(bad, [1.0] * len(bad), "rx", ms=8, label="unbounded (infinitely exploitable)")
+    ax.axhline(1e-6, color="0.5", ls="--", lw=1, label="1e-6")
+    ax.set_xlabel("order r of both strategies")
+    ax.set_ylabel("relative exploitability")
+    ax.set_title(f"Reduced strategies of iteration {last.k} (full orders {last.order_min}, {last.order_max})")
+    ax.legend(fontsize=8)
+    return save(fig, out, "reduce")
+
+
+def figure_simulation(sim, belief_min, belief_max, out, labels=None):
+    """Run 0's states with both players' estimates (±1 sigma), and the running average cost."""
+    plt = pyplot()
+    n = sim.x.shape[2]
+    labels = labels or [f"x{i + 1}" for i in range(n)]
+    T = np.arange(sim.x.shape[1])
+    fig, axes = plt.subplots(n + 1, 1, figsize=(8, 1.8 * (n + 1)), sharex=True)
+    for i, ax in enumerate(axes[:-1]):
+        ax.plot(T, sim.x[0, :, i], "k-", lw=1, label="true state")
+        for b, color, who in ((belief_min, "C0", "minimiser's estimate"), (belief_max, "C3", "maximiser's estimate")):
+            if b is None:
+                continue
+            mean, sd = b.state[0, :, i], np.sqrt(b.state_cov[:, i, i])
+            ax.plot(T, mean, color=color, lw=0.9, label=who)
+            ax.fill_between(T, mean - sd, mean + sd, color=color, alpha=0.15)
+        ax.set_ylabel(labels[i])
+    axes[0].legend(loc="upper right", fontsize=7, ncol=3)
+    axes[0].set_title("One simulated run: true state and each player's belief (±1σ bands)")
+    ax = axes[-1]
+    t = np.arange(1, sim.running_average.size + 1)
+    ax.plot(t, sim.running_average, "C2", label=f"running average over {sim.x.shape[0]} runs")
+    ax.fill_between(t, sim.running_ci95[:, 0], sim.running_ci95[:, 1], color="C2", alpha=0.2, label="95 % CI")
+    if sim.analytic_cost is not None:
+        ax.axhline(sim.analytic_cost, color="k", ls="--", lw=1, label=f"analytic J = {sim.analytic_cost:.4f}")
+    lo, hi = sim.ci95
+    ax.axhspan(lo, hi, xmin=sim.burn_in / t[-1], color="C1", alpha=0.3,
+               label=f"average after t = {sim.burn_in}: {sim.average_cost:.4f}, 95 % CI [{lo:.4f}, {hi:.4f}]")
+    ax.set_yscale("log")
+    ax.set_ylabel("average cost")
+    ax.set_xlabel("time step t")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return save(fig, out, "simulation_states")
+
+
+def _ellipse(ax, center, cov, color, scale=2.0):
+    lam, U = np.linalg.eigh(cov)
+    angle = np.linspace(0, 2 * np.pi, 60)
+    pts = center[:, None] + scale * U @ (np.sqrt(np.clip(lam, 0, None))[:, None] * np.vstack([np.cos(angle), np.sin(angle)]))
+    ax.plot(pts[0], pts[1], color=color, lw=0.8, alpha=0.8)
+
+
+def figure_positions(positions, belief_min, belief_max, out, zoom_steps=150):
+    """Absolute positions of pursuer and evader (run 0) with each player's estimate of the other:
+    the whole run, and the first ``zoom_steps`` steps with 2-sigma covariance ellipses."""
+    plt = pyplot()
+    p, e = positions["pursuer"][0], positions["evader"][0]
+    p_hat_e = p - belief_min.state[0, :, :2]  # the pursuer's estimate of the evader's position
+    e_hat_p = e + belief_max.state[0, :, :2]  # the evader's estimate of the pursuer's position
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
+    zoom = min(zoom_steps, p.shape[0])
+    every = max(1, zoom // 10)
+    for ax, stop, title in ((axes[0], p.shape[0], f"whole run ({p.shape[0] - 1} steps)"),
+                            (axes[1], zoom, f"first {zoom - 1} steps, 2σ ellipses every {every} steps")):
+        ax.plot(p[:stop, 0], p[:stop, 1], "C0-", lw=1.5, label="pursuer")
+        ax.plot(e[:stop, 0], e[:stop, 1], "C3-", lw=1.5, label="evader")
+        ax.plot(p_hat_e[:stop, 0], p_hat_e[:stop, 1], "C0:", lw=1, label="pursuer's estimate of the evader")
+        ax.plot(e_hat_p[:stop, 0], e_hat_p[:stop, 1], "C3:", lw=1, label="evader's estimate of the pursuer")
+        ax.plot(*p[0], "C0o", ms=7)
+        ax.plot(*e[0], "C3o", ms=7)
+        ax.set_xlabel("position x")
+        ax.set_ylabel("position y")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(title)
+    for t in range(0, zoom, every):
+        _ellipse(axes[1], p_hat_e[t], belief_min.state_cov[t, :2, :2], "C0")
+        _ellipse(axes[1], e_hat_p[t], belief_max.state_cov[t, :2, :2], "C3")
+    axes[0].legend(fontsize=8, loc="best")
+    fig.suptitle("Pursuit-evasion, one run (dots: start; the evader absorbs the process noise)")
+    fig.tight_layout()
+    return save(fig, out, "simulation_positions")

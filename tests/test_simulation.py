@@ -1,0 +1,88 @@
+"""Closed-loop simulation, beliefs, and the perfect-information benchmark."""
+
+import numpy as np
+import pytest
+
+import beliefgames as bg
+from beliefgames.perfect_information import perfect_information_game
+from beliefgames.reduction import balanced_truncation
+from beliefgames.simulation import beliefs, initial_state, simulate
+
+
+def _assert_matches(sim):
+    lo, hi = sim.ci95
+    half = (hi - lo) / 2
+    # within the 95 % interval widened to 4 standard errors (a 1-in-15,000 false alarm)
+    assert abs(sim.average_cost - sim.analytic_cost) <= half * 4 / 1.96, (sim.average_cost, sim.ci95, sim.analytic_cost)
+    assert half < 0.03 * abs(sim.analytic_cost)  # and the interval is narrow enough to mean something
+
+
+@pytest.mark.parametrize("name, k", [("paper", 3), ("spoofing", 2)])
+def test_best_response_pairs(name, k):
+    g = bg.examples.EXAMPLES[name]()
+    it = bg.best_response_dynamics(g, k).last
+    _assert_matches(simulate(g, it.strategy_min, it.strategy_max, steps=2000, runs=300, seed=4))
+
+
+def test_reduced_pair(pursuit):
+    it = bg.best_response_dynamics(pursuit, 6).last
+    small = [balanced_truncation(s, 8).strategy for s in (it.strategy_min, it.strategy_max)]
+    _assert_matches(simulate(pursuit, *small, steps=2000, runs=300, seed=5))
+
+
+def test_arbitrary_pair(paper):
+    s1 = bg.LinearStrategy([[0.2]], [[0.3]], [[-0.3]], player="min")
+    s2 = bg.LinearStrategy([[0.1]], [[0.2]], [[0.3]], player="max")
+    _assert_matches(simulate(paper, s1, s2, steps=2000, runs=300, seed=6))
+
+
+def test_layout_and_initial_beliefs(pursuit):
+    it = bg.best_response_dynamics(pursuit, 2).last
+    x0 = np.array([-100.0, 0.0, 0.0, 0.0])
+    sim = simulate(pursuit, it.strategy_min, it.strategy_max, steps=50, runs=4, seed=0, x0_mean=x0)
+    assert sim.x.shape == (4, 51, 4) and sim.u_min.shape == (4, 50, 2) and sim.y_max.shape == (4, 50, 2)
+    assert sim.xi_min.shape == (4, 51, it.order_min) and sim.cost.shape == (4, 50)
+    assert np.array_equal(sim.x[:, 0], np.tile(x0, (4, 1)))  # X0 = 0: the start is known
+    # each belief starts at the prior: own estimate x0, estimate of the opponent's estimate x0, ...
+    assert np.allclose(sim.xi_min[0, 0], np.tile(x0, it.order_min // 4))
+    assert np.allclose(initial_state(it.strategy_max, x0), np.tile(x0, it.order_max // 4))
+
+
+def test_belief_covariances_match_the_simulation(pursuit):
+    it = bg.best_response_dynamics(pursuit, 3).last
+    X0 = np.diag([4.0, 4.0, 1.0, 1.0])
+    sim = simulate(pursuit, it.strategy_min, it.strategy_max, steps=400, runs=2000, seed=7, x0_cov=X0)
+    b = beliefs(it.strategy_min, sim.xi_min, X0)
+    bm = beliefs(it.strategy_max, sim.xi_max, X0)
+    tol = 5 * np.sqrt(2 / 2000)  # relative standard error of a sample variance, times 5
+    for t in (0, 3, 30, 399):
+        emp = np.cov((sim.x[:, t] - b.state[:, t]).T)
+        assert np.allclose(np.diag(emp), np.diag(b.state_cov[t]), rtol=tol)
+        higher = np.cov((sim.xi_min[:, t, :4] - bm.opponent_state[:, t]).T)  # max's belief about min's belief
+        assert np.allclose(np.diag(higher), np.diag(bm.opponent_state_cov[t]), rtol=tol, atol=1e-12)
+    assert np.allclose(b.state_cov[399], it.strategy_min.model.Sigma[:4, :4], rtol=1e-6)
+
+
+def _value_iteration(g, steps=5000):
+    B = np.hstack([g.B1, g.B2])
+    R = np.block([[g.R1, np.zeros((g.m1, g.m2))], [np.zeros((g.m2, g.m1)), g.R2]])
+    P = np.zeros_like(g.Q)
+    for _ in range(steps):
+        P = g.Q + g.A.T @ P @ g.A - g.A.T @ P @ B @ np.linalg.solve(R + B.T @ P @ B, B.T @ P @ g.A)
+    return P
+
+
+@pytest.mark.parametrize("name", ["paper", "pursuit-evasion"])
+def test_perfect_information_equals_value_iteration(name):
+    g = bg.examples.EXAMPLES[name]()
+    pi = perfect_information_game(g)
+    P = _value_iteration(g)
+    assert np.allclose(pi.P, P, rtol=1e-9)
+    assert pi.value == pytest.approx(np.trace(P @ g.W), rel=1e-10)
+    Acl = g.A + g.B1 @ pi.K_min + g.B2 @ pi.K_max
+    assert bg.linalg.spectral_radius(Acl) < 1
+
+
+def test_perfect_information_saddle_condition_fails(paper):
+    with pytest.raises(bg.UnboundedGameError, match="perfect-information game has no saddle point"):
+        perfect_information_game(paper.replace(R2=[[-1.0]]))
