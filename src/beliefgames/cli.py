@@ -28,24 +28,23 @@ EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 130
 _EXAMPLE_HELP = ", ".join(EXAMPLES)
 
 
-def _positive_int(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
+def _integer(minimum):
+    """argparse type: an integer of at least ``minimum``."""
+    word = {0: "non-negative", 1: "positive"}[minimum]
+
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a {word} integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected a {word} integer, got {value}")
+        return value
+
+    return parse
 
 
-def _nonnegative_int(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
-    return value
+_positive_int, _nonnegative_int = _integer(1), _integer(0)
 
 
 def _orders(text):
@@ -76,6 +75,17 @@ def _nonnegative_float(text):
     return value
 
 
+def _add_game_source(parser):
+    """GAME_FILE or --example NAME, exactly one."""
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("game_file", nargs="?", metavar="GAME_FILE", help="game file (.toml, .json, .npz or .mat)")
+    source.add_argument("--example", choices=list(EXAMPLES), help="use a built-in example instead of a file")
+
+
+def _game(args):
+    return EXAMPLES[args.example]() if args.example else load_game(args.game_file)
+
+
 def build_parser():
     parser = argparse.ArgumentParser(
         prog="beliefgames",
@@ -94,9 +104,7 @@ def build_parser():
         epilog=f"Game files: .toml ([game] table), .json, .npz, .mat; template: 'beliefgames example paper'. "
                f"Built-in examples: {_EXAMPLE_HELP}.",
     )
-    source = run.add_mutually_exclusive_group(required=True)
-    source.add_argument("game_file", nargs="?", metavar="GAME_FILE", help="game file (.toml, .json, .npz or .mat)")
-    source.add_argument("--example", choices=list(EXAMPLES), help="use a built-in example instead of a file")
+    _add_game_source(run)
     run.add_argument("--iterations", "-k", type=_positive_int, required=True, metavar="K",
                      help="largest number of iterations (each is two best responses)")
     run.add_argument("--first", choices=("min", "max"), default="min",
@@ -120,9 +128,7 @@ def build_parser():
                     "truncation of their stable parts (unstable modes are kept) and certifies each reduced "
                     "pair exactly: its exploitability against true best responses in the full game.",
     )
-    rsource = reduce.add_mutually_exclusive_group(required=True)
-    rsource.add_argument("game_file", nargs="?", metavar="GAME_FILE", help="game file (.toml, .json, .npz or .mat)")
-    rsource.add_argument("--example", choices=list(EXAMPLES), help="use a built-in example instead of a file")
+    _add_game_source(reduce)
     reduce.add_argument("--iterations", "-k", type=_positive_int, required=True, metavar="K")
     reduce.add_argument("--orders", type=_orders, default=[1, 2, 4, 8, 16, 32], metavar="R1,R2,...",
                         help="orders to reduce to (default 1,2,4,8,16,32)")
@@ -138,9 +144,7 @@ def build_parser():
                     "average cost, and for a relative double-integrator game (pursuit-evasion) the absolute "
                     "positions, each player's estimate of the other and covariance ellipses.",
     )
-    ssource = simulate.add_mutually_exclusive_group(required=True)
-    ssource.add_argument("game_file", nargs="?", metavar="GAME_FILE", help="game file (.toml, .json, .npz or .mat)")
-    ssource.add_argument("--example", choices=list(EXAMPLES), help="use a built-in example instead of a file")
+    _add_game_source(simulate)
     simulate.add_argument("--iterations", "-k", type=_positive_int, default=6, metavar="K", help="default 6")
     simulate.add_argument("--steps", type=_positive_int, default=1000, metavar="T", help="time steps (default 1000)")
     simulate.add_argument("--runs", type=_positive_int, default=200, metavar="R", help="independent runs (default 200)")
@@ -233,7 +237,7 @@ def _write_json(path, data):
 
 
 def _run(args):
-    game = EXAMPLES[args.example]() if args.example else load_game(args.game_file)
+    game = _game(args)
     done = []
 
     def show(it):
@@ -293,7 +297,7 @@ def _summarise(result):
 def _reduce(args):
     from .reduction import order_study
 
-    game = EXAMPLES[args.example]() if args.example else load_game(args.game_file)
+    game = _game(args)
     result = best_response_dynamics(game, args.iterations, throw=False)
     if result.failure is not None:
         print(f"beliefgames: error: {result.failure}", file=sys.stderr)
@@ -327,7 +331,7 @@ def _simulate(args):
     from .plotting import figure_positions, figure_simulation
     from .simulation import beliefs, simulate
 
-    game = EXAMPLES[args.example]() if args.example else load_game(args.game_file)
+    game = _game(args)
     positions = args.positions or args.example in ("pursuit-evasion", "spoofing")
     if positions and game.n != 4:
         raise InvalidGameError("--positions needs a state [px, py, vx, vy] (n = 4)")
