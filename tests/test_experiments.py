@@ -102,7 +102,10 @@ def _sweep_cmd(out, *extra):
 
 def _interrupt(out, sig):
     """Start a sweep, signal it once some (not all) chunks are stored; the stored count."""
-    proc = subprocess.Popen(_sweep_cmd(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # a shell that starts CI in the background makes children ignore SIGINT (POSIX), and Python
+    # keeps an inherited "ignore"; restore the default so the sweep sees Ctrl-C as a user's terminal would
+    proc = subprocess.Popen(_sweep_cmd(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     store, deadline = out / "store.sqlite", time.time() + 120
     while time.time() < deadline and proc.poll() is None:
         try:

@@ -23,7 +23,7 @@ from .errors import SolverError
 from .linalg import RESIDUAL_RTOL, STABILITY_MARGIN, with_blas_threads
 from .strategy import LinearStrategy
 
-__all__ = ["BatchResult", "batch_dynamics", "batch_spectra"]
+__all__ = ["BatchResult", "BatchSpectra", "batch_dynamics", "batch_spectra", "first_maximiser_models"]
 
 _EPS = np.finfo(float).eps
 _ROLES = {"min": ("B1", "C1", "V1", "R1", 1.0), "max": ("B2", "C2", "V2", "R2", -1.0)}
@@ -295,18 +295,37 @@ def _gramian_factors(A, B, maxit=64):
     return S, ok
 
 
-@with_blas_threads
-def batch_spectra(A, B, C):
-    """Gramian eigenvalues and HSV (square-root method) of a stack of systems.
+@dataclass(frozen=True, eq=False)
+class BatchSpectra:
+    """Spectra of a stack of systems (see :func:`batch_spectra`); iterable as
+    ``wc, wo, hsv, ok, floor``.
 
-    Returns
-    -------
+    Attributes
+    ----------
     wc, wo, hsv : (b, N) ndarrays, descending
     ok : (b,) bool
         False where A is not certified Schur stable (the Gramians do not exist).
     floor : (b, 3) ndarray
         Round-off floors of wc, wo, hsv as in :func:`beliefgames.analysis.spectra`.
+    Sc, So : (b, N, N) ndarrays
+        The Gramian factors.
     """
+
+    wc: np.ndarray
+    wo: np.ndarray
+    hsv: np.ndarray
+    ok: np.ndarray
+    floor: np.ndarray
+    Sc: np.ndarray
+    So: np.ndarray
+
+    def __iter__(self):
+        return iter((self.wc, self.wo, self.hsv, self.ok, self.floor))
+
+
+@with_blas_threads
+def batch_spectra(A, B, C):
+    """Gramian eigenvalues and HSV (square-root method) of a stack of systems; a :class:`BatchSpectra`."""
     Sc, ok_c = _gramian_factors(A, B)
     So, ok_o = _gramian_factors(_T(A), _T(C))
     sc = np.linalg.svd(Sc, compute_uv=False)
@@ -314,7 +333,7 @@ def batch_spectra(A, B, C):
     hsv = np.linalg.svd(_T(So) @ Sc, compute_uv=False)
     level = A.shape[1] * _EPS
     floor = np.stack([(level * sc[:, 0]) ** 2, (level * so[:, 0]) ** 2, level * sc[:, 0] * so[:, 0]], axis=1)
-    return sc**2, so**2, hsv, ok_c & ok_o, floor
+    return BatchSpectra(sc**2, so**2, hsv, ok_c & ok_o, floor, Sc, So)
 
 
 @with_blas_threads

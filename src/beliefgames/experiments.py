@@ -163,8 +163,9 @@ def _spectra_counts(models, rows):
             continue
         for player in ("min", "max"):
             A, B, C = (M[pos] for M in model[player])
-            wc, wo, hsv, ok, floor = batch_spectra(A, B, C)
-            Wc_naive, Wo_naive, hsv_naive = _naive(A, B, C, ok)
+            spec = batch_spectra(A, B, C)
+            wc, wo, hsv, ok, floor = spec
+            Wc_naive, Wo_naive, hsv_naive = _naive(spec.Sc, spec.So)
             for j, r in enumerate(keep):
                 if not ok[j]:
                     missing[r] += 1
@@ -187,12 +188,8 @@ def _spectra_counts(models, rows):
     return counts, naive, missing
 
 
-def _naive(A, B, C, ok):
+def _naive(Sc, So):
     """Eigenvalues of the explicitly formed Gramians and sqrt(|eig(Wc Wo)|), for comparison."""
-    from .batch import _gramian_factors
-
-    Sc, _ = _gramian_factors(A, B)
-    So, _ = _gramian_factors(np.swapaxes(A, 1, 2), np.swapaxes(C, 1, 2))
     Wc, Wo = Sc @ np.swapaxes(Sc, 1, 2), So @ np.swapaxes(So, 1, 2)
     return (np.linalg.eigvalsh(Wc)[:, ::-1], np.linalg.eigvalsh(Wo)[:, ::-1],
             np.sort(np.sqrt(np.abs(np.linalg.eigvals(Wc @ Wo))), axis=1)[:, ::-1])
