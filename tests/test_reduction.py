@@ -97,3 +97,19 @@ def test_bounded_order_runs_many_iterations(pursuit):
     result = bg.best_response_dynamics(pursuit, 100, max_order=16)
     assert len(result.iterations) == 100 and max(it.order_max for it in result.iterations) <= 16
     assert abs(result.last.gap) < 1e-9 * result.last.cost_max
+
+
+def test_model_reduction_before_lqg(paper):
+    """Reducing the belief model before the LQG step: untruncated it is the best response; truncated
+    it is a valid but worse strategy than the controller-reduced best response of the same order."""
+    from beliefgames.reduction import reduced_model_response
+
+    opp = bg.best_response_dynamics(paper, 4).iterations[-2].strategy_max
+    full = bg.best_response(paper, "min", opp)
+    same = reduced_model_response(paper, "min", opp, full.order)
+    assert bg.evaluate(paper, same, opp).cost == pytest.approx(full.model.cost, rel=1e-10)
+    for r in (2, 4):
+        model_loss = bg.evaluate(paper, reduced_model_response(paper, "min", opp, r), opp).cost - full.model.cost
+        controller_loss = bg.evaluate(paper, balanced_truncation(full, r).strategy, opp).cost - full.model.cost
+        assert model_loss >= -1e-12 and controller_loss >= -1e-12  # nothing beats the best response
+        assert controller_loss < model_loss

@@ -42,6 +42,7 @@ __all__ = [
     "spectral_radius_bound",
     "is_schur_stable",
     "symmetrize",
+    "psd_factor",
     "solve_dlyap",
     "solve_control_dare",
     "solve_filter_dare",
@@ -172,6 +173,13 @@ def is_schur_stable(A, margin=STABILITY_MARGIN):
 def symmetrize(X):
     """The symmetric part ``(X + X')/2``."""
     return 0.5 * (X + X.T)
+
+
+def psd_factor(M):
+    """A factor F with ``F F' = M`` for a symmetric positive semidefinite M (eigenvalues
+    clipped at zero, so semidefinite covariances such as a singular W are fine)."""
+    lam, U = np.linalg.eigh(symmetrize(np.asarray(M, dtype=float)))
+    return U * np.sqrt(np.clip(lam, 0.0, None))
 
 
 def _fro(X):

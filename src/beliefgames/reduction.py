@@ -18,7 +18,7 @@ import scipy.linalg as sla
 
 from .analysis import gramian_factor
 from .errors import InvalidGameError
-from .linalg import STABILITY_MARGIN, with_blas_threads
+from .linalg import STABILITY_MARGIN, psd_factor, with_blas_threads
 from .strategy import LinearStrategy
 
 __all__ = ["ReducedStrategy", "balanced_truncation", "stable_unstable_split"]
@@ -179,3 +179,40 @@ def order_study(game, strategy_min, strategy_max, orders):
             ex, why = None, str(exc)
         out.append(OrderResult(r, a.order, b.order, a.error_bound, b.error_bound, ex, why))
     return out
+
+
+@with_blas_threads
+def reduced_model_response(game, player, opponent, order):
+    """Reduce the belief model *before* the LQG step; an order-``order`` response.
+
+    The augmented model of :func:`~beliefgames.best_response.augmented_system` is balanced on
+    its input channels ``[Bbar, N cov^1/2]`` (control and noise) and output channels
+    ``[Cbar; |Qbar|^1/2]`` (measurement and cost, with the signs of the indefinite Qbar kept
+    aside), truncated like a strategy (unstable modes kept), and the LQG controller of the
+    reduced model is returned, with the signed weight ``Q_r = T' Qbar T``.  It is a strategy
+    for the full game, to be certified by :func:`beliefgames.evaluate` or
+    :func:`beliefgames.exploitability`; it is *not* a best response.
+
+    Raises
+    ------
+    SolverError
+        If the reduced LQG problem has no acceptable solution.
+    """
+    from .best_response import AugmentedSystem, _lqg, augmented_system
+    from .game import opponent_of
+
+    other = opponent_of(player)
+    opponent.check_for(game, other)
+    system = augmented_system(game, player, [(other, opponent)])
+    m, p = system.B.shape[1], system.C.shape[0]
+    lam, U = np.linalg.eigh(system.Q)
+    Qf = np.sqrt(np.abs(lam))[:, None] * U.T
+    noise = system.N @ psd_factor(system.noise_cov)
+    carrier = LinearStrategy(system.A, np.hstack([system.B, noise]), np.vstack([system.C, Qf]))
+    r = balanced_truncation(carrier, order).strategy
+    Hq = r.H[p:]
+    reduced = AugmentedSystem(A=r.F, B=r.G[:, :m], C=r.H[:p], N=r.G[:, m:], noise_cov=np.eye(noise.shape[1]),
+                              Q=Hq.T @ (np.sign(lam)[:, None] * Hq), R=system.R)
+    view = game.player(player)
+    s = _lqg(reduced, player, view.sign, view.V)
+    return LinearStrategy(s.F, s.G, s.H, player=player)

@@ -14,6 +14,7 @@ import numpy as np
 
 from .errors import InvalidGameError
 from .evaluation import evaluate
+from .linalg import psd_factor
 
 __all__ = ["Simulation", "simulate", "initial_state", "Beliefs", "beliefs"]
 
@@ -32,11 +33,6 @@ def initial_state(strategy, x0_mean):
     opponent = model.opponent
     rest = initial_state(opponent, x0_mean) if opponent is not None else np.zeros(strategy.order - x0_mean.size)
     return np.concatenate([x0_mean, rest])
-
-
-def _factor(M):
-    lam, U = np.linalg.eigh(M)
-    return U * np.sqrt(np.clip(lam, 0.0, None))
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,7 +111,7 @@ def simulate(game, strategy_min, strategy_max, steps=1000, runs=100, seed=0, x0_
         raise InvalidGameError(f"burn_in must lie in [0, steps), not {burn_in}")
     rng = np.random.default_rng(seed)
     n = game.n
-    cw, c1, c2, c0 = (_factor(M) for M in (game.W, game.V1, game.V2, x0_cov))
+    cw, c1, c2, c0 = (psd_factor(M) for M in (game.W, game.V1, game.V2, x0_cov))
     x = np.empty((runs, steps + 1, n))
     xi1 = np.empty((runs, steps + 1, strategy_min.order))
     xi2 = np.empty((runs, steps + 1, strategy_max.order))
