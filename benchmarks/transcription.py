@@ -45,7 +45,7 @@ def paper_transcription(g, iterations):
     n = g.n
     out = []
     prev2 = None  # (Abar2, Bbar2, Cbar2, K2, L2) of iteration k-1
-    for k in range(1, iterations + 1):
+    for _ in range(iterations):
         # --- minimiser (Section III-A for k = 1, Prop. 1 for k >= 2)
         if prev2 is None:
             Ab1, Bb1, Cb1 = A, B1, C1

@@ -12,7 +12,7 @@ import pytest
 
 import beliefgames as bg
 from beliefgames.batch import batch_dynamics, batch_spectra
-from beliefgames.experiments import SweepSettings, SweepStoreError, instance_game, run_chunk, run_sweep, table1
+from beliefgames.experiments import SweepSettings, SweepStoreError, instance_game, run_sweep, table1
 
 SMALL = SweepSettings(instances=24, iterations=5, chunk_size=4)
 

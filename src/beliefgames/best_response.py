@@ -150,7 +150,8 @@ def best_response(game, player, opponent):
     try:
         return _lqg(system, player, sign, game.player(player).V, opponent)
     except SolverError as exc:
-        raise exc.located(player=player)
+        exc.located(player=player)
+        raise
 
 
 def _lqg(system, player, sign, V, opponent=None):
