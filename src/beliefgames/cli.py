@@ -189,8 +189,8 @@ def build_parser():
                     "the margin on R2 (Fig. 3), and writes DIR/report.md with every figure and table beside "
                     "the paper's values. Sweeps are stored under DIR/sweeps/ and resume when rerun.",
     )
-    paper.add_argument("--out", type=Path, default=Path("paper-study"), metavar="DIR",
-                       help="output directory (default ./paper-study)")
+    paper.add_argument("--out", type=Path, default=None, metavar="DIR",
+                       help="output directory (default ./paper-study, announced before anything is written)")
     paper.add_argument("--instances", type=_positive_int, default=1000, metavar="N", help="games per sweep (default 1000)")
     paper.add_argument("--iterations", "-k", type=_positive_int, default=10, metavar="K",
                        help="iterations for the example and the sweeps (default 10)")
@@ -414,11 +414,13 @@ def _sweep(args):
 def _paper(args):
     from .report import run_paper_study
 
+    out = args.out if args.out is not None else Path("paper-study")
+    print(f"writing the study to {out.resolve()}" + ("" if args.out is not None else " (choose with --out DIR)"))
     try:
-        path = run_paper_study(args.out, instances=args.instances, iterations=args.iterations,
+        path = run_paper_study(out, instances=args.instances, iterations=args.iterations,
                                workers=args.workers, progress=not args.no_progress)
     except KeyboardInterrupt:
-        print(f"beliefgames: interrupted; finished sweeps are kept under {args.out / 'sweeps'}: "
+        print(f"beliefgames: interrupted; finished sweeps are kept under {out / 'sweeps'}: "
               "run the same command to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
     print(f"wrote {path}")
