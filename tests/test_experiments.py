@@ -144,3 +144,15 @@ def test_dask_gives_the_local_results(tmp_path, reference_store):
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         run_sweep(SMALL, tmp_path / "d.sqlite", scheduler=cluster.scheduler_address, progress=False).close()
     assert _rows(tmp_path / "d.sqlite") == _rows(reference_store)
+
+
+def test_batch_engine_classifies_failures_like_the_library(paper):
+    games = [paper.replace(R2=[[r2]]) for r2 in (-7.5, -0.5, -5.0, -4.75, -20.0)]
+    result = batch_dynamics(games, 5)
+    assert [i in result.failures for i in range(5)] == [False, True, True, True, False]
+    for i, g in enumerate(games):
+        single = bg.best_response_dynamics(g, 5, throw=False)
+        assert result.cost_max[i] == pytest.approx([it.cost_max for it in single.iterations], rel=1e-12)
+        if single.failure is not None:
+            k, exc = result.failures[i]
+            assert (k, exc.player, type(exc)) == (single.failure.iteration, single.failure.player, type(single.failure))
