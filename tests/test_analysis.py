@@ -108,3 +108,15 @@ def test_analyse_dynamics_layout(paper_run):
         assert key in d
     assert len(d["hsv"]) == out[1]["max"].order == 8
     assert d["eig_ratios"][0] == 1.0 and d["cholesky_ratios"][0] == 1.0
+
+
+def test_unstable_belief_models_are_reported_not_raised(pursuit):
+    """The pursuer's belief model contains the evader's closed loop with u1 = 0, which never holds the
+    double integrator (rho = 1 at k = 1, unstable later); the evader's model is stable."""
+    result = bg.best_response_dynamics(pursuit, iterations=2)
+    out = an.analyse_dynamics(result)
+    first = out[0]["min"].to_dict()
+    assert first["stable"] is False and "not Schur stable" in first["reason"] and first["hsv"] is None
+    assert all(not it["min"].to_dict()["stable"] for it in out)
+    later = out[1]["max"].to_dict()
+    assert later["stable"] is True and len(later["hsv"]) == later["order"]

@@ -336,15 +336,23 @@ def cholesky_analysis(A, B, Wc=None):
 
 @dataclass(frozen=True, eq=False)
 class BeliefAnalysis:
-    """Spectra and Cholesky estimates of one player's belief model at one iteration."""
+    """Spectra and Cholesky estimates of one player's belief model at one iteration.
+
+    ``spectra`` and ``cholesky`` are None when the model is not Schur stable (its Gramians
+    are infinite); ``reason`` then says so.
+    """
 
     order: int
-    spectra: Spectra
+    spectra: Spectra | None
     cholesky: CholeskyAnalysis | None
+    reason: str | None = None
 
     def to_dict(self):
         s = self.spectra
-        out = {"order": self.order, "wc_eigs": s.wc_eigs.tolist(), "wo_eigs": s.wo_eigs.tolist(),
+        if s is None:
+            return {"order": self.order, "stable": False, "reason": self.reason, "wc_eigs": None,
+                    "wo_eigs": None, "hsv": None, "cholesky_ratios": None, "eig_ratios": None, "floor": None}
+        out = {"order": self.order, "stable": True, "wc_eigs": s.wc_eigs.tolist(), "wo_eigs": s.wo_eigs.tolist(),
                "hsv": s.hsv.tolist(), "eig_ratios": (s.wc_eigs / s.wc_eigs[0]).tolist(),
                "floor": dict(s.floor)}
         if self.cholesky is not None:
@@ -353,10 +361,19 @@ class BeliefAnalysis:
 
 
 def analyse_system(A, B, C, *, cholesky=True):
-    """Spectra (and, if requested, Cholesky estimates and Theorem 1) of one system."""
+    """Spectra (and, if requested, Cholesky estimates and Theorem 1) of one system.
+
+    A model that is not Schur stable has no Gramians: it is returned with ``spectra=None``
+    and the reason, not as an error, so a dynamics run can still be analysed as a whole.
+    """
+    A = np.asarray(A, dtype=float)
+    if not is_schur_stable(A):
+        return BeliefAnalysis(order=A.shape[0], spectra=None, cholesky=None,
+                              reason=f"not Schur stable (spectral radius {spectral_radius_bound(A):.6g}): "
+                                     "the Gramians are infinite")
     s = spectra(A, B, C)
     chol = cholesky_analysis(A, B, Wc=s.Sc @ s.Sc.T) if cholesky else None
-    return BeliefAnalysis(order=np.asarray(A).shape[0], spectra=s, cholesky=chol)
+    return BeliefAnalysis(order=A.shape[0], spectra=s, cholesky=chol)
 
 
 def analyse_dynamics(result, *, cholesky=True):
