@@ -59,11 +59,14 @@ def figure_gramians(analysis, out):
             floor_key = {"wc_eigs": "wc", "wo_eigs": "wo", "hsv": "hsv"}[key]
             for k, it in enumerate(analysis):
                 s = it[player].spectra
+                if s is None:  # not Schur stable: no Gramians to draw
+                    continue
                 values = getattr(s, key)
                 ax.semilogy(np.arange(1, values.size + 1), values, ".-", color=colors[k], lw=0.8, ms=3,
                             label=f"k = {k + 1}" if (row, col) == (0, 0) else None)
-            ax.axhline(analysis[-1][player].spectra.floor[floor_key], color="k", ls=":", lw=1,
-                       label="round-off floor (k = K)" if col == 2 else None)
+            if analysis[-1][player].spectra is not None:
+                ax.axhline(analysis[-1][player].spectra.floor[floor_key], color="k", ls=":", lw=1,
+                           label="round-off floor (k = K)" if col == 2 else None)
             ax.set_title(f"{'minimiser' if player == 'min' else 'maximiser'}: {label}", fontsize=8)
             if row == 1:
                 ax.set_xlabel("index l")
@@ -83,6 +86,8 @@ def figure_cholesky(analysis, out):
     colors = plt.cm.plasma(np.linspace(0, 0.85, K))
     for k, it in enumerate(analysis):
         a = it["min"]
+        if a.spectra is None:
+            continue
         eig = a.spectra.wc_eigs / a.spectra.wc_eigs[0]
         l = np.arange(1, eig.size + 1)
         ax.semilogy(l, eig, "-", color=colors[k], lw=1.2, label=f"$\\lambda_l/\\lambda_1$, k = {k + 1}")
@@ -246,6 +251,9 @@ def _report(result, analysis, table, sensitivity, margin_tables, margin_records,
     for k, a in enumerate(analysis, start=1):
         for player in ("min", "max"):
             c = a[player].cholesky
+            if c is None:
+                lines.append(f"| {k} | {player} | {a[player].order} | - | {a[player].reason} | - | - |")
+                continue
             loose = (f"{c.looseness.min():.1e}, {np.median(c.looseness):.1e}" if c.looseness.size else "all errors at round-off")
             lines.append(f"| {k} | {player} | {a[player].order} | {c.kappa:.1e} | {'yes' if c.holds else 'NO'} | "
                          f"{loose} | {c.ldl_diagonal_error:.1e} |")
