@@ -20,7 +20,7 @@ import numpy as np
 
 from .best_response import best_response
 from .errors import SolverError
-from .linalg import RESIDUAL_RTOL, STABILITY_MARGIN, with_blas_threads
+from .linalg import RESIDUAL_RTOL, STABILITY_MARGIN, symmetrize, with_blas_threads
 from .strategy import LinearStrategy
 
 __all__ = ["BatchResult", "BatchSpectra", "batch_dynamics", "batch_spectra", "first_maximiser_models"]
@@ -31,10 +31,6 @@ _ROLES = {"min": ("B1", "C1", "V1", "R1", 1.0), "max": ("B2", "C2", "V2", "R2", 
 
 def _T(X):
     return np.swapaxes(X, -1, -2)
-
-
-def _sym(X):
-    return 0.5 * (X + _T(X))
 
 
 def _fro(X):
@@ -73,7 +69,7 @@ def _augment(data, idx, player, F, G, H):
     Qbar = np.zeros((b, n + q, n + q))
     Qbar[:, :n, :n] = Q
     Qbar[:, n:, n:] = _T(H) @ data[Rj][idx] @ H
-    return Abar, Bbar, Cbar, _sym(Wbar), _sym(Qbar), data[Ri][idx], data[Vi][idx], sign
+    return Abar, Bbar, Cbar, symmetrize(Wbar), symmetrize(Qbar), data[Ri][idx], data[Vi][idx], sign
 
 
 def _sda(A, B, Q, R, maxit=80):
@@ -81,7 +77,7 @@ def _sda(A, B, Q, R, maxit=80):
     b, N, _ = A.shape
     ok = np.zeros(b, dtype=bool)
     try:
-        G = _sym(B @ np.linalg.solve(R, _T(B)))
+        G = symmetrize(B @ np.linalg.solve(R, _T(B)))
     except np.linalg.LinAlgError:
         return Q.copy(), ok
     H, Ak = Q.copy(), A.copy()
@@ -100,8 +96,8 @@ def _sda(A, B, Q, R, maxit=80):
                 break
             WA, WG = sol[:, :, :N], sol[:, :, N:]
             step = _T(WA) @ (h @ a)
-            G[idx] = _sym(g + a @ WG @ _T(a))
-            H[idx] = _sym(h + step)
+            G[idx] = symmetrize(g + a @ WG @ _T(a))
+            H[idx] = symmetrize(h + step)
             Ak[idx] = a @ WA
             finite = np.all(np.isfinite(H[idx]), axis=(1, 2))
             size = _fro(Ak[idx])
@@ -130,7 +126,7 @@ def _radius_bound(A, squarings=10):
 
 def _dare_terms(A, B, Q, R, X):
     AXB = _T(A) @ X @ B
-    M = _sym(R + _T(B) @ X @ B)
+    M = symmetrize(R + _T(B) @ X @ B)
     K = -np.linalg.solve(M, _T(AXB))
     AXA = _T(A) @ X @ A
     corr = AXB @ K

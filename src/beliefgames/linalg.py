@@ -171,8 +171,8 @@ def is_schur_stable(A, margin=STABILITY_MARGIN):
 
 
 def symmetrize(X):
-    """The symmetric part ``(X + X')/2``."""
-    return 0.5 * (X + X.T)
+    """The symmetric part ``(X + X')/2`` (of each matrix, for a stack)."""
+    return 0.5 * (X + np.swapaxes(X, -1, -2))
 
 
 def psd_factor(M):
