@@ -27,11 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .errors import LyapunovError
-from .linalg import flops, is_schur_stable, spectral_radius_bound
+from .linalg import gramian_factor, is_schur_stable, spectral_radius_bound
 
 __all__ = [
-    "gramian_factor",
+    "gramian_factor",  # re-exported from linalg, where every matrix-equation solve lives
     "Spectra",
     "spectra",
     "cholesky_estimates",
@@ -46,46 +45,6 @@ __all__ = [
 ]
 
 _EPS = np.finfo(float).eps
-
-
-def gramian_factor(A, B, *, maxit=64):
-    """Square factor S (N x N, upper-triangular transpose) with ``S S' = sum_k A^k B B' A'^k``.
-
-    Square-root Smith doubling: ``S <- R'`` with ``[S, A_j S]' = Q R`` and ``A_j <- A_j^2``.
-    Every step is orthogonal, so S is accurate to about ``eps ||S||`` entrywise.
-
-    Raises
-    ------
-    LyapunovError
-        If A is not Schur stable or the doubling does not converge.
-    """
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float)
-    N = A.shape[0]
-    if not is_schur_stable(A):
-        raise LyapunovError(f"the Gramian needs a Schur-stable A (spectral radius {spectral_radius_bound(A):.6g})",
-                            matrix="W")
-    S = _compress(B, N)
-    Aj = A.copy()
-    for _ in range(maxit):
-        term = Aj @ S
-        flops.add(2.0 * N**3 + (10.0 / 3.0) * N**3 + 2.0 * N**3)
-        if np.linalg.norm(term) <= _EPS * np.linalg.norm(S):
-            return S
-        S = _compress(np.hstack([S, term]), N)
-        Aj = Aj @ Aj
-    raise LyapunovError("square-root Smith doubling did not converge", matrix="W")
-
-
-def _compress(M, N):
-    """An N x N matrix S with S S' = M M' (from the R factor of a QR of M')."""
-    if M.shape[1] == 0:
-        return np.zeros((N, N))
-    R = np.linalg.qr(M.T, mode="r")
-    S = R.T
-    if S.shape[1] < N:
-        S = np.hstack([S, np.zeros((N, N - S.shape[1]))])
-    return S
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,25 +20,17 @@ import numpy as np
 
 from .best_response import best_response
 from .errors import SolverError
-from .linalg import RESIDUAL_RTOL, STABILITY_MARGIN, symmetrize, with_blas_threads
+from .linalg import (STABILITY_MARGIN, batched_checked_dare, batched_gramian_factors, batched_radius_bound,
+                     symmetrize, with_blas_threads)
 from .strategy import LinearStrategy
 
 __all__ = ["BatchResult", "BatchSpectra", "batch_dynamics", "batch_spectra", "first_maximiser_models"]
 
-_EPS = np.finfo(float).eps
 _ROLES = {"min": ("B1", "C1", "V1", "R1", 1.0), "max": ("B2", "C2", "V2", "R2", -1.0)}
 
 
 def _T(X):
     return np.swapaxes(X, -1, -2)
-
-
-def _fro(X):
-    return np.sqrt(np.einsum("...ij,...ij->...", X, X))
-
-
-def _eye(b, n):
-    return np.broadcast_to(np.eye(n), (b, n, n))
 
 
 def _stack(games):
@@ -72,85 +64,6 @@ def _augment(data, idx, player, F, G, H):
     return Abar, Bbar, Cbar, symmetrize(Wbar), symmetrize(Qbar), data[Ri][idx], data[Vi][idx], sign
 
 
-def _sda(A, B, Q, R, maxit=80):
-    """Batched SDA (see linalg._sda); returns (X, ok) with ok False where it did not converge."""
-    b, N, _ = A.shape
-    ok = np.zeros(b, dtype=bool)
-    try:
-        G = symmetrize(B @ np.linalg.solve(R, _T(B)))
-    except np.linalg.LinAlgError:
-        return Q.copy(), ok
-    H, Ak = Q.copy(), A.copy()
-    active = np.ones(b, dtype=bool)
-    eye = np.eye(N)
-    with np.errstate(over="ignore", invalid="ignore", under="ignore"):
-        for _ in range(maxit):
-            idx = np.flatnonzero(active)
-            if idx.size == 0:
-                break
-            a, g, h = Ak[idx], G[idx], H[idx]
-            try:
-                sol = np.linalg.solve(eye + g @ h, np.concatenate([a, g], axis=2))
-            except np.linalg.LinAlgError:
-                active[idx] = False  # a singular W somewhere: let the scalar path decide
-                break
-            WA, WG = sol[:, :, :N], sol[:, :, N:]
-            step = _T(WA) @ (h @ a)
-            G[idx] = symmetrize(g + a @ WG @ _T(a))
-            H[idx] = symmetrize(h + step)
-            Ak[idx] = a @ WA
-            finite = np.all(np.isfinite(H[idx]), axis=(1, 2))
-            size = _fro(Ak[idx])
-            converged = finite & ((_fro(step) <= 4 * _EPS * _fro(H[idx])) | (size <= _EPS))
-            stop = converged | ~finite | (size > 1e100)
-            ok[idx[converged]] = True
-            active[idx[stop]] = False
-    return H, ok
-
-
-def _radius_bound(A, squarings=10):
-    """Batched spectral_radius_bound without the eigenvalue fallback (inf when uncertified)."""
-    b, N, _ = A.shape
-    best = np.full(b, np.inf)
-    S = A.copy()
-    with np.errstate(over="ignore", invalid="ignore", under="ignore"):
-        for j in range(squarings + 1):
-            norm = _fro(S)
-            bound = np.where(np.isfinite(norm), norm ** (0.5**j), np.inf)
-            best = np.minimum(best, bound)
-            if np.all(best < 1 - STABILITY_MARGIN):
-                break
-            S = S @ S
-    return best
-
-
-def _dare_terms(A, B, Q, R, X):
-    AXB = _T(A) @ X @ B
-    M = symmetrize(R + _T(B) @ X @ B)
-    K = -np.linalg.solve(M, _T(AXB))
-    AXA = _T(A) @ X @ A
-    corr = AXB @ K
-    res = _fro(X - (Q + AXA + corr)) / (_fro(X) + _fro(Q) + _fro(AXA) + _fro(corr) + np.finfo(float).tiny)
-    return K, M, res
-
-
-def _checked_dare(A, B, Q, R):
-    """Batched stabilising DARE with every check of linalg.solve_control_dare; ok mask."""
-    X, ok = _sda(A, B, Q, R)
-    K = np.zeros((A.shape[0], B.shape[2], A.shape[1]))
-    M = np.zeros((A.shape[0], B.shape[2], B.shape[2]))
-    if ok.any():
-        i = np.flatnonzero(ok)
-        try:
-            Ki, Mi, res = _dare_terms(A[i], B[i], Q[i], R[i], X[i])
-        except np.linalg.LinAlgError:
-            return X, K, M, np.zeros_like(ok)
-        K[i], M[i] = Ki, Mi
-        good = (res <= RESIDUAL_RTOL) & (_radius_bound(A[i] + B[i] @ Ki) < 1 - STABILITY_MARGIN)
-        ok[i[~good]] = False
-    return X, K, M, ok
-
-
 @dataclass(frozen=True, eq=False)
 class _Responses:
     F: np.ndarray
@@ -168,11 +81,11 @@ def _batch_best_response(games, data, idx, player, F, G, H):
     b, N, m = Bbar.shape
     ok = np.ones(b, dtype=bool)
     if sign < 0:  # a maximiser facing an unstable model is unbounded: the scalar path says so
-        ok &= _radius_bound(Abar) < 1 - STABILITY_MARGIN
-    X, K, M, ok_c = _checked_dare(Abar, Bbar, sign * Qbar, sign * R)
+        ok &= batched_radius_bound(Abar) < 1 - STABILITY_MARGIN
+    X, K, M, ok_c = batched_checked_dare(Abar, Bbar, sign * Qbar, sign * R)
     ok &= ok_c
     ok &= np.all(np.linalg.eigvalsh(M) > 0, axis=1)
-    S, Kd, _, ok_f = _checked_dare(_T(Abar), _T(Cbar), Wbar, V)
+    S, Kd, _, ok_f = batched_checked_dare(_T(Abar), _T(Cbar), Wbar, V)
     ok &= ok_f
     L = -_T(Kd)
     P, Mtrue = sign * X, sign * M
@@ -260,37 +173,6 @@ def batch_dynamics(games, iterations, *, keep_models=False):
     return BatchResult(cost_min, cost_max, failures, models)
 
 
-def _compress(M, N):
-    R = np.linalg.qr(_T(M), mode="r")
-    S = _T(R)
-    if S.shape[2] < N:
-        S = np.concatenate([S, np.zeros((S.shape[0], N, N - S.shape[2]))], axis=2)
-    return S
-
-
-def _gramian_factors(A, B, maxit=64):
-    """Batched square-root Smith doubling (see analysis.gramian_factor); ok mask."""
-    b, N, _ = A.shape
-    ok = _radius_bound(A) < 1 - STABILITY_MARGIN
-    S = _compress(B, N)
-    Aj = A.copy()
-    active = ok.copy()
-    with np.errstate(over="ignore", invalid="ignore", under="ignore"):
-        for _ in range(maxit):
-            idx = np.flatnonzero(active)
-            if idx.size == 0:
-                break
-            term = Aj[idx] @ S[idx]
-            done = _fro(term) <= _EPS * _fro(S[idx])
-            active[idx[done]] = False
-            go = idx[~done]
-            if go.size:
-                S[go] = _compress(np.concatenate([S[go], term[~done]], axis=2), N)
-                Aj[go] = Aj[go] @ Aj[go]
-    ok &= ~active
-    return S, ok
-
-
 @dataclass(frozen=True, eq=False)
 class BatchSpectra:
     """Spectra of a stack of systems (see :func:`batch_spectra`); iterable as
@@ -322,12 +204,12 @@ class BatchSpectra:
 @with_blas_threads
 def batch_spectra(A, B, C):
     """Gramian eigenvalues and HSV (square-root method) of a stack of systems; a :class:`BatchSpectra`."""
-    Sc, ok_c = _gramian_factors(A, B)
-    So, ok_o = _gramian_factors(_T(A), _T(C))
+    Sc, ok_c = batched_gramian_factors(A, B)
+    So, ok_o = batched_gramian_factors(_T(A), _T(C))
     sc = np.linalg.svd(Sc, compute_uv=False)
     so = np.linalg.svd(So, compute_uv=False)
     hsv = np.linalg.svd(_T(So) @ Sc, compute_uv=False)
-    level = A.shape[1] * _EPS
+    level = A.shape[1] * np.finfo(float).eps
     floor = np.stack([(level * sc[:, 0]) ** 2, (level * so[:, 0]) ** 2, level * sc[:, 0] * so[:, 0]], axis=1)
     return BatchSpectra(sc**2, so**2, hsv, ok_c & ok_o, floor, Sc, So)
 

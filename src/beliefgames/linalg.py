@@ -1,7 +1,8 @@
 """Every Riccati and Lyapunov solve of beliefgames, each followed by its checks.
 
-This is the only module that calls a matrix-equation solver, so a faster solver
-can replace scipy's without touching the callers.  Conventions (python-control's):
+This is the only module that solves matrix equations (Riccati, Lyapunov, Gramian factors,
+and their batched variants for :mod:`beliefgames.batch`), so a faster solver can replace
+scipy's without touching the callers.  Conventions (python-control's):
 
 * ``solve_dlyap(A, Q)`` solves ``X = A X A' + Q`` (so ``solve_dlyap(A', Q)`` gives
   the observability orientation ``X = A' X A + Q``);
@@ -47,6 +48,11 @@ __all__ = [
     "solve_control_dare",
     "solve_filter_dare",
     "DareSolution",
+    "gramian_factor",
+    "batched_sda",
+    "batched_checked_dare",
+    "batched_radius_bound",
+    "batched_gramian_factors",
 ]
 
 #: Largest accepted relative residual of a Riccati or Lyapunov solution.
@@ -509,3 +515,159 @@ def solve_filter_dare(A, C, W, V, *, name="Sigma"):
     C = np.asarray(C, dtype=float)
     dual = solve_control_dare(A.T, C.T, W, V, name=name)
     return dual.X, -dual.K.T, dual.residual
+
+
+def gramian_factor(A, B, *, maxit=64):
+    """Square factor S (N x N, upper-triangular transpose) with ``S S' = sum_k A^k B B' A'^k``.
+
+    Square-root Smith doubling: ``S <- R'`` with ``[S, A_j S]' = Q R`` and ``A_j <- A_j^2``.
+    Every step is orthogonal, so S is accurate to about ``eps ||S||`` entrywise.
+
+    Raises
+    ------
+    LyapunovError
+        If A is not Schur stable or the doubling does not converge.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    N = A.shape[0]
+    if not is_schur_stable(A):
+        raise LyapunovError(f"the Gramian needs a Schur-stable A (spectral radius {spectral_radius_bound(A):.6g})",
+                            matrix="W")
+    S = _compress(B, N)
+    Aj = A.copy()
+    for _ in range(maxit):
+        term = Aj @ S
+        flops.add(2.0 * N**3 + (10.0 / 3.0) * N**3 + 2.0 * N**3)
+        if np.linalg.norm(term) <= _EPS * np.linalg.norm(S):
+            return S
+        S = _compress(np.hstack([S, term]), N)
+        Aj = Aj @ Aj
+    raise LyapunovError("square-root Smith doubling did not converge", matrix="W")
+
+
+def _compress(M, N):
+    """An N x N matrix S with S S' = M M' (from the R factor of a QR of M')."""
+    if M.shape[1] == 0:
+        return np.zeros((N, N))
+    R = np.linalg.qr(M.T, mode="r")
+    S = R.T
+    if S.shape[1] < N:
+        S = np.hstack([S, np.zeros((N, N - S.shape[1]))])
+    return S
+
+# --- batched kernels (stacks of equal-sized problems, used by beliefgames.batch) ------------
+# The same algorithms as above on arrays of shape (b, N, N).  Every item is frozen once it has
+# converged, so its arithmetic does not depend on the rest of the batch.
+
+def _T(X):
+    return np.swapaxes(X, -1, -2)
+
+
+def _bfro(X):
+    return np.sqrt(np.einsum("...ij,...ij->...", X, X))
+
+
+def batched_sda(A, B, Q, R, maxit=80):
+    """Batched SDA (see linalg._sda); returns (X, ok) with ok False where it did not converge."""
+    b, N, _ = A.shape
+    ok = np.zeros(b, dtype=bool)
+    try:
+        G = symmetrize(B @ np.linalg.solve(R, _T(B)))
+    except np.linalg.LinAlgError:
+        return Q.copy(), ok
+    H, Ak = Q.copy(), A.copy()
+    active = np.ones(b, dtype=bool)
+    eye = np.eye(N)
+    with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+        for _ in range(maxit):
+            idx = np.flatnonzero(active)
+            if idx.size == 0:
+                break
+            a, g, h = Ak[idx], G[idx], H[idx]
+            try:
+                sol = np.linalg.solve(eye + g @ h, np.concatenate([a, g], axis=2))
+            except np.linalg.LinAlgError:
+                active[idx] = False  # a singular W somewhere: let the scalar path decide
+                break
+            WA, WG = sol[:, :, :N], sol[:, :, N:]
+            step = _T(WA) @ (h @ a)
+            G[idx] = symmetrize(g + a @ WG @ _T(a))
+            H[idx] = symmetrize(h + step)
+            Ak[idx] = a @ WA
+            finite = np.all(np.isfinite(H[idx]), axis=(1, 2))
+            size = _bfro(Ak[idx])
+            converged = finite & ((_bfro(step) <= 4 * _EPS * _bfro(H[idx])) | (size <= _EPS))
+            stop = converged | ~finite | (size > 1e100)
+            ok[idx[converged]] = True
+            active[idx[stop]] = False
+    return H, ok
+
+def batched_radius_bound(A, squarings=10):
+    """Batched spectral_radius_bound without the eigenvalue fallback (inf when uncertified)."""
+    b, N, _ = A.shape
+    best = np.full(b, np.inf)
+    S = A.copy()
+    with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+        for j in range(squarings + 1):
+            norm = _bfro(S)
+            bound = np.where(np.isfinite(norm), norm ** (0.5**j), np.inf)
+            best = np.minimum(best, bound)
+            if np.all(best < 1 - STABILITY_MARGIN):
+                break
+            S = S @ S
+    return best
+
+def _batched_dare_terms(A, B, Q, R, X):
+    AXB = _T(A) @ X @ B
+    M = symmetrize(R + _T(B) @ X @ B)
+    K = -np.linalg.solve(M, _T(AXB))
+    AXA = _T(A) @ X @ A
+    corr = AXB @ K
+    res = _bfro(X - (Q + AXA + corr)) / (_bfro(X) + _bfro(Q) + _bfro(AXA) + _bfro(corr) + np.finfo(float).tiny)
+    return K, M, res
+
+def batched_checked_dare(A, B, Q, R):
+    """Batched stabilising DARE with every check of linalg.solve_control_dare; ok mask."""
+    X, ok = batched_sda(A, B, Q, R)
+    K = np.zeros((A.shape[0], B.shape[2], A.shape[1]))
+    M = np.zeros((A.shape[0], B.shape[2], B.shape[2]))
+    if ok.any():
+        i = np.flatnonzero(ok)
+        try:
+            Ki, Mi, res = _batched_dare_terms(A[i], B[i], Q[i], R[i], X[i])
+        except np.linalg.LinAlgError:
+            return X, K, M, np.zeros_like(ok)
+        K[i], M[i] = Ki, Mi
+        good = (res <= RESIDUAL_RTOL) & (batched_radius_bound(A[i] + B[i] @ Ki) < 1 - STABILITY_MARGIN)
+        ok[i[~good]] = False
+    return X, K, M, ok
+
+def _batched_compress(M, N):
+    R = np.linalg.qr(_T(M), mode="r")
+    S = _T(R)
+    if S.shape[2] < N:
+        S = np.concatenate([S, np.zeros((S.shape[0], N, N - S.shape[2]))], axis=2)
+    return S
+
+def batched_gramian_factors(A, B, maxit=64):
+    """Batched square-root Smith doubling (see analysis.gramian_factor); ok mask."""
+    b, N, _ = A.shape
+    ok = batched_radius_bound(A) < 1 - STABILITY_MARGIN
+    S = _batched_compress(B, N)
+    Aj = A.copy()
+    active = ok.copy()
+    with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+        for _ in range(maxit):
+            idx = np.flatnonzero(active)
+            if idx.size == 0:
+                break
+            term = Aj[idx] @ S[idx]
+            done = _bfro(term) <= _EPS * _bfro(S[idx])
+            active[idx[done]] = False
+            go = idx[~done]
+            if go.size:
+                S[go] = _batched_compress(np.concatenate([S[go], term[~done]], axis=2), N)
+                Aj[go] = Aj[go] @ Aj[go]
+    ok &= ~active
+    return S, ok
