@@ -86,3 +86,19 @@ def test_perfect_information_equals_value_iteration(name):
 def test_perfect_information_saddle_condition_fails(paper):
     with pytest.raises(bg.UnboundedGameError, match="perfect-information game has no saddle point"):
         perfect_information_game(paper.replace(R2=[[-1.0]]))
+
+
+@pytest.mark.parametrize("kwargs, words", [({"x0_mean": [1, 2, 3]}, "x0_mean"),
+                                            ({"x0_cov": [[1, 2], [0, 1]]}, "X0"),
+                                            ({"x0_cov": [[1, 0], [0, -1]]}, "positive semidefinite"),
+                                            ({"burn_in": 10}, "burn_in")])
+def test_bad_simulation_input(paper, kwargs, words):
+    z1, z2 = bg.LinearStrategy.zero("min", paper), bg.LinearStrategy.zero("max", paper)
+    with pytest.raises(bg.InvalidGameError, match=words):
+        simulate(paper, z1, z2, steps=10, runs=3, **kwargs)
+
+
+def test_unstable_pair_simulates_without_an_analytic_value(pursuit):
+    z1, z2 = bg.LinearStrategy.zero("min", pursuit), bg.LinearStrategy.zero("max", pursuit)
+    sim = simulate(pursuit, z1, z2, steps=20, runs=3)
+    assert sim.analytic_cost is None and np.all(np.isfinite(sim.cost))

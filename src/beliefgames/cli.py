@@ -358,8 +358,9 @@ def _simulate(args):
                     noise_assigned_to="evader")
     _write_json(args.out / "simulation.json", data)
     lo, hi = sim.ci95
+    analytic = "unstable closed loop" if sim.analytic_cost is None else f"{sim.analytic_cost:.6g}"
     print(f"average cost over {args.runs} runs of {args.steps} steps (after {sim.burn_in}): {sim.average_cost:.6g}, "
-          f"95% CI [{lo:.6g}, {hi:.6g}]; analytic {sim.analytic_cost:.6g}")
+          f"95% CI [{lo:.6g}, {hi:.6g}]; analytic {analytic}")
     print(f"wrote {args.out / 'simulation.json'} and figures in {args.out}")
     return 0
 

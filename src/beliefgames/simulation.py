@@ -104,8 +104,9 @@ def simulate(game, strategy_min, strategy_max, steps=1000, runs=100, seed=0, x0_
     strategy_max.check_for(game, "max")
     if steps < 1 or runs < 2:
         raise InvalidGameError("simulate needs steps >= 1 and runs >= 2 (for a confidence interval)")
-    x0_mean = np.asarray(game.x0_mean if x0_mean is None else x0_mean, dtype=float).reshape(-1)
-    x0_cov = np.asarray(game.X0 if x0_cov is None else x0_cov, dtype=float)
+    # validated like the game's own x0_mean and X0 (shape, finiteness, symmetric PSD)
+    prior = game.replace(x0_mean=game.x0_mean if x0_mean is None else x0_mean, X0=game.X0 if x0_cov is None else x0_cov)
+    x0_mean, x0_cov = prior.x0_mean, prior.X0
     burn_in = steps // 5 if burn_in is None else int(burn_in)
     if not 0 <= burn_in < steps:
         raise InvalidGameError(f"burn_in must lie in [0, steps), not {burn_in}")
