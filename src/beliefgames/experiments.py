@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from .batch import batch_dynamics, batch_spectra, first_maximiser_models
-from .errors import BeliefGamesError, UnboundedGameError
+from .errors import BeliefGamesError, InvalidGameError, UnboundedGameError
 from .game import LQGame
 from .linalg import spectral_radius
 
@@ -79,11 +79,11 @@ class SweepSettings:
     def __post_init__(self):
         for f in ("instances", "iterations", "n", "m1", "m2", "p1", "p2", "chunk_size"):
             if int(getattr(self, f)) != getattr(self, f) or getattr(self, f) < 1:
-                raise BeliefGamesError(f"sweep setting {f} must be a positive integer, not {getattr(self, f)!r}")
+                raise InvalidGameError(f"sweep setting {f} must be a positive integer, not {getattr(self, f)!r}")
         if not 0 < self.spectral_radius < 1:
-            raise BeliefGamesError("sweep setting spectral_radius must lie in (0, 1)")
+            raise InvalidGameError("sweep setting spectral_radius must lie in (0, 1)")
         if not self.r2_grid_ratio > 1 or not self.r2_margin > 0 or not self.convergence_tol > 0:
-            raise BeliefGamesError("sweep settings need r2_grid_ratio > 1, r2_margin > 0, convergence_tol > 0")
+            raise InvalidGameError("sweep settings need r2_grid_ratio > 1, r2_margin > 0, convergence_tol > 0")
 
     def to_dict(self):
         return asdict(self)
