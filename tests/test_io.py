@@ -109,3 +109,8 @@ def test_npz_never_unpickles(tmp_path, paper):
     np.savez(tmp_path / "p.npz", **data)
     with pytest.raises(bg.GameFileError, match="cannot read NPZ"):
         bg.load_game(tmp_path / "p.npz")
+
+
+def test_directory_is_not_a_game_file(tmp_path):
+    with pytest.raises(bg.GameFileError, match="is a directory"):
+        bg.load_game(tmp_path)

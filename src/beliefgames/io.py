@@ -38,6 +38,8 @@ def load_game(path):
         message starts with the file name and names the key.
     """
     path = Path(path)
+    if path.is_dir():
+        raise GameFileError(f"{path}: is a directory, not a game file")
     if not path.is_file():
         raise GameFileError(f"{path}: no such file")
     suffix = path.suffix.lower()
