@@ -288,7 +288,7 @@ def _summarise(result):
     bracket = result.value_bracket
     if bracket is not None:
         low, high = bracket
-        crossed = " (negative: the bounds meet to round-off)" if high < low else ""
+        crossed = ": negative, the bounds meet to round-off" if high < low else ""
         print(f"value bracket after {len(result.iterations)} iteration(s): [{low:.12g}, {high:.12g}] "
               f"(width {high - low:.3e}{crossed})")
     print(f"status: {result.status}")
