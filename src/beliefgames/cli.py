@@ -23,7 +23,7 @@ from .io import game_to_dict, game_to_toml, load_game
 
 __all__ = ["main"]
 
-EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 130
+EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 1, 2, 130, 141
 
 _EXAMPLE_HELP = ", ".join(EXAMPLES)
 
@@ -458,6 +458,9 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("beliefgames: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # e.g. "beliefgames example paper | head": stop quietly, like other tools
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
     except OSError as exc:
         print(f"beliefgames: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
