@@ -2,7 +2,7 @@
 
 Exit codes: 0 success; 1 the game failed numerically or is unbounded (the iterations
 finished before the failure are still printed and written); 2 bad usage or bad input;
-130 interrupted (what finished is written).
+130 interrupted (what finished is written); 141 the output pipe was closed.
 """
 
 from __future__ import annotations
