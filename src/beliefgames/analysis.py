@@ -95,11 +95,6 @@ def spectra(A, B, C):
 
 # --- Cholesky estimates -------------------------------------------------------------------
 
-def _continuous_eigenvalues(A):
-    lam = np.linalg.eigvals(np.asarray(A, dtype=float))
-    return lam, (lam - 1.0) / (lam + 1.0)
-
-
 def cholesky_estimates(eigenvalues):
     """The paper's delta_l with its greedy ordering, from the eigenvalues of a stable A.
 
