@@ -127,3 +127,9 @@ def test_blas_threads_setting(monkeypatch):
     monkeypatch.setenv(bg.linalg.THREADS_ENV, "0")
     with bg.linalg.blas_threads():  # leaves BLAS alone
         pass
+
+
+def test_diverging_doubling_is_not_converged():
+    """Unstabilisable (B = 0, A = 2): H grows to overflow; it must be reported as not converged."""
+    X, ok = bg.linalg.batched_sda(np.array([[[2.0]]]), np.array([[[0.0]]]), np.array([[[1.0]]]), np.array([[[1.0]]]))
+    assert not ok[0]

@@ -146,7 +146,6 @@ def spectral_radius(A):
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
-@_quiet_overflow
 def spectral_radius_bound(A, squarings=10):
     """An upper bound on the spectral radius, cheap when ``A`` is comfortably stable.
 
@@ -157,18 +156,8 @@ def spectral_radius_bound(A, squarings=10):
     A = np.asarray(A, dtype=float)
     if A.size == 0:
         return 0.0
-    S, best = A, np.inf
-    for j in range(squarings + 1):
-        norm = _fro(S)
-        if not np.isfinite(norm) or norm > 1e100:
-            break
-        best = min(best, norm ** (0.5**j))
-        if best < 1.0 - STABILITY_MARGIN:
-            return best
-        if j < squarings:
-            S = S @ S
-            flops.add(2.0 * A.shape[0] ** 3)
-    return spectral_radius(A)
+    bound = float(batched_radius_bound(A[None], squarings)[0])
+    return bound if bound < 1.0 - STABILITY_MARGIN else spectral_radius(A)
 
 
 def is_schur_stable(A, margin=STABILITY_MARGIN):
@@ -314,16 +303,9 @@ class DareSolution:
 
 
 def _dare_terms(A, B, Q, R, X):
-    flops.add(4.0 * A.shape[0] ** 3)
-    AXB = A.T @ X @ B
-    M = symmetrize(R + B.T @ X @ B)
-    K = -np.linalg.solve(M, AXB.T)
-    AXA = A.T @ X @ A
-    correction = AXB @ K  # = -A'XB M^-1 B'XA
-    residual_matrix = X - (Q + AXA + correction)
-    scale = _fro(X) + _fro(Q) + _fro(AXA) + _fro(correction)
-    residual = _fro(residual_matrix) / scale if scale > 0 else 0.0
-    return K, M, residual
+    """Gain, ``R + B'XB`` and relative residual of a DARE candidate X (see the batched kernel)."""
+    K, M, residual = _batched_dare_terms(A[None], B[None], Q[None], R[None], X[None])
+    return K[0], M[0], float(residual[0])
 
 
 def solve_control_dare(A, B, Q, R, *, name="P"):
@@ -360,7 +342,6 @@ def solve_control_dare(A, B, Q, R, *, name="P"):
     return _robust_dare(A, B, Q, R, name)
 
 
-@_quiet_overflow
 def _sda(A, B, Q, R, maxit=80):
     """Structure-preserving doubling for the stabilising DARE solution (R invertible).
 
@@ -368,31 +349,10 @@ def _sda(A, B, Q, R, maxit=80):
     ``H+ = H + A' H W^-1 A``, ``W = I + G H``; ``H`` converges quadratically to the
     stabilising solution when it exists (``A`` contracts like ``(A + BK)^(2^k)``).
     ``Q`` may be indefinite.  Returns None when it does not converge (the caller then
-    uses the robust solver).
+    uses the robust solver).  The iteration itself is :func:`batched_sda` on a stack of one.
     """
-    try:
-        G = symmetrize(B @ np.linalg.solve(R, B.T))
-    except np.linalg.LinAlgError:
-        return None
-    N = A.shape[0]
-    H, Ak, eye = Q.copy(), A.copy(), np.eye(N)
-    step_flops = (50.0 / 3.0) * N**3
-    for _ in range(maxit):
-        flops.add(step_flops)
-        try:  # one LU of W = I + G H for both right-hand sides
-            WAG = np.linalg.solve(eye + G @ H, np.hstack([Ak, G]))
-        except np.linalg.LinAlgError:
-            return None
-        WA, WG = WAG[:, :N], WAG[:, N:]  # W^-1 A, W^-1 G
-        step = WA.T @ (H @ Ak)  # A' H W^-1 A = A' W^-T H A (G, H symmetric)
-        G = symmetrize(G + Ak @ WG @ Ak.T)
-        H = symmetrize(H + step)
-        Ak = Ak @ WA
-        if not np.all(np.isfinite(H)) or _fro(Ak) > 1e100:  # diverging: no stabilising solution
-            return None
-        if _fro(step) <= 4 * _EPS * _fro(H) or _fro(Ak) <= _EPS:
-            return H
-    return None
+    X, ok = batched_sda(A[None], B[None], Q[None], R[None], maxit)
+    return X[0] if ok[0] else None
 
 
 #: Eigenvalues of the symplectic pencil closer than this to the unit circle mean that the
@@ -518,10 +478,11 @@ def solve_filter_dare(A, C, W, V, *, name="Sigma"):
 
 
 def gramian_factor(A, B, *, maxit=64):
-    """Square factor S (N x N, upper-triangular transpose) with ``S S' = sum_k A^k B B' A'^k``.
+    """Square factor S (N x N) with ``S S' = sum_k A^k B B' A'^k``.
 
     Square-root Smith doubling: ``S <- R'`` with ``[S, A_j S]' = Q R`` and ``A_j <- A_j^2``.
-    Every step is orthogonal, so S is accurate to about ``eps ||S||`` entrywise.
+    Every step is orthogonal, so S is accurate to about ``eps ||S||`` entrywise.  The
+    iteration is :func:`batched_gramian_factors` on a stack of one.
 
     Raises
     ------
@@ -530,35 +491,19 @@ def gramian_factor(A, B, *, maxit=64):
     """
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
-    N = A.shape[0]
     if not is_schur_stable(A):
         raise LyapunovError(f"the Gramian needs a Schur-stable A (spectral radius {spectral_radius_bound(A):.6g})",
                             matrix="W")
-    S = _compress(B, N)
-    Aj = A.copy()
-    for _ in range(maxit):
-        term = Aj @ S
-        flops.add(2.0 * N**3 + (10.0 / 3.0) * N**3 + 2.0 * N**3)
-        if np.linalg.norm(term) <= _EPS * np.linalg.norm(S):
-            return S
-        S = _compress(np.hstack([S, term]), N)
-        Aj = Aj @ Aj
-    raise LyapunovError("square-root Smith doubling did not converge", matrix="W")
+    S, ok = batched_gramian_factors(A[None], B[None])
+    if not ok[0]:
+        raise LyapunovError("square-root Smith doubling did not converge", matrix="W")
+    return S[0]
 
-
-def _compress(M, N):
-    """An N x N matrix S with S S' = M M' (from the R factor of a QR of M')."""
-    if M.shape[1] == 0:
-        return np.zeros((N, N))
-    R = np.linalg.qr(M.T, mode="r")
-    S = R.T
-    if S.shape[1] < N:
-        S = np.hstack([S, np.zeros((N, N - S.shape[1]))])
-    return S
 
 # --- batched kernels (stacks of equal-sized problems, used by beliefgames.batch) ------------
-# The same algorithms as above on arrays of shape (b, N, N).  Every item is frozen once it has
-# converged, so its arithmetic does not depend on the rest of the batch.
+# Arrays of shape (b, N, N); the single-matrix functions above are these on a stack of one.
+# Every item is frozen once it has converged, so its arithmetic does not depend on the rest
+# of the batch.
 
 def _T(X):
     return np.swapaxes(X, -1, -2)
@@ -569,7 +514,8 @@ def _bfro(X):
 
 
 def batched_sda(A, B, Q, R, maxit=80):
-    """Batched SDA (see linalg._sda); returns (X, ok) with ok False where it did not converge."""
+    """SDA on a stack of DAREs (the algorithm of :func:`_sda`); returns ``(X, ok)``, ``ok``
+    False where an item did not converge.  Converged items are frozen."""
     b, N, _ = A.shape
     ok = np.zeros(b, dtype=bool)
     try:
@@ -579,32 +525,40 @@ def batched_sda(A, B, Q, R, maxit=80):
     H, Ak = Q.copy(), A.copy()
     active = np.ones(b, dtype=bool)
     eye = np.eye(N)
+    step_flops = (50.0 / 3.0) * N**3
     with np.errstate(over="ignore", invalid="ignore", under="ignore"):
         for _ in range(maxit):
             idx = np.flatnonzero(active)
             if idx.size == 0:
                 break
-            a, g, h = Ak[idx], G[idx], H[idx]
-            try:
+            flops.add(step_flops * idx.size)
+            sel = slice(None) if idx.size == b else idx  # no gather/scatter copies while all run
+            a, g, h = Ak[sel], G[sel], H[sel]
+            try:  # one LU of W = I + G H for both right-hand sides
                 sol = np.linalg.solve(eye + g @ h, np.concatenate([a, g], axis=2))
             except np.linalg.LinAlgError:
-                active[idx] = False  # a singular W somewhere: let the scalar path decide
+                active[idx] = False  # a singular W somewhere: the robust (scalar) path decides
                 break
-            WA, WG = sol[:, :, :N], sol[:, :, N:]
-            step = _T(WA) @ (h @ a)
-            G[idx] = symmetrize(g + a @ WG @ _T(a))
-            H[idx] = symmetrize(h + step)
-            Ak[idx] = a @ WA
-            finite = np.all(np.isfinite(H[idx]), axis=(1, 2))
-            size = _bfro(Ak[idx])
-            converged = finite & ((_bfro(step) <= 4 * _EPS * _bfro(H[idx])) | (size <= _EPS))
-            stop = converged | ~finite | (size > 1e100)
+            WA, WG = sol[:, :, :N], sol[:, :, N:]  # W^-1 A, W^-1 G
+            step = _T(WA) @ (h @ a)  # A' H W^-1 A = A' W^-T H A (G, H symmetric)
+            h_new = symmetrize(h + step)
+            a_new = a @ WA
+            G[sel] = symmetrize(g + a @ WG @ _T(a))
+            H[sel] = h_new
+            Ak[sel] = a_new
+            size, h_norm, step_norm = _bfro(a_new), _bfro(h_new), _bfro(step)
+            # diverging (no stabilising solution) must never pass for converged: inf <= inf.
+            # A finite norm also means every entry is finite.
+            healthy = np.isfinite(h_norm) & (size <= 1e100)
+            converged = healthy & ((step_norm <= 4 * _EPS * h_norm) | (size <= _EPS))
+            stop = converged | ~healthy
             ok[idx[converged]] = True
             active[idx[stop]] = False
     return H, ok
 
 def batched_radius_bound(A, squarings=10):
-    """Batched spectral_radius_bound without the eigenvalue fallback (inf when uncertified)."""
+    """The squaring bound of :func:`spectral_radius_bound` on a stack, without the eigenvalue
+    fallback (the bound may stay >= 1 where it does not certify)."""
     b, N, _ = A.shape
     best = np.full(b, np.inf)
     S = A.copy()
@@ -613,12 +567,14 @@ def batched_radius_bound(A, squarings=10):
             norm = _bfro(S)
             bound = np.where(np.isfinite(norm), norm ** (0.5**j), np.inf)
             best = np.minimum(best, bound)
-            if np.all(best < 1 - STABILITY_MARGIN):
+            if np.all(best < 1 - STABILITY_MARGIN) or j == squarings:
                 break
             S = S @ S
+            flops.add(2.0 * N**3 * b)
     return best
 
 def _batched_dare_terms(A, B, Q, R, X):
+    flops.add(4.0 * A.shape[1] ** 3 * A.shape[0])
     AXB = _T(A) @ X @ B
     M = symmetrize(R + _T(B) @ X @ B)
     K = -np.linalg.solve(M, _T(AXB))
@@ -644,6 +600,9 @@ def batched_checked_dare(A, B, Q, R):
     return X, K, M, ok
 
 def _batched_compress(M, N):
+    """Stacked N x N matrices S with S S' = M M' (from the R factor of a QR of M')."""
+    if M.shape[2] == 0:
+        return np.zeros((M.shape[0], N, N))
     R = np.linalg.qr(_T(M), mode="r")
     S = _T(R)
     if S.shape[2] < N:
@@ -651,7 +610,7 @@ def _batched_compress(M, N):
     return S
 
 def batched_gramian_factors(A, B, maxit=64):
-    """Batched square-root Smith doubling (see analysis.gramian_factor); ok mask."""
+    """Square-root Smith doubling (:func:`gramian_factor`) on a stack; ``(S, ok)``."""
     b, N, _ = A.shape
     ok = batched_radius_bound(A) < 1 - STABILITY_MARGIN
     S = _batched_compress(B, N)
@@ -663,6 +622,7 @@ def batched_gramian_factors(A, B, maxit=64):
             if idx.size == 0:
                 break
             term = Aj[idx] @ S[idx]
+            flops.add((2.0 + 10.0 / 3.0 + 2.0) * N**3 * idx.size)
             done = _bfro(term) <= _EPS * _bfro(S[idx])
             active[idx[done]] = False
             go = idx[~done]
