@@ -30,6 +30,7 @@ import scipy.linalg as sla
 from .linalg import gramian_factor, is_schur_stable, spectral_radius_bound
 
 __all__ = [
+    "squared_gain_on_grid",
     "gramian_factor",  # re-exported from linalg, where every matrix-equation solve lives
     "Spectra",
     "spectra",
@@ -91,6 +92,34 @@ def spectra(A, B, C):
     floor = {"wc": float((level * sc[0]) ** 2), "wo": float((level * so[0]) ** 2),
              "hsv": float(level * sc[0] * so[0])}
     return Spectra(wc_eigs=sc**2, wo_eigs=so**2, hsv=hsv, floor=floor, Sc=Sc, So=So)
+
+
+def squared_gain_on_grid(A, B, Q, grid=512):
+    """``max_w ||Q^1/2 (e^{jw} I - A)^-1 B||_2^2`` over a frequency grid, for one stable system
+    or a stack ``(b, N, N)``.
+
+    The grid is ``grid`` points on [0, pi] plus the angles of A's eigenvalues (where resonant
+    peaks sit).  Sampling can only underestimate the maximum, so the result is a lower bound of
+    the squared H-infinity norm: for the maximiser's model, of the least penalty -R2 for which
+    its best response is bounded.
+    """
+    single = np.ndim(A) == 2
+    A, B, Q = (np.asarray(M, dtype=float)[None] if single else np.asarray(M, dtype=float) for M in (A, B, Q))
+    b, N, _ = A.shape
+    lam, U = np.linalg.eigh(Q)
+    Q_half = (U * np.sqrt(np.clip(lam, 0.0, None))[:, None, :]) @ np.swapaxes(U, 1, 2)
+    Bc, eye = B.astype(complex), np.eye(N)
+
+    def gain(z):  # z: scalar or one frequency per system
+        T = Q_half @ np.linalg.solve(np.reshape(z, (-1, 1, 1)) * eye - A, Bc)
+        return np.linalg.norm(T, ord=2, axis=(1, 2)) ** 2
+
+    gains = np.zeros(b)
+    for z in np.exp(1j * np.linspace(0.0, np.pi, grid)):
+        gains = np.maximum(gains, gain(z))
+    for angles in np.abs(np.angle(np.linalg.eigvals(A))).T:
+        gains = np.maximum(gains, gain(np.exp(1j * angles)))
+    return float(gains[0]) if single else gains
 
 
 # --- Cholesky estimates -------------------------------------------------------------------

@@ -127,10 +127,6 @@ class BatchResult:
     failures: dict
     models: list = field(repr=False)
 
-    @property
-    def completed(self):
-        return np.array([i not in self.failures for i in range(len(self.cost_min))])
-
 
 @with_blas_threads
 def batch_dynamics(games, iterations, *, keep_models=False):

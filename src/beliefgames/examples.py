@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .game import LQGame
+from .analysis import squared_gain_on_grid
 from .linalg import spectral_radius
 
 __all__ = ["paper_game", "pursuit_evasion", "pursuit_evasion_spoofing", "random_game", "EXAMPLES"]
@@ -74,16 +75,6 @@ def pursuit_evasion_spoofing():
     )
 
 
-def _hinf_norm_squared(A, B, Q, grid=4096):
-    """``max_w ||Q^{1/2} (e^{jw} I - A)^{-1} B||_2^2`` on a frequency grid (A stable)."""
-    lam, U = np.linalg.eigh(Q)
-    Q_half = (U * np.sqrt(np.clip(lam, 0.0, None))) @ U.T
-    w = np.concatenate([np.linspace(0.0, np.pi, grid), np.abs(np.angle(np.linalg.eigvals(A)))])
-    eye = np.eye(A.shape[0])
-    return max(float(np.linalg.norm(Q_half @ np.linalg.solve(z * eye - A, B), 2) ** 2)
-               for z in np.exp(1j * w))
-
-
 def random_game(seed=0, n=2, m1=1, m2=1, p1=1, p2=1, spectral_radius_A=0.9, r2=None, r2_margin=3.0):
     """A seeded random game: A, B1, B2, C1, C2 with standard-normal entries.
 
@@ -115,7 +106,7 @@ def random_game(seed=0, n=2, m1=1, m2=1, p1=1, p2=1, spectral_radius_A=0.9, r2=N
     if r2 is None:
         if spectral_radius_A >= 1:
             raise ValueError("an automatic R2 needs a stable A (spectral_radius_A < 1); pass r2")
-        R2 = -r2_margin * _hinf_norm_squared(A, B2, Q) * np.eye(m2)
+        R2 = -r2_margin * squared_gain_on_grid(A, B2, Q, grid=4096) * np.eye(m2)
     elif np.ndim(r2) == 0:
         R2 = float(r2) * np.eye(m2)
     else:

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .analysis import squared_gain_on_grid
 from .batch import batch_dynamics, batch_spectra, first_maximiser_models
 from .errors import BeliefGamesError, InvalidGameError, UnboundedGameError
 from .game import LQGame
@@ -118,21 +119,12 @@ def instance_game(settings, index, r2=1.0):
 
 
 def _first_threshold(games, grid=512):
-    """Lower bound of the k = 1 threshold on r: the largest squared gain
-    ``||Q^1/2 (zI - A)^-1 B||`` of the maximiser's first model over a frequency grid
-    (sampling can only underestimate the maximum, so the bound stays a lower bound)."""
+    """Lower bound of the k = 1 threshold on r: the squared gain of the maximiser's first
+    model on a frequency grid (:func:`~beliefgames.analysis.squared_gain_on_grid`)."""
     A, B, Q, items = first_maximiser_models(games)
     bound = np.zeros(len(games))
-    if items.size == 0:
-        return bound
-    lam, U = np.linalg.eigh(Q)
-    Qh = (U * np.sqrt(np.clip(lam, 0, None))[:, None, :]) @ np.swapaxes(U, 1, 2)
-    eye = np.eye(A.shape[1])
-    gains = np.zeros(items.size)
-    for z in np.exp(1j * np.linspace(0, np.pi, grid)):
-        T = Qh @ np.linalg.solve(z * eye - A, B.astype(complex))
-        gains = np.maximum(gains, np.linalg.norm(T, ord=2, axis=(1, 2)) ** 2)
-    bound[items] = gains
+    if items.size:
+        bound[items] = squared_gain_on_grid(A, B, Q, grid)
     return bound
 
 
