@@ -8,7 +8,6 @@ finished before the failure are still printed and written); 2 bad usage or bad i
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from pathlib import Path
@@ -19,7 +18,7 @@ from .dynamics import DynamicsResult, best_response_dynamics
 from .errors import BeliefGamesError, GameFileError, InvalidGameError, SolverError
 from .examples import EXAMPLES
 from .experiments import SweepStoreError
-from .io import game_to_dict, game_to_toml, load_game
+from .io import game_to_dict, game_to_toml, load_game, write_json
 
 __all__ = ["main"]
 
@@ -217,25 +216,6 @@ def _row(it):
             f"{it.cost_max:>18.12g} {it.gap:>11.3e} {it.seconds:>8.3f}")
 
 
-def _dumps(value, indent=0):
-    """JSON with one key per line but every list of numbers (a matrix row) on one line."""
-    pad = "  " * (indent + 1)
-    if isinstance(value, dict) and value:
-        items = [f"{pad}{json.dumps(k)}: {_dumps(v, indent + 1)}" for k, v in value.items()]
-        return "{\n" + ",\n".join(items) + "\n" + "  " * indent + "}"
-    if isinstance(value, list) and value and any(isinstance(v, dict) for v in value):
-        return "[\n" + ",\n".join(pad + _dumps(v, indent + 1) for v in value) + "\n" + "  " * indent + "]"
-    return json.dumps(value, allow_nan=False)
-
-
-def _write_json(path, data):
-    """Write ``data`` as JSON atomically (never a half-written file)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(_dumps(data) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
-
-
 def _run(args):
     game = _game(args)
     done = []
@@ -257,7 +237,7 @@ def _run(args):
     extra = _perfect_information(game, result)
     if args.out is not None:
         analysis = analyse_dynamics(result) if args.analyse else None
-        _write_json(args.out / "result.json", {**result.to_dict(analysis=analysis), **extra})
+        write_json(args.out / "result.json", {**result.to_dict(analysis=analysis), **extra})
         print(f"wrote {args.out / 'result.json'}")
     if result.failure is not None:
         print(f"beliefgames: error: {result.failure}", file=sys.stderr)
@@ -317,7 +297,7 @@ def _reduce(args):
     if args.out is not None:
         data = {"game": game_to_dict(game), "iterations": args.iterations, "value": value,
                 "full_orders": [last.order_min, last.order_max], "orders": [r.to_dict() for r in rows]}
-        _write_json(args.out / "reduce.json", data)
+        write_json(args.out / "reduce.json", data)
         from .plotting import figure_reduce
 
         figure_reduce(rows, value, last, args.out)
@@ -356,7 +336,7 @@ def _simulate(args):
         figure_positions(abs_pos, b_min, b_max, args.out)
         data.update(pursuer_start=list(args.pursuer_start), evader_start=list(args.evader_start),
                     noise_assigned_to="evader")
-    _write_json(args.out / "simulation.json", data)
+    write_json(args.out / "simulation.json", data)
     lo, hi = sim.ci95
     analytic = "unstable closed loop" if sim.analytic_cost is None else f"{sim.analytic_cost:.6g}"
     print(f"average cost over {args.runs} runs of {args.steps} steps (after {sim.burn_in}): {sim.average_cost:.6g}, "
@@ -399,7 +379,7 @@ def _sweep(args):
               "run the same command to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
     table = table1(store.records(), settings)
-    _write_json(args.out / "table1.json", table)
+    write_json(args.out / "table1.json", table)
     print(f"{'':10} {'<= 1e-5':>9} {'<= 1e-10':>9}   paper: {'<= 1e-5':>8} {'<= 1e-10':>9}")
     for name, _, _ in SPECTRA:
         a, b = table[name]

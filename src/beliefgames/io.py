@@ -11,6 +11,7 @@ unambiguous (``B1``, ``B2`` flat are columns, ``C1``, ``C2`` flat are rows).
 from __future__ import annotations
 
 import json
+import os
 import tomllib
 from pathlib import Path
 
@@ -19,7 +20,7 @@ import numpy as np
 from .errors import GameFileError, InvalidGameError
 from .game import LQGame
 
-__all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "FORMATS"]
+__all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "FORMATS"]
 
 _REQUIRED = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2")
 _OPTIONAL = ("D12", "D21", "x0_mean", "X0")
@@ -168,3 +169,22 @@ def game_to_toml(game, comment=None):
     for key, value in game_to_dict(game).items():
         lines.append(f"{key} = {_toml_value(value)}")
     return "\n".join(lines) + "\n"
+
+
+def _dumps(value, indent=0):
+    """JSON with one key per line but every list of numbers (a matrix row) on one line."""
+    pad = "  " * (indent + 1)
+    if isinstance(value, dict) and value:
+        items = [f"{pad}{json.dumps(k)}: {_dumps(v, indent + 1)}" for k, v in value.items()]
+        return "{\n" + ",\n".join(items) + "\n" + "  " * indent + "}"
+    if isinstance(value, list) and value and any(isinstance(v, dict) for v in value):
+        return "[\n" + ",\n".join(pad + _dumps(v, indent + 1) for v in value) + "\n" + "  " * indent + "]"
+    return json.dumps(value, allow_nan=False)
+
+
+def write_json(path, data):
+    """Write ``data`` as JSON atomically (never a half-written file); NaN is refused."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(_dumps(data) + "\n", encoding="utf-8")
+    os.replace(tmp, path)

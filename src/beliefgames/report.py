@@ -7,7 +7,6 @@ and ``report.md`` that puts every figure and table beside the paper's values.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -16,6 +15,7 @@ import numpy as np
 from .analysis import analyse_dynamics
 from .dynamics import best_response_dynamics
 from .examples import paper_game
+from .io import write_json
 from .experiments import PAPER_TABLE1, SPECTRA, THRESHOLDS, SweepSettings, run_sweep, table1
 from .plotting import pyplot as _plt
 from .plotting import save as _save
@@ -134,8 +134,7 @@ def _sweep(settings, out, name, workers, progress, log):
     table = table1(records, settings)
     table["seconds_wall"] = time.perf_counter() - start
     store.close()
-    path = out / "sweeps" / name / "table1.json"
-    path.write_text(json.dumps(table, indent=1, allow_nan=False) + "\n")
+    write_json(out / "sweeps" / name / "table1.json", table)
     log(f"  sweep {name}: {table['instances']} games, {table['seconds_wall']:.1f} s")
     return table, records
 
@@ -151,10 +150,11 @@ def run_paper_study(out, *, instances=1000, iterations=10, workers=None, progres
     figure_costs(result, out)
     figure_gramians(analysis, out)
     figure_cholesky(analysis, out)
-    (out / "paper_example.json").write_text(json.dumps(result.to_dict(analysis=analysis), allow_nan=False) + "\n")
+    write_json(out / "paper_example.json", result.to_dict(analysis=analysis))
     log("Table I sweep")
     base = SweepSettings(instances=instances, iterations=iterations)
-    main_table, _ = _sweep(base, out, "table1", workers, progress, log)
+    main = _sweep(base, out, "table1", workers, progress, log)
+    main_table = main[0]
     log("sensitivity to K and to the sampling")
     sensitivity = {}
     for k in sorted({max(2, iterations // 2), iterations, iterations + iterations // 2}):
@@ -168,7 +168,9 @@ def run_paper_study(out, *, instances=1000, iterations=10, workers=None, progres
     margin_tables, margin_records = {}, {}
     for m in MARGINS:
         s = SweepSettings(instances=instances, iterations=iterations, r2_margin=m)
-        margin_tables[m], margin_records[m] = _sweep(s, out, f"margin{m:g}", workers, progress, log)
+        # the main sweep is the margin-1 sweep: reuse it rather than compute it twice
+        margin_tables[m], margin_records[m] = main if s == base else _sweep(s, out, f"margin{m:g}", workers,
+                                                                           progress, log)
     figure_margin(margin_tables, margin_records, out)
     path = out / "report.md"
     path.write_text(_report(result, analysis, main_table, sensitivity, margin_tables, margin_records, base))
