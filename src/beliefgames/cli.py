@@ -12,6 +12,8 @@ import os
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from . import __version__
 from .analysis import analyse_dynamics
 from .dynamics import DynamicsResult, best_response_dynamics
@@ -278,10 +280,7 @@ def _reduce(args):
     from .reduction import order_study
 
     game = _game(args)
-    result = best_response_dynamics(game, args.iterations, throw=False)
-    if result.failure is not None:
-        print(f"beliefgames: error: {result.failure}", file=sys.stderr)
-        return EXIT_FAILED
+    result = best_response_dynamics(game, args.iterations)  # a failure is reported by main()
     last = result.last
     rows = order_study(game, last.strategy_min, last.strategy_max, args.orders)
     value = last.cost_max
@@ -306,8 +305,6 @@ def _reduce(args):
 
 
 def _simulate(args):
-    import numpy as np
-
     from .plotting import figure_positions, figure_simulation
     from .simulation import beliefs, simulate
 
@@ -315,10 +312,7 @@ def _simulate(args):
     positions = args.positions or args.example in ("pursuit-evasion", "spoofing")
     if positions and game.n != 4:
         raise InvalidGameError("--positions needs a state [px, py, vx, vy] (n = 4)")
-    result = best_response_dynamics(game, args.iterations, throw=False)
-    if result.failure is not None:
-        print(f"beliefgames: error: {result.failure}", file=sys.stderr)
-        return EXIT_FAILED
+    result = best_response_dynamics(game, args.iterations)  # a failure is reported by main()
     last = result.last
     x0_mean = game.x0_mean
     if positions and not np.any(x0_mean):
@@ -351,8 +345,6 @@ def _absolute_positions(game, sim, pursuer_start):
     The relative model does not say whose motion the process noise disturbs; here the evader
     absorbs it (``e+ = A e - B2 u2 - w``).
     """
-    import numpy as np
-
     runs, T1, n = sim.x.shape
     p = np.zeros((runs, T1, n))
     p[:, 0, :2] = pursuer_start
