@@ -80,6 +80,50 @@ def stable_unstable_split(F, G, H):
     return (F11, Gs, H_[:, :ns]), (F22, G_[ns:], Hu)
 
 
+class _Balancing:
+    """The order-independent part of balanced truncation of one strategy: the stable/unstable
+    split, the Gramian factors and the Hankel singular values (computed once, truncated often)."""
+
+    def __init__(self, strategy):
+        self.strategy = strategy
+        F, G, H = (np.asarray(M, dtype=float) for M in (strategy.F, strategy.G, strategy.H))
+        if strategy.order:
+            self.stable, self.unstable = stable_unstable_split(F, G, H)
+        else:  # the zero strategy: both parts empty
+            self.stable = self.unstable = (F, G, H)
+        Fs, Gs, Hs = self.stable
+        self.ns, self.nu = Fs.shape[0], self.unstable[0].shape[0]
+        if self.ns:
+            self.Sc, self.So = gramian_factor(Fs, Gs), gramian_factor(Fs.T, Hs.T)
+            self.U, self.hsv, self.Vt = np.linalg.svd(self.So.T @ self.Sc)
+        else:
+            self.hsv = np.zeros(0)
+        self.resolvable = int(np.sum(self.hsv > self.ns * _EPS * self.hsv[0])) if self.ns else 0
+        # tails[r] = 2 sum_{j >= r} hsv_j: the bound when r stable states are kept
+        self.tails = 2.0 * np.concatenate([np.cumsum(self.hsv[::-1])[::-1], [0.0]])
+
+    def reduce(self, order=None, tol=None):
+        q, nu, ns = self.strategy.order, self.nu, self.ns
+        if q == 0 or (order is not None and order >= q) or ns == 0:  # nothing to truncate
+            return ReducedStrategy(self.strategy, q, q, nu if ns == 0 else 0, np.zeros(0), 0.0, False)
+        if tol is not None:
+            keep = int(np.argmax(self.tails <= tol))
+        else:
+            if order < 0:
+                raise InvalidGameError(f"order must be non-negative, not {order}")
+            keep = min(max(order - nu, 0), ns)
+        limited = keep > self.resolvable
+        keep = min(keep, self.resolvable)
+        bound = float(self.tails[keep]) if keep < ns else 0.0
+        (Fs, Gs, Hs), (Fu, Gu, Hu) = self.stable, self.unstable
+        scale = 1.0 / np.sqrt(self.hsv[:keep])
+        T = self.Sc @ self.Vt[:keep].T * scale  # right projection
+        Ti = (scale[:, None] * self.U[:, :keep].T) @ self.So.T  # left projection, Ti T = I
+        reduced = LinearStrategy(sla.block_diag(Ti @ Fs @ T, Fu), np.vstack([Ti @ Gs, Gu]),
+                                 np.hstack([Hs @ T, Hu]), player=self.strategy.player)
+        return ReducedStrategy(reduced, keep + nu, q, nu, self.hsv, bound, limited)
+
+
 @with_blas_threads
 def balanced_truncation(strategy, order=None, *, tol=None):
     """Reduce a strategy by balanced truncation of its stable part.
@@ -106,36 +150,9 @@ def balanced_truncation(strategy, order=None, *, tol=None):
     """
     if (order is None) == (tol is None):
         raise InvalidGameError("give exactly one of order and tol")
-    q = strategy.order
-    F, G, H = (np.asarray(M, dtype=float) for M in (strategy.F, strategy.G, strategy.H))
-    if q == 0 or (order is not None and order >= q):  # nothing to truncate: the same strategy
-        return ReducedStrategy(strategy, q, q, 0, np.zeros(0), 0.0, False)
-    (Fs, Gs, Hs), (Fu, Gu, Hu) = stable_unstable_split(F, G, H)
-    nu, ns = Fu.shape[0], Fs.shape[0]
-    if ns == 0:
-        return ReducedStrategy(strategy, q, q, nu, np.zeros(0), 0.0, False)
-    Sc = gramian_factor(Fs, Gs)
-    So = gramian_factor(Fs.T, Hs.T)
-    U, hsv, Vt = np.linalg.svd(So.T @ Sc)
-    resolvable = int(np.sum(hsv > ns * _EPS * hsv[0]))
-    tails = 2.0 * np.concatenate([np.cumsum(hsv[::-1])[::-1], [0.0]])  # tails[r] = 2 sum_{j>=r} hsv_j
-    if tol is not None:
-        keep = int(np.argmax(tails <= tol))
-    else:
-        if order < 0:
-            raise InvalidGameError(f"order must be non-negative, not {order}")
-        keep = min(max(order - nu, 0), ns)
-    limited = keep > resolvable
-    keep = min(keep, resolvable)
-    bound = float(tails[keep]) if keep < ns else 0.0
-    scale = 1.0 / np.sqrt(hsv[:keep])
-    T = Sc @ Vt[:keep].T * scale  # right projection
-    Ti = (scale[:, None] * U[:, :keep].T) @ So.T  # left projection, Ti T = I
-    Fr = sla.block_diag(Ti @ Fs @ T, Fu)
-    Gr = np.vstack([Ti @ Gs, Gu])
-    Hr = np.hstack([Hs @ T, Hu])
-    reduced = LinearStrategy(Fr, Gr, Hr, player=strategy.player)
-    return ReducedStrategy(reduced, keep + nu, q, nu, hsv, bound, limited)
+    if order is not None and order >= strategy.order:  # nothing to truncate: the same strategy
+        return ReducedStrategy(strategy, strategy.order, strategy.order, 0, np.zeros(0), 0.0, False)
+    return _Balancing(strategy).reduce(order, tol)
 
 
 @dataclass(frozen=True, eq=False)
@@ -171,8 +188,11 @@ def order_study(game, strategy_min, strategy_max, orders):
     from .evaluation import exploitability
 
     out = []
+    balanced = [_Balancing(s) for s in (strategy_min, strategy_max)]  # once, not once per order
     for r in orders:
-        a, b = balanced_truncation(strategy_min, r), balanced_truncation(strategy_max, r)
+        if r < 0:
+            raise InvalidGameError(f"order must be non-negative, not {r}")
+        a, b = (bal.reduce(r) for bal in balanced)
         try:
             ex, why = exploitability(game, a.strategy, b.strategy), None
         except UnboundedGameError as exc:
