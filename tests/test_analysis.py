@@ -120,3 +120,16 @@ def test_unstable_belief_models_are_reported_not_raised(pursuit):
     assert all(not it["min"].to_dict()["stable"] for it in out)
     later = out[1]["max"].to_dict()
     assert later["stable"] is True and len(later["hsv"]) == later["order"]
+
+
+def test_gramians_of_a_slowly_decaying_stable_system():
+    """rho = 0.9999: too close to 1 for the squaring certificate, stable by its eigenvalues;
+    the Gramian still exists and the factor must be computed, not refused."""
+    theta = 0.05
+    rot = 0.9999 * np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    A = np.kron(np.eye(2), rot) + np.diag([0.0, 0.5, 0.0], 1)
+    B = np.ones((4, 1))
+    assert bg.linalg.batched_radius_bound(A[None])[0] >= 1 and bg.linalg.is_schur_stable(A)
+    s = an.spectra(A, B, B.T)
+    Wc = s.Sc @ s.Sc.T
+    assert np.linalg.norm(A @ Wc @ A.T + B @ B.T - Wc) <= 1e-10 * np.linalg.norm(Wc)

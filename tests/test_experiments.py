@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import beliefgames as bg
-from beliefgames.batch import batch_dynamics, batch_spectra
+from beliefgames.analysis import batch_spectra
+from beliefgames.batch import batch_dynamics
 from beliefgames.experiments import SweepSettings, SweepStoreError, instance_game, run_sweep, table1
 
 SMALL = SweepSettings(instances=24, iterations=5, chunk_size=4)

@@ -27,10 +27,14 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .linalg import gramian_factor, is_schur_stable, spectral_radius_bound
+from .errors import LyapunovError
+from .linalg import (batched_gramian_factors, gramian_factor, is_schur_stable, spectral_radius_bound, transpose,
+                     with_blas_threads)
 
 __all__ = [
     "squared_gain_on_grid",
+    "BatchSpectra",
+    "batch_spectra",
     "gramian_factor",  # re-exported from linalg, where every matrix-equation solve lives
     "Spectra",
     "spectra",
@@ -79,19 +83,68 @@ class Spectra:
                 "hsv": self.hsv.tolist(), "floor": dict(self.floor)}
 
 
-def spectra(A, B, C):
-    """Gramian eigenvalues and Hankel singular values by the square-root method."""
-    A, B, C = (np.asarray(M, dtype=float) for M in (A, B, C))
-    N = A.shape[0]
-    Sc = gramian_factor(A, B)
-    So = gramian_factor(A.T, C.T)
+@dataclass(frozen=True, eq=False)
+class BatchSpectra:
+    """Spectra of a stack of systems (see :func:`batch_spectra`); iterable as
+    ``wc, wo, hsv, ok, floor``.
+
+    Attributes
+    ----------
+    wc, wo, hsv : (b, N) ndarrays, descending
+    ok : (b,) bool
+        False where A is not Schur stable (the Gramians do not exist) or the doubling failed.
+    floor : (b, 3) ndarray
+        Round-off floors of wc, wo, hsv (see :class:`Spectra`).
+    Sc, So : (b, N, N) ndarrays
+        The Gramian factors.
+    """
+
+    wc: np.ndarray
+    wo: np.ndarray
+    hsv: np.ndarray
+    ok: np.ndarray
+    floor: np.ndarray
+    Sc: np.ndarray
+    So: np.ndarray
+
+    def __iter__(self):
+        return iter((self.wc, self.wo, self.hsv, self.ok, self.floor))
+
+
+@with_blas_threads
+def batch_spectra(A, B, C, stable=None):
+    """Gramian eigenvalues and HSV (square-root method) of a stack of systems.
+
+    ``stable`` marks the Schur-stable items (default: those the squaring bound certifies).
+    """
+    T = transpose
+    Sc, ok_c = batched_gramian_factors(A, B, stable=stable)
+    So, ok_o = batched_gramian_factors(T(A), T(C), stable=stable)
     sc = np.linalg.svd(Sc, compute_uv=False)
     so = np.linalg.svd(So, compute_uv=False)
-    hsv = np.linalg.svd(So.T @ Sc, compute_uv=False)
-    level = N * _EPS
-    floor = {"wc": float((level * sc[0]) ** 2), "wo": float((level * so[0]) ** 2),
-             "hsv": float(level * sc[0] * so[0])}
-    return Spectra(wc_eigs=sc**2, wo_eigs=so**2, hsv=hsv, floor=floor, Sc=Sc, So=So)
+    hsv = np.linalg.svd(T(So) @ Sc, compute_uv=False)
+    level = A.shape[1] * _EPS
+    floor = np.stack([(level * sc[:, 0]) ** 2, (level * so[:, 0]) ** 2, level * sc[:, 0] * so[:, 0]], axis=1)
+    return BatchSpectra(sc**2, so**2, hsv, ok_c & ok_o, floor, Sc, So)
+
+
+def spectra(A, B, C):
+    """Gramian eigenvalues and Hankel singular values by the square-root method.
+
+    Raises
+    ------
+    LyapunovError
+        If A is not Schur stable or the doubling does not converge.
+    """
+    A, B, C = (np.asarray(M, dtype=float) for M in (A, B, C))
+    if not is_schur_stable(A):
+        raise LyapunovError(f"the Gramian needs a Schur-stable A (spectral radius {spectral_radius_bound(A):.6g})",
+                            matrix="W")
+    s = batch_spectra(A[None], B[None], C[None], stable=[True])
+    if not s.ok[0]:
+        raise LyapunovError("square-root Smith doubling did not converge", matrix="W")
+    floor = dict(zip(("wc", "wo", "hsv"), (float(f) for f in s.floor[0])))
+    return Spectra(wc_eigs=s.wc[0], wo_eigs=s.wo[0], hsv=s.hsv[0], floor=floor, Sc=s.Sc[0], So=s.So[0])
 
 
 def squared_gain_on_grid(A, B, Q, grid=512):

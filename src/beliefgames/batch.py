@@ -20,17 +20,13 @@ import numpy as np
 
 from .best_response import best_response
 from .errors import SolverError
-from .linalg import (STABILITY_MARGIN, batched_checked_dare, batched_gramian_factors, batched_radius_bound,
-                     symmetrize, with_blas_threads)
+from .linalg import STABILITY_MARGIN, batched_checked_dare, batched_radius_bound, symmetrize, with_blas_threads
+from .linalg import transpose as _T
 from .strategy import LinearStrategy
 
-__all__ = ["BatchResult", "BatchSpectra", "batch_dynamics", "batch_spectra", "first_maximiser_models"]
+__all__ = ["BatchResult", "batch_dynamics", "first_maximiser_models"]
 
 _ROLES = {"min": ("B1", "C1", "V1", "R1", 1.0), "max": ("B2", "C2", "V2", "R2", -1.0)}
-
-
-def _T(X):
-    return np.swapaxes(X, -1, -2)
 
 
 def _stack(games):
@@ -167,47 +163,6 @@ def batch_dynamics(games, iterations, *, keep_models=False):
         alive = alive1[both]
         F, G, H = r2.F[both], r2.G[both], r2.H[both]
     return BatchResult(cost_min, cost_max, failures, models)
-
-
-@dataclass(frozen=True, eq=False)
-class BatchSpectra:
-    """Spectra of a stack of systems (see :func:`batch_spectra`); iterable as
-    ``wc, wo, hsv, ok, floor``.
-
-    Attributes
-    ----------
-    wc, wo, hsv : (b, N) ndarrays, descending
-    ok : (b,) bool
-        False where A is not certified Schur stable (the Gramians do not exist).
-    floor : (b, 3) ndarray
-        Round-off floors of wc, wo, hsv as in :func:`beliefgames.analysis.spectra`.
-    Sc, So : (b, N, N) ndarrays
-        The Gramian factors.
-    """
-
-    wc: np.ndarray
-    wo: np.ndarray
-    hsv: np.ndarray
-    ok: np.ndarray
-    floor: np.ndarray
-    Sc: np.ndarray
-    So: np.ndarray
-
-    def __iter__(self):
-        return iter((self.wc, self.wo, self.hsv, self.ok, self.floor))
-
-
-@with_blas_threads
-def batch_spectra(A, B, C):
-    """Gramian eigenvalues and HSV (square-root method) of a stack of systems; a :class:`BatchSpectra`."""
-    Sc, ok_c = batched_gramian_factors(A, B)
-    So, ok_o = batched_gramian_factors(_T(A), _T(C))
-    sc = np.linalg.svd(Sc, compute_uv=False)
-    so = np.linalg.svd(So, compute_uv=False)
-    hsv = np.linalg.svd(_T(So) @ Sc, compute_uv=False)
-    level = A.shape[1] * np.finfo(float).eps
-    floor = np.stack([(level * sc[:, 0]) ** 2, (level * so[:, 0]) ** 2, level * sc[:, 0] * so[:, 0]], axis=1)
-    return BatchSpectra(sc**2, so**2, hsv, ok_c & ok_o, floor, Sc, So)
 
 
 @with_blas_threads

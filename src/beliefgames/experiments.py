@@ -34,8 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import squared_gain_on_grid
-from .batch import batch_dynamics, batch_spectra, first_maximiser_models
+from .analysis import batch_spectra, squared_gain_on_grid
+from .batch import batch_dynamics, first_maximiser_models
 from .errors import BeliefGamesError, InvalidGameError, UnboundedGameError
 from .game import LQGame
 from .linalg import spectral_radius

@@ -44,6 +44,7 @@ __all__ = [
     "is_schur_stable",
     "symmetrize",
     "psd_factor",
+    "transpose",
     "solve_dlyap",
     "solve_control_dare",
     "solve_filter_dare",
@@ -494,7 +495,7 @@ def gramian_factor(A, B, *, maxit=64):
     if not is_schur_stable(A):
         raise LyapunovError(f"the Gramian needs a Schur-stable A (spectral radius {spectral_radius_bound(A):.6g})",
                             matrix="W")
-    S, ok = batched_gramian_factors(A[None], B[None])
+    S, ok = batched_gramian_factors(A[None], B[None], stable=[True])  # stability checked exactly above
     if not ok[0]:
         raise LyapunovError("square-root Smith doubling did not converge", matrix="W")
     return S[0]
@@ -505,8 +506,12 @@ def gramian_factor(A, B, *, maxit=64):
 # Every item is frozen once it has converged, so its arithmetic does not depend on the rest
 # of the batch.
 
-def _T(X):
+def transpose(X):
+    """The transpose of a matrix, or of each matrix of a stack."""
     return np.swapaxes(X, -1, -2)
+
+
+_T = transpose
 
 
 def _bfro(X):
@@ -609,10 +614,14 @@ def _batched_compress(M, N):
         S = np.concatenate([S, np.zeros((S.shape[0], N, N - S.shape[2]))], axis=2)
     return S
 
-def batched_gramian_factors(A, B, maxit=64):
-    """Square-root Smith doubling (:func:`gramian_factor`) on a stack; ``(S, ok)``."""
+def batched_gramian_factors(A, B, maxit=64, stable=None):
+    """Square-root Smith doubling (:func:`gramian_factor`) on a stack; ``(S, ok)``.
+
+    ``stable`` says which items are Schur stable (default: those the squaring bound certifies;
+    the others are not iterated and get ``ok = False``).
+    """
     b, N, _ = A.shape
-    ok = batched_radius_bound(A) < 1 - STABILITY_MARGIN
+    ok = (batched_radius_bound(A) < 1 - STABILITY_MARGIN) if stable is None else np.array(stable, dtype=bool)
     S = _batched_compress(B, N)
     Aj = A.copy()
     active = ok.copy()
