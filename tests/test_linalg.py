@@ -130,6 +130,18 @@ def test_blas_threads_setting(monkeypatch):
 
 
 def test_diverging_doubling_is_not_converged():
-    """Unstabilisable (B = 0, A = 2): H grows to overflow; it must be reported as not converged."""
-    X, ok = bg.linalg.batched_sda(np.array([[[2.0]]]), np.array([[[0.0]]]), np.array([[[1.0]]]), np.array([[[1.0]]]))
+    """Unstabilisable (B = 0, A = 2): H grows to overflow; both SDA implementations must say
+    'not converged' (an overflowing norm once passed the test inf <= inf)."""
+    A, B, Q, R = (np.array([[v]]) for v in (2.0, 0.0, 1.0, 1.0))
+    X, ok = bg.linalg.batched_sda(A[None], B[None], Q[None], R[None])
     assert not ok[0]
+    assert bg.linalg._sda(A, B, Q, R) is None
+
+
+@pytest.mark.parametrize("seed, N, m", [(0, 30, 2), (1, 60, 1)])
+def test_single_and_batched_sda_agree(seed, N, m):
+    A, B, Q = _random_problem(seed, N, m)
+    R = np.eye(m)
+    X1 = bg.linalg._sda(A, B, Q, R)
+    X2, ok = bg.linalg.batched_sda(A[None], B[None], Q[None], R[None])
+    assert ok[0] and np.allclose(X1, X2[0], rtol=1e-13, atol=1e-13 * np.abs(X1).max())

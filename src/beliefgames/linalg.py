@@ -343,6 +343,7 @@ def solve_control_dare(A, B, Q, R, *, name="P"):
     return _robust_dare(A, B, Q, R, name)
 
 
+@_quiet_overflow
 def _sda(A, B, Q, R, maxit=80):
     """Structure-preserving doubling for the stabilising DARE solution (R invertible).
 
@@ -350,10 +351,38 @@ def _sda(A, B, Q, R, maxit=80):
     ``H+ = H + A' H W^-1 A``, ``W = I + G H``; ``H`` converges quadratically to the
     stabilising solution when it exists (``A`` contracts like ``(A + BK)^(2^k)``).
     ``Q`` may be indefinite.  Returns None when it does not converge (the caller then
-    uses the robust solver).  The iteration itself is :func:`batched_sda` on a stack of one.
+    uses the robust solver).
+
+    :func:`batched_sda` is the same iteration on stacks.  Running single problems through it
+    (a stack of one) was measured 10-20 % slower per best response, so both are kept; they
+    must stay identical step for step (same update, same stopping rule).
     """
-    X, ok = batched_sda(A[None], B[None], Q[None], R[None], maxit)
-    return X[0] if ok[0] else None
+    try:
+        G = symmetrize(B @ np.linalg.solve(R, B.T))
+    except np.linalg.LinAlgError:
+        return None
+    N = A.shape[0]
+    H, Ak, eye = Q.copy(), A.copy(), np.eye(N)
+    step_flops = (50.0 / 3.0) * N**3
+    for _ in range(maxit):
+        flops.add(step_flops)
+        try:  # one LU of W = I + G H for both right-hand sides
+            WAG = np.linalg.solve(eye + G @ H, np.hstack([Ak, G]))
+        except np.linalg.LinAlgError:
+            return None
+        WA, WG = WAG[:, :N], WAG[:, N:]  # W^-1 A, W^-1 G
+        step = WA.T @ (H @ Ak)  # A' H W^-1 A = A' W^-T H A (G, H symmetric)
+        G = symmetrize(G + Ak @ WG @ Ak.T)
+        H = symmetrize(H + step)
+        Ak = Ak @ WA
+        size, h_norm = _fro(Ak), _fro(H)
+        # diverging (no stabilising solution) must never pass for converged: inf <= inf.
+        # A finite norm also means every entry is finite.
+        if not math.isfinite(h_norm) or size > 1e100:
+            return None
+        if _fro(step) <= 4 * _EPS * h_norm or size <= _EPS:
+            return H
+    return None
 
 
 #: Eigenvalues of the symplectic pencil closer than this to the unit circle mean that the
