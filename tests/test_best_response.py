@@ -108,10 +108,11 @@ def test_unbounded_maximiser_raises(paper):
     """R2 = -0.5: a stabilising Riccati solution exists, but R2 + B'PB > 0."""
     g = paper.replace(R2=[[-0.5]])
     br_min = bg.best_response(g, "min", bg.LinearStrategy.zero("max", g))
-    from beliefgames.best_response import augmented_system
+    from beliefgames.system import faced_system
 
-    sys = augmented_system(g, "max", [("min", br_min)])
-    sol = solve_control_dare(sys.A, sys.B, -sys.Q, -sys.R)  # exists and stabilises ...
+    sys = faced_system(g.data, [("min", br_min.F, br_min.G, br_min.H)], "max")
+    assert np.allclose(sys.Q[:2, :2], -g.Q)  # the maximiser's own weight: it minimises -J
+    sol = solve_control_dare(sys.A, sys.B, sys.Q, sys.R)  # exists and stabilises ...
     assert sol.closed_loop_radius < 1
     assert np.linalg.eigvalsh(sol.M)[0] < 0  # ... but is not a maximum
     with pytest.raises(bg.UnboundedGameError) as info:
@@ -136,22 +137,22 @@ def test_spoofing_can_only_help_the_evader(pursuit):
     spoof = s.replace(R1=np.eye(4), R2=np.diag([-9.3, -9.3, -10.0, -0.6]))
     pursuer = bg.best_response(pursuit, "min", bg.LinearStrategy.zero("max", pursuit))
     padded = bg.LinearStrategy(pursuer.F, pursuer.G, np.vstack([pursuer.H, np.zeros((2, pursuer.order))]))
-    plain = bg.best_response(pursuit, "max", pursuer).model.cost
-    spoofed = bg.best_response(spoof, "max", padded).model.cost
+    plain = -bg.best_response(pursuit, "max", pursuer).model.cost  # the maximiser's own cost is -J
+    spoofed = -bg.best_response(spoof, "max", padded).model.cost
     assert spoofed > plain + 1e-3
     # and without spoofing power (D12 = 0) the padded game gives the same value
     inert = spoof.replace(D12=np.zeros((2, 4)))
-    assert bg.best_response(inert, "max", padded).model.cost == pytest.approx(plain, rel=1e-10)
+    assert -bg.best_response(inert, "max", padded).model.cost == pytest.approx(plain, rel=1e-10)
 
 
-def _popov_minimum(model, sign, grid=4000):
-    """min over the unit circle of the smallest eigenvalue of the Popov function of
-    "minimise sign*J": sign (R + G(w)* Q G(w)), G(w) = (e^{jw} I - A)^{-1} B."""
+def _popov_minimum(model, grid=4000):
+    """min over the unit circle of the smallest eigenvalue of the Popov function of the responder's
+    own problem: R + G(w)* Q G(w), G(w) = (e^{jw} I - A)^{-1} B (the maximiser's Q, R are those of -J)."""
     eye = np.eye(model.A.shape[0])
     worst = np.inf
     for z in np.exp(1j * np.linspace(0, np.pi, grid)):
         G = np.linalg.solve(z * eye - model.A, model.B)
-        worst = min(worst, np.linalg.eigvalsh(sign * (model.R + G.conj().T @ model.Q @ G)).min())
+        worst = min(worst, np.linalg.eigvalsh(model.R + G.conj().T @ model.Q @ G).min())
     return worst
 
 
@@ -160,7 +161,7 @@ def test_unboundedness_is_confirmed_by_the_popov_function(paper, r2, k, player):
     """Where the dynamics report an unbounded responder with a stable model, its Popov
     function is negative somewhere on the unit circle (independent frequency check):
     a sinusoidal input at that frequency drives its objective to -infinity."""
-    from beliefgames.best_response import augmented_system
+    from beliefgames.system import faced_system
 
     g = paper.replace(R2=[[r2]])
     with pytest.raises(bg.UnboundedGameError) as info:
@@ -172,12 +173,12 @@ def test_unboundedness_is_confirmed_by_the_popov_function(paper, r2, k, player):
     else:  # the maximiser failed against the minimiser's answer of the same iteration
         previous = done[-1].strategy_max if done else bg.LinearStrategy.zero("max", g)
         opponent = bg.best_response(g, "min", previous)
-    system = augmented_system(g, player, [("max" if player == "min" else "min", opponent)])
+    system = faced_system(g.data, [(g.other(player), opponent.F, opponent.G, opponent.H)], player)
     assert bg.linalg.is_schur_stable(system.A)
-    assert _popov_minimum(system, 1.0 if player == "min" else -1.0) < 0
+    assert _popov_minimum(system) < 0
 
 
 def test_popov_function_positive_when_bounded(paper_run):
     for it in paper_run.iterations[:6]:
-        for s, sign in ((it.strategy_min, 1.0), (it.strategy_max, -1.0)):
-            assert _popov_minimum(s.model, sign, grid=800) > 0
+        for s in (it.strategy_min, it.strategy_max):
+            assert _popov_minimum(s.model, grid=800) > 0

@@ -11,7 +11,8 @@ from beliefgames.io import game_to_dict
 
 
 def _same(a, b):
-    return all(np.array_equal(x, y) for x, y in zip(a.matrices().values(), b.matrices().values()))
+    """Same kind, same players in the same order, bit-identical arrays."""
+    return type(a) is type(b) and a.names == b.names and game_to_dict(a) == game_to_dict(b)
 
 
 @pytest.mark.parametrize("name", list(bg.examples.EXAMPLES))

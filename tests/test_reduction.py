@@ -71,7 +71,7 @@ def test_reduced_pairs_reach_the_full_gap(name):
     game = bg.examples.EXAMPLES[name]()
     last = bg.best_response_dynamics(game, 6).iterations[-1]
     full = bg.exploitability(game, last.strategy_min, last.strategy_max).total
-    rows = order_study(game, last.strategy_min, last.strategy_max, [2, 4, 8, 1000])
+    rows = order_study(game, (last.strategy_min, last.strategy_max), [2, 4, 8, 1000])
     for r in rows:
         if r.exploitability is not None:
             assert r.exploitability.total >= -1e-10 * abs(r.exploitability.upper)

@@ -77,7 +77,7 @@ def test_perfect_information_equals_value_iteration(name):
     g = bg.examples.EXAMPLES[name]()
     pi = perfect_information_game(g)
     P = _value_iteration(g)
-    assert np.allclose(pi.P, P, rtol=1e-9)
+    assert np.allclose(pi.P["min"], P, rtol=1e-9) and np.allclose(pi.P["max"], -P, rtol=1e-9)
     assert pi.value == pytest.approx(np.trace(P @ g.W), rel=1e-10)
     Acl = g.A + g.B1 @ pi.K_min + g.B2 @ pi.K_max
     assert bg.linalg.spectral_radius(Acl) < 1

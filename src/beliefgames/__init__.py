@@ -1,5 +1,6 @@
-"""beliefgames: best-response dynamics for zero-sum stochastic LQ games with asymmetric
-information, with certified value brackets.
+"""beliefgames: best-response dynamics for stochastic LQ games in which each player sees only
+its own noisy measurements (N players with their own costs; the paper's two-player zero-sum game
+as a special case), with certified Nash certificates and value brackets.
 
 >>> import beliefgames as bg
 >>> result = bg.best_response_dynamics(bg.examples.paper_game(), iterations=3)
@@ -11,22 +12,29 @@ from importlib.metadata import PackageNotFoundError, version
 
 from . import examples as examples
 from .best_response import best_response as best_response
+from .best_response import zero_profile as zero_profile
 from .dynamics import DynamicsResult as DynamicsResult
 from .dynamics import Iteration as Iteration
+from .dynamics import Step as Step
 from .dynamics import best_response_dynamics as best_response_dynamics
 from .errors import BeliefGamesError as BeliefGamesError
 from .errors import GameFileError as GameFileError
 from .errors import InvalidGameError as InvalidGameError
 from .errors import LyapunovError as LyapunovError
 from .errors import NoStabilisingSolutionError as NoStabilisingSolutionError
+from .errors import ResourceLimitError as ResourceLimitError
 from .errors import RiccatiError as RiccatiError
 from .errors import SolverError as SolverError
 from .errors import UnboundedGameError as UnboundedGameError
 from .evaluation import Evaluation as Evaluation
 from .evaluation import Exploitability as Exploitability
+from .evaluation import NashConv as NashConv
 from .evaluation import evaluate as evaluate
 from .evaluation import exploitability as exploitability
+from .evaluation import nash_conv as nash_conv
+from .game import Game as Game
 from .game import LQGame as LQGame
+from .game import PlayerSpec as PlayerSpec
 from .io import game_to_toml as game_to_toml
 from .io import load_game as load_game
 from .strategy import BeliefModel as BeliefModel
@@ -38,9 +46,9 @@ except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0+unknown"
 
 __all__ = [
-    "LQGame", "LinearStrategy", "BeliefModel", "best_response", "evaluate", "exploitability",
-    "Evaluation", "Exploitability", "best_response_dynamics", "DynamicsResult", "Iteration",
-    "load_game", "game_to_toml", "examples", "BeliefGamesError", "InvalidGameError",
-    "GameFileError", "SolverError", "RiccatiError", "NoStabilisingSolutionError", "LyapunovError", "UnboundedGameError",
-    "__version__",
+    "Game", "PlayerSpec", "LQGame", "LinearStrategy", "BeliefModel", "zero_profile", "best_response", "evaluate",
+    "nash_conv", "exploitability", "Evaluation", "NashConv", "Exploitability", "best_response_dynamics",
+    "DynamicsResult", "Step", "Iteration", "load_game", "game_to_toml", "examples", "BeliefGamesError",
+    "InvalidGameError", "GameFileError", "ResourceLimitError", "SolverError", "RiccatiError",
+    "NoStabilisingSolutionError", "LyapunovError", "UnboundedGameError", "__version__",
 ]

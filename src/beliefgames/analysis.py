@@ -413,16 +413,19 @@ def analyse_system(A, B, C, *, cholesky=True):
 
 
 def analyse_dynamics(result, *, cholesky=True):
-    """Analysis of both players' open-loop belief models (Abar, Bbar, Cbar) at every iteration
-    (the models of the full-order best responses, also in bounded-order runs).
+    """Analysis of every player's open-loop belief model (Abar, Bbar, Cbar) in every round (the
+    models of the full-order best responses, also in bounded-order runs).
 
     Returns
     -------
     list of dict
-        ``[{"min": BeliefAnalysis, "max": BeliefAnalysis}, ...]``, one per iteration.
+        ``[{name: BeliefAnalysis, ...}, ...]``, one per round (for the zero-sum game
+        ``{"min": ..., "max": ...}`` per iteration).
     """
     out = []
-    for it in result.iterations:
-        out.append({p: analyse_system(s.model.A, s.model.B, s.model.C, cholesky=cholesky)
-                    for p, s in (("min", it.best_response_min), ("max", it.best_response_max))})
+    for step in result.steps:
+        if step.k > len(out):
+            out.append({})
+        m = step.best_response.model
+        out[step.k - 1][step.player] = analyse_system(m.A, m.B, m.C, cholesky=cholesky)
     return out

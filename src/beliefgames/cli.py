@@ -16,7 +16,7 @@ import numpy as np
 
 from . import __version__
 from .analysis import analyse_dynamics
-from .dynamics import DynamicsResult, best_response_dynamics
+from .dynamics import best_response_dynamics
 from .errors import BeliefGamesError, GameFileError, InvalidGameError, SolverError
 from .examples import EXAMPLES
 from .experiments import SweepStoreError
@@ -90,28 +90,38 @@ def _game(args):
 def build_parser():
     parser = argparse.ArgumentParser(
         prog="beliefgames",
-        description="Best-response dynamics for two-player zero-sum stochastic LQ games in which "
-                    "each player sees only its own noisy measurements.",
+        description="Best-response dynamics for stochastic LQ games in which each player sees only its "
+                    "own noisy measurements: N players with their own costs, and the paper's two-player "
+                    "zero-sum game as a special case.",
     )
     parser.add_argument("--version", action="version", version=f"beliefgames {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
     run = sub.add_parser(
-        "run", help="run best-response dynamics on a game and certify the value bracket",
-        description="Alternate LQG best responses (the paper's algorithm). Prints one row per "
-                    "iteration: the orders of both strategies, both best-response values, their gap "
-                    "(the exploitability of the pair, which brackets the game's value) and the time.",
-        epilog=f"Game files: .toml ([game] table), .json, .npz, .mat; template: 'beliefgames example paper'. "
+        "run", help="run best-response dynamics on a game and certify how close it is to equilibrium",
+        description="LQG best responses in rounds (for the paper's zero-sum game its alternation). For a "
+                    "two-player zero-sum game it prints one row per iteration: the orders of both strategies, "
+                    "both best-response values, their gap (the exploitability of the pair, which brackets the "
+                    "game's value) and the time. For any other game one row per best response: the responder, "
+                    "the orders, every player's cost after the step and what the responder gained. At the end "
+                    "the final profile is certified exactly: each player's gain from deviating alone (NashConv).",
+        epilog=f"Game files: .toml ([game] table, and [players.NAME] tables for a general game), .json, .npz, "
+               f".mat; templates: 'beliefgames example paper', 'beliefgames example two-pursuers'. "
                f"Built-in examples: {_EXAMPLE_HELP}.",
     )
     _add_game_source(run)
     run.add_argument("--iterations", "-k", type=_positive_int, required=True, metavar="K",
-                     help="largest number of iterations (each is two best responses)")
-    run.add_argument("--first", choices=("min", "max"), default="min",
-                     help="who responds first to the other's zero strategy (default: min; max needs a stable A)")
+                     help="largest number of rounds (iterations); in each every player responds once")
+    run.add_argument("--first", default=None, metavar="PLAYER",
+                     help="who responds first in each round (default: the game's first player; in the zero-sum "
+                          "game 'max' needs a stable A)")
+    run.add_argument("--schedule", choices=("sequential", "simultaneous"), default="sequential",
+                     help="sequential: players respond in turn, each to the newest strategies of all others (the "
+                          "paper's alternation); simultaneous: all respond to the previous round (default sequential)")
     run.add_argument("--tol", type=_nonnegative_float, default=None, metavar="EPS",
-                     help="stop once the gap is at most EPS")
+                     help="stop once the certificate is at most EPS: the gap of a zero-sum game, else every "
+                          "player's gain from deviating alone")
     run.add_argument("--out", type=Path, default=None, metavar="DIR",
                      help="write DIR/result.json (nothing is written without --out)")
     run.add_argument("--max-order", type=_nonnegative_int, default=None, metavar="R",
@@ -125,9 +135,10 @@ def build_parser():
 
     reduce = sub.add_parser(
         "reduce", help="exploitability of reduced-order strategies against the order",
-        description="Runs K iterations, reduces the final pair of strategies to each order by balanced "
-                    "truncation of their stable parts (unstable modes are kept) and certifies each reduced "
-                    "pair exactly: its exploitability against true best responses in the full game.",
+        description="Runs K rounds, reduces every strategy of the final profile to each order by balanced "
+                    "truncation of its stable part (unstable modes are kept) and certifies each reduced "
+                    "profile exactly against true best responses in the full game: its exploitability (zero-sum "
+                    "game) or NashConv (any other game).",
     )
     _add_game_source(reduce)
     reduce.add_argument("--iterations", "-k", type=_positive_int, required=True, metavar="K")
@@ -138,12 +149,13 @@ def build_parser():
     reduce.set_defaults(handler=_reduce)
 
     simulate = sub.add_parser(
-        "simulate", help="Monte Carlo simulation of the final strategy pair, with beliefs and plots",
-        description="Runs K iterations of best-response dynamics, simulates the final pair on the real "
-                    "game (state, both players' filters, all noises) and writes DIR/simulation.json "
-                    "(average_cost, ci95, analytic_cost), a time plot of states and beliefs with the running "
-                    "average cost, and for a relative double-integrator game (pursuit-evasion) the absolute "
-                    "positions, each player's estimate of the other and covariance ellipses.",
+        "simulate", help="Monte Carlo simulation of the final profile, with beliefs and plots",
+        description="Runs K rounds of best-response dynamics, simulates the final profile on the real "
+                    "game (state, every player's filter, all noises) and writes DIR/simulation.json "
+                    "(average_costs, ci95, analytic_costs per player; for the zero-sum game also average_cost, "
+                    "analytic_cost of J), a time plot of states and beliefs with the running average costs, and "
+                    "for a relative double-integrator game (pursuit-evasion) the absolute positions, each "
+                    "player's estimate of the other and covariance ellipses.",
     )
     _add_game_source(simulate)
     simulate.add_argument("--iterations", "-k", type=_positive_int, default=6, metavar="K", help="default 6")
@@ -218,23 +230,51 @@ def _row(it):
             f"{it.cost_max:>18.12g} {it.gap:>11.3e} {it.seconds:>8.3f}")
 
 
+def _step_header(game):
+    costs = " ".join(f"{'J_' + name:>14}" for name in game.names)
+    return f"{'k':>3} {'player':>8} {'orders':>16} {costs} {'improvement':>12} {'seconds':>8}"
+
+
+def _step_row(step):
+    orders = "/".join(str(step.orders[name]) for name in step.orders)
+    costs = " ".join(f"{'unstable':>14}" if step.costs is None else f"{step.costs[name]:>14.9g}" for name in step.orders)
+    gain = "n/a" if step.improvement is None else f"{step.improvement:.3e}"
+    return f"{step.k:>3} {step.player:>8} {orders:>16} {costs} {gain:>12} {step.seconds:>8.3f}"
+
+
+def _printer(game, quiet):
+    """callback(step) printing the zero-sum iterations or the steps of a general game as they finish."""
+    pending = []
+
+    def show(step):
+        if quiet:
+            return
+        if not game.zero_sum:
+            print(_step_row(step), flush=True)
+            return
+        pending.append(step)
+        if len(pending) == 2:
+            from .dynamics import Iteration
+
+            print(_row(Iteration.from_steps(game, pending)), flush=True)
+            pending.clear()
+
+    return show
+
+
 def _run(args):
     game = _game(args)
-    done = []
-
-    def show(it):
-        done.append(it)
-        if not args.quiet:
-            print(_row(it), flush=True)
-
+    if args.first is not None:
+        game.check_player(args.first)
     if not args.quiet:
-        print(_HEADER, flush=True)
+        print(_HEADER if game.zero_sum else _step_header(game), flush=True)
+    interrupted = False
     try:
         result = best_response_dynamics(game, args.iterations, first=args.first, tol=args.tol,
-                                        max_order=args.max_order, throw=False, callback=show)
-    except KeyboardInterrupt:
-        result = DynamicsResult(game=game, first=args.first, iterations=tuple(done),
-                                status="interrupted", failure=None, tol=args.tol)
+                                        schedule=args.schedule, max_order=args.max_order, throw=False,
+                                        callback=_printer(game, args.quiet))
+    except KeyboardInterrupt as exc:
+        result, interrupted = exc.result, True
     _summarise(result)
     extra = _perfect_information(game, result)
     if args.out is not None:
@@ -244,18 +284,30 @@ def _run(args):
     if result.failure is not None:
         print(f"beliefgames: error: {result.failure}", file=sys.stderr)
         return EXIT_FAILED
-    return EXIT_INTERRUPTED if result.status == "interrupted" else 0
+    return EXIT_INTERRUPTED if interrupted else 0
 
 
 def _perfect_information(game, result):
-    """Print and return the perfect-information value and the price of partial information."""
+    """Print and return the perfect-information value(s) and the price of partial information."""
     from .perfect_information import perfect_information_game
 
     try:
-        value = perfect_information_game(game).value
+        pi = perfect_information_game(game)
     except SolverError as exc:
-        print(f"perfect-information game: no saddle point ({exc.condition})")
+        what = "no saddle point" if game.zero_sum else "no feedback Nash equilibrium found"
+        print(f"perfect-information game: {what} ({exc.condition})")
         return {"perfect_information_value": None, "perfect_information_error": str(exc)}
+    if not game.zero_sum:
+        out = {"perfect_information_values": pi.values}
+        line = "perfect-information (feedback Nash) costs " + ", ".join(f"{k} {v:.9g}" for k, v in pi.values.items())
+        costs = result.nash_conv.costs if result.nash_conv is not None else None
+        if costs is not None:
+            out["price_of_partial_information"] = {k: costs[k] - pi.values[k] for k in game.names}
+            line += "; price of partial information " + ", ".join(
+                f"{k} {costs[k] - pi.values[k]:.6g}" for k in game.names)
+        print(line)
+        return out
+    value = pi.value
     out = {"perfect_information_value": value}
     line = f"perfect-information value {value:.12g}"
     if result.value_bracket is not None:
@@ -267,12 +319,23 @@ def _perfect_information(game, result):
 
 
 def _summarise(result):
-    bracket = result.value_bracket
-    if bracket is not None:
-        low, high = bracket
-        crossed = ": negative, the bounds meet to round-off" if high < low else ""
-        print(f"value bracket after {len(result.iterations)} iteration(s): [{low:.12g}, {high:.12g}] "
-              f"(width {high - low:.3e}{crossed})")
+    game = result.game
+    if game.zero_sum:
+        bracket = result.value_bracket
+        if bracket is not None:
+            low, high = bracket
+            crossed = ": negative, the bounds meet to round-off" if high < low else ""
+            print(f"value bracket after {len(result.iterations)} iteration(s): [{low:.12g}, {high:.12g}] "
+                  f"(width {high - low:.3e}{crossed})")
+    elif result.steps and result.status != "failed":
+        nc = result.nash_conv
+        if nc is None:
+            print(f"final profile: no certificate ({result._certificate[1]})")
+        else:
+            gains = ", ".join(f"{k} {v:.3e}" for k, v in nc.improvements.items()) if nc.costs else "unstable"
+            total = "n/a" if nc.total is None else f"{nc.total:.3e}"
+            print(f"final profile after {result.rounds} round(s): NashConv {total} (gains from deviating alone: "
+                  f"{gains})")
     print(f"status: {result.status}")
 
 
@@ -281,25 +344,42 @@ def _reduce(args):
 
     game = _game(args)
     result = best_response_dynamics(game, args.iterations)  # a failure is reported by main()
-    last = result.last
-    rows = order_study(game, last.strategy_min, last.strategy_max, args.orders)
-    value = last.cost_max
-    print(f"pair of iteration {last.k}: orders {last.order_min} and {last.order_max}, value about {value:.10g}")
-    print(f"{'order':>5} {'min':>4} {'max':>4} {'exploitability':>15} {'relative':>10} {'bound min':>10} {'bound max':>10}")
+    profile = result.profile
+    rows = order_study(game, profile, args.orders)
+    full = "/".join(str(s.order) for s in profile.values())
+    if game.zero_sum:
+        last = result.last
+        value = last.cost_max
+        print(f"pair of iteration {last.k}: orders {last.order_min} and {last.order_max}, value about {value:.10g}")
+        print(f"{'order':>5} {'min':>4} {'max':>4} {'exploitability':>15} {'relative':>10} {'bound min':>10} "
+              f"{'bound max':>10}")
+    else:
+        value = max(abs(c) for c in result.steps[-1].costs.values()) if result.steps[-1].costs else 1.0
+        print(f"profile after {result.rounds} round(s): orders {full}; relative to the largest |cost| {value:.6g}")
+        print(f"{'order':>5} {'orders':>16} {'NashConv':>15} {'relative':>10} {'largest bound':>14}")
     for r in rows:
-        ex = r.exploitability
-        cells = (f"{ex.total:>15.4e} {ex.total / abs(value):>10.2e}" if ex is not None else f"{'unbounded':>15} {'':>10}")
-        print(f"{r.order:>5} {r.order_min:>4} {r.order_max:>4} {cells} {r.error_bound_min:>10.2e} {r.error_bound_max:>10.2e}")
-    if any(r.exploitability is None for r in rows):
-        print("unbounded: a best response against the reduced strategy drives J to infinity "
+        nc = r.nash_conv
+        if game.zero_sum:
+            ex = r.exploitability
+            cells = (f"{ex.total:>15.4e} {ex.total / abs(value):>10.2e}" if ex is not None else f"{'unbounded':>15} {'':>10}")
+            print(f"{r.order:>5} {r.order_min:>4} {r.order_max:>4} {cells} {r.error_bound_min:>10.2e} "
+                  f"{r.error_bound_max:>10.2e}")
+        else:
+            total = None if nc is None else nc.total
+            cells = (f"{total:>15.4e} {total / abs(value):>10.2e}" if total is not None
+                     else f"{'unbounded' if nc is None else 'unstable':>15} {'':>10}")
+            orders = "/".join(str(o) for o in r.orders.values())
+            print(f"{r.order:>5} {orders:>16} {cells} {max(r.error_bounds.values()):>14.2e}")
+    if any(r.nash_conv is None for r in rows):
+        print("unbounded: a best response against the reduced strategies drives its cost to minus infinity "
               "(reason in reduce.json)")
     if args.out is not None:
         data = {"game": game_to_dict(game), "iterations": args.iterations, "value": value,
-                "full_orders": [last.order_min, last.order_max], "orders": [r.to_dict() for r in rows]}
+                "full_orders": [s.order for s in profile.values()], "orders": [r.to_dict() for r in rows]}
         write_json(args.out / "reduce.json", data)
         from .plotting import figure_reduce
 
-        figure_reduce(rows, value, last, args.out)
+        figure_reduce(rows, value, result, args.out)
         print(f"wrote {args.out / 'reduce.json'} and {args.out / 'reduce.png'}")
     return 0
 
@@ -310,31 +390,34 @@ def _simulate(args):
 
     game = _game(args)
     positions = args.positions or args.example in ("pursuit-evasion", "spoofing")
-    if positions and game.n != 4:
-        raise InvalidGameError("--positions needs a state [px, py, vx, vy] (n = 4)")
+    if positions and (game.n != 4 or not game.zero_sum):
+        raise InvalidGameError("--positions needs a two-player zero-sum game with state [px, py, vx, vy] (n = 4)")
     result = best_response_dynamics(game, args.iterations)  # a failure is reported by main()
-    last = result.last
+    profile = result.profile
     x0_mean = game.x0_mean
     if positions and not np.any(x0_mean):
         x0_mean = np.array([args.pursuer_start[0] - args.evader_start[0], args.pursuer_start[1] - args.evader_start[1],
                             0.0, 0.0])
-    sim = simulate(game, last.strategy_min, last.strategy_max, steps=args.steps, runs=args.runs, seed=args.seed,
-                   x0_mean=x0_mean)
-    b_min, b_max = (beliefs(s, xi, game.X0) for s, xi in ((last.strategy_min, sim.xi_min), (last.strategy_max, sim.xi_max)))
+    sim = simulate(game, profile, steps=args.steps, runs=args.runs, seed=args.seed, x0_mean=x0_mean)
+    believed = {name: beliefs(s, sim.xi[name], game.X0) if s.model is not None else None for name, s in profile.items()}
     labels = ["px", "py", "vx", "vy"] if positions else None
-    figure_simulation(sim, b_min, b_max, args.out, labels)
+    figure_simulation(sim, believed, args.out, labels)
     data = {**sim.to_dict(), "seed": args.seed, "iterations": args.iterations,
-            "orders": [last.order_min, last.order_max], "x0_mean": list(map(float, x0_mean))}
+            "orders": {name: s.order for name, s in profile.items()}, "x0_mean": list(map(float, x0_mean))}
     if positions:
+        first, second = game.names
         abs_pos = _absolute_positions(game, sim, args.pursuer_start)
-        figure_positions(abs_pos, b_min, b_max, args.out)
+        figure_positions(abs_pos, believed[first], believed[second], args.out)
         data.update(pursuer_start=list(args.pursuer_start), evader_start=list(args.evader_start),
                     noise_assigned_to="evader")
     write_json(args.out / "simulation.json", data)
-    lo, hi = sim.ci95
-    analytic = "unstable closed loop" if sim.analytic_cost is None else f"{sim.analytic_cost:.6g}"
-    print(f"average cost over {args.runs} runs of {args.steps} steps (after {sim.burn_in}): {sim.average_cost:.6g}, "
-          f"95% CI [{lo:.6g}, {hi:.6g}]; analytic {analytic}")
+    for name in (game.names[:1] if game.zero_sum else game.names):
+        lo, hi = sim.ci95s[name]
+        exact = sim.analytic_costs
+        analytic = "unstable closed loop" if exact is None else f"{exact[name]:.6g}"
+        who = "" if game.zero_sum else f" of player {name!r}"
+        print(f"average cost{who} over {args.runs} runs of {args.steps} steps (after {sim.burn_in}): "
+              f"{sim.average_costs[name]:.6g}, 95% CI [{lo:.6g}, {hi:.6g}]; analytic {analytic}")
     print(f"wrote {args.out / 'simulation.json'} and figures in {args.out}")
     return 0
 
@@ -348,8 +431,9 @@ def _absolute_positions(game, sim, pursuer_start):
     runs, T1, n = sim.x.shape
     p = np.zeros((runs, T1, n))
     p[:, 0, :2] = pursuer_start
+    first = game.names[0]
     for t in range(T1 - 1):
-        p[:, t + 1] = p[:, t] @ game.A.T + sim.u_min[:, t] @ game.B1.T
+        p[:, t + 1] = p[:, t] @ game.A.T + sim.u[first][:, t] @ game.players[first].B.T
     return {"pursuer": p[:, :, :2], "evader": (p - sim.x)[:, :, :2]}
 
 

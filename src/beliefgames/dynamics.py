@@ -1,21 +1,215 @@
-"""Best-response dynamics: the paper's algorithm with certified value brackets (DESIGN §4)."""
+"""Best-response dynamics for every game, with certificates (DESIGN §4, §7, §8).
+
+One driver, :func:`moves`, runs the dynamics on a stack of equal-sized games (a single game is a
+stack of one): in each round every player computes its LQG best response, either in turn
+against the newest strategies of all others (``schedule="sequential"``; for two players the
+paper's alternation) or all against the previous profile (``"simultaneous"``).
+:func:`best_response_dynamics` adds what a single game needs on top (strategy objects,
+bounded-order reduction, every player's cost after each step, stopping on a certificate);
+:mod:`beliefgames.batch` uses the same driver for sweeps over many games.
+"""
 
 from __future__ import annotations
 
+import functools
+import math
+import numbers
 import time
 from dataclasses import dataclass
 
-from .best_response import best_response
-from .errors import InvalidGameError, SolverError
-from .linalg import with_blas_threads
-from .strategy import LinearStrategy
+import numpy as np
 
-__all__ = ["Iteration", "DynamicsResult", "best_response_dynamics"]
+from .best_response import response_at, role_of
+from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, SolverError
+from .linalg import with_blas_threads
+from .lqg import solve_lqg
+from .strategy import LinearStrategy
+from .system import faced_system
+
+__all__ = ["Step", "Iteration", "DynamicsResult", "best_response_dynamics", "moves", "Move",
+           "ORDER_LIMIT", "SCHEDULES"]
+
+SCHEDULES = ("sequential", "simultaneous")
+#: Largest best-response order a full-order step may have (about 6 GB of work arrays and
+#: minutes per Riccati solve above it); bounded-order dynamics (``max_order``) is the way on.
+ORDER_LIMIT = 2000
+
+
+# -- the driver ------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class Move:
+    """One best response of one player, on the items of a stack that answered it.
+
+    Attributes
+    ----------
+    k : int
+        Round, from 1.
+    player : str
+    items : ndarray of int
+        Indices (into the original stack) of the items whose best response succeeded.
+    failures : dict
+        Original item index -> :class:`~beliefgames.errors.BeliefGamesError`, located (player,
+        iteration) for solver errors; those items stop here.
+    system : FacedSystem
+        The systems the responder faced, stacked over ``items``.
+    solution : LQGStack
+        Their LQG solutions, stacked over ``items``.
+    seconds : float
+        Wall-clock time of building and solving.
+    """
+
+    k: int
+    player: str
+    items: np.ndarray
+    failures: dict
+    system: object
+    solution: object
+    seconds: float
+
+
+def _zero_gains(data, b):
+    return {j: (np.zeros((b, 0, 0)), np.zeros((b, 0, data.C[j].shape[-2])), np.zeros((b, data.B[j].shape[-1], 0)))
+            for j in data.names}
+
+
+def _take(gains, keep):
+    return {j: tuple(M[keep] for M in g) for j, g in gains.items()}
+
+
+def _restricted(system, solution, keep):
+    from .lqg import LQGStack
+    from .system import FacedSystem
+
+    def cut(M):
+        return None if M is None else M[keep]
+
+    s = FacedSystem(cut(system.A), cut(system.B), cut(system.C), cut(system.N), cut(system.noise_cov), cut(system.V),
+                    cut(system.Q), cut(system.R), system.responder, system.fixed)
+    t = LQGStack(K=solution.K[keep], L=solution.L[keep], P=solution.P[keep], Sigma=solution.Sigma[keep],
+                 M=solution.M[keep], cost=solution.cost[keep], F=solution.F[keep], ok=solution.ok[keep], failures={})
+    return s, t
+
+
+def moves(data, order, *, schedule="sequential", roles=None, play=None, order_limit=ORDER_LIMIT):
+    """Best-response dynamics on a stack of games, one :class:`Move` per best response (a generator).
+
+    Parameters
+    ----------
+    data : GameData
+        A stack of games (:func:`~beliefgames.game.stack_games`).
+    order : sequence of str
+        The players in the order they respond within a round.
+    schedule : {"sequential", "simultaneous"}
+    roles : dict, optional
+        ``{name: "min" | "max" | None}``, the zero-sum roles for the wording of errors.
+    play : callable, optional
+        ``play(move) -> (F, G, H)``: the strategies the responder plays next, stacked over
+        ``move.items`` (default: the best responses themselves).  Called before the move is yielded.
+    order_limit : int
+        Largest order of a full-order best response; a larger step fails with
+        :class:`~beliefgames.errors.ResourceLimitError` for every remaining item.
+
+    Yields
+    ------
+    Move
+        Runs until every item has failed; the consumer stops it (e.g. after K rounds).
+    """
+    roles = roles or {}
+    b = data.size
+    gains = _zero_gains(data, b)
+    alive = np.arange(b)
+    k = 0
+    while alive.size:
+        k += 1
+        base = dict(gains)  # the profile the simultaneous schedule answers
+        new = {}
+        for player in order:
+            against = base if schedule == "simultaneous" else gains
+            start = time.perf_counter()
+            fixed = [(j, *against[j]) for j in data.names if j != player]
+            size = data.n + sum(F.shape[-1] for _, F, _, _ in fixed)
+            if size > order_limit:
+                error = ResourceLimitError(
+                    f"round {k}, player {player!r}: a full-order best response would have order {size} "
+                    f"(n = {data.n} plus the others' orders {', '.join(str(F.shape[-1]) for _, F, _, _ in fixed)}), "
+                    f"above the limit of {order_limit}; use bounded-order dynamics (max_order=R, --max-order R), "
+                    "whose orders stay at most R")
+                yield Move(k, player, alive[:0], {int(i): error for i in alive}, None, None, 0.0)
+                return
+            system = faced_system(data, fixed, player)
+            solution = solve_lqg(system, roles.get(player))
+            failures = {int(alive[j]): exc.located(player=player, iteration=k) for j, exc in solution.failures.items()}
+            if failures:
+                keep = solution.ok
+                alive, data = alive[keep], data.take(keep)
+                gains, base = _take(gains, keep), _take(base, keep)
+                new = _take(new, keep)
+                system, solution = _restricted(system, solution, keep)
+            move = Move(k, player, alive, failures, system, solution, time.perf_counter() - start)
+            if alive.size:
+                played = (solution.F, solution.L, solution.K) if play is None else play(move)
+                (new if schedule == "simultaneous" else gains)[player] = played
+            yield move
+            if not alive.size:
+                return
+        gains.update(new)
+
+
+# -- results of one game ---------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class Step:
+    """One best response in the dynamics of a game.
+
+    Attributes
+    ----------
+    k : int
+        Round (iteration), from 1.
+    player : str
+        The responder.
+    orders : dict
+        ``{name: order}`` of the strategies played after the step (for the simultaneous schedule:
+        after the round, when all players have moved).
+    costs : dict or None
+        Every player's own cost at that profile (None when its closed loop is unstable).
+    value : float
+        The responder's best-response value: its optimal own cost against the others.
+    improvement : float or None
+        What the responder gained by deviating: its cost at the profile it answered minus
+        ``value`` (None when that profile's closed loop is unstable: its cost was not finite).
+    seconds : float
+        Wall-clock time of the step (best response, reduction, evaluation).
+    strategy : LinearStrategy
+        The strategy played: the best response, or with ``max_order`` its reduction.
+    best_response : LinearStrategy
+        The full-order best response (with its belief model) whose value is ``value``.
+    error_bound : float or None
+        A-priori balanced-truncation bound of the reduction (None when not reduced).
+    """
+
+    k: int
+    player: str
+    orders: dict
+    costs: dict | None
+    value: float
+    improvement: float | None
+    seconds: float
+    strategy: LinearStrategy
+    best_response: LinearStrategy
+    error_bound: float | None = None
+
+    def to_dict(self):
+        out = {"k": self.k, "player": self.player, "orders": dict(self.orders), "costs": self.costs,
+               "value": self.value, "improvement": self.improvement, "seconds": self.seconds}
+        if self.error_bound is not None:
+            out.update(error_bound=self.error_bound, best_response_order=self.best_response.order)
+        return out
 
 
 @dataclass(frozen=True, eq=False)
 class Iteration:
-    """One iteration of best-response dynamics.
+    """One iteration of the two-player zero-sum dynamics (the paper's view of two steps).
 
     Attributes
     ----------
@@ -27,18 +221,18 @@ class Iteration:
         The minimiser's best-response value (paper J_k^{1*}); with ``first="min"``
         ``J(s_min_k, s_max_{k-1})``, with ``first="max"`` ``J(s_min_k, s_max_k)``.
     cost_max : float
-        The maximiser's best-response value (paper J_k^{2*}); with ``first="min"``
-        ``J(s_min_k, s_max_k)``, with ``first="max"`` ``J(s_min_{k-1}, s_max_k)``.
+        The maximiser's best-response value in the sign of J (paper J_k^{2*}); with
+        ``first="min"`` ``J(s_min_k, s_max_k)``, with ``first="max"`` ``J(s_min_{k-1}, s_max_k)``.
     gap : float
         ``cost_max - cost_min``: the exploitability of the pair the two best responses
         answered.  ``cost_min <= lower value <= upper value <= cost_max``.
     seconds : float
-        Wall-clock time of the iteration's two best responses (and reductions).
+        Wall-clock time of the iteration's two steps.
     strategy_min, strategy_max : LinearStrategy
         The strategies played: the best responses, or with ``max_order`` their reductions.
     best_response_min, best_response_max : LinearStrategy
-        The full-order best responses (with their belief models) whose values are
-        cost_min and cost_max; the same objects as the strategies when nothing is reduced.
+        The full-order best responses (with their belief models) whose values are cost_min and
+        cost_max; the same objects as the strategies when nothing is reduced.
     error_bound_min, error_bound_max : float or None
         A-priori balanced-truncation bounds of the reductions (None when not reduced).
     """
@@ -57,6 +251,17 @@ class Iteration:
     error_bound_min: float | None = None
     error_bound_max: float | None = None
 
+    @classmethod
+    def from_steps(cls, game, steps):
+        """The iteration of a zero-sum game made of one round's two steps."""
+        by = {s.player: s for s in steps}
+        lo, hi = (by[name] for name in game.names)
+        cost_min, cost_max = lo.value, -hi.value
+        return cls(k=lo.k, order_min=lo.strategy.order, order_max=hi.strategy.order, cost_min=cost_min,
+                   cost_max=cost_max, gap=cost_max - cost_min, seconds=lo.seconds + hi.seconds,
+                   strategy_min=lo.strategy, strategy_max=hi.strategy, best_response_min=lo.best_response,
+                   best_response_max=hi.best_response, error_bound_min=lo.error_bound, error_bound_max=hi.error_bound)
+
     def to_dict(self):
         out = {"k": self.k, "order_min": self.order_min, "order_max": self.order_max,
                "cost_min": self.cost_min, "cost_max": self.cost_max, "gap": self.gap,
@@ -74,62 +279,155 @@ class DynamicsResult:
 
     Attributes
     ----------
-    game : LQGame
-    first : {"min", "max"}
-    iterations : tuple of Iteration
-        The completed iterations (all of them, also when a later one failed).
-    status : {"completed", "converged", "failed"}
-        ``"converged"`` when the gap fell below ``tol``; ``"failed"`` when an iteration
-        raised (then ``failure`` says why, and ``iterations`` holds those before it).
-    failure : SolverError or None
+    game : Game
+    order : tuple of str
+        The players in the order they respond within a round.
+    schedule : {"sequential", "simultaneous"}
+    steps : tuple of Step
+        Every completed best response (also when a later one failed).
+    status : {"completed", "converged", "failed", "interrupted"}
+        ``"converged"`` when the certificate fell below ``tol`` (see
+        :func:`best_response_dynamics`); ``"failed"`` when a step raised (``failure`` says why).
+    failure : BeliefGamesError or None
     tol : float or None
+    max_order : int or None
     """
 
     game: object
-    first: str
-    iterations: tuple
+    order: tuple
+    schedule: str
+    steps: tuple
     status: str
-    failure: SolverError | None
+    failure: BeliefGamesError | None
     tol: float | None
+    max_order: int | None = None
+    _certified: object = None  # the NashConv computed when the run converged (general games)
+
+    @property
+    def players(self):
+        """The game's players in their order."""
+        return self.game.names
+
+    @property
+    def first(self):
+        """The player who responds first in each round."""
+        return self.order[0]
+
+    @property
+    def rounds(self):
+        """Number of completed rounds."""
+        per = len(self.order)
+        return len(self.steps) // per
+
+    @property
+    def profile(self):
+        """The final profile ``{name: LinearStrategy}`` (zero strategies for players who never moved)."""
+        out = {name: LinearStrategy.zero(name, self.game) for name in self.game.names}
+        for step in self.steps:
+            out[step.player] = step.strategy
+        return out
+
+    @property
+    def iterations(self):
+        """The two-player zero-sum view: one :class:`Iteration` per completed round."""
+        if not self.game.zero_sum:
+            raise InvalidGameError("iterations (cost_min, cost_max, gap) belong to two-player zero-sum games; "
+                                   "use result.steps and result.nash_conv for this game")
+        return _iterations(self)
 
     @property
     def value_bracket(self):
-        """``(largest cost_min, smallest cost_max)`` over the iterations: the game's lower
+        """``(largest cost_min, smallest cost_max)`` over the iterations of a zero-sum game: its lower
         and upper values lie in it.  None before the first completed iteration."""
-        if not self.iterations:
+        its = self.iterations
+        if not its:
             return None
-        return (max(it.cost_min for it in self.iterations), min(it.cost_max for it in self.iterations))
+        return (max(it.cost_min for it in its), min(it.cost_max for it in its))
 
     @property
     def last(self):
-        """The last completed :class:`Iteration` (None if there is none)."""
-        return self.iterations[-1] if self.iterations else None
+        """The last completed :class:`Iteration` of a zero-sum game (None if there is none)."""
+        its = self.iterations
+        return its[-1] if its else None
+
+    @functools.cached_property
+    def _certificate(self):
+        """(NashConv of the final profile or None, reason or None)."""
+        if self._certified is not None:
+            return self._certified, None
+        if self.status == "failed":
+            return None, f"the run failed: {self.failure}"
+        from .evaluation import nash_conv
+
+        try:
+            return nash_conv(self.game, self.profile), None
+        except SolverError as exc:
+            return None, f"a best response against the final profile failed: {exc}"
+
+    @property
+    def nash_conv(self):
+        """:class:`~beliefgames.evaluation.NashConv` of the final profile (computed when first
+        asked: one best response per player); None when it cannot be computed (see ``to_dict``)."""
+        return self._certificate[0]
+
+    @property
+    def improvements(self):
+        """``{name: gain from deviating alone}`` at the final profile (None if not computable)."""
+        nc = self.nash_conv
+        return None if nc is None else nc.improvements
 
     def to_dict(self, include_game=True, analysis=None):
-        """The JSON layout of DESIGN §9 (plus ``first``, ``status``, ``tol``, ``failure``).
+        """The JSON layout of DESIGN §9: ``players``, ``steps``, ``improvements``, ``nash_conv``,
+        ``status`` for every game, and for a two-player zero-sum game also ``first``,
+        ``iterations`` and ``value_bracket``.
 
-        ``analysis``, the output of :func:`beliefgames.analysis.analyse_dynamics`, adds to each
-        iteration a key ``"analysis"`` = ``{"min": {...}, "max": {...}}``.
+        ``analysis``, from :func:`beliefgames.analysis.analyse_dynamics`, adds to each round a
+        key ``"analysis"`` = ``{name: {...}}`` (on the iterations of a zero-sum game, else on the steps).
+        The final profile's certificate is computed here if it was not yet.
         """
         from .io import game_to_dict
 
         out = {}
         if include_game:
             out["game"] = game_to_dict(self.game)
-        out["first"] = self.first
-        out["tol"] = self.tol
-        out["status"] = self.status
-        out["iterations"] = [it.to_dict() for it in self.iterations]
-        for row, extra in zip(out["iterations"], analysis or []):
-            row["analysis"] = {player: part.to_dict() for player, part in extra.items()}
-        out["value_bracket"] = None if self.value_bracket is None else list(self.value_bracket)
+        nc, reason = self._certificate
+        out.update(players=list(self.game.names), order=list(self.order), schedule=self.schedule, tol=self.tol,
+                   max_order=self.max_order, status=self.status, steps=[s.to_dict() for s in self.steps],
+                   improvements=None if nc is None else nc.improvements,
+                   nash_conv=None if nc is None else nc.total,
+                   epsilon=None if nc is None else nc.epsilon)
+        if nc is None:
+            out["nash_conv_reason"] = reason
+        if self.game.zero_sum:
+            out["first"] = self.first
+            out["iterations"] = [it.to_dict() for it in self.iterations]
+            rows = out["iterations"]
+        else:
+            rows = None
+        if analysis is not None:
+            if rows is None:  # general games: one analysis per step
+                for row, step in zip(out["steps"], self.steps):
+                    row["analysis"] = analysis[step.k - 1][step.player].to_dict()
+            else:
+                for row, extra in zip(rows, analysis):
+                    row["analysis"] = {player: part.to_dict() for player, part in extra.items()}
+        if self.game.zero_sum:
+            out["value_bracket"] = None if self.value_bracket is None else list(self.value_bracket)
         out["failure"] = None if self.failure is None else {
             "type": type(self.failure).__name__, "message": str(self.failure),
-            "iteration": self.failure.iteration, "player": self.failure.player,
-            "matrix": self.failure.matrix,
+            "iteration": getattr(self.failure, "iteration", None), "player": getattr(self.failure, "player", None),
+            "matrix": getattr(self.failure, "matrix", None),
         }
         return out
 
+
+def _iterations(result):
+    per = len(result.order)
+    steps = result.steps
+    return tuple(Iteration.from_steps(result.game, steps[i:i + per]) for i in range(0, per * (len(steps) // per), per))
+
+
+# -- one game --------------------------------------------------------------------------------
 
 def _reducer(max_order):
     """strategy -> (strategy played, error bound or None)."""
@@ -146,36 +444,145 @@ def _reducer(max_order):
     return reduce
 
 
-@with_blas_threads
-def best_response_dynamics(game, iterations=10, first="min", tol=None, *, max_order=None, throw=True,
-                           callback=None):
-    """Alternate best responses, starting from the zero strategy of the second mover.
+def _check_arguments(game, iterations, first, tol, schedule, max_order):
+    from .game import Game
 
-    With ``first="min"`` iteration k computes ``s_min_k = BR_min(s_max_{k-1})`` and then
-    ``s_max_k = BR_max(s_min_k)`` (``s_max_0 = 0``); orders grow as (2k-1)n and 2kn.
-    ``first="max"`` swaps the roles (and needs a stable A).
+    if not isinstance(game, Game):
+        raise InvalidGameError(f"best_response_dynamics needs a Game, not {type(game).__name__}")
+    if first is not None:
+        game.check_player(first)
+    if schedule not in SCHEDULES:
+        raise InvalidGameError(f"schedule must be one of {', '.join(map(repr, SCHEDULES))}, not {schedule!r}")
+    if (isinstance(iterations, bool) or not isinstance(iterations, numbers.Real) or not math.isfinite(iterations)
+            or int(iterations) != iterations or iterations < 1):
+        raise InvalidGameError(f"iterations must be a positive integer, not {iterations!r}")
+    if tol is not None and (isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not tol >= 0):
+        raise InvalidGameError(f"tol must be a non-negative number, not {tol!r}")
+    if max_order is not None and (isinstance(max_order, bool) or not isinstance(max_order, numbers.Integral)
+                                  or max_order < 0):
+        raise InvalidGameError(f"max_order must be a non-negative integer, not {max_order!r}")
+
+
+class _Tracker:
+    """Builds the steps of one game: strategy objects, reduction and every player's costs."""
+
+    def __init__(self, game, schedule, max_order):
+        from .evaluation import evaluate
+
+        self.game, self.schedule = game, schedule
+        self.evaluate = evaluate
+        self.reduce = _reducer(max_order)
+        self.profile = {name: LinearStrategy.zero(name, game) for name in game.names}
+        self.costs = evaluate(game, self.profile).costs  # the profile the first step answers
+        self.pending = {}  # simultaneous: this round's new strategies
+        self.base_costs = self.costs
+
+    def play(self, move):
+        """Called by the driver: build the best response, reduce it, return the played gains."""
+        player = move.player
+        against = self.base if self.schedule == "simultaneous" else self.profile
+        fixed = tuple((j, against[j]) for j in self.game.names if j != player)
+        br = response_at(move.system, move.solution, 0, fixed)
+        strategy, bound = self.reduce(br)
+        self.current = (br, strategy, bound)
+        return strategy.F[None], strategy.G[None], strategy.H[None]
+
+    def start_round(self):
+        self.base = dict(self.profile)
+        self.base_costs = self.costs
+
+    def step(self, move, seconds):
+        """The :class:`Step` of a successful move (after :meth:`play`)."""
+        br, strategy, bound = self.current
+        player, value = move.player, br.model.cost
+        before = self.base_costs if self.schedule == "simultaneous" else self.costs
+        improvement = None if before is None else before[player] - value
+        if self.schedule == "sequential":
+            self.profile[player] = strategy
+            self.costs = self._costs_after(player, value, strategy is br)
+            orders, costs = self._orders(self.profile), self.costs
+        else:
+            self.pending[player] = strategy
+            orders, costs = None, None  # filled in when the round is complete
+        return Step(k=move.k, player=player, orders=orders, costs=costs, value=value, improvement=improvement,
+                    seconds=seconds, strategy=strategy, best_response=br, error_bound=bound)
+
+    def end_round(self, steps):
+        """Simultaneous schedule: replace all strategies at once and fill in orders and costs."""
+        self.profile.update(self.pending)
+        self.pending = {}
+        self.costs = self.evaluate(self.game, self.profile).costs
+        orders = self._orders(self.profile)
+        return [Step(**{**s.__dict__, "orders": orders, "costs": self.costs}) for s in steps]
+
+    def _costs_after(self, player, value, unreduced):
+        if self.game.zero_sum and unreduced:  # J_other = -J_player, and J_player is the best-response value
+            return {name: value if name == player else -value for name in self.game.names}
+        return self.evaluate(self.game, self.profile).costs
+
+    @staticmethod
+    def _orders(profile):
+        return {name: s.order for name, s in profile.items()}
+
+
+def _round_converged(game, steps, tol, profile):
+    """(converged, certificate or None) after a round (see best_response_dynamics)."""
+    if game.zero_sum:
+        return Iteration.from_steps(game, steps).gap <= tol, None
+    if any(s.improvement is None or s.improvement > tol for s in steps):
+        return False, None
+    from .evaluation import nash_conv
+
+    try:
+        nc = nash_conv(game, profile)
+    except SolverError:
+        return False, None
+    return (nc.epsilon is not None and nc.epsilon <= tol), nc
+
+
+@with_blas_threads
+def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedule="sequential", max_order=None,
+                           throw=True, callback=None, order_limit=ORDER_LIMIT):
+    """Best-response dynamics from the all-zero profile: in every round each player answers with its
+    LQG best response (DESIGN §4, §8).
+
+    With the two-player zero-sum game and ``first="min"`` round k computes
+    ``s_min_k = BR_min(s_max_{k-1})`` and then ``s_max_k = BR_max(s_min_k)`` (``s_max_0 = 0``):
+    the paper's algorithm, whose orders grow as (2k-1)n and 2kn.  With N players the full-order
+    best response of player i has order ``n + sum_{j != i} q_j``, which grows exponentially for
+    N >= 3 (orders 2, 4, 8, 14, 24, 40, ... for n = 2): use ``max_order`` there.
 
     Parameters
     ----------
-    game : LQGame
+    game : Game
     iterations : int
-        Largest number of iterations (each is two best responses).
-    first : {"min", "max"}
-        Who responds first, to the other's zero strategy.
+        Largest number of rounds (iterations); in each, every player responds once.
+    first : str, optional
+        Who responds first in each round (the order of play is rotated to start with it); default
+        the game's first player.  ``first="max"`` in the zero-sum game needs a stable A.
     tol : float, optional
-        Stop after the first iteration whose gap is at most ``tol``.
+        Stop after the first round whose certificate is at most ``tol``: for a two-player zero-sum
+        game the gap (the exact exploitability of the pair the round's responses answered); for other
+        games every step of the round improved its responder by at most ``tol`` *and* the final
+        profile's exact NashConv has every improvement at most ``tol`` (an epsilon-Nash equilibrium,
+        ``result.nash_conv``).
+    schedule : {"sequential", "simultaneous"}
+        Players respond in turn, each against the newest strategies of all others, or all against
+        the previous round's profile.
     max_order : int, optional
-        Bounded-order dynamics: every new best response is reduced by balanced truncation
-        to order at most ``max_order`` (unstable modes are kept) before the opponent
-        answers it, so the orders stop growing.  ``cost_min``/``cost_max`` stay the exact
-        best-response values against the reduced strategies, so ``gap`` is the exact
-        exploitability of the reduced pair and the value bracket stays valid.
+        Bounded-order dynamics: every new best response is reduced by balanced truncation to order
+        at most ``max_order`` (unstable modes are kept) before the others answer it, so the orders
+        stop growing.  The best-response values stay exact against the reduced strategies, so the
+        certificates (gap, improvements, value bracket) stay valid.
     throw : bool
-        If True (default) a failing iteration raises its :class:`SolverError`, with the
-        partial :class:`DynamicsResult` in the exception's ``result`` attribute; if
-        False the result is returned with ``status="failed"`` and ``failure`` set.
+        If True (default) a failing step raises its error, with the partial :class:`DynamicsResult`
+        in the exception's ``result`` attribute; if False the result is returned with
+        ``status="failed"`` and ``failure`` set.
     callback : callable, optional
-        Called with each completed :class:`Iteration` (e.g. to print progress).
+        Called with each completed :class:`Step` (e.g. to print progress).
+    order_limit : int
+        A full-order step whose best response would exceed this order is refused with
+        :class:`~beliefgames.errors.ResourceLimitError` (default :data:`ORDER_LIMIT`).
 
     Returns
     -------
@@ -191,50 +598,55 @@ def best_response_dynamics(game, iterations=10, first="min", tol=None, *, max_or
     >>> bool(0 <= high - low < 1e-3)
     True
     """
-    if first not in ("min", "max"):
-        raise InvalidGameError(f"first must be 'min' or 'max', not {first!r}")
-    if int(iterations) != iterations or iterations < 1:
-        raise InvalidGameError(f"iterations must be a positive integer, not {iterations!r}")
-    if tol is not None and not tol >= 0:
-        raise InvalidGameError(f"tol must be a non-negative number, not {tol!r}")
-    if max_order is not None and (int(max_order) != max_order or max_order < 0):
-        raise InvalidGameError(f"max_order must be a non-negative integer, not {max_order!r}")
-    reduce = _reducer(max_order)
-    second = "max" if first == "min" else "min"
-    previous = LinearStrategy.zero(second, game)  # the second mover's last strategy
-    done = []
-    status, failure = "completed", None
-    for k in range(1, int(iterations) + 1):
-        start = time.perf_counter()
-        try:
-            leader_br = best_response(game, first, previous)
-            leader, leader_bound = reduce(leader_br)
-            follower_br = best_response(game, second, leader)
-            follower, follower_bound = reduce(follower_br)
-        except SolverError as exc:
-            status, failure = "failed", exc.located(iteration=k)
-            break
-        seconds = time.perf_counter() - start
-        played = {first: leader, second: follower}
-        responses = {first: leader_br, second: follower_br}
-        bounds = {first: leader_bound, second: follower_bound}
-        cost_min, cost_max = responses["min"].model.cost, responses["max"].model.cost
-        record = Iteration(
-            k=k, order_min=played["min"].order, order_max=played["max"].order,
-            cost_min=cost_min, cost_max=cost_max, gap=cost_max - cost_min, seconds=seconds,
-            strategy_min=played["min"], strategy_max=played["max"],
-            best_response_min=responses["min"], best_response_max=responses["max"],
-            error_bound_min=bounds["min"], error_bound_max=bounds["max"],
-        )
-        done.append(record)
-        if callback is not None:
-            callback(record)
-        previous = follower
-        if tol is not None and record.gap <= tol:
-            status = "converged"
-            break
-    result = DynamicsResult(game=game, first=first, iterations=tuple(done), status=status,
-                            failure=failure, tol=tol)
+    from .game import stack_games
+
+    _check_arguments(game, iterations, first, tol, schedule, max_order)
+    names = game.names
+    start = names.index(first) if first is not None else 0
+    order = names[start:] + names[:start]
+    tracker = _Tracker(game, schedule, max_order)
+    done, status, failure, certified = [], "completed", None, None
+    roles = {name: role_of(game, name) for name in names}
+    round_steps = []
+    tracker.start_round()
+    try:
+        driver = moves(stack_games([game]), order, schedule=schedule, roles=roles, play=tracker.play,
+                       order_limit=order_limit)
+        for move in driver:
+            if move.failures:
+                status, failure = "failed", move.failures[0]
+                break
+            round_steps.append(tracker.step(move, move.seconds))
+            if schedule == "sequential":
+                done.append(round_steps[-1])
+                if callback is not None:
+                    callback(round_steps[-1])
+            if len(round_steps) < len(order):
+                continue
+            if schedule == "simultaneous":
+                round_steps = tracker.end_round(round_steps)
+                done.extend(round_steps)
+                if callback is not None:
+                    for s in round_steps:
+                        callback(s)
+            k = round_steps[0].k
+            if tol is not None:
+                converged, certified = _round_converged(game, round_steps, tol, tracker.profile)
+                if converged:
+                    status = "converged"
+                    break
+                certified = None
+            round_steps = []
+            if k >= iterations:
+                break
+            tracker.start_round()
+    except KeyboardInterrupt as interrupt:  # keep what finished: the caller finds it on the exception
+        interrupt.result = DynamicsResult(game=game, order=tuple(order), schedule=schedule,
+                                          steps=tuple(done), status="interrupted", failure=None, tol=tol, max_order=max_order)
+        raise
+    result = DynamicsResult(game=game, order=tuple(order), schedule=schedule,
+                            steps=tuple(done), status=status,
+                            failure=failure, tol=tol, max_order=max_order, _certified=certified)
     if failure is not None and throw:
         failure.result = result
         raise failure

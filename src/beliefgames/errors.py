@@ -22,6 +22,7 @@ __all__ = [
     "NoStabilisingSolutionError",
     "LyapunovError",
     "UnboundedGameError",
+    "ResourceLimitError",
 ]
 
 
@@ -37,6 +38,11 @@ class GameFileError(BeliefGamesError):
     """A game file cannot be read or does not describe a game."""
 
 
+class ResourceLimitError(BeliefGamesError):
+    """A computation was refused before it started because it would exceed a documented limit
+    (memory or time); the message says what to do instead."""
+
+
 class SolverError(BeliefGamesError):
     """A Riccati or Lyapunov solve, or a condition on its solution, failed.
 
@@ -46,7 +52,7 @@ class SolverError(BeliefGamesError):
         The violated condition, in words.
     matrix : str, optional
         The matrix the condition is about (``"P"``, ``"Sigma"``, ``"R + B'PB"``, ...).
-    player : {"min", "max"}, optional
+    player : str, optional
         The best-responding player, when known.
     iteration : int, optional
         The best-response iteration, when known.

@@ -1,4 +1,13 @@
-"""Evaluating any pair of strategies and certifying how far it is from equilibrium (DESIGN §5)."""
+"""Evaluating any profile of strategies and certifying how far it is from equilibrium (DESIGN §5, §8).
+
+* :func:`evaluate`: every player's ergodic cost from one discrete Lyapunov equation on the closed
+  loop ``[x; xi_1; ...; xi_N]``;
+* :func:`nash_conv`: what each player gains by deviating alone (its cost minus its best
+  response's value against the others) and their sum, OpenSpiel's NashConv; a profile is an
+  epsilon-Nash equilibrium with epsilon the largest improvement;
+* :func:`exploitability`: the two-player zero-sum form, with the value bracket
+  ``J(BR_min(s_max), s_max) <= lower value <= upper value <= J(s_min, BR_max(s_min))``.
+"""
 
 from __future__ import annotations
 
@@ -6,49 +15,206 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .best_response import augmented_system, best_response
+from .best_response import best_response
+from .errors import InvalidGameError, SolverError, UnboundedGameError
 from .linalg import is_schur_stable, solve_dlyap, spectral_radius, with_blas_threads
-from .strategy import LinearStrategy
+from .strategy import LinearStrategy, profile_of
+from .system import faced_system, state_weight
 
-__all__ = ["Evaluation", "Exploitability", "evaluate", "exploitability", "closed_loop"]
+__all__ = ["Evaluation", "NashConv", "Exploitability", "evaluate", "nash_conv", "exploitability", "exploitability_from",
+           "closed_loop"]
+
+
+def _zero_sum_value(game, costs):
+    if not game.zero_sum:
+        raise InvalidGameError("this game is not two-player zero-sum, so it has no single cost J: "
+                               "use .costs (one cost per player)")
+    return None if costs is None else costs[game.names[0]]
 
 
 @dataclass(frozen=True, eq=False)
 class Evaluation:
-    """The ergodic cost of a strategy pair.
+    """The ergodic costs of a profile.
 
     Attributes
     ----------
     stable : bool
-        Whether the joint closed loop on ``[x; xi_min; xi_max]`` is Schur stable.
-    cost : float or None
-        ``J = tr(Q_cl Sigma_cl)``; None when the closed loop is unstable (J is then not
-        a finite number: the state's covariance grows without bound).
+        Whether the joint closed loop on ``[x; xi_1; ...; xi_N]`` is Schur stable.
+    costs : dict or None
+        ``{name: J_name}``, each player's own cost ``tr(Q_cl,name Sigma_cl)``; None when the
+        closed loop is unstable (the costs are then not finite numbers).
     spectral_radius : float
         Spectral radius of the closed-loop matrix.
     covariance : ndarray or None
-        Stationary covariance ``Sigma_cl`` of ``[x; xi_min; xi_max]``.
+        Stationary covariance ``Sigma_cl`` of ``[x; xi_1; ...; xi_N]``.
+    game : Game
     """
 
     stable: bool
-    cost: float | None
+    costs: dict | None
     spectral_radius: float
     covariance: np.ndarray | None
+    game: object
+
+    @property
+    def cost(self):
+        """``J`` of a two-player zero-sum game (the first player's cost; None if unstable)."""
+        return _zero_sum_value(self.game, self.costs)
 
     def to_dict(self):
-        return {"stable": self.stable, "cost": self.cost, "spectral_radius": self.spectral_radius}
+        out = {"stable": self.stable, "costs": self.costs, "spectral_radius": self.spectral_radius}
+        if self.game.zero_sum:
+            out["cost"] = self.cost
+        return out
+
+
+def closed_loop(game, profile, *rest):
+    """The joint closed loop of a profile on ``[x; xi_1; ...; xi_N]`` driven by ``[w; v_1; ...; v_N]``,
+    with every player's weight on that state: ``(FacedSystem, {name: weight})``."""
+    pairs = profile_of(game, profile, rest)
+    fixed = [(j, s.F, s.G, s.H) for j, s in pairs]
+    return faced_system(game.data, fixed), {name: state_weight(game.data, fixed, name) for name in game.names}
+
+
+@with_blas_threads
+def evaluate(game, profile, *rest):
+    """Every player's ergodic cost under a profile, from one discrete Lyapunov equation.
+
+    ``Sigma_cl = A_cl Sigma_cl A_cl' + N cov N'`` and ``J_i = tr(Q_cl,i Sigma_cl)`` on the
+    closed loop of :func:`closed_loop`.
+
+    Parameters
+    ----------
+    game : Game
+    profile : mapping, sequence or LinearStrategy
+        ``{name: LinearStrategy}`` for every player, or the strategies in the order of play
+        (``evaluate(game, s_min, s_max)`` for the zero-sum game).
+
+    Returns
+    -------
+    Evaluation
+        With ``stable=False`` and ``costs=None`` when the closed loop is unstable.
+
+    Raises
+    ------
+    LyapunovError
+        If the closed loop is stable but the Lyapunov solution fails its residual check.
+
+    Examples
+    --------
+    >>> import beliefgames as bg
+    >>> game = bg.examples.paper_game()
+    >>> zero = bg.zero_profile(game)
+    >>> e = bg.evaluate(game, zero)
+    >>> e.stable, round(e.cost, 6), round(e.costs["max"], 6)
+    (True, 3.293481, -3.293481)
+    """
+    loop, weights = closed_loop(game, profile, *rest)
+    radius = spectral_radius(loop.A)
+    if not is_schur_stable(loop.A):
+        return Evaluation(stable=False, costs=None, spectral_radius=radius, covariance=None, game=game)
+    Sigma = solve_dlyap(loop.A, loop.process_cov, name="Sigma_cl")
+    costs = {name: float(np.sum(Q * Sigma)) for name, Q in weights.items()}
+    return Evaluation(stable=True, costs=costs, spectral_radius=radius, covariance=Sigma, game=game)
+
+
+@dataclass(frozen=True, eq=False)
+class NashConv:
+    """What each player gains by deviating alone from a profile (OpenSpiel's ``nash_conv``).
+
+    Attributes
+    ----------
+    improvements : dict
+        ``{name: J_name(profile) - J_name(BR_name, others)}`` >= 0; None for every player when the
+        profile's closed loop is unstable.
+    total : float or None
+        Their sum, NashConv; zero exactly at a Nash equilibrium (within all policies on each
+        player's measurements).  For a two-player zero-sum game it is the exploitability
+        ``J(s_min, BR_max) - J(BR_min, s_max)``, finite also when the profile itself is unstable.
+    costs : dict or None
+        The players' costs at the profile (None if unstable).
+    values : dict
+        Each player's best-response value against the others (its own cost).
+    best_responses : dict
+        ``{name: LinearStrategy}``, the best responses.
+    """
+
+    improvements: dict
+    total: float | None
+    costs: dict | None
+    values: dict
+    best_responses: dict
+
+    @property
+    def epsilon(self):
+        """The largest improvement: the profile is an epsilon-Nash equilibrium (None if unknown)."""
+        known = [v for v in self.improvements.values() if v is not None]
+        return max(known) if len(known) == len(self.improvements) else None
+
+    def to_dict(self):
+        return {"improvements": dict(self.improvements), "nash_conv": self.total, "epsilon": self.epsilon,
+                "costs": self.costs, "values": dict(self.values)}
+
+
+@with_blas_threads
+def nash_conv(game, profile, *rest):
+    """Each player's gain from deviating alone, and the sum (NashConv, DESIGN §8).
+
+    Parameters
+    ----------
+    game : Game
+    profile : mapping, sequence or LinearStrategy
+        A strategy for every player (as for :func:`evaluate`).
+
+    Returns
+    -------
+    NashConv
+
+    Raises
+    ------
+    UnboundedGameError
+        If a player's best response is unbounded: the profile is infinitely exploitable (raised in
+        preference to other failures when several players' best responses fail).
+    SolverError
+        If a best response fails otherwise.
+
+    Examples
+    --------
+    >>> import beliefgames as bg
+    >>> game = bg.examples.paper_game()
+    >>> nc = bg.nash_conv(game, bg.zero_profile(game))
+    >>> sorted(nc.improvements), nc.total > 0
+    (['max', 'min'], True)
+    """
+    pairs = profile_of(game, profile, rest)
+    strategies = dict(pairs)
+    responses, failures = {}, []
+    for name in game.names:
+        try:
+            responses[name] = best_response(game, name, strategies)
+        except SolverError as exc:
+            failures.append(exc)
+    if failures:  # an unbounded responder says the most: the profile is infinitely exploitable
+        raise next((e for e in failures if isinstance(e, UnboundedGameError)), failures[0])
+    values = {name: br.model.cost for name, br in responses.items()}
+    costs = evaluate(game, strategies).costs
+    improvements = {name: None if costs is None else costs[name] - values[name] for name in game.names}
+    if game.zero_sum:  # J_1 + J_2 = 0, so the sum does not need the profile's own cost
+        total = -sum(values.values())
+    else:
+        total = None if costs is None else float(sum(improvements.values()))
+    return NashConv(improvements=improvements, total=total, costs=costs, values=values, best_responses=responses)
 
 
 @dataclass(frozen=True, eq=False)
 class Exploitability:
-    """How much each player gains by deviating alone (OpenSpiel's ``nash_conv``).
+    """How much each player of a two-player zero-sum game gains by deviating alone.
 
     Attributes
     ----------
     total : float
-        ``J(s_min, BR_max(s_min)) - J(BR_min(s_max), s_max)`` >= 0; zero exactly at a
-        Nash equilibrium (within the strategies the best responses range over, which is
-        all policies on each player's measurements).
+        ``J(s_min, BR_max(s_min)) - J(BR_min(s_max), s_max)`` >= 0; zero exactly at a Nash
+        equilibrium (within all policies on each player's measurements).
     min_improvement, max_improvement : float or None
         ``J(s_min, s_max) - J(BR_min, s_max)`` and ``J(s_min, BR_max) - J(s_min, s_max)``;
         None when the pair's closed loop is unstable.
@@ -74,60 +240,30 @@ class Exploitability:
                 "lower": self.lower, "upper": self.upper}
 
 
-def closed_loop(game, strategy_min, strategy_max):
-    """Joint closed loop on ``[x; xi_min; xi_max]`` driven by ``[w; v1; v2]``."""
-    strategy_min.check_for(game, "min")
-    strategy_max.check_for(game, "max")
-    return augmented_system(game, None, [("min", strategy_min), ("max", strategy_max)])
-
-
-@with_blas_threads
-def evaluate(game, strategy_min, strategy_max):
-    """Ergodic cost J of a strategy pair from one discrete Lyapunov equation.
-
-    ``Sigma_cl = A_cl Sigma_cl A_cl' + N cov N'`` and ``J = tr(Q_cl Sigma_cl)`` on the closed
-    loop of :func:`closed_loop`.
-
-    Returns
-    -------
-    Evaluation
-        With ``stable=False`` and ``cost=None`` when the closed loop is unstable.
-
-    Raises
-    ------
-    LyapunovError
-        If the closed loop is stable but the Lyapunov solution fails its residual check.
-    """
-    loop = closed_loop(game, strategy_min, strategy_max)
-    radius = spectral_radius(loop.A)
-    if not is_schur_stable(loop.A):
-        return Evaluation(stable=False, cost=None, spectral_radius=radius, covariance=None)
-    Sigma = solve_dlyap(loop.A, loop.N @ loop.noise_cov @ loop.N.T, name="Sigma_cl")
-    cost = float(np.sum(loop.Q * Sigma))
-    return Evaluation(stable=True, cost=cost, spectral_radius=radius, covariance=Sigma)
-
-
 @with_blas_threads
 def exploitability(game, strategy_min, strategy_max):
-    """Exact exploitability of an arbitrary strategy pair (DESIGN §5).
-
-    Each player's best response against the other's fixed strategy is computed in the
-    full game; the total is the difference of the two best-response values.
+    """Exact exploitability of an arbitrary strategy pair of a zero-sum game (DESIGN §5):
+    :func:`nash_conv` in the two-player words (J is the first player's cost).
 
     Raises
     ------
     UnboundedGameError
-        If a player's best response is unbounded (e.g. the maximiser can drive J to
-        +inf against ``strategy_min``): the pair's exploitability is infinite.
+        If a player's best response is unbounded (e.g. the maximiser can drive J to +inf
+        against ``strategy_min``): the pair's exploitability is infinite.
+    InvalidGameError
+        If the game is not two-player zero-sum (use :func:`nash_conv`).
     """
-    br_max = best_response(game, "max", strategy_min)
-    br_min = best_response(game, "min", strategy_max)
-    upper, lower = br_max.model.cost, br_min.model.cost
-    value = evaluate(game, strategy_min, strategy_max).cost
+    if not game.zero_sum:
+        raise InvalidGameError("exploitability is the two-player zero-sum certificate; use nash_conv for this game")
+    return exploitability_from(game, nash_conv(game, strategy_min, strategy_max))
+
+
+def exploitability_from(game, nc):
+    """The :class:`Exploitability` of a zero-sum game's :class:`NashConv` (J = the first player's cost)."""
+    first, second = game.names
+    lower, upper = nc.values[first], -nc.values[second]
     return Exploitability(
-        total=upper - lower,
-        min_improvement=None if value is None else value - lower,
-        max_improvement=None if value is None else upper - value,
-        value=value, lower=lower, upper=upper,
-        best_response_min=br_min, best_response_max=br_max,
+        total=nc.total, min_improvement=nc.improvements[first], max_improvement=nc.improvements[second],
+        value=_zero_sum_value(game, nc.costs), lower=lower, upper=upper,
+        best_response_min=nc.best_responses[first], best_response_max=nc.best_responses[second],
     )

@@ -1,5 +1,6 @@
 """Built-in games: the paper's example, planar pursuit-evasion (with and without sensor
-spoofing) and a seeded random-game generator.
+spoofing), two pursuers and an evader (three players, general-sum), a general-sum two-player
+game, and a seeded random-game generator.
 
 ``EXAMPLES`` maps the names accepted by ``beliefgames example NAME`` and
 ``beliefgames run --example NAME`` to their constructors.
@@ -9,11 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .game import LQGame
+from .game import Game, LQGame, PlayerSpec
 from .analysis import squared_gain_on_grid
 from .linalg import spectral_radius
 
-__all__ = ["paper_game", "pursuit_evasion", "pursuit_evasion_spoofing", "random_game", "EXAMPLES"]
+__all__ = ["paper_game", "pursuit_evasion", "pursuit_evasion_spoofing", "two_pursuers", "general_sum", "random_game",
+           "EXAMPLES"]
 
 
 def paper_game(R2=-7.5):
@@ -75,6 +77,53 @@ def pursuit_evasion_spoofing():
     )
 
 
+def two_pursuers(evader_weight=4.0):
+    """Two pursuers and an evader (three players, each with its own cost).
+
+    ``x = [d1, d2]``, pursuer i's offset from the evader along its own axis; the offsets relax by a
+    factor 0.95 per step.  Pursuer i pushes its own offset (``B = 0.5 e_i``), the evader both
+    (``-0.5 [1; 1]``).  Pursuer i measures its own offset, the evader the sum, and the evader's
+    sensor also picks up the first pursuer's thrust (``D_e,p1 = 0.3``); all noises have unit
+    variance.  Pursuer i pays ``d_i^2 + 0.2 d_j^2 + u_i^2``; the evader is rewarded for distance
+    and pays for effort, ``-0.3 (d1^2 + d2^2) + evader_weight u_e^2``.  Not zero-sum: the pursuers
+    weigh the offsets differently from each other and from the evader.
+
+    The full-order belief states grow like 2, 4, 8, 14, 24, 40, 66, ... (each player's best response
+    carries the other two beliefs), so use bounded-order dynamics (``max_order``) beyond a few
+    rounds.  With the simultaneous schedule the evader's first best response (against idle pursuers)
+    is unbounded: play the sequential schedule, pursuers first.
+    """
+    return Game(
+        A=0.95 * np.eye(2), W=np.eye(2),
+        players={
+            "p1": PlayerSpec(B=[[0.5], [0.0]], C=[[1.0, 0.0]], V=[[1.0]], Q=np.diag([1.0, 0.2]), R={"p1": [[1.0]]}),
+            "p2": PlayerSpec(B=[[0.0], [0.5]], C=[[0.0, 1.0]], V=[[1.0]], Q=np.diag([0.2, 1.0]), R={"p2": [[1.0]]}),
+            "e": PlayerSpec(B=[[-0.5], [-0.5]], C=[[1.0, 1.0]], V=[[1.0]], Q=-0.3 * np.eye(2),
+                            R={"e": [[float(evader_weight)]]}, D={"p1": [[0.3]]}),
+        },
+    )
+
+
+def general_sum():
+    """A general-sum two-player game: two players with their own targets on one stable plant.
+
+    ``A = [[0.6, 0.3], [-0.2, 0.7]]``, ``W = I``; player ``a`` pushes and measures the first state
+    (measurement noise 0.5), player ``b`` the second (noise 1), and each one's input leaks into the
+    other's sensor (``D_ab = 0.2``, ``D_ba = -0.3``).  ``a`` pays ``x'diag(1, 0.5)x + u_a^2 + 0.5 u_b^2``;
+    ``b`` pays ``x'diag(1, -0.3)x + 2 u_b^2 - 0.2 u_a^2`` (an indefinite state weight: it gains from
+    a large second state, and from ``a``'s effort).
+    """
+    return Game(
+        A=[[0.6, 0.3], [-0.2, 0.7]], W=np.eye(2),
+        players={
+            "a": PlayerSpec(B=[[1.0], [0.0]], C=[[1.0, 0.0]], V=[[0.5]], Q=np.diag([1.0, 0.5]),
+                            R={"a": [[1.0]], "b": [[0.5]]}, D={"b": [[0.2]]}),
+            "b": PlayerSpec(B=[[0.0], [1.0]], C=[[0.0, 1.0]], V=[[1.0]], Q=np.diag([1.0, -0.3]),
+                            R={"b": [[2.0]], "a": [[-0.2]]}, D={"a": [[-0.3]]}),
+        },
+    )
+
+
 def random_game(seed=0, n=2, m1=1, m2=1, p1=1, p2=1, spectral_radius_A=0.9, r2=None, r2_margin=3.0):
     """A seeded random game: A, B1, B2, C1, C2 with standard-normal entries.
 
@@ -119,5 +168,7 @@ EXAMPLES = {
     "paper": paper_game,
     "pursuit-evasion": pursuit_evasion,
     "spoofing": pursuit_evasion_spoofing,
+    "two-pursuers": two_pursuers,
+    "general-sum": general_sum,
     "random": random_game,
 }

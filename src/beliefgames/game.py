@@ -1,78 +1,32 @@
-"""The zero-sum stochastic LQ game with asymmetric noisy measurements (DESIGN §1).
+"""Games: N players with their own costs (DESIGN §8), and the zero-sum game of the paper (§1).
 
-    x[t+1] = A x + B1 u1 + B2 u2 + w,          w  ~ N(0, W)
-    y1[t]  = C1 x + D12 u2 + v1,                v1 ~ N(0, V1)
-    y2[t]  = C2 x + D21 u1 + v2,                v2 ~ N(0, V2)
-    J = lim 1/T E sum_t  x'Qx + u1'R1 u1 + u2'R2 u2
+    x[t+1] = A x + sum_i B_i u_i + w,                  w   ~ N(0, W)
+    y_i[t] = C_i x + sum_{j != i} D_ij u_j + v_i,       v_i ~ N(0, V_i)
+    J_i    = lim 1/T E sum_t  x'Q_i x + sum_j u_j' R_ij u_j       (player i minimises J_i)
 
-Player ``"min"`` (player 1) minimises J, player ``"max"`` (player 2) maximises it.
+:class:`Game` holds any number of named players (the order given is the order of play);
+:class:`LQGame` keeps the paper's call and builds the two-player zero-sum case
+``Q_min = Q, R_min = (R1, R2)``, ``Q_max = -Q, R_max = (-R1, -R2)``: the maximiser minimises
+``-J``, so no sign flag exists anywhere in the library.  Every matrix is validated at
+construction (shape, finiteness, symmetry, definiteness) and stored read-only.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
 
 import numpy as np
 
 from .errors import InvalidGameError
 
-__all__ = ["LQGame", "PLAYERS", "Player", "opponent_of", "frozen_matrix"]
+__all__ = ["Game", "PlayerSpec", "LQGame", "GameData", "frozen_matrix", "stack_games"]
 
-#: The two players, in the order of the paper (player 1 minimises, player 2 maximises).
-PLAYERS = ("min", "max")
-
-#: Relative tolerance of the symmetry checks on W, V1, V2, Q, R1, R2.
+#: Relative tolerance of the symmetry checks.
 SYMMETRY_RTOL = 1e-9
-
-_DESCRIPTION = {
-    "A": "the state matrix",
-    "B1": "the minimiser's input matrix",
-    "B2": "the maximiser's input matrix",
-    "C1": "the minimiser's output matrix",
-    "C2": "the maximiser's output matrix",
-    "W": "the process-noise covariance",
-    "V1": "the minimiser's measurement-noise covariance",
-    "V2": "the maximiser's measurement-noise covariance",
-    "Q": "the state weight",
-    "R1": "the minimiser's input weight",
-    "R2": "the maximiser's input weight",
-    "D12": "the feedthrough of the maximiser's input into the minimiser's measurement",
-    "D21": "the feedthrough of the minimiser's input into the maximiser's measurement",
-    "x0_mean": "the mean of the initial state",
-    "X0": "the covariance of the initial state",
-}
-
-# matrix name -> (row dimension, column dimension) in terms of n, m1, m2, p1, p2
-_SHAPES = {
-    "A": ("n", "n"),
-    "B1": ("n", "m1"),
-    "B2": ("n", "m2"),
-    "C1": ("p1", "n"),
-    "C2": ("p2", "n"),
-    "W": ("n", "n"),
-    "V1": ("p1", "p1"),
-    "V2": ("p2", "p2"),
-    "Q": ("n", "n"),
-    "R1": ("m1", "m1"),
-    "R2": ("m2", "m2"),
-    "D12": ("p1", "m2"),
-    "D21": ("p2", "m1"),
-    "X0": ("n", "n"),
-}
-
-# matrix name -> required definiteness ("psd", "pd", "nd")
-_DEFINITENESS = {"W": "psd", "V1": "pd", "V2": "pd", "Q": "psd", "R1": "pd", "R2": "nd", "X0": "psd"}
-
-
-def opponent_of(player):
-    """The other player's name."""
-    _check_player(player)
-    return "max" if player == "min" else "min"
-
-
-def _check_player(player):
-    if player not in PLAYERS:
-        raise InvalidGameError(f"player must be 'min' or 'max', not {player!r}")
+#: Relative tolerance of the test that two players' costs are exact negatives (zero-sum).
+ZERO_SUM_RTOL = 1e-12
 
 
 def frozen_matrix(value, what):
@@ -89,219 +43,524 @@ def frozen_matrix(value, what):
     return M
 
 
-def _as_matrix(name, value):
-    return frozen_matrix(value, f"{name} ({_DESCRIPTION[name]})")
+def _frozen(M):
+    M = np.ascontiguousarray(M, dtype=float)
+    M.flags.writeable = False
+    return M
 
 
-def _check_definiteness(name, M):
-    scale = float(np.max(np.abs(M))) if M.size else 0.0
-    if np.linalg.norm(M - M.T) > SYMMETRY_RTOL * max(np.linalg.norm(M), np.finfo(float).tiny):
-        raise InvalidGameError(
-            f"{name} ({_DESCRIPTION[name]}) must be symmetric; "
-            f"its largest asymmetry |{name} - {name}'| is {np.max(np.abs(M - M.T)):.3g}"
-        )
-    eig = np.linalg.eigvalsh(0.5 * (M + M.T))
-    kind = _DEFINITENESS[name]
-    floor = 100 * M.shape[0] * np.finfo(float).eps * scale
-    if kind == "psd" and eig[0] < -floor:
-        raise InvalidGameError(
-            f"{name} ({_DESCRIPTION[name]}) must be positive semidefinite; "
-            f"its smallest eigenvalue is {eig[0]:.6g}"
-        )
-    if kind == "pd" and not eig[0] > floor:
-        raise InvalidGameError(
-            f"{name} ({_DESCRIPTION[name]}) must be positive definite; its smallest eigenvalue is {eig[0]:.6g}"
-        )
-    if kind == "nd" and not eig[-1] < -floor:
-        raise InvalidGameError(
-            f"{name} ({_DESCRIPTION[name]}) must be negative definite; its largest eigenvalue is {eig[-1]:.6g}"
-        )
+def _symmetric(M, what, kind=None):
+    """Check symmetry (relative) and, if asked, definiteness (``"psd"``, ``"pd"``, ``"nd"``);
+    return the symmetrised, read-only matrix."""
+    norm = np.linalg.norm(M)
+    if np.linalg.norm(M - M.T) > SYMMETRY_RTOL * max(norm, np.finfo(float).tiny):
+        raise InvalidGameError(f"{what} must be symmetric; its largest asymmetry is {np.max(np.abs(M - M.T)):.3g}")
+    S = 0.5 * (M + M.T)
+    if kind is not None and S.size:
+        eig = np.linalg.eigvalsh(S)
+        floor = 100 * S.shape[0] * np.finfo(float).eps * float(np.max(np.abs(S)))
+        if kind == "psd" and eig[0] < -floor:
+            raise InvalidGameError(f"{what} must be positive semidefinite; its smallest eigenvalue is {eig[0]:.6g}")
+        if kind == "pd" and not eig[0] > floor:
+            raise InvalidGameError(f"{what} must be positive definite; its smallest eigenvalue is {eig[0]:.6g}")
+        if kind == "nd" and not eig[-1] < -floor:
+            raise InvalidGameError(f"{what} must be negative definite; its largest eigenvalue is {eig[-1]:.6g}")
+    return _frozen(S)
+
+
+def _shape(M, want, what, hint):
+    if M.shape != want:
+        raise InvalidGameError(f"{what} must be {want[0]} x {want[1]} ({hint}), got {M.shape[0]} x {M.shape[1]}")
+
+
+def _initial_mean(value, n):
+    if value is None:
+        return _frozen(np.zeros(n))
+    try:
+        mean = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidGameError("x0_mean (the mean of the initial state) must be a vector of numbers") from None
+    if mean.shape != (n,):
+        raise InvalidGameError(f"x0_mean (the mean of the initial state) must have n = {n} entries, got {mean.size}")
+    if not np.all(np.isfinite(mean)):
+        raise InvalidGameError("x0_mean (the mean of the initial state) has non-finite entries")
+    return _frozen(mean)
 
 
 @dataclass(frozen=True, eq=False)
-class Player:
-    """One player's view of the game: its input, measurement and cost data.
+class PlayerSpec:
+    """One player's data in a :class:`Game`.
 
-    Attributes
+    Parameters
     ----------
-    name : {"min", "max"}
-    B : ndarray
+    B : (n, m) array_like
         How the player's input enters the state.
-    C : ndarray
+    C : (p, n) array_like
         The player's output matrix.
-    V : ndarray
-        The player's measurement-noise covariance.
-    R : ndarray
-        The player's input weight in J.
-    sign : float
-        +1 for the minimiser, -1 for the maximiser: the player minimises ``sign * J``.
+    V : (p, p) array_like
+        Its measurement-noise covariance (positive definite).
+    Q : (n, n) array_like
+        Its state weight (symmetric; may be indefinite).
+    R : mapping of player name to array_like
+        Its weights on the players' inputs, ``R[j]`` of size m_j x m_j; its own entry is
+        required and positive definite, a missing name means zero.
+    D : mapping of player name to array_like, optional
+        Feedthrough ``D[j]`` (p x m_j) of player j's input into this player's measurement
+        (sensor jamming or spoofing); a missing name means zero.
+
+    Inside a game the arrays are validated and read-only, and ``R`` and ``D`` hold exactly the
+    entries given (use :meth:`Game.weight` and :meth:`Game.feedthrough` for the zero defaults).
     """
 
-    name: str
     B: np.ndarray
     C: np.ndarray
     V: np.ndarray
-    R: np.ndarray
-    sign: float
+    Q: np.ndarray
+    R: Mapping = field(default_factory=dict)
+    D: Mapping = field(default_factory=dict)
+
+    @property
+    def m(self):
+        """Number of the player's inputs."""
+        return np.shape(self.B)[1]
+
+    @property
+    def p(self):
+        """Number of the player's measurements."""
+        return np.shape(self.C)[0]
 
 
 @dataclass(frozen=True, eq=False)
-class LQGame:
-    """A two-player zero-sum stochastic LQ game with partial, asymmetric information.
+class GameData:
+    """The arrays of a game, or of a stack of equal-sized games (a leading batch axis), in the
+    form the system builder reads (:mod:`beliefgames.system`).
 
-    All matrices are validated at construction (shapes, finiteness, symmetry and
-    definiteness: W, Q >= 0; V1, V2, R1 > 0; R2 < 0) and stored read-only.
+    ``R[(i, j)]`` is player i's weight on player j's input for every pair (zeros included);
+    ``D[(i, j)]`` holds only the non-zero feedthrough blocks.
+    """
+
+    names: tuple
+    n: int
+    A: np.ndarray
+    W: np.ndarray
+    B: dict
+    C: dict
+    V: dict
+    Q: dict
+    R: dict
+    D: dict
+
+    @property
+    def size(self):
+        """Number of games in the stack (1 for a single game)."""
+        return self.A.shape[0] if self.A.ndim == 3 else 1
+
+    def take(self, items):
+        """The sub-stack of the given items (a stack only)."""
+        def pick(table):
+            return {key: value[items] for key, value in table.items()}
+
+        return GameData(self.names, self.n, self.A[items], self.W[items], pick(self.B), pick(self.C),
+                        pick(self.V), pick(self.Q), pick(self.R), pick(self.D))
+
+
+class Game:
+    """A stochastic LQ dynamic game with N players, each minimising its own cost (DESIGN §8).
+
+    Parameters
+    ----------
+    A : (n, n) array_like
+        State matrix.
+    W : (n, n) array_like
+        Process-noise covariance (positive semidefinite).
+    players : mapping of name to PlayerSpec
+        The players in the order of play (the order of the mapping).
+    x0_mean, X0 : array_like, optional
+        Mean and covariance of the initial state (default 0 and 0); the ergodic costs do not
+        depend on them, simulations start from them.
+
+    Raises
+    ------
+    InvalidGameError
+        Naming the player and the key of the first malformed entry.
+
+    Examples
+    --------
+    >>> import beliefgames as bg
+    >>> g = bg.Game(A=[[0.9]], W=[[1.0]], players={
+    ...     "a": bg.PlayerSpec(B=[[1.0]], C=[[1.0]], V=[[1.0]], Q=[[1.0]], R={"a": [[1.0]]}),
+    ...     "b": bg.PlayerSpec(B=[[0.5]], C=[[1.0]], V=[[2.0]], Q=[[0.5]], R={"b": [[1.0]], "a": [[0.1]]})})
+    >>> g.names, g.n, g.zero_sum
+    (('a', 'b'), 1, False)
+    """
+
+    def __init__(self, A, W, players, *, x0_mean=None, X0=None):
+        self._setup(A, W, players, x0_mean, X0, checked=False)
+
+    # -- construction --------------------------------------------------------------------
+    def _setup(self, A, W, players, x0_mean, X0, checked):
+        A = frozen_matrix(A, "A (the state matrix)")
+        if A.shape[0] != A.shape[1] or A.shape[0] == 0:
+            raise InvalidGameError(f"A (the state matrix) must be square and non-empty, got shape {A.shape}")
+        n = A.shape[0]
+        W = frozen_matrix(W, "W (the process-noise covariance)")
+        _shape(W, (n, n), "W (the process-noise covariance)", "n x n, n from A")
+        W = _symmetric(W, "W (the process-noise covariance)", None if checked else "psd")
+        if not isinstance(players, Mapping) or not players:
+            raise InvalidGameError("players must be a non-empty mapping of player names to PlayerSpec")
+        names = tuple(players)
+        for name in names:
+            if not isinstance(name, str) or not name:
+                raise InvalidGameError(f"player names must be non-empty strings, not {name!r}")
+            if not isinstance(players[name], PlayerSpec):
+                raise InvalidGameError(f"player {name!r} must be a PlayerSpec, not {type(players[name]).__name__}")
+        dims = {}
+        specs = {}
+        for name in names:  # B and C first: they fix every player's dimensions
+            spec = players[name]
+            B = frozen_matrix(spec.B, f"player {name!r}: B (its input matrix)")
+            C = frozen_matrix(spec.C, f"player {name!r}: C (its output matrix)")
+            if B.shape[0] != n:
+                raise InvalidGameError(f"player {name!r}: B (its input matrix) must have n = {n} rows, got {B.shape[0]}")
+            if C.shape[1] != n:
+                raise InvalidGameError(f"player {name!r}: C (its output matrix) must have n = {n} columns, "
+                                       f"got {C.shape[1]}")
+            if B.shape[1] == 0 or C.shape[0] == 0:
+                raise InvalidGameError(f"player {name!r} needs at least one input and one measurement "
+                                       f"(B is {B.shape[0]} x {B.shape[1]}, C is {C.shape[0]} x {C.shape[1]})")
+            dims[name] = (B.shape[1], C.shape[0])
+            specs[name] = (B, C)
+        validated = {}
+        for name in names:
+            validated[name] = self._player(name, players[name], specs[name], dims, n, checked)
+        self._A, self._W, self._n = A, W, n
+        self._players = MappingProxyType(validated)
+        self._names = names
+        self._dims = dims
+        self._x0_mean = _initial_mean(x0_mean, n)
+        X0 = np.zeros((n, n)) if X0 is None else X0
+        X0 = frozen_matrix(X0, "X0 (the covariance of the initial state)")
+        _shape(X0, (n, n), "X0 (the covariance of the initial state)", "n x n")
+        self._X0 = _symmetric(X0, "X0 (the covariance of the initial state)", "psd")
+        self._data = self._build_data()
+        self._zero_sum = self._is_zero_sum()
+        self._sealed = True
+
+    @staticmethod
+    def _player(name, spec, BC, dims, n, checked):
+        B, C = BC
+        m, p = dims[name]
+        who = f"player {name!r}"
+        V = frozen_matrix(spec.V, f"{who}: V (its measurement-noise covariance)")
+        _shape(V, (p, p), f"{who}: V (its measurement-noise covariance)", "p x p, p from its C")
+        V = _symmetric(V, f"{who}: V (its measurement-noise covariance)", None if checked else "pd")
+        Q = frozen_matrix(spec.Q, f"{who}: Q (its state weight)")
+        _shape(Q, (n, n), f"{who}: Q (its state weight)", "n x n")
+        Q = _symmetric(Q, f"{who}: Q (its state weight)")
+        for key, table in (("R", spec.R), ("D", spec.D)):
+            if not isinstance(table, Mapping):
+                raise InvalidGameError(f"{who}: {key} must be a mapping of player names to matrices")
+            unknown = [j for j in table if j not in dims]
+            if unknown:
+                raise InvalidGameError(f"{who}: {key} names unknown player(s) {', '.join(map(repr, unknown))}; "
+                                       f"the players are {', '.join(map(repr, dims))}")
+        if name not in spec.R:
+            raise InvalidGameError(f"{who}: R must contain its own input weight R[{name!r}] (positive definite)")
+        R = {}
+        for j, value in spec.R.items():
+            what = f"{who}: R[{j!r}] (its weight on {'its own' if j == name else f'player {j!r}' + chr(39) + 's'} input)"
+            M = frozen_matrix(value, what)
+            _shape(M, (dims[j][0], dims[j][0]), what, f"m x m, m the number of player {j!r}'s inputs")
+            R[j] = _symmetric(M, what, "pd" if (j == name and not checked) else None)
+        D = {}
+        for j, value in spec.D.items():
+            what = f"{who}: D[{j!r}] (the feedthrough of player {j!r}'s input into its measurement)"
+            if j == name:
+                raise InvalidGameError(f"{who}: D may not contain its own name: a player's input does not enter "
+                                       "its own measurement")
+            M = frozen_matrix(value, what)
+            _shape(M, (p, dims[j][0]), what, f"p x m, p its measurements, m player {j!r}'s inputs")
+            D[j] = M
+        return PlayerSpec(B=B, C=C, V=V, Q=Q, R=MappingProxyType(R), D=MappingProxyType(D))
+
+    def _build_data(self):
+        P = self._players
+        zeros = {j: _frozen(np.zeros((self._dims[j][0],) * 2)) for j in self._names}
+        R = {(i, j): P[i].R.get(j, zeros[j]) for i in self._names for j in self._names}
+        D = {(i, j): M for i in self._names for j, M in P[i].D.items() if np.any(M)}
+        return GameData(self._names, self._n, self._A, self._W, {i: P[i].B for i in self._names},
+                        {i: P[i].C for i in self._names}, {i: P[i].V for i in self._names},
+                        {i: P[i].Q for i in self._names}, R, D)
+
+    def _is_zero_sum(self):
+        if len(self._names) != 2:
+            return False
+        a, b = self._names
+        d = self._data
+
+        def negatives(X, Y):
+            return np.allclose(X, -Y, rtol=ZERO_SUM_RTOL, atol=0.0)
+
+        return negatives(d.Q[a], d.Q[b]) and all(negatives(d.R[(a, j)], d.R[(b, j)]) for j in (a, b))
+
+    def __setattr__(self, name, value):
+        if not self.__dict__.get("_sealed"):
+            object.__setattr__(self, name, value)
+            return
+        raise AttributeError(f"{type(self).__name__} is read-only; use replace() for a modified copy")
+
+    # -- data -----------------------------------------------------------------------------
+    @property
+    def A(self):
+        """State matrix."""
+        return self._A
+
+    @property
+    def W(self):
+        """Process-noise covariance."""
+        return self._W
+
+    @property
+    def n(self):
+        """State dimension."""
+        return self._n
+
+    @property
+    def x0_mean(self):
+        """Mean of the initial state."""
+        return self._x0_mean
+
+    @property
+    def X0(self):
+        """Covariance of the initial state."""
+        return self._X0
+
+    @property
+    def players(self):
+        """The validated players, name -> :class:`PlayerSpec`, in the order of play."""
+        return self._players
+
+    @property
+    def names(self):
+        """The players' names in the order of play."""
+        return self._names
+
+    @property
+    def data(self):
+        """The :class:`GameData` the system builder reads."""
+        return self._data
+
+    @property
+    def zero_sum(self):
+        """True for two players whose costs are exact negatives (``Q_2 = -Q_1``, ``R_2j = -R_1j``):
+        the first player minimises ``J = J_1`` and the second maximises it, so the two-player
+        conveniences (value bracket, exploitability, ``cost_min``/``cost_max``) apply."""
+        return self._zero_sum
+
+    def check_player(self, name):
+        """Raise :class:`InvalidGameError` unless ``name`` is one of the players."""
+        if name not in self._players:
+            raise InvalidGameError(f"unknown player {name!r}; the players are {', '.join(map(repr, self._names))}")
+
+    def player(self, name):
+        """The :class:`PlayerSpec` of player ``name``."""
+        self.check_player(name)
+        return self._players[name]
+
+    def inputs(self, name):
+        """Number of player ``name``'s inputs."""
+        self.check_player(name)
+        return self._dims[name][0]
+
+    def measurements(self, name):
+        """Number of player ``name``'s measurements."""
+        self.check_player(name)
+        return self._dims[name][1]
+
+    def weight(self, i, j):
+        """Player i's weight ``R_ij`` on player j's input (zero if the game gives none)."""
+        self.check_player(i)
+        self.check_player(j)
+        return self._data.R[(i, j)]
+
+    def feedthrough(self, measured_by, acting):
+        """``D_ij``: how player ``acting``'s input enters ``measured_by``'s measurement (zero if none)."""
+        self.check_player(measured_by)
+        self.check_player(acting)
+        if measured_by == acting:
+            raise InvalidGameError("a player's input does not enter its own measurement")
+        return self._players[measured_by].D.get(acting, np.zeros((self._dims[measured_by][1], self._dims[acting][0])))
+
+    def other(self, name):
+        """The other player of a two-player game."""
+        self.check_player(name)
+        if len(self._names) != 2:
+            raise InvalidGameError(f"'the other player' needs a two-player game; this one has {len(self._names)}")
+        return self._names[1] if name == self._names[0] else self._names[0]
+
+    def replace(self, **changes):
+        """A validated copy with some data changed (``A``, ``W``, ``players``, ``x0_mean``, ``X0``)."""
+        data = {"A": self._A, "W": self._W, "players": dict(self._players), "x0_mean": self._x0_mean, "X0": self._X0}
+        unknown = sorted(set(changes) - set(data))
+        if unknown:
+            raise InvalidGameError(f"unknown field(s) {', '.join(map(repr, unknown))}; a Game has {', '.join(data)}")
+        data.update(changes)
+        return Game(data.pop("A"), data.pop("W"), data.pop("players"), **data)
+
+    def __repr__(self):
+        parts = ", ".join(f"{k}: m={m}, p={p}" for k, (m, p) in self._dims.items())
+        kind = ", zero-sum" if self._zero_sum else ""
+        return f"Game(n={self._n}, players={{{parts}}}{kind})"
+
+
+_LQ_DESCRIPTION = {
+    "A": "the state matrix",
+    "B1": "the minimiser's input matrix",
+    "B2": "the maximiser's input matrix",
+    "C1": "the minimiser's output matrix",
+    "C2": "the maximiser's output matrix",
+    "W": "the process-noise covariance",
+    "V1": "the minimiser's measurement-noise covariance",
+    "V2": "the maximiser's measurement-noise covariance",
+    "Q": "the state weight",
+    "R1": "the minimiser's input weight",
+    "R2": "the maximiser's input weight",
+    "D12": "the feedthrough of the maximiser's input into the minimiser's measurement",
+    "D21": "the feedthrough of the minimiser's input into the maximiser's measurement",
+    "x0_mean": "the mean of the initial state",
+    "X0": "the covariance of the initial state",
+}
+_LQ_SHAPES = {"A": ("n", "n"), "B1": ("n", "m1"), "B2": ("n", "m2"), "C1": ("p1", "n"), "C2": ("p2", "n"),
+              "W": ("n", "n"), "V1": ("p1", "p1"), "V2": ("p2", "p2"), "Q": ("n", "n"), "R1": ("m1", "m1"),
+              "R2": ("m2", "m2"), "D12": ("p1", "m2"), "D21": ("p2", "m1"), "X0": ("n", "n")}
+_LQ_DEFINITENESS = {"W": "psd", "V1": "pd", "V2": "pd", "Q": "psd", "R1": "pd", "R2": "nd", "X0": "psd"}
+_LQ_NAMES = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2", "D12", "D21", "x0_mean", "X0")
+
+
+class LQGame(Game):
+    """The paper's two-player zero-sum game with partial, asymmetric information (DESIGN §1).
+
+    ``x+ = A x + B1 u1 + B2 u2 + w``, ``y1 = C1 x + D12 u2 + v1``, ``y2 = C2 x + D21 u1 + v2``,
+    ``J = lim 1/T E sum x'Qx + u1'R1 u1 + u2'R2 u2``; player ``"min"`` minimises J, player
+    ``"max"`` maximises it.  It is the :class:`Game` with players ``"min"`` (``Q``, ``R1``, ``R2``)
+    and ``"max"`` (``-Q``, ``-R1``, ``-R2``), so everything that takes a game takes it.
+
+    All matrices are validated (shapes, finiteness, symmetry and definiteness: W, Q >= 0;
+    V1, V2, R1 > 0; R2 < 0) with messages that use the names above.
 
     Parameters
     ----------
     A, B1, B2, C1, C2, W, V1, V2, Q, R1, R2 : array_like
         The data of DESIGN §1.
     D12, D21 : array_like, optional
-        Feedthrough of the maximiser's input into the minimiser's measurement (p1 x m2)
-        and of the minimiser's input into the maximiser's measurement (p2 x m1);
-        zero by default (the paper's case).
+        Feedthrough of the maximiser's input into the minimiser's measurement (p1 x m2) and of
+        the minimiser's input into the maximiser's measurement (p2 x m1); zero by default.
     x0_mean, X0 : array_like, optional
-        Mean (n,) and covariance of the initial state; used only by simulation
-        (the ergodic cost does not depend on them). Zero by default.
-
-    Raises
-    ------
-    InvalidGameError
-        Naming the first matrix that is malformed and what is wrong with it.
+        Mean and covariance of the initial state (simulation only; zero by default).
 
     Examples
     --------
     >>> import beliefgames as bg
     >>> g = bg.LQGame(A=[[0.5]], B1=[[1]], B2=[[1]], C1=[[1]], C2=[[1]], W=[[1]],
     ...               V1=[[1]], V2=[[1]], Q=[[1]], R1=[[1]], R2=[[-10]])
-    >>> g.n, g.m1, g.m2, g.p1, g.p2
-    (1, 1, 1, 1, 1)
+    >>> g.n, g.m1, g.m2, g.p1, g.p2, g.names, g.zero_sum
+    (1, 1, 1, 1, 1, ('min', 'max'), True)
     """
 
-    A: np.ndarray
-    B1: np.ndarray
-    B2: np.ndarray
-    C1: np.ndarray
-    C2: np.ndarray
-    W: np.ndarray
-    V1: np.ndarray
-    V2: np.ndarray
-    Q: np.ndarray
-    R1: np.ndarray
-    R2: np.ndarray
-    D12: np.ndarray | None = None
-    D21: np.ndarray | None = None
-    x0_mean: np.ndarray | None = None
-    X0: np.ndarray | None = None
-    _dims: dict = field(init=False, repr=False)
-
-    def __post_init__(self):
-        for name in ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2"):
-            object.__setattr__(self, name, _as_matrix(name, getattr(self, name)))
-        A = self.A
-        if A.shape[0] != A.shape[1] or A.shape[0] == 0:
-            raise InvalidGameError(f"A (the state matrix) must be square and non-empty, got shape {A.shape}")
-        dims = {
-            "n": A.shape[0],
-            "m1": self.B1.shape[1],
-            "m2": self.B2.shape[1],
-            "p1": self.C1.shape[0],
-            "p2": self.C2.shape[0],
+    def __init__(self, A, B1, B2, C1, C2, W, V1, V2, Q, R1, R2, D12=None, D21=None, x0_mean=None, X0=None):
+        M = {name: frozen_matrix(value, f"{name} ({_LQ_DESCRIPTION[name]})")
+             for name, value in (("A", A), ("B1", B1), ("B2", B2), ("C1", C1), ("C2", C2), ("W", W), ("V1", V1),
+                                 ("V2", V2), ("Q", Q), ("R1", R1), ("R2", R2))}
+        if M["A"].shape[0] != M["A"].shape[1] or M["A"].shape[0] == 0:
+            raise InvalidGameError(f"A (the state matrix) must be square and non-empty, got shape {M['A'].shape}")
+        dims = {"n": M["A"].shape[0], "m1": M["B1"].shape[1], "m2": M["B2"].shape[1],
+                "p1": M["C1"].shape[0], "p2": M["C2"].shape[0]}
+        for name, value, default in (("D12", D12, (dims["p1"], dims["m2"])), ("D21", D21, (dims["p2"], dims["m1"])),
+                                     ("X0", X0, (dims["n"], dims["n"]))):
+            M[name] = frozen_matrix(np.zeros(default) if value is None else value, f"{name} ({_LQ_DESCRIPTION[name]})")
+        for name, (rows, cols) in _LQ_SHAPES.items():
+            want = (dims[rows], dims[cols])
+            if M[name].shape != want:
+                raise InvalidGameError(
+                    f"{name} ({_LQ_DESCRIPTION[name]}) must be {rows} x {cols} = {want[0]} x {want[1]} "
+                    f"(n from A, m1/m2 from B1/B2, p1/p2 from C1/C2), got {M[name].shape[0]} x {M[name].shape[1]}")
+        for name, kind in _LQ_DEFINITENESS.items():
+            M[name] = _symmetric(M[name], f"{name} ({_LQ_DESCRIPTION[name]})", kind)
+        players = {
+            "min": PlayerSpec(B=M["B1"], C=M["C1"], V=M["V1"], Q=M["Q"], R={"min": M["R1"], "max": M["R2"]},
+                              D={"max": M["D12"]}),
+            "max": PlayerSpec(B=M["B2"], C=M["C2"], V=M["V2"], Q=_frozen(-M["Q"]),
+                              R={"min": _frozen(-M["R1"]), "max": _frozen(-M["R2"])}, D={"min": M["D21"]}),
         }
-        object.__setattr__(self, "_dims", dims)
-        if self.D12 is None:
-            object.__setattr__(self, "D12", np.zeros((dims["p1"], dims["m2"])))
-        if self.D21 is None:
-            object.__setattr__(self, "D21", np.zeros((dims["p2"], dims["m1"])))
-        if self.X0 is None:
-            object.__setattr__(self, "X0", np.zeros((dims["n"], dims["n"])))
-        for name in ("D12", "D21", "X0"):
-            object.__setattr__(self, name, _as_matrix(name, getattr(self, name)))
-        object.__setattr__(self, "x0_mean", self._initial_mean(self.x0_mean, dims["n"]))
-        for name, (rows, cols) in _SHAPES.items():
-            self._check_shape(name, rows, cols)
-        for name in _DEFINITENESS:
-            _check_definiteness(name, getattr(self, name))
-            sym = 0.5 * (getattr(self, name) + getattr(self, name).T)
-            sym.flags.writeable = False
-            object.__setattr__(self, name, sym)
+        self._setup(M["A"], M["W"], players, x0_mean, M["X0"], checked=True)
+        object.__setattr__(self, "_matrices", {**M, "x0_mean": self._x0_mean, "X0": self._X0})
 
-    @staticmethod
-    def _initial_mean(value, n):
-        if value is None:
-            mean = np.zeros(n)
-        else:
-            try:
-                mean = np.array(value, dtype=float).reshape(-1)
-            except (TypeError, ValueError):
-                raise InvalidGameError("x0_mean (the mean of the initial state) must be a vector of numbers") from None
-            if mean.shape != (n,):
-                raise InvalidGameError(f"x0_mean (the mean of the initial state) must have n = {n} entries, got {mean.size}")
-            if not np.all(np.isfinite(mean)):
-                raise InvalidGameError("x0_mean (the mean of the initial state) has non-finite entries")
-        mean.flags.writeable = False
-        return mean
-
-    def _check_shape(self, name, rows, cols):
-        M = getattr(self, name)
-        want = (self._dims[rows], self._dims[cols])
-        if M.shape != want:
-            raise InvalidGameError(
-                f"{name} ({_DESCRIPTION[name]}) must be {rows} x {cols} = {want[0]} x {want[1]} "
-                f"(n from A, m1/m2 from B1/B2, p1/p2 from C1/C2), got {M.shape[0]} x {M.shape[1]}"
-            )
-
-    # -- dimensions ---------------------------------------------------------------
-    @property
-    def n(self):
-        """State dimension."""
-        return self._dims["n"]
+    def __getattr__(self, name):
+        # the paper's names: game.B1, game.R2, ... (only reached when normal lookup fails)
+        matrices = self.__dict__.get("_matrices")
+        if matrices is not None and name in matrices:
+            return matrices[name]
+        raise AttributeError(f"{type(self).__name__!s} has no attribute {name!r}")
 
     @property
     def m1(self):
         """Number of the minimiser's inputs."""
-        return self._dims["m1"]
+        return self._dims["min"][0]
 
     @property
     def m2(self):
         """Number of the maximiser's inputs."""
-        return self._dims["m2"]
+        return self._dims["max"][0]
 
     @property
     def p1(self):
         """Number of the minimiser's measurements."""
-        return self._dims["p1"]
+        return self._dims["min"][1]
 
     @property
     def p2(self):
         """Number of the maximiser's measurements."""
-        return self._dims["p2"]
-
-    # -- per-player views (DESIGN §8: best responses are written per player) -------
-    def player(self, name):
-        """The :class:`Player` view of ``"min"`` or ``"max"``."""
-        _check_player(name)
-        if name == "min":
-            return Player("min", self.B1, self.C1, self.V1, self.R1, 1.0)
-        return Player("max", self.B2, self.C2, self.V2, self.R2, -1.0)
-
-    def feedthrough(self, measured_by, acting):
-        """Matrix through which player ``acting``'s input enters ``measured_by``'s measurement."""
-        _check_player(measured_by)
-        _check_player(acting)
-        if measured_by == acting:
-            raise InvalidGameError("a player's input does not enter its own measurement")
-        return self.D12 if measured_by == "min" else self.D21
+        return self._dims["max"][1]
 
     def matrices(self):
-        """All matrices by name (DESIGN §1 names), e.g. for writing a game file."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if f.init}
+        """All matrices by their DESIGN §1 names (zero defaults included), e.g. for a game file."""
+        return {name: self._matrices[name] for name in _LQ_NAMES}
 
     def replace(self, **changes):
         """A validated copy with some matrices changed, e.g. ``game.replace(R2=[[-0.5]])``."""
+        unknown = sorted(set(changes) - set(_LQ_NAMES))
+        if unknown:
+            raise InvalidGameError(f"unknown matrix name(s) {', '.join(map(repr, unknown))}; "
+                                   f"an LQGame has {', '.join(_LQ_NAMES)}")
         data = self.matrices()
         data.update(changes)
         return LQGame(**data)
 
     def __repr__(self):
         return f"LQGame(n={self.n}, m1={self.m1}, m2={self.m2}, p1={self.p1}, p2={self.p2})"
+
+
+def stack_games(games):
+    """The :class:`GameData` of equal-sized games stacked on a leading batch axis.
+
+    Raises
+    ------
+    InvalidGameError
+        If the games do not have the same players, dimensions and feedthrough pattern.
+    """
+    games = list(games)
+    if not games:
+        raise InvalidGameError("stack_games needs at least one game")
+    first = games[0].data
+    for g in games[1:]:
+        d = g.data
+        if (d.names != first.names or d.A.shape != first.A.shape or set(d.D) != set(first.D)
+                or any(d.B[i].shape != first.B[i].shape or d.C[i].shape != first.C[i].shape for i in d.names)):
+            raise InvalidGameError("stacked games must have the same players, dimensions and feedthrough pattern")
+    data = [g.data for g in games]
+
+    def stack(key):
+        return {k: np.stack([getattr(d, key)[k] for d in data]) for k in getattr(first, key)}
+
+    return GameData(first.names, first.n, np.stack([d.A for d in data]), np.stack([d.W for d in data]),
+                    stack("B"), stack("C"), stack("V"), stack("Q"), stack("R"), stack("D"))

@@ -1,11 +1,20 @@
 """Reading and writing games: TOML, JSON, NPZ (never with pickle) and MATLAB .mat.
 
-A game file holds the matrices of DESIGN §1 under their names (``A``, ``B1``, ...,
-optional ``D12``, ``D21``, ``x0_mean``, ``X0``).  In TOML they live in one ``[game]``
-table; in JSON either at the top level or under a ``"game"`` key (so a ``result.json``
-is a game file too).  Each matrix is a nested list of rows; a scalar is accepted for a
-1 x 1 matrix and a flat list for a row or column vector where the dimensions make it
-unambiguous (``B1``, ``B2`` flat are columns, ``C1``, ``C2`` flat are rows).
+Two forms (DESIGN §9):
+
+* the two-player zero-sum game of DESIGN §1: the matrices under their names (``A``, ``B1``, ...,
+  optional ``D12``, ``D21``, ``x0_mean``, ``X0``); in TOML in one ``[game]`` table, in JSON at the
+  top level or under a ``"game"`` key; NPZ and MAT files hold this form;
+* a general game of N players (DESIGN §8): ``[game]`` with ``A``, ``W`` (optional ``x0_mean``,
+  ``X0``) and one table ``[players.NAME]`` per player, in play order, with ``B``, ``C``, ``V``,
+  ``Q``, an inline table ``R`` of weights on the players' inputs by name (a missing name means 0;
+  its own is required) and an optional inline table ``D`` of feedthrough from other players'
+  inputs.  In JSON ``"players"`` sits beside ``"game"`` or inside it (as in a ``result.json``,
+  which is therefore a game file too).
+
+Each matrix is a nested list of rows; a scalar is accepted for a 1 x 1 matrix and a flat list
+for a row or column vector where the dimensions make it unambiguous (a flat ``B`` is a column,
+a flat ``C`` a row).
 """
 
 from __future__ import annotations
@@ -18,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import GameFileError, InvalidGameError
-from .game import LQGame
+from .game import Game, LQGame, PlayerSpec
 
 __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "FORMATS"]
 
@@ -62,13 +71,23 @@ def load_game(path):
 def _read_toml(path):
     with open(path, "rb") as fh:
         data = tomllib.load(fh)
-    extra = sorted(set(data) - {"game"})
+    extra = sorted(set(data) - {"game", "players"})
     if extra:
         raise GameFileError(f"{path}: unknown top-level key(s) {', '.join(map(repr, extra))}; "
-                            "put the matrices in one [game] table")
+                            "put the matrices in one [game] table (and players in [players.NAME] tables)")
     if "game" not in data or not isinstance(data["game"], dict):
         raise GameFileError(f"{path}: no [game] table (run 'beliefgames example paper' for a template)")
-    return data["game"]
+    return _with_players(path, data["game"], data.get("players"))
+
+
+def _with_players(path, game, players):
+    if players is None:
+        return game
+    if "players" in game:
+        raise GameFileError(f"{path}: the players are given twice (beside and inside the game table)")
+    if not isinstance(players, dict):
+        raise GameFileError(f"{path}: \"players\" must be a table of players by name")
+    return {**game, "players": players}
 
 
 def _read_json(path):
@@ -76,10 +95,15 @@ def _read_json(path):
         data = json.load(fh)
     if not isinstance(data, dict):
         raise GameFileError(f"{path}: a JSON game file must hold an object of matrices")
-    game = data.get("game", data)
+    if "game" not in data:
+        return data
+    game = data["game"]
     if not isinstance(game, dict):
         raise GameFileError(f"{path}: \"game\" must be an object of matrices")
-    return game
+    players = data.get("players")
+    if isinstance(players, list):  # a result.json: the list of names beside a game that holds its players
+        players = None
+    return _with_players(path, game, players)
 
 
 def _read_npz(path):
@@ -120,13 +144,16 @@ def _shape_to(key, arr, rows, cols):
 
 
 def game_from_mapping(mapping):
-    """Build an :class:`LQGame` from a mapping of matrix names to array-likes.
+    """Build a game from a mapping: an :class:`LQGame` from the DESIGN §1 matrix names, a
+    :class:`Game` when the mapping has ``players`` (see the module notes).
 
     Raises
     ------
     InvalidGameError
-        Naming unknown keys, missing keys, and malformed entries.
+        Naming unknown keys, missing keys, and malformed entries (with the player).
     """
+    if "players" in mapping:
+        return _general_game(mapping)
     unknown = sorted(set(mapping) - set(_REQUIRED) - set(_OPTIONAL))
     if unknown:
         raise InvalidGameError(f"unknown key(s) {', '.join(map(repr, unknown))}; "
@@ -151,23 +178,106 @@ def game_from_mapping(mapping):
     return LQGame(**matrices)
 
 
+_GAME_KEYS = ("A", "W", "x0_mean", "X0", "players")
+_PLAYER_KEYS = ("B", "C", "V", "Q", "R", "D")
+
+
+def _general_game(mapping):
+    unknown = sorted(set(mapping) - set(_GAME_KEYS))
+    if unknown:
+        raise InvalidGameError(f"unknown key(s) {', '.join(map(repr, unknown))}; a game with players has "
+                               f"{', '.join(_GAME_KEYS)} (the two-player names B1, C1, ... belong to the other form)")
+    missing = [key for key in ("A", "W") if key not in mapping]
+    if missing:
+        raise InvalidGameError(f"missing key(s) {', '.join(map(repr, missing))}")
+    players = mapping["players"]
+    if not isinstance(players, dict) or not players:
+        raise InvalidGameError("'players' must be a non-empty table of players by name")
+    A = _array("A", mapping["A"])
+    n = A.shape[0] if A.ndim == 2 else 1
+    raw, dims = {}, {}
+    for name, table in players.items():
+        where = f"players.{name}"
+        if not isinstance(table, dict):
+            raise InvalidGameError(f"{where} must be a table with B, C, V, Q, R")
+        unknown = sorted(set(table) - set(_PLAYER_KEYS))
+        if unknown:
+            raise InvalidGameError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; "
+                                   f"a player has {', '.join(_PLAYER_KEYS)}")
+        missing = [key for key in ("B", "C", "V", "Q", "R") if key not in table]
+        if missing:
+            raise InvalidGameError(f"{where}: missing key(s) {', '.join(map(repr, missing))}")
+        for key in ("R", "D"):
+            if not isinstance(table.get(key, {}), dict):
+                raise InvalidGameError(f"{where}.{key} must be an (inline) table of matrices by player name")
+        B, C = _array(f"{where}.B", table["B"]), _array(f"{where}.C", table["C"])
+        dims[name] = (B.shape[1] if B.ndim == 2 else 1, C.shape[0] if C.ndim == 2 else 1)
+        raw[name] = table
+    specs = {}
+    for name, table in raw.items():
+        where = f"players.{name}"
+        m, p = dims[name]
+
+        def mat(key, value, rows, cols):
+            return _shape_to(key, _array(key, value), rows, cols)
+
+        def inputs(j):  # unknown names are refused by Game, naming the player
+            return dims[j][0] if j in dims else 1
+
+        R = {j: mat(f"{where}.R.{j}", v, inputs(j), inputs(j)) for j, v in table["R"].items()}
+        D = {j: mat(f"{where}.D.{j}", v, p, inputs(j)) for j, v in table.get("D", {}).items()}
+        specs[name] = PlayerSpec(B=mat(f"{where}.B", table["B"], n, m), C=mat(f"{where}.C", table["C"], p, n),
+                                 V=mat(f"{where}.V", table["V"], p, p), Q=mat(f"{where}.Q", table["Q"], n, n),
+                                 R=R, D=D)
+    optional = {}
+    if "x0_mean" in mapping:
+        optional["x0_mean"] = _array("x0_mean", mapping["x0_mean"]).reshape(-1)
+    if "X0" in mapping:
+        optional["X0"] = _shape_to("X0", _array("X0", mapping["X0"]), n, n)
+    return Game(_shape_to("A", A, n, n), _shape_to("W", _array("W", mapping["W"]), n, n), specs, **optional)
+
+
 def game_to_dict(game):
-    """The game's matrices as nested lists (JSON-ready), zero defaults included."""
-    return {key: np.asarray(value).tolist() for key, value in game.matrices().items()}
+    """The game's data as nested lists (JSON-ready), zero defaults included: the DESIGN §1 names
+    for an :class:`LQGame`, else ``A``, ``W``, ``x0_mean``, ``X0`` and ``players``."""
+    if isinstance(game, LQGame):
+        return {key: np.asarray(value).tolist() for key, value in game.matrices().items()}
+    players = {}
+    for name, spec in game.players.items():
+        entry = {"B": spec.B.tolist(), "C": spec.C.tolist(), "V": spec.V.tolist(), "Q": spec.Q.tolist(),
+                 "R": {j: M.tolist() for j, M in spec.R.items()}}
+        if spec.D:
+            entry["D"] = {j: M.tolist() for j, M in spec.D.items()}
+        players[name] = entry
+    return {"A": game.A.tolist(), "W": game.W.tolist(), "x0_mean": game.x0_mean.tolist(), "X0": game.X0.tolist(),
+            "players": players}
 
 
 def _toml_value(value):
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
     if isinstance(value, list):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     return repr(float(value))
 
 
+def _toml_key(key):
+    bare = key and all(c.isascii() and (c.isalnum() or c in "-_") for c in key)
+    return key if bare else json.dumps(key)
+
+
 def game_to_toml(game, comment=None):
-    """A TOML game file (one ``[game]`` table) that :func:`load_game` reads back exactly."""
+    """A TOML game file that :func:`load_game` reads back exactly (one ``[game]`` table, and one
+    ``[players.NAME]`` table per player for a general game)."""
     lines = [f"# {line}" for line in (comment or "").splitlines()]
     lines.append("[game]")
-    for key, value in game_to_dict(game).items():
+    data = game_to_dict(game)
+    players = data.pop("players", None)
+    for key, value in data.items():
         lines.append(f"{key} = {_toml_value(value)}")
+    for name, entry in (players or {}).items():
+        lines.extend(["", f"[players.{_toml_key(name)}]"])
+        lines.extend(f"{key} = {_toml_value(value)}" for key, value in entry.items())
     return "\n".join(lines) + "\n"
 
 

@@ -1,11 +1,19 @@
-"""The perfect-information benchmark: the same zero-sum game with full state feedback.
+"""The perfect-information benchmark: the same game with full state feedback.
 
-Both players see x_t exactly and play ``u1 = K1 x``, ``u2 = K2 x``.  The value solves the game
-Riccati equation ``P = Q + A'PA - A'PB (R + B'PB)^-1 B'PA`` with ``B = [B1 B2]``,
-``R = blockdiag(R1, R2)`` (Basar & Bernhard), and a saddle point exists when the stage game is
-convex in u1 and concave in u2: ``R1 + B1'PB1 > 0`` and ``R2 + B2'PB2 < 0``, with
-``A + B1 K1 + B2 K2`` stable.  Its ergodic value is ``tr(P W)``.  The *price of partial
-information* is the partial-information value bracket minus this value.
+Every player sees x_t exactly and plays ``u_i = K_i x``.
+
+* Two-player zero-sum: the value solves the game Riccati equation
+  ``P = Q + A'PA - A'PB (R + B'PB)^-1 B'PA`` with ``B = [B1 B2]``, ``R = blockdiag(R1, R2)``
+  (Basar & Bernhard); a saddle point exists when the stage game is convex in u1 and concave in u2,
+  ``R1 + B1'PB1 > 0`` and ``R2 + B2'PB2 < 0``, with ``A + B1 K1 + B2 K2`` stable.  Its ergodic value
+  is ``tr(P W)``.
+* N players with their own costs: the feedback Nash equilibrium solves the coupled Riccati equations
+  ``P_i = Q_i + sum_j K_j' R_ij K_j + A_cl' P_i A_cl``, ``K_i = -(R_ii + B_i'P_i B_i)^-1 B_i'P_i A_-i``
+  with ``A_-i = A + sum_{j != i} B_j K_j`` and ``A_cl = A_-i + B_i K_i``; they are solved by
+  best-response iteration on the gains (each step one DARE per player), and the residual of every
+  equation is checked.  Player i's ergodic cost is ``tr(P_i W)``.
+
+The *price of partial information* is a player's cost under partial information minus its cost here.
 """
 
 from __future__ import annotations
@@ -14,55 +22,90 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import NoStabilisingSolutionError, UnboundedGameError
-from .linalg import solve_control_dare, with_blas_threads
+from .errors import NoStabilisingSolutionError, SolverError, UnboundedGameError
+from .linalg import RESIDUAL_RTOL, solve_control_dare, spectral_radius, with_blas_threads
 
-__all__ = ["PerfectInformation", "perfect_information_game"]
+__all__ = ["PerfectInformation", "perfect_information_game", "feedback_nash"]
 
 
 @dataclass(frozen=True, eq=False)
 class PerfectInformation:
-    """Saddle point of the full-state-feedback game.
+    """Full-state-feedback equilibrium.
 
     Attributes
     ----------
-    value : float
-        ``tr(P W)``.
-    P : ndarray
-        Solution of the game Riccati equation.
-    K_min, K_max : ndarray
-        Saddle-point gains, ``u1 = K_min x``, ``u2 = K_max x``.
+    values : dict
+        ``{name: tr(P_i W)}``, each player's ergodic cost.
+    P : dict
+        ``{name: P_i}``, each player's cost-to-go matrix.
+    K : dict
+        ``{name: K_i}``, the equilibrium gains ``u_i = K_i x``.
     residual : float
-        Relative residual of the Riccati solution.
+        Largest relative residual of the Riccati equation(s).
+    sweeps : int
+        Best-response sweeps of the coupled iteration (0 for the zero-sum game Riccati equation).
+    game : Game
     """
 
-    value: float
-    P: np.ndarray
-    K_min: np.ndarray
-    K_max: np.ndarray
+    values: dict
+    P: dict
+    K: dict
     residual: float
+    sweeps: int
+    game: object
+
+    def _zero_sum(self, what):
+        if not self.game.zero_sum:
+            raise AttributeError(f"{what} belongs to two-player zero-sum games; use the per-player dicts")
+        return self.game.names
+
+    @property
+    def value(self):
+        """``tr(P W)`` of the zero-sum game (the first player's cost)."""
+        return self.values[self._zero_sum("value")[0]]
+
+    @property
+    def K_min(self):
+        return self.K[self._zero_sum("K_min")[0]]
+
+    @property
+    def K_max(self):
+        return self.K[self._zero_sum("K_max")[1]]
+
+    def to_dict(self):
+        return {"values": dict(self.values), "residual": self.residual, "sweeps": self.sweeps}
 
 
 @with_blas_threads
 def perfect_information_game(game):
-    """Solve the perfect-information game and check the saddle-point conditions.
+    """Solve the perfect-information game and check its conditions.
+
+    Two-player zero-sum games get the game Riccati equation and the saddle-point conditions; every
+    other game the coupled Riccati equations of the feedback Nash equilibrium (:func:`feedback_nash`).
 
     Raises
     ------
     UnboundedGameError
         If there is no stabilising solution or a saddle-point condition fails (with full
         information the maximiser can then drive J to +infinity, or the minimiser to -infinity).
+    SolverError
+        If the coupled iteration of a general game does not converge (see :func:`feedback_nash`).
     """
-    B = np.hstack([game.B1, game.B2])
-    R = np.block([[game.R1, np.zeros((game.m1, game.m2))], [np.zeros((game.m2, game.m1)), game.R2]])
+    if not game.zero_sum:
+        return feedback_nash(game)
+    first, second = game.names
+    d = game.data
+    B = np.hstack([d.B[first], d.B[second]])
+    m1, m2 = d.B[first].shape[1], d.B[second].shape[1]
+    R = np.block([[d.R[(first, first)], np.zeros((m1, m2))], [np.zeros((m2, m1)), d.R[(first, second)]]])
     try:
-        sol = solve_control_dare(game.A, B, game.Q, R, name="P")
+        sol = solve_control_dare(game.A, B, d.Q[first], R, name="P")
     except NoStabilisingSolutionError as exc:
         raise UnboundedGameError(f"the perfect-information game has no saddle point: {exc.condition}",
                                  matrix="P") from None
-    P, m1 = sol.X, game.m1
-    convex = np.linalg.eigvalsh(game.R1 + game.B1.T @ P @ game.B1)[0]
-    concave = np.linalg.eigvalsh(game.R2 + game.B2.T @ P @ game.B2)[-1]
+    P = sol.X
+    convex = np.linalg.eigvalsh(d.R[(first, first)] + d.B[first].T @ P @ d.B[first])[0]
+    concave = np.linalg.eigvalsh(d.R[(first, second)] + d.B[second].T @ P @ d.B[second])[-1]
     if not convex > 0:
         raise UnboundedGameError("the perfect-information game has no saddle point: R1 + B1'PB1 must be positive "
                                  f"definite, its smallest eigenvalue is {convex:.6g}", matrix="R1 + B1'PB1")
@@ -70,5 +113,71 @@ def perfect_information_game(game):
         raise UnboundedGameError("the perfect-information game has no saddle point: R2 + B2'PB2 must be negative "
                                  f"definite (R2 is not negative enough with full information), its largest "
                                  f"eigenvalue is {concave:.6g}", matrix="R2 + B2'PB2")
-    return PerfectInformation(value=float(np.sum(P * game.W)), P=P, K_min=sol.K[:m1], K_max=sol.K[m1:],
-                              residual=sol.residual)
+    value = float(np.sum(P * game.W))
+    return PerfectInformation(values={first: value, second: -value}, P={first: P, second: -P},
+                              K={first: sol.K[:m1], second: sol.K[m1:]}, residual=sol.residual, sweeps=0, game=game)
+
+
+def _coupled_residual(game, P, K):
+    d = game.data
+    Acl = game.A + sum(d.B[j] @ K[j] for j in game.names)
+    worst = 0.0
+    for i in game.names:
+        rhs = d.Q[i] + sum(K[j].T @ d.R[(i, j)] @ K[j] for j in game.names) + Acl.T @ P[i] @ Acl
+        A_i = Acl - d.B[i] @ K[i]
+        gain = -np.linalg.solve(d.R[(i, i)] + d.B[i].T @ P[i] @ d.B[i], d.B[i].T @ P[i] @ A_i)
+        scale = np.linalg.norm(P[i]) + np.linalg.norm(rhs)
+        worst = max(worst, np.linalg.norm(P[i] - rhs) / scale if scale else 0.0,
+                    np.linalg.norm(K[i] - gain) / max(np.linalg.norm(gain), np.finfo(float).tiny))
+    return worst, spectral_radius(Acl)
+
+
+@with_blas_threads
+def feedback_nash(game, *, sweeps=500, tol=1e-12):
+    """The feedback Nash equilibrium with full state information, by best-response iteration.
+
+    Each sweep lets every player in turn solve its LQ problem (one DARE) against the others' current
+    gains, from all gains zero, until the gains change by less than ``tol`` (relative).
+
+    Raises
+    ------
+    UnboundedGameError
+        If a player's LQ problem is unbounded during the iteration (``R_ii + B_i'P_i B_i`` not
+        positive definite).
+    SolverError
+        If a DARE has no stabilising solution along the way, the iteration does not converge in
+        ``sweeps`` sweeps, or the coupled equations' residual exceeds ``RESIDUAL_RTOL`` at the end; the
+        message says which.  Best-response iteration is not guaranteed to converge for every game:
+        then no equilibrium is claimed.
+    """
+    d = game.data
+    K = {j: np.zeros((d.B[j].shape[1], game.n)) for j in game.names}
+    P = {}
+    for sweep in range(1, sweeps + 1):
+        change = 0.0
+        for i in game.names:
+            A_i = game.A + sum(d.B[j] @ K[j] for j in game.names if j != i)
+            Q_i = d.Q[i] + sum(K[j].T @ d.R[(i, j)] @ K[j] for j in game.names if j != i)
+            try:
+                sol = solve_control_dare(A_i, d.B[i], Q_i, d.R[(i, i)], name=f"P_{i}")
+            except SolverError as exc:
+                raise SolverError(f"the coupled Riccati equations of the feedback Nash equilibrium: sweep {sweep}, "
+                                  f"player {i!r}: {exc.condition}", matrix=exc.matrix, player=i) from None
+            if not np.linalg.eigvalsh(sol.M)[0] > 0:
+                raise UnboundedGameError(f"with full information player {i!r}'s value is unbounded below "
+                                         f"(sweep {sweep}): R + B'PB is not positive definite",
+                                         matrix="R + B'PB", player=i)
+            change = max(change, np.linalg.norm(sol.K - K[i]) / max(np.linalg.norm(sol.K), np.finfo(float).tiny))
+            K[i], P[i] = sol.K, sol.X
+        if change <= tol:
+            break
+    else:
+        raise SolverError(f"the coupled Riccati equations of the feedback Nash equilibrium: best-response iteration "
+                          f"did not converge in {sweeps} sweeps (last relative change of a gain {change:.2e})",
+                          matrix="K")
+    residual, radius = _coupled_residual(game, P, K)
+    if residual > 1e3 * RESIDUAL_RTOL or not radius < 1:
+        raise SolverError(f"the coupled Riccati equations of the feedback Nash equilibrium: relative residual "
+                          f"{residual:.2e}, closed-loop spectral radius {radius:.6g}", matrix="P")
+    values = {i: float(np.sum(P[i] * game.W)) for i in game.names}
+    return PerfectInformation(values=values, P=P, K=K, residual=residual, sweeps=sweep, game=game)

@@ -31,52 +31,71 @@ def save(fig, out, name):
     return paths
 
 
-def figure_reduce(rows, value, last, out):
-    """Relative exploitability of reduced pairs against the order."""
+def figure_reduce(rows, value, result, out):
+    """Relative exploitability (zero-sum) or NashConv of reduced profiles against the order."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
-    ok = [r for r in rows if r.exploitability is not None]
-    ax.semilogy([r.order for r in ok], [max(r.exploitability.total / abs(value), 1e-17) for r in ok], "o-",
-                label="exploitability / value of the reduced pair")
-    bad = [r.order for r in rows if r.exploitability is None]
+    zero_sum = result.game.zero_sum
+    word = "exploitability" if zero_sum else "NashConv"
+    ok = [r for r in rows if r.nash_conv is not None and r.nash_conv.total is not None]
+    ax.semilogy([r.order for r in ok], [max(r.nash_conv.total / abs(value), 1e-17) for r in ok], "o-",
+                label=f"{word} / {'value' if zero_sum else 'largest |cost|'} of the reduced profile")
+    bad = [r.order for r in rows if r.nash_conv is None or r.nash_conv.total is None]
     if bad:
-        ax.plot(bad, [1.0] * len(bad), "rx", ms=8, label="unbounded (infinitely exploitable)")
+        ax.plot(bad, [1.0] * len(bad), "rx", ms=8, label="unbounded or unstable")
     ax.axhline(1e-6, color="0.5", ls="--", lw=1, label="1e-6")
-    ax.set_xlabel("order r of both strategies")
-    ax.set_ylabel("relative exploitability")
-    ax.set_title(f"Reduced strategies of iteration {last.k} (full orders {last.order_min}, {last.order_max})")
+    ax.set_xlabel("order r of every strategy")
+    ax.set_ylabel(f"relative {word}")
+    full = ", ".join(str(s.order) for s in result.profile.values())
+    ax.set_title(f"Reduced strategies after {result.rounds} round(s) (full orders {full})")
     ax.legend(fontsize=8)
     return save(fig, out, "reduce")
 
 
-def figure_simulation(sim, belief_min, belief_max, out, labels=None):
-    """Run 0's states with both players' estimates (±1 sigma), and the running average cost."""
+_COLORS = ("C0", "C3", "C2", "C1", "C4", "C5", "C6")
+
+
+def figure_simulation(sim, beliefs, out, labels=None):
+    """Run 0's states with every best responder's estimate (±1 sigma), and the running average costs.
+
+    ``beliefs`` maps player names to :class:`~beliefgames.simulation.Beliefs` (or None for a strategy
+    without a belief model).  For a zero-sum game the cost panel shows J; otherwise every player's cost.
+    """
     plt = pyplot()
+    game = sim.game
     n = sim.x.shape[2]
     labels = labels or [f"x{i + 1}" for i in range(n)]
     T = np.arange(sim.x.shape[1])
     fig, axes = plt.subplots(n + 1, 1, figsize=(8, 1.8 * (n + 1)), sharex=True)
+    role = {game.names[0]: "minimiser", game.names[1]: "maximiser"} if game.zero_sum else {}
     for i, ax in enumerate(axes[:-1]):
         ax.plot(T, sim.x[0, :, i], "k-", lw=1, label="true state")
-        for b, color, who in ((belief_min, "C0", "minimiser's estimate"), (belief_max, "C3", "maximiser's estimate")):
+        for (name, b), color in zip(beliefs.items(), _COLORS):
             if b is None:
                 continue
             mean, sd = b.state[0, :, i], np.sqrt(b.state_cov[:, i, i])
-            ax.plot(T, mean, color=color, lw=0.9, label=who)
+            ax.plot(T, mean, color=color, lw=0.9, label=f"{role.get(name, name)}'s estimate")
             ax.fill_between(T, mean - sd, mean + sd, color=color, alpha=0.15)
         ax.set_ylabel(labels[i])
-    axes[0].legend(loc="upper right", fontsize=7, ncol=3)
+    axes[0].legend(loc="upper right", fontsize=7, ncol=4)
     axes[0].set_title("One simulated run: true state and each player's belief (±1σ bands)")
     ax = axes[-1]
-    t = np.arange(1, sim.running_average.size + 1)
-    ax.plot(t, sim.running_average, "C2", label=f"running average over {sim.x.shape[0]} runs")
-    ax.fill_between(t, sim.running_ci95[:, 0], sim.running_ci95[:, 1], color="C2", alpha=0.2, label="95 % CI")
-    if sim.analytic_cost is not None:
-        ax.axhline(sim.analytic_cost, color="k", ls="--", lw=1, label=f"analytic J = {sim.analytic_cost:.4f}")
-    lo, hi = sim.ci95
-    ax.axhspan(lo, hi, xmin=sim.burn_in / t[-1], color="C1", alpha=0.3,
-               label=f"average after t = {sim.burn_in}: {sim.average_cost:.4f}, 95 % CI [{lo:.4f}, {hi:.4f}]")
-    ax.set_yscale("log")
+    t = np.arange(1, sim.x.shape[1])
+    shown = game.names[:1] if game.zero_sum else game.names
+    averages, bands, ci = sim.running_averages, sim.running_ci95s, sim.ci95s
+    positive = all(np.all(averages[name] > 0) for name in shown)
+    for name, color in zip(shown, _COLORS[2:] if game.zero_sum else _COLORS):
+        who = "J" if game.zero_sum else f"J_{name}"
+        ax.plot(t, averages[name], color, label=f"running average of {who} over {sim.runs} runs")
+        ax.fill_between(t, bands[name][:, 0], bands[name][:, 1], color=color, alpha=0.2)
+        if sim.analytic_costs is not None:
+            ax.axhline(sim.analytic_costs[name], color=color, ls="--", lw=1,
+                       label=f"analytic {who} = {sim.analytic_costs[name]:.4f}")
+        lo, hi = ci[name]
+        ax.axhspan(lo, hi, xmin=sim.burn_in / t[-1], color=color, alpha=0.3,
+                   label=f"{who} after t = {sim.burn_in}: {sim.average_costs[name]:.4f}, 95 % CI [{lo:.4f}, {hi:.4f}]")
+    if positive:
+        ax.set_yscale("log")
     ax.set_ylabel("average cost")
     ax.set_xlabel("time step t")
     ax.legend(fontsize=7)

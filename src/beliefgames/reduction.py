@@ -157,73 +157,130 @@ def balanced_truncation(strategy, order=None, *, tol=None):
 
 @dataclass(frozen=True, eq=False)
 class OrderResult:
-    """Exploitability of a strategy pair reduced to one order (DESIGN §5 certificate)."""
+    """A profile reduced to one order, certified exactly (DESIGN §5, §8).
+
+    Attributes
+    ----------
+    order : int
+        The order asked for.
+    orders : dict
+        ``{name: order}`` of the reduced strategies (unstable modes are kept, round-off may stop
+        a reduction early).
+    error_bounds : dict
+        ``{name: a-priori balanced-truncation bound}``.
+    nash_conv : NashConv or None
+        The reduced profile's certificate; None when a best response against it is unbounded (the
+        reduced profile is infinitely exploitable).
+    failure : str or None
+        Why ``nash_conv`` is None.
+    game : Game
+    """
 
     order: int
-    order_min: int
-    order_max: int
-    error_bound_min: float
-    error_bound_max: float
-    exploitability: object  # Exploitability, or None when a best response is unbounded
+    orders: dict
+    error_bounds: dict
+    nash_conv: object
     failure: str | None
+    game: object
+
+    @property
+    def order_min(self):
+        return self.orders[self.game.names[0]]
+
+    @property
+    def order_max(self):
+        return self.orders[self.game.names[1]]
+
+    @property
+    def error_bound_min(self):
+        return self.error_bounds[self.game.names[0]]
+
+    @property
+    def error_bound_max(self):
+        return self.error_bounds[self.game.names[1]]
+
+    @property
+    def exploitability(self):
+        """The zero-sum :class:`~beliefgames.evaluation.Exploitability` (None if unbounded)."""
+        from .evaluation import exploitability_from
+
+        return None if self.nash_conv is None else exploitability_from(self.game, self.nash_conv)
 
     def to_dict(self):
-        ex = self.exploitability
-        return {"order": self.order, "order_min": self.order_min, "order_max": self.order_max,
-                "error_bound_min": self.error_bound_min, "error_bound_max": self.error_bound_max,
-                "exploitability": None if ex is None else ex.total,
-                "min_improvement": None if ex is None else ex.min_improvement,
-                "max_improvement": None if ex is None else ex.max_improvement,
-                "value": None if ex is None else ex.value, "failure": self.failure}
+        nc = self.nash_conv
+        out = {"order": self.order, "orders": dict(self.orders), "error_bounds": dict(self.error_bounds),
+               "nash_conv": None if nc is None else nc.total, "improvements": None if nc is None else nc.improvements,
+               "failure": self.failure}
+        if self.game.zero_sum:
+            ex = self.exploitability
+            out.update(order_min=self.order_min, order_max=self.order_max, error_bound_min=self.error_bound_min,
+                       error_bound_max=self.error_bound_max,
+                       exploitability=None if ex is None else ex.total,
+                       min_improvement=None if ex is None else ex.min_improvement,
+                       max_improvement=None if ex is None else ex.max_improvement,
+                       value=None if ex is None else ex.value)
+        return out
 
 
 @with_blas_threads
-def order_study(game, strategy_min, strategy_max, orders):
-    """Reduce both strategies to each order and certify the reduced pair exactly.
+def order_study(game, profile, orders):
+    """Reduce every strategy of a profile to each order and certify the reduced profile exactly.
 
-    An order at which a best response against a reduced strategy is unbounded (the reduced
-    strategy is infinitely exploitable) is reported with ``exploitability=None`` and the reason.
+    Parameters
+    ----------
+    game : Game
+    profile : mapping or sequence of LinearStrategy
+        A strategy for every player (``(s_min, s_max)`` for the zero-sum game).
+    orders : iterable of int
+
+    An order at which a best response against the reduced profile fails (it is unbounded: a reduced
+    strategy is infinitely exploitable, or the responder cannot stabilise what the reduced strategies
+    leave unstable) is reported with ``nash_conv=None`` and the reason.
     """
-    from .errors import UnboundedGameError
-    from .evaluation import exploitability
+    from .errors import SolverError
+    from .evaluation import nash_conv
+    from .strategy import profile_of
 
+    pairs = profile_of(game, profile)
+    balanced = {name: _Balancing(s) for name, s in pairs}  # once, not once per order
     out = []
-    balanced = [_Balancing(s) for s in (strategy_min, strategy_max)]  # once, not once per order
     for r in orders:
         if r < 0:
             raise InvalidGameError(f"order must be non-negative, not {r}")
-        a, b = (bal.reduce(r) for bal in balanced)
+        reduced = {name: bal.reduce(r) for name, bal in balanced.items()}
         try:
-            ex, why = exploitability(game, a.strategy, b.strategy), None
-        except UnboundedGameError as exc:
-            ex, why = None, str(exc)
-        out.append(OrderResult(r, a.order, b.order, a.error_bound, b.error_bound, ex, why))
+            nc, why = nash_conv(game, {name: x.strategy for name, x in reduced.items()}), None
+        except SolverError as exc:
+            nc, why = None, str(exc)
+        out.append(OrderResult(r, {name: x.order for name, x in reduced.items()},
+                               {name: x.error_bound for name, x in reduced.items()}, nc, why, game))
     return out
 
 
 @with_blas_threads
-def reduced_model_response(game, player, opponent, order):
+def reduced_model_response(game, player, profile, order):
     """Reduce the belief model *before* the LQG step; an order-``order`` response.
 
-    The augmented model of :func:`~beliefgames.best_response.augmented_system` is balanced on
-    its input channels ``[Bbar, N cov^1/2]`` (control and noise) and output channels
-    ``[Cbar; |Qbar|^1/2]`` (measurement and cost, with the signs of the indefinite Qbar kept
-    aside), truncated like a strategy (unstable modes kept), and the LQG controller of the
-    reduced model is returned, with the signed weight ``Q_r = T' Qbar T``.  It is a strategy
-    for the full game, to be certified by :func:`beliefgames.evaluate` or
-    :func:`beliefgames.exploitability`; it is *not* a best response.
+    The faced system of :func:`~beliefgames.system.faced_system` is balanced on its input channels
+    ``[Bbar, N cov^1/2]`` (control and noise) and output channels ``[Cbar; |Qbar|^1/2]``
+    (measurement and cost, with the signs of the indefinite Qbar kept aside), truncated like a
+    strategy (unstable modes kept), and the LQG controller of the reduced model is returned, with
+    the signed weight ``Q_r = T' Qbar T``.  It is a strategy for the full game, to be certified by
+    :func:`beliefgames.evaluate` or :func:`beliefgames.nash_conv`; it is *not* a best response.
 
     Raises
     ------
     SolverError
         If the reduced LQG problem has no acceptable solution.
     """
-    from .best_response import AugmentedSystem, _lqg, augmented_system
-    from .game import opponent_of
+    from .best_response import as_stack, role_of
+    from .lqg import solve_lqg
+    from .strategy import profile_of
+    from .system import FacedSystem, faced_system
 
-    other = opponent_of(player)
-    opponent.check_for(game, other)
-    system = augmented_system(game, player, [(other, opponent)])
+    game.check_player(player)
+    fixed = profile_of(game, profile, exclude=player)
+    system = faced_system(game.data, [(j, s.F, s.G, s.H) for j, s in fixed], player)
     m, p = system.B.shape[1], system.C.shape[0]
     lam, U = np.linalg.eigh(system.Q)
     Qf = np.sqrt(np.abs(lam))[:, None] * U.T
@@ -231,8 +288,9 @@ def reduced_model_response(game, player, opponent, order):
     carrier = LinearStrategy(system.A, np.hstack([system.B, noise]), np.vstack([system.C, Qf]))
     r = balanced_truncation(carrier, order).strategy
     Hq = r.H[p:]
-    reduced = AugmentedSystem(A=r.F, B=r.G[:, :m], C=r.H[:p], N=r.G[:, m:], noise_cov=np.eye(noise.shape[1]),
-                              Q=Hq.T @ (np.sign(lam)[:, None] * Hq), R=system.R)
-    view = game.player(player)
-    s = _lqg(reduced, player, view.sign, view.V)
-    return LinearStrategy(s.F, s.G, s.H, player=player)
+    reduced = FacedSystem(A=r.F, B=r.G[:, :m], C=r.H[:p], N=r.G[:, m:], noise_cov=np.eye(noise.shape[1]),
+                          V=system.V, Q=Hq.T @ (np.sign(lam)[:, None] * Hq), R=system.R, responder=player, fixed=())
+    solution = solve_lqg(as_stack(reduced), role_of(game, player))
+    if solution.failures:
+        raise solution.failures[0].located(player=player)
+    return LinearStrategy(solution.F[0], solution.L[0], solution.K[0], player=player)

@@ -1,9 +1,10 @@
-"""Monte Carlo simulation of the closed loop and what each player believes.
+"""Monte Carlo simulation of the closed loop of any profile, and what each player believes.
 
 Array layout of simulated signals: ``[run, time, component]``.  States and internal
 states have ``steps + 1`` time points (t = 0..T), inputs, measurements and stage costs
-``steps`` (t = 0..T-1).  At time t: ``u = H xi_t`` (so u depends on y up to t - 1, the
-paper's predictor class), ``y_t = C x_t + D u_other_t + v_t``, then ``xi_{t+1} = F xi_t + G y_t``.
+``steps`` (t = 0..T-1).  At time t: ``u_j = H_j xi_j,t`` (so u depends on y up to t - 1, the
+paper's predictor class), ``y_j,t = C_j x_t + sum_l D_jl u_l,t + v_j,t``, then
+``xi_j,t+1 = F_j xi_j,t + G_j y_j,t``.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 from .errors import InvalidGameError
 from .evaluation import evaluate
 from .linalg import psd_factor
+from .strategy import profile_of
 
 __all__ = ["Simulation", "simulate", "initial_state", "Beliefs", "beliefs"]
 
@@ -22,86 +24,150 @@ __all__ = ["Simulation", "simulate", "initial_state", "Beliefs", "beliefs"]
 def initial_state(strategy, x0_mean):
     """A strategy's internal state at t = 0, consistent with its structure.
 
-    A best response's state is its predictor estimate of ``[x; xi_opponent]``; before any
-    measurement it is the prior mean ``[x0_mean; xi_opponent_0]``, with the opponent's
-    initial state obtained the same way (it is a deterministic function of the prior).
-    A strategy without a belief model (e.g. a reduced one) starts at zero.
+    A best response's state is its predictor estimate of ``[x; xi_j for the fixed players]``;
+    before any measurement it is the prior mean ``[x0_mean; xi_j_0]``, with the others' initial
+    states obtained the same way (each is a deterministic function of the prior).  A strategy
+    without a belief model (e.g. a reduced one) starts at zero, which matches the prior only when
+    ``x0_mean = 0``.
     """
     model = strategy.model
     if model is None or strategy.order == 0:
         return np.zeros(strategy.order)
-    opponent = model.opponent
-    rest = initial_state(opponent, x0_mean) if opponent is not None else np.zeros(strategy.order - x0_mean.size)
-    return np.concatenate([x0_mean, rest])
+    parts = [np.asarray(x0_mean, dtype=float)] + [initial_state(s, x0_mean) for _, s in model.fixed]
+    return np.concatenate(parts)
 
 
 @dataclass(frozen=True, eq=False)
 class Simulation:
-    """Simulated trajectories (layout ``[run, time, component]``) and the average cost.
+    """Simulated trajectories (layout ``[run, time, component]``) and every player's average cost.
 
     Attributes
     ----------
-    x, xi_min, xi_max : ndarray
-        States and both internal states, ``steps + 1`` time points.
-    u_min, u_max, y_min, y_max : ndarray
-        Inputs and measurements, ``steps`` time points.
-    cost : ndarray
-        Stage costs ``[run, time]``.
-    running_average : ndarray
-        ``[time]``: mean over runs of the running time-average of the stage cost.
-    running_ci95 : ndarray
-        ``[time, 2]``: 95 % confidence band of ``running_average`` (across independent runs).
-    average_cost : float
-        Mean over runs of each run's time-average over ``t >= burn_in``.
-    ci95 : tuple of float
-        95 % confidence interval of ``average_cost`` (normal approximation over runs).
+    game : Game
+    x : ndarray
+        States, ``steps + 1`` time points.
+    xi : dict
+        ``{name: internal states}``, ``steps + 1`` time points.
+    u, y : dict
+        ``{name: inputs}`` and ``{name: measurements}``, ``steps`` time points.
+    costs : dict
+        ``{name: stage costs [run, time]}`` of each player's own cost.
     burn_in : int
-    analytic_cost : float or None
-        ``evaluate(...)`` of the pair (None if the closed loop is unstable).
+        Steps left out of the averages.
+    analytic_costs : dict or None
+        :func:`~beliefgames.evaluate` of the profile (None if its closed loop is unstable).
+
+    The averages (``average_costs``, ``ci95s``, ``running_averages``, ``running_ci95s``) are
+    properties; a two-player zero-sum game also has the paper's names (``xi_min``, ``u_max``,
+    ``cost``, ``average_cost``, ``ci95``, ``analytic_cost``, ...), all about J = the first player's cost.
     """
 
+    game: object
     x: np.ndarray
-    xi_min: np.ndarray
-    xi_max: np.ndarray
-    u_min: np.ndarray
-    u_max: np.ndarray
-    y_min: np.ndarray
-    y_max: np.ndarray
-    cost: np.ndarray
-    running_average: np.ndarray
-    running_ci95: np.ndarray
-    average_cost: float
-    ci95: tuple
+    xi: dict
+    u: dict
+    y: dict
+    costs: dict
     burn_in: int
-    analytic_cost: float | None
+    analytic_costs: dict | None
+
+    # -- every player ----------------------------------------------------------------------
+    @property
+    def runs(self):
+        return self.x.shape[0]
+
+    @property
+    def average_costs(self):
+        """``{name: mean over runs of each run's time-average over t >= burn_in}``."""
+        return {k: float(c[:, self.burn_in:].mean(axis=1).mean()) for k, c in self.costs.items()}
+
+    @property
+    def ci95s(self):
+        """``{name: 95 % confidence interval of its average cost}`` (normal approximation over runs)."""
+        out = {}
+        for k, c in self.costs.items():
+            per_run = c[:, self.burn_in:].mean(axis=1)
+            mean, se = float(per_run.mean()), float(per_run.std(ddof=1) / np.sqrt(self.runs))
+            out[k] = (mean - 1.96 * se, mean + 1.96 * se)
+        return out
+
+    @property
+    def running_averages(self):
+        """``{name: [time]}``: mean over runs of the running time-average of the stage cost."""
+        return {k: (np.cumsum(c, axis=1) / np.arange(1, c.shape[1] + 1)).mean(axis=0) for k, c in self.costs.items()}
+
+    @property
+    def running_ci95s(self):
+        """``{name: [time, 2]}``: 95 % confidence band of the running average (across runs)."""
+        out = {}
+        for k, c in self.costs.items():
+            running = np.cumsum(c, axis=1) / np.arange(1, c.shape[1] + 1)
+            mean, half = running.mean(axis=0), 1.96 * running.std(axis=0, ddof=1) / np.sqrt(self.runs)
+            out[k] = np.stack([mean - half, mean + half], axis=1)
+        return out
+
+    # -- the zero-sum game's names ----------------------------------------------------------
+    def _first(self, table):
+        if not self.game.zero_sum:
+            raise InvalidGameError("this name belongs to two-player zero-sum games; use the per-player dicts")
+        return table[self.game.names[0]]
+
+    def _second(self, table):
+        self._first(table)
+        return table[self.game.names[1]]
+
+    xi_min = property(lambda self: self._first(self.xi))
+    xi_max = property(lambda self: self._second(self.xi))
+    u_min = property(lambda self: self._first(self.u))
+    u_max = property(lambda self: self._second(self.u))
+    y_min = property(lambda self: self._first(self.y))
+    y_max = property(lambda self: self._second(self.y))
+    cost = property(lambda self: self._first(self.costs), doc="Stage costs of J ``[run, time]``.")
+    running_average = property(lambda self: self._first(self.running_averages))
+    running_ci95 = property(lambda self: self._first(self.running_ci95s))
+    average_cost = property(lambda self: self._first(self.average_costs))
+    ci95 = property(lambda self: self._first(self.ci95s))
+
+    @property
+    def analytic_cost(self):
+        """``evaluate(...).cost`` of a zero-sum pair (None if unstable)."""
+        self._first(self.costs)
+        return None if self.analytic_costs is None else self.analytic_costs[self.game.names[0]]
 
     def to_dict(self):
-        return {"average_cost": self.average_cost, "ci95": list(self.ci95), "analytic_cost": self.analytic_cost,
-                "runs": int(self.x.shape[0]), "steps": int(self.cost.shape[1]), "burn_in": self.burn_in}
+        out = {"players": list(self.game.names), "average_costs": self.average_costs,
+               "ci95": {k: list(v) for k, v in self.ci95s.items()}, "analytic_costs": self.analytic_costs,
+               "runs": int(self.runs), "steps": int(self.x.shape[1] - 1), "burn_in": self.burn_in}
+        if self.game.zero_sum:
+            out.update(average_cost=self.average_cost, ci95=list(self.ci95), analytic_cost=self.analytic_cost)
+        return out
 
 
-def simulate(game, strategy_min, strategy_max, steps=1000, runs=100, seed=0, x0_mean=None, x0_cov=None,
-             burn_in=None):
-    """Simulate the real closed loop of a strategy pair, batched over runs.
+def simulate(game, profile, *rest, steps=1000, runs=100, seed=0, x0_mean=None, x0_cov=None, burn_in=None):
+    """Simulate the real closed loop of a profile, batched over runs.
+
+    Per time step: ``u_j = H_j xi_j`` for every player (u at time t uses y up to t - 1),
+    ``y_j = C_j x + sum_l D_jl u_l + v_j``, then ``x+ = A x + sum_j B_j u_j + w`` and
+    ``xi_j+ = F_j xi_j + G_j y_j``.
 
     Parameters
     ----------
-    game : LQGame
-    strategy_min, strategy_max : LinearStrategy
+    game : Game
+    profile : mapping, sequence or LinearStrategy
+        A strategy for every player (``simulate(game, s_min, s_max, ...)`` for the zero-sum game).
     steps, runs : int
     seed : int
         Seed of ``numpy.random.default_rng``.
     x0_mean, x0_cov : array_like, optional
         Initial-state distribution (default: the game's ``x0_mean`` and ``X0``).
     burn_in : int, optional
-        Steps left out of ``average_cost`` (default ``steps // 5``).
+        Steps left out of the averages (default ``steps // 5``).
 
     Returns
     -------
     Simulation
     """
-    strategy_min.check_for(game, "min")
-    strategy_max.check_for(game, "max")
+    pairs = profile_of(game, profile, rest)
     if steps < 1 or runs < 2:
         raise InvalidGameError("simulate needs steps >= 1 and runs >= 2 (for a confidence interval)")
     # validated like the game's own x0_mean and X0 (shape, finiteness, symmetric PSD)
@@ -111,41 +177,38 @@ def simulate(game, strategy_min, strategy_max, steps=1000, runs=100, seed=0, x0_
     if not 0 <= burn_in < steps:
         raise InvalidGameError(f"burn_in must lie in [0, steps), not {burn_in}")
     rng = np.random.default_rng(seed)
-    n = game.n
-    cw, c1, c2, c0 = (psd_factor(M) for M in (game.W, game.V1, game.V2, x0_cov))
+    d, n = game.data, game.n
+    cw, c0 = psd_factor(game.W), psd_factor(x0_cov)
+    cv = {j: psd_factor(d.V[j]) for j, _ in pairs}
     x = np.empty((runs, steps + 1, n))
-    xi1 = np.empty((runs, steps + 1, strategy_min.order))
-    xi2 = np.empty((runs, steps + 1, strategy_max.order))
-    u1 = np.empty((runs, steps, game.m1))
-    u2 = np.empty((runs, steps, game.m2))
-    y1 = np.empty((runs, steps, game.p1))
-    y2 = np.empty((runs, steps, game.p2))
+    xi = {j: np.empty((runs, steps + 1, s.order)) for j, s in pairs}
+    u = {j: np.empty((runs, steps, d.B[j].shape[1])) for j, _ in pairs}
+    y = {j: np.empty((runs, steps, d.C[j].shape[0])) for j, _ in pairs}
     x[:, 0] = x0_mean + rng.standard_normal((runs, n)) @ c0.T
-    xi1[:, 0] = initial_state(strategy_min, x0_mean)
-    xi2[:, 0] = initial_state(strategy_max, x0_mean)
-    s1, s2 = strategy_min, strategy_max
+    for j, s in pairs:
+        xi[j][:, 0] = initial_state(s, x0_mean)
     for t in range(steps):
-        u1[:, t] = xi1[:, t] @ s1.H.T
-        u2[:, t] = xi2[:, t] @ s2.H.T
-        y1[:, t] = x[:, t] @ game.C1.T + u2[:, t] @ game.D12.T + rng.standard_normal((runs, game.p1)) @ c1.T
-        y2[:, t] = x[:, t] @ game.C2.T + u1[:, t] @ game.D21.T + rng.standard_normal((runs, game.p2)) @ c2.T
-        x[:, t + 1] = (x[:, t] @ game.A.T + u1[:, t] @ game.B1.T + u2[:, t] @ game.B2.T
-                       + rng.standard_normal((runs, n)) @ cw.T)
-        xi1[:, t + 1] = xi1[:, t] @ s1.F.T + y1[:, t] @ s1.G.T
-        xi2[:, t + 1] = xi2[:, t] @ s2.F.T + y2[:, t] @ s2.G.T
+        for j, s in pairs:
+            u[j][:, t] = xi[j][:, t] @ s.H.T
+        for j, s in pairs:
+            yj = x[:, t] @ d.C[j].T + rng.standard_normal((runs, cv[j].shape[0])) @ cv[j].T
+            for (i, l), D in d.D.items():
+                if i == j:
+                    yj += u[l][:, t] @ D.T
+            y[j][:, t] = yj
+        x[:, t + 1] = x[:, t] @ game.A.T + rng.standard_normal((runs, n)) @ cw.T
+        for j, s in pairs:
+            x[:, t + 1] += u[j][:, t] @ d.B[j].T
+            xi[j][:, t + 1] = xi[j][:, t] @ s.F.T + y[j][:, t] @ s.G.T
     X = x[:, :steps]
-    cost = (np.einsum("rti,ij,rtj->rt", X, game.Q, X) + np.einsum("rti,ij,rtj->rt", u1, game.R1, u1)
-            + np.einsum("rti,ij,rtj->rt", u2, game.R2, u2))
-    per_run_running = np.cumsum(cost, axis=1) / np.arange(1, steps + 1)
-    mean_running = per_run_running.mean(axis=0)
-    half = 1.96 * per_run_running.std(axis=0, ddof=1) / np.sqrt(runs)
-    per_run = cost[:, burn_in:].mean(axis=1)
-    mean = float(per_run.mean())
-    se = float(per_run.std(ddof=1) / np.sqrt(runs))
-    analytic = evaluate(game, strategy_min, strategy_max).cost
-    return Simulation(x, xi1, xi2, u1, u2, y1, y2, cost, mean_running,
-                      np.stack([mean_running - half, mean_running + half], axis=1), mean,
-                      (mean - 1.96 * se, mean + 1.96 * se), burn_in, analytic)
+    costs = {}
+    for i in game.names:
+        c = np.einsum("rti,ij,rtj->rt", X, d.Q[i], X)
+        for j, _ in pairs:
+            c += np.einsum("rti,ij,rtj->rt", u[j], d.R[(i, j)], u[j])
+        costs[i] = c
+    analytic = evaluate(game, dict(pairs)).costs
+    return Simulation(game, x, xi, u, y, costs, burn_in, analytic)
 
 
 @dataclass(frozen=True, eq=False)
@@ -193,7 +256,7 @@ def beliefs(strategy, xi, x0_cov):
     for t in range(steps):
         covs[t] = P
         P = Acl @ P @ Acl.T + noise
-    opp = model.opponent
+    opp = model.fixed[0][1] if model.fixed else None
     higher = opp is not None and opp.model is not None and opp.order >= n
     return Beliefs(
         state=xi[:, :, :n], state_cov=covs[:, :n, :n],

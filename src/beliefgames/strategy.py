@@ -12,28 +12,30 @@ case ``F = Abar + Bbar K - L Cbar``, ``G = L``, ``H = K``.  A best response keep
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Mapping
 
 import numpy as np
 
 from .errors import InvalidGameError
 from .game import frozen_matrix
 
-__all__ = ["LinearStrategy", "BeliefModel"]
+__all__ = ["LinearStrategy", "BeliefModel", "profile_of"]
 
 
 @dataclass(frozen=True, eq=False)
 class BeliefModel:
-    """The augmented LQG problem a best response solved (DESIGN §3), with its solution.
+    """The LQG problem a best response solved (DESIGN §3, §8), with its solution.
 
-    The best responder's state is ``X = [x; xi_opponent]``; its model is
+    The best responder's state is ``X = [x; xi_j for the fixed players j]``; its model is
 
-        X+ = A X + B u + N [w; v_opponent],   cov [w; v_opponent] = noise_cov
-        y  = C X + v
-        stage cost  X' Q X + u' R u   (signs of J; the maximiser maximises it)
+        X+ = A X + B u + N e,   cov(e) = noise_cov   (e = [w; v_j for the fixed players])
+        y  = C X + v,           cov(v) = V
+        stage cost  X' Q X + u' R u   (the responder's *own* cost: it minimises it)
 
     Attributes
     ----------
-    player : {"min", "max"}
+    player : str
+        The best responder.
     A, B, C : ndarray
         The paper's Abar, Bbar, Cbar.
     N, noise_cov : ndarray
@@ -41,20 +43,20 @@ class BeliefModel:
     V : ndarray
         Measurement-noise covariance of the best responder.
     Q, R : ndarray
-        Stage-cost weights in the sign of J (Q is indefinite for the minimiser from
-        the second iteration on).
+        The responder's own weights (Q is indefinite for the zero-sum minimiser from the second
+        iteration on, and negative semidefinite for the maximiser, who minimises -J).
     K, L : ndarray
         Regulator gain (``u = K z``) and predictor gain.
     P : ndarray
-        Cost-to-go matrix of J (for the maximiser the negative of the solution of
-        "minimise -J").
+        The responder's cost-to-go matrix.
     Sigma : ndarray
         A-priori (predictor) error covariance.
     cost : float
-        The best responder's optimal value of J, ``tr(P N W N') + tr(Sigma K'(R + B'PB) K)``.
-    opponent : LinearStrategy or None
-        The opponent strategy the model was built against (its internal state is the part
-        ``X[n:]`` of the augmented state), so beliefs can be started from the prior.
+        The responder's optimal value of its own cost,
+        ``tr(P N W N') + tr(Sigma K'(R + B'PB) K)`` (for the zero-sum maximiser this is ``-J``).
+    fixed : tuple of (str, LinearStrategy)
+        The strategies the model was built against, in the order their internal states are
+        stacked in ``X[n:]``, so beliefs can be started from the prior.
     """
 
     player: str
@@ -71,7 +73,7 @@ class BeliefModel:
     P: np.ndarray
     Sigma: np.ndarray
     cost: float
-    opponent: "LinearStrategy | None" = None
+    fixed: tuple = ()
 
     @property
     def process_cov(self):
@@ -83,6 +85,11 @@ class BeliefModel:
         """Dimension of the augmented state (the best response's order)."""
         return self.A.shape[0]
 
+    @property
+    def opponent(self):
+        """The single fixed strategy of a two-player game (None for N > 2 or none)."""
+        return self.fixed[0][1] if len(self.fixed) == 1 else None
+
 
 @dataclass(frozen=True, eq=False)
 class LinearStrategy:
@@ -93,7 +100,7 @@ class LinearStrategy:
     F : (q, q) array_like
     G : (q, p) array_like
     H : (m, q) array_like
-    player : {"min", "max"}, optional
+    player : str, optional
         Whose strategy this is (checked against the game when evaluated).
     model : BeliefModel, optional
         The belief model the strategy was built from, for best responses.
@@ -122,14 +129,13 @@ class LinearStrategy:
             raise InvalidGameError(f"strategy matrix G must have q = {q} rows (the order of F), got {self.G.shape[0]}")
         if self.H.shape[1] != q:
             raise InvalidGameError(f"strategy matrix H must have q = {q} columns (the order of F), got {self.H.shape[1]}")
-        if self.player not in (None, "min", "max"):
-            raise InvalidGameError(f"strategy player must be 'min', 'max' or None, not {self.player!r}")
+        if self.player is not None and not isinstance(self.player, str):
+            raise InvalidGameError(f"strategy player must be a player name or None, not {self.player!r}")
 
     @classmethod
     def zero(cls, player, game):
         """The order-0 strategy ``u = 0`` of ``player`` in ``game``."""
-        view = game.player(player)
-        m, p = view.B.shape[1], view.C.shape[0]
+        m, p = game.inputs(player), game.measurements(player)
         return cls(np.zeros((0, 0)), np.zeros((0, p)), np.zeros((m, 0)), player=player)
 
     @classmethod
@@ -157,8 +163,7 @@ class LinearStrategy:
         """Raise :class:`InvalidGameError` unless this can be ``player``'s strategy in ``game``."""
         if self.player is not None and self.player != player:
             raise InvalidGameError(f"a strategy of player {self.player!r} was given as player {player!r}'s strategy")
-        view = game.player(player)
-        m, p = view.B.shape[1], view.C.shape[0]
+        m, p = game.inputs(player), game.measurements(player)
         if self.n_inputs != m or self.n_outputs != p:
             raise InvalidGameError(
                 f"player {player!r}'s strategy must map {p} measurement(s) to {m} input(s); "
@@ -179,3 +184,46 @@ class LinearStrategy:
     def __repr__(self):
         who = f", player={self.player!r}" if self.player else ""
         return f"LinearStrategy(order={self.order}, inputs={self.n_inputs}, outputs={self.n_outputs}{who})"
+
+
+def profile_of(game, profile, rest=(), *, exclude=None):
+    """The strategies of a profile as ``[(name, LinearStrategy), ...]`` in the game's order.
+
+    ``profile`` is a mapping ``{name: strategy}``, a sequence of strategies in the order of play,
+    or (with ``rest``) the first of several positional strategies; for a two-player game with
+    ``exclude`` given, a single strategy is the other player's.  Every player except ``exclude``
+    needs a strategy (an entry for ``exclude`` itself is ignored).
+
+    Raises
+    ------
+    InvalidGameError
+        Naming a missing or unknown player, or a strategy that does not fit its player.
+    """
+    names = [name for name in game.names if name != exclude]
+    if rest:
+        profile = (profile, *rest)
+    if isinstance(profile, LinearStrategy):
+        profile = (profile,)
+    if isinstance(profile, Mapping):
+        unknown = [k for k in profile if k not in game.players]
+        if unknown:
+            raise InvalidGameError(f"the profile names unknown player(s) {', '.join(map(repr, unknown))}; "
+                                   f"the players are {', '.join(map(repr, game.names))}")
+        missing = [k for k in names if k not in profile]
+        if missing:
+            raise InvalidGameError(f"the profile lacks a strategy for player(s) {', '.join(map(repr, missing))}")
+        pairs = [(k, profile[k]) for k in names]
+    elif isinstance(profile, (list, tuple)):
+        order = names if len(profile) == len(names) else list(game.names)
+        if len(profile) != len(order):
+            raise InvalidGameError(f"expected {len(names)} strategies (for {', '.join(map(repr, names))}), "
+                                   f"got {len(profile)}")
+        pairs = [(k, s) for k, s in zip(order, profile) if k != exclude]
+    else:
+        raise InvalidGameError("a profile is a mapping {player: LinearStrategy} or a sequence of LinearStrategy, "
+                               f"not {type(profile).__name__}")
+    for name, strategy in pairs:
+        if not isinstance(strategy, LinearStrategy):
+            raise InvalidGameError(f"player {name!r}'s strategy must be a LinearStrategy, not {type(strategy).__name__}")
+        strategy.check_for(game, name)
+    return pairs
