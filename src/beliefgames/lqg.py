@@ -32,7 +32,7 @@ from .linalg import (STABILITY_MARGIN, batched_checked_dare, batched_radius_boun
                      solve_control_dare, solve_filter_dare, spectral_radius)
 from .linalg import transpose as _T
 
-__all__ = ["LQGStack", "solve_lqg"]
+__all__ = ["LQGStack", "solve_lqg", "solve_regulator"]
 
 _EPS = np.finfo(float).eps
 
@@ -115,20 +115,31 @@ def _check_bounded(M, role):
         f"definite; its smallest eigenvalue is {eig[0]:.6g}", matrix="R + B'PB")
 
 
-def _solve_item(A, B, C, Q, R, Wp, V, role):
-    """One LQG problem with every check; returns (K, P, M, L, Sigma) or raises SolverError."""
+def solve_regulator(A, B, Q, R, role=None, *, name="P"):
+    """The regulator half of a best response, with the boundedness classification.
+
+    Returns the :class:`~beliefgames.linalg.DareSolution` of ``min sum X'QX + u'Ru`` (any Q);
+    raises :class:`~beliefgames.errors.UnboundedGameError` when the value is unbounded below:
+    ``R + B'PB`` not positive definite; or A stable but no stabilising solution (discrete KYP
+    lemma: the Popov function is then negative somewhere on the unit circle, so a sinusoidal input
+    gains more than it pays); or A unstable while Q is negative semidefinite.
+    """
     stable = is_schur_stable(A)
     if not stable and _nonpositive(Q):
         raise _unstable_error(A, role)
     try:
-        control = solve_control_dare(A, B, Q, R, name="P")
+        control = solve_control_dare(A, B, Q, R, name=name)
     except NoStabilisingSolutionError:
         if not stable:
             raise
-        # discrete KYP lemma: for a stable model a stabilising solution with R + B'PB > 0
-        # exists iff the Popov function is positive on the unit circle
         raise _popov_error(role) from None
     _check_bounded(control.M, role)
+    return control
+
+
+def _solve_item(A, B, C, Q, R, Wp, V, role):
+    """One LQG problem with every check; returns (K, P, M, L, Sigma) or raises SolverError."""
+    control = solve_regulator(A, B, Q, R, role)
     Sigma, L, _ = solve_filter_dare(A, C, Wp, V, name="Sigma")
     return control.K, control.X, control.M, L, Sigma
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from .errors import NoStabilisingSolutionError, SolverError, UnboundedGameError
 from .linalg import RESIDUAL_RTOL, solve_control_dare, spectral_radius, with_blas_threads
+from .lqg import solve_regulator
 
 __all__ = ["PerfectInformation", "perfect_information_game", "feedback_nash"]
 
@@ -142,8 +143,8 @@ def feedback_nash(game, *, sweeps=500, tol=1e-12):
     Raises
     ------
     UnboundedGameError
-        If a player's LQ problem is unbounded during the iteration (``R_ii + B_i'P_i B_i`` not
-        positive definite).
+        If a player's LQ problem is unbounded during the iteration (classified as for a best
+        response, :func:`~beliefgames.lqg.solve_regulator`).
     SolverError
         If a DARE has no stabilising solution along the way, the iteration does not converge in
         ``sweeps`` sweeps, or the coupled equations' residual exceeds ``RESIDUAL_RTOL`` at the end; the
@@ -159,14 +160,11 @@ def feedback_nash(game, *, sweeps=500, tol=1e-12):
             A_i = game.A + sum(d.B[j] @ K[j] for j in game.names if j != i)
             Q_i = d.Q[i] + sum(K[j].T @ d.R[(i, j)] @ K[j] for j in game.names if j != i)
             try:
-                sol = solve_control_dare(A_i, d.B[i], Q_i, d.R[(i, i)], name=f"P_{i}")
+                sol = solve_regulator(A_i, d.B[i], Q_i, d.R[(i, i)], name=f"P_{i}")
             except SolverError as exc:
-                raise SolverError(f"the coupled Riccati equations of the feedback Nash equilibrium: sweep {sweep}, "
-                                  f"player {i!r}: {exc.condition}", matrix=exc.matrix, player=i) from None
-            if not np.linalg.eigvalsh(sol.M)[0] > 0:
-                raise UnboundedGameError(f"with full information player {i!r}'s value is unbounded below "
-                                         f"(sweep {sweep}): R + B'PB is not positive definite",
-                                         matrix="R + B'PB", player=i)
+                raise type(exc)(f"the coupled Riccati equations of the feedback Nash equilibrium: sweep {sweep}, "
+                                f"with full information against the others' current gains: {exc.condition}",
+                                matrix=exc.matrix, player=i) from None
             change = max(change, np.linalg.norm(sol.K - K[i]) / max(np.linalg.norm(sol.K), np.finfo(float).tiny))
             K[i], P[i] = sol.K, sol.X
         if change <= tol:
