@@ -188,7 +188,10 @@ def test_simulate_command(tmp_path):
     data = json.loads((tmp_path / "simulation.json").read_text())
     assert set(data) >= {"average_cost", "ci95", "analytic_cost"}
     lo, hi = data["ci95"]
-    assert lo < data["average_cost"] < hi and data["pursuer_start"] == [0.0, 0.0] and data["evader_start"] == [100.0, 0.0]
+    se = (hi - lo) / (2 * 1.96)
+    # the written average agrees with the exact cost of the same pair (the start transient is burnt in)
+    assert abs(data["average_cost"] - data["analytic_cost"]) < 4 * se and se < 0.05 * data["analytic_cost"]
+    assert data["pursuer_start"] == [0.0, 0.0] and data["evader_start"] == [100.0, 0.0]
     for name in ("simulation_states", "simulation_positions"):
         assert (tmp_path / f"{name}.png").stat().st_size > 5000
 
@@ -200,3 +203,92 @@ def test_run_reports_perfect_information(tmp_path):
     low, high = data["value_bracket"]
     assert data["perfect_information_value"] == pytest.approx(2.7101818598761387, rel=1e-12)
     assert data["price_of_partial_information"] == pytest.approx([low - 2.7101818598761387, high - 2.7101818598761387])
+
+
+# --- general games (DESIGN §8, §9) -----------------------------------------------------------------
+
+def test_general_game_file_run_and_result_json(tmp_path, capsys):
+    """``example two-pursuers`` is a loadable [players.NAME] file; run writes the general layout with
+    the same numbers as the library and a result.json that is itself a game file."""
+    assert main(["example", "two-pursuers"]) == 0
+    path = tmp_path / "tp.toml"
+    path.write_text(capsys.readouterr().out)
+    game = bg.load_game(path)
+    assert game.names == ("p1", "p2", "e") and not game.zero_sum
+    proc = run_cli("run", path, "-k", 3, "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines()[0].split() == ["k", "player", "orders", "J_p1", "J_p2", "J_e", "improvement",
+                                                   "seconds"]
+    assert "NashConv" in proc.stdout and "status: completed" in proc.stdout
+    data = json.loads((tmp_path / "out" / "result.json").read_text())
+    ref = bg.best_response_dynamics(bg.examples.two_pursuers(), 3)
+    assert data["players"] == ["p1", "p2", "e"] and data["status"] == "completed"
+    assert [s["orders"] for s in data["steps"]][-1] == {"p1": 66, "p2": 108, "e": 176}
+    for row, step in zip(data["steps"], ref.steps):
+        assert (row["k"], row["player"]) == (step.k, step.player)
+        assert row["value"] == pytest.approx(step.value, rel=1e-12)
+        assert row["improvement"] == pytest.approx(step.improvement, rel=1e-9)
+        assert row["costs"] == pytest.approx(step.costs, rel=1e-12)
+    assert data["improvements"] == pytest.approx(ref.nash_conv.improvements, rel=1e-6, abs=1e-12)
+    assert data["nash_conv"] == pytest.approx(ref.nash_conv.total, rel=1e-6)
+    assert "iterations" not in data and "value_bracket" not in data  # zero-sum words only for zero-sum games
+    again = bg.load_game(tmp_path / "out" / "result.json")
+    assert bg.game_to_toml(again) == bg.game_to_toml(game)
+
+
+def test_simultaneous_schedule_and_unbounded_evader():
+    proc = run_cli("run", "--example", "general-sum", "-k", 3, "--schedule", "simultaneous", "-q")
+    assert proc.returncode == 0, proc.stderr
+    proc = run_cli("run", "--example", "two-pursuers", "-k", 2, "--schedule", "simultaneous")
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1
+    assert proc.stderr.startswith("beliefgames: error: iteration 1, player 'e'") and "unbounded" in proc.stderr
+
+
+@pytest.mark.parametrize("args, words", [
+    (["run", "--example", "general-sum", "-k", 2, "--first", "nobody"], ["unknown player 'nobody'", "'a', 'b'"]),
+    (["run", "--example", "general-sum", "-k", 2, "--schedule", "random"], ["invalid choice"]),
+])
+def test_general_usage_errors(args, words):
+    proc = run_cli(*args)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    for word in words:
+        assert word in proc.stderr
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda t: t.replace('R = { p1 = [[1.0]] }', 'R = { p1 = [[1.0]], q = [[1.0]] }'),
+     ["player 'p1'", "unknown player", "'q'"]),
+    (lambda t: t.replace('R = { p2 = [[1.0]] }', 'R = { p1 = [[1.0]] }'), ["player 'p2'", "R['p2']"]),
+    (lambda t: t.replace("[players.e]", "[players.e]\nZ = 1"), ["players.e", "unknown key", "'Z'"]),
+    (lambda t: t.replace('D = { p1 = [[0.3]] }', 'D = { p1 = [[0.3, 1.0]] }'), ["D['p1']", "1 x 1", "1 x 2"]),
+])
+def test_bad_general_game_files_name_player_and_key(tmp_path, edit, words):
+    text = bg.game_to_toml(bg.examples.two_pursuers())
+    bad = edit(text)
+    assert bad != text
+    path = tmp_path / "bad.toml"
+    path.write_text(bad)
+    proc = run_cli("run", path, "-k", 1)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1
+    for word in words:
+        assert word in proc.stderr
+
+
+def test_reduce_and_simulate_general_game(tmp_path):
+    proc = run_cli("reduce", "--example", "two-pursuers", "-k", 3, "--orders", "2,6,1000", "--out", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "reduce.json").read_text())
+    rows = {r["order"]: r for r in data["orders"]}
+    full = bg.best_response_dynamics(bg.examples.two_pursuers(), 3).nash_conv
+    assert rows[1000]["orders"] == {"p1": 66, "p2": 108, "e": 176}
+    assert rows[1000]["nash_conv"] == pytest.approx(full.total, rel=1e-6)
+    assert all(rows[r]["nash_conv"] >= -1e-12 for r in (2, 6))  # certificates, not monotone in the order
+    proc = run_cli("simulate", "--example", "general-sum", "-k", 3, "--steps", 400, "--runs", 80, "--seed", 2,
+                   "--out", tmp_path / "sim")
+    assert proc.returncode == 0, proc.stderr
+    sim = json.loads((tmp_path / "sim" / "simulation.json").read_text())
+    for name in ("a", "b"):
+        lo, hi = sim["ci95"][name]
+        se = (hi - lo) / (2 * 1.96)
+        assert abs(sim["average_costs"][name] - sim["analytic_costs"][name]) < 4 * se
+        assert se < 0.05 * abs(sim["analytic_costs"][name])
