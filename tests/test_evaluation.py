@@ -54,3 +54,25 @@ def test_player_tag_is_checked(paper):
     s = bg.LinearStrategy([[0.3]], [[0.5]], [[-0.4]], player="max")
     with pytest.raises(bg.InvalidGameError, match="player 'max'"):
         bg.evaluate(paper, s, bg.LinearStrategy.zero("max", paper))
+
+
+@pytest.mark.parametrize("name", ["two-pursuers", "general-sum", "spoofing"])
+def test_response_costs_equal_the_joint_lyapunov_value(name):
+    """The dynamics get every player's cost after a best response from the covariance of the
+    responder's estimate (one Lyapunov equation of its order); the joint closed loop (about twice
+    as large) must give the same numbers.  Catches a wrong innovation covariance, a missing
+    K'R_ji K term or weights taken from the wrong player."""
+    from beliefgames.evaluation import response_costs
+
+    game = bg.examples.EXAMPLES[name]()
+    result = bg.best_response_dynamics(game, 2)
+    checked = 0
+    for step in result.steps:
+        br = step.best_response
+        profile = {**dict(br.model.fixed), step.player: br}
+        joint = bg.evaluate(game, profile).costs
+        fast = response_costs(game, br)
+        assert fast == pytest.approx(joint, rel=1e-9, abs=1e-12)
+        assert fast[step.player] == pytest.approx(step.value, rel=1e-10)
+        checked += 1
+    assert checked == 2 * len(game.names)

@@ -15,7 +15,7 @@ import functools
 import math
 import numbers
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -513,12 +513,16 @@ class _Tracker:
         self.pending = {}
         self.costs = self.evaluate(self.game, self.profile).costs
         orders = self._orders(self.profile)
-        return [Step(**{**s.__dict__, "orders": orders, "costs": self.costs}) for s in steps]
+        return [replace(s, orders=orders, costs=self.costs) for s in steps]
 
     def _costs_after(self, player, value, unreduced):
-        if self.game.zero_sum and unreduced:  # J_other = -J_player, and J_player is the best-response value
+        if not unreduced:  # a reduced strategy: the whole closed loop (small: orders are bounded)
+            return self.evaluate(self.game, self.profile).costs
+        if self.game.zero_sum:  # J_other = -J_player, and J_player is the best-response value
             return {name: value if name == player else -value for name in self.game.names}
-        return self.evaluate(self.game, self.profile).costs
+        from .evaluation import response_costs
+
+        return response_costs(self.game, self.current[0])
 
     @staticmethod
     def _orders(profile):
@@ -609,44 +613,46 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     roles = {name: role_of(game, name) for name in names}
     round_steps = []
     tracker.start_round()
+
+    def report(steps):
+        done.extend(steps)
+        for step in steps if callback is not None else ():
+            callback(step)
+
+    clock = time.perf_counter()  # each step's seconds: from asking the driver to its record being complete
     try:
-        driver = moves(stack_games([game]), order, schedule=schedule, roles=roles, play=tracker.play,
-                       order_limit=order_limit)
-        for move in driver:
+        for move in moves(stack_games([game]), order, schedule=schedule, roles=roles, play=tracker.play,
+                          order_limit=order_limit):
             if move.failures:
                 status, failure = "failed", move.failures[0]
                 break
-            round_steps.append(tracker.step(move, move.seconds))
+            round_steps.append(tracker.step(move, time.perf_counter() - clock))
             if schedule == "sequential":
-                done.append(round_steps[-1])
-                if callback is not None:
-                    callback(round_steps[-1])
-            if len(round_steps) < len(order):
-                continue
-            if schedule == "simultaneous":
-                round_steps = tracker.end_round(round_steps)
-                done.extend(round_steps)
-                if callback is not None:
-                    for s in round_steps:
-                        callback(s)
-            k = round_steps[0].k
-            if tol is not None:
-                converged, certified = _round_converged(game, round_steps, tol, tracker.profile)
-                if converged:
-                    status = "converged"
+                report(round_steps[-1:])
+            if len(round_steps) == len(order):
+                if schedule == "simultaneous":
+                    begin = time.perf_counter()
+                    round_steps = tracker.end_round(round_steps)
+                    last = round_steps[-1]
+                    round_steps[-1] = replace(last, seconds=last.seconds + time.perf_counter() - begin)
+                    report(round_steps)
+                if tol is not None:
+                    converged, certified = _round_converged(game, round_steps, tol, tracker.profile)
+                    if converged:
+                        status = "converged"
+                        break
+                if round_steps[0].k >= iterations:
                     break
-                certified = None
-            round_steps = []
-            if k >= iterations:
-                break
-            tracker.start_round()
+                round_steps = []
+                tracker.start_round()
+            clock = time.perf_counter()
     except KeyboardInterrupt as interrupt:  # keep what finished: the caller finds it on the exception
-        interrupt.result = DynamicsResult(game=game, order=tuple(order), schedule=schedule,
-                                          steps=tuple(done), status="interrupted", failure=None, tol=tol, max_order=max_order)
+        interrupt.result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done),
+                                          status="interrupted", failure=None, tol=tol, max_order=max_order)
         raise
-    result = DynamicsResult(game=game, order=tuple(order), schedule=schedule,
-                            steps=tuple(done), status=status,
-                            failure=failure, tol=tol, max_order=max_order, _certified=certified)
+    result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done), status=status,
+                            failure=failure, tol=tol, max_order=max_order,
+                            _certified=certified if status == "converged" else None)
     if failure is not None and throw:
         failure.result = result
         raise failure

@@ -16,13 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .best_response import best_response
-from .errors import InvalidGameError, SolverError, UnboundedGameError
+from .errors import InvalidGameError, LyapunovError, SolverError, UnboundedGameError
 from .linalg import is_schur_stable, solve_dlyap, spectral_radius, with_blas_threads
 from .strategy import LinearStrategy, profile_of
 from .system import faced_system, state_weight
 
-__all__ = ["Evaluation", "NashConv", "Exploitability", "evaluate", "nash_conv", "exploitability", "exploitability_from",
-           "closed_loop"]
+__all__ = ["Evaluation", "NashConv", "Exploitability", "evaluate", "response_costs", "nash_conv", "exploitability",
+           "exploitability_from", "closed_loop"]
 
 
 def _zero_sum_value(game, costs):
@@ -116,6 +116,36 @@ def evaluate(game, profile, *rest):
     Sigma = solve_dlyap(loop.A, loop.process_cov, name="Sigma_cl")
     costs = {name: float(np.sum(Q * Sigma)) for name, Q in weights.items()}
     return Evaluation(stable=True, costs=costs, spectral_radius=radius, covariance=Sigma, game=game)
+
+
+@with_blas_threads
+def response_costs(game, response):
+    """Every player's cost when ``response``, an exact best response, plays against the strategies
+    it answered (``response.model.fixed``): the same numbers as :func:`evaluate`, cheaper.
+
+    The predictor's estimate z of the faced state X and its error are uncorrelated at stationarity,
+    so ``cov(X) = Z + Sigma`` with ``Z = (A + BK) Z (A + BK)' + L (C Sigma C' + V) L'``: one Lyapunov
+    equation of the best response's order instead of one of the whole closed loop (about twice as
+    large).  Player j's cost is ``tr(Q_j^X (Z + Sigma)) + tr(K' R_ji K Z)``.
+
+    Raises
+    ------
+    LyapunovError
+        If the Lyapunov solve fails its checks, or the responder's own cost disagrees with its
+        separation value (relative 1e-8): the best response is then not what it claims to be.
+    """
+    m = response.model
+    fixed = [(j, s.F, s.G, s.H) for j, s in m.fixed]
+    i, d = m.player, game.data
+    innovation = m.L @ (m.C @ m.Sigma @ m.C.T + m.V) @ m.L.T
+    Z = solve_dlyap(m.A + m.B @ m.K, innovation, name="Z (covariance of the estimate)")
+    cov = Z + m.Sigma
+    costs = {j: float(np.sum(state_weight(d, fixed, j) * cov) + np.sum((m.K.T @ d.R[(j, i)] @ m.K) * Z))
+             for j in game.names}
+    if abs(costs[i] - m.cost) > 1e-8 * max(abs(m.cost), 1e-300) + 1e-14:
+        raise LyapunovError(f"the cost of player {i!r}'s best response from the covariance of its estimate, "
+                            f"{costs[i]:.12g}, disagrees with its separation value {m.cost:.12g}", matrix="Z")
+    return costs
 
 
 @dataclass(frozen=True, eq=False)
