@@ -1,0 +1,20 @@
+"""Every Python block of the README runs as written (documentation is part of the product)."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), re.S)
+
+
+def test_the_readme_has_python_blocks():
+    assert len(BLOCKS) >= 4  # a regex that stopped matching would make the test below vacuous
+
+
+@pytest.mark.parametrize("index", range(len(BLOCKS)))
+def test_readme_block_runs(index, capsys):
+    """A block that refers to a name it never defines, or to an API that changed, fails here."""
+    exec(compile(BLOCKS[index], f"README.md python block {index + 1}", "exec"), {})
+    assert capsys.readouterr().out  # every block shows the user something
