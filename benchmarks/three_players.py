@@ -53,23 +53,23 @@ def figure(full, runs, out):
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     steps = range(1, len(full) + 1)
     axes[0].semilogy(steps, [r["order"] for r in full], "ko-", ms=3, label="full order")
-    for run in runs:
-        axes[0].axhline(run["max_order"], ls=":", lw=1)
+    for run, color in zip(runs, ("C0", "C1", "C2")):
+        axes[0].axhline(run["max_order"], ls=":", lw=1, color=color, label=f"max_order {run['max_order']}")
     axes[0].set_xlabel("step (best response)")
     axes[0].set_ylabel("order of the best response")
     axes[0].legend(fontsize=8)
     axes[1].semilogy(steps, [r["seconds"] for r in full], "ko-", ms=3, label="full order")
-    for run in runs:
-        axes[1].semilogy(range(1, len(run["per_round_seconds"]) + 1), run["per_round_seconds"],
+    for run, color in zip(runs, ("C0", "C1", "C2")):
+        axes[1].semilogy(range(1, len(run["per_round_seconds"]) + 1), run["per_round_seconds"], color=color,
                          label=f"max_order {run['max_order']} (per round)")
     axes[1].set_xlabel("step (full order) / round (bounded)")
     axes[1].set_ylabel("seconds")
     axes[1].legend(fontsize=8)
-    for run in runs:
+    for run, color in zip(runs, ("C0", "C1", "C2")):
         axes[2].semilogy(range(1, len(run["round_gain"]) + 1), [max(g, 1e-17) for g in run["round_gain"]],
-                         label=f"max_order {run['max_order']}")
+                         color=color, label=f"max_order {run['max_order']}")
     axes[2].set_xlabel("round")
-    axes[2].set_ylabel("largest gain of a best response in the round")
+    axes[2].set_ylabel("largest gain of a best response in the round\n(values below 1e-17, round-off, at 1e-17)")
     axes[2].legend(fontsize=8)
     fig.tight_layout()
     return save(fig, out, "three_players")

@@ -126,10 +126,11 @@ def build_parser():
                      help="write DIR/result.json (nothing is written without --out)")
     run.add_argument("--max-order", type=_nonnegative_int, default=None, metavar="R",
                      help="bounded-order dynamics: reduce every new strategy to order <= R by balanced "
-                          "truncation before the opponent answers (the gap stays exact)")
+                          "truncation before the others answer (the certificates stay exact)")
     run.add_argument("--analyse", action="store_true",
-                     help="add to each iteration of result.json the Gramian eigenvalues, Hankel singular values, "
-                          "Cholesky estimates and Theorem 1 check of both players' belief models")
+                     help="add to each iteration (zero-sum game) or step (other games) of result.json the Gramian "
+                          "eigenvalues, Hankel singular values, Cholesky estimates and Theorem 1 check of the "
+                          "players' belief models")
     run.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
     run.set_defaults(handler=_run)
 
@@ -294,8 +295,8 @@ def _perfect_information(game, result):
     try:
         pi = perfect_information_game(game)
     except SolverError as exc:
-        what = "no saddle point" if game.zero_sum else "no feedback Nash equilibrium found"
-        print(f"perfect-information game: {what} ({exc.condition})")
+        what = f"no saddle point ({exc.condition})" if game.zero_sum else f"no feedback Nash equilibrium found ({exc})"
+        print(f"perfect-information game: {what}")
         return {"perfect_information_value": None, "perfect_information_error": str(exc)}
     if not game.zero_sum:
         out = {"perfect_information_values": pi.values}

@@ -258,7 +258,7 @@ def _toml_value(value):
         return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
     if isinstance(value, list):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    return repr(float(value))
+    return repr(float(value) + 0.0)  # + 0.0 writes -0.0 as 0.0
 
 
 def _toml_key(key):
