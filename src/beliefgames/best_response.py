@@ -13,9 +13,9 @@ from __future__ import annotations
 from .linalg import with_blas_threads
 from .lqg import solve_lqg
 from .strategy import BeliefModel, LinearStrategy, profile_of
-from .system import FacedSystem, faced_system
+from .system import faced_system
 
-__all__ = ["best_response", "zero_profile", "role_of", "as_stack", "response_at"]
+__all__ = ["best_response", "zero_profile", "role_of", "response_at", "information_of"]
 
 
 def role_of(game, player):
@@ -25,31 +25,43 @@ def role_of(game, player):
     return "min" if player == game.names[0] else "max"
 
 
-def as_stack(system):
-    """A single :class:`FacedSystem` as a stack of one (arrays get a leading axis)."""
-    def one(M):
-        return None if M is None else M[None]
-
-    return FacedSystem(one(system.A), one(system.B), one(system.C), one(system.N), one(system.noise_cov),
-                       one(system.V), one(system.Q), one(system.R), system.responder, system.fixed)
-
-
-def response_at(system, solution, item, fixed):
+def response_at(system, solution, item, fixed, information="predictor"):
     """Item ``item`` of a stacked LQG solution as a :class:`LinearStrategy` with its :class:`BeliefModel`.
 
     ``fixed`` is the tuple ``((name, LinearStrategy), ...)`` the responder answered.
     """
     j = item
+    s, t = system, solution
     model = BeliefModel(
-        player=system.responder, A=system.A[j], B=system.B[j], C=system.C[j], N=system.N[j],
-        noise_cov=system.noise_cov[j], V=system.V[j], Q=system.Q[j], R=system.R[j], K=solution.K[j],
-        L=solution.L[j], P=solution.P[j], Sigma=solution.Sigma[j], cost=float(solution.cost[j]), fixed=tuple(fixed),
+        player=s.responder, A=s.A[j], B=s.B[j], C=s.C[j], N=s.N[j], noise_cov=s.noise_cov[j], V=s.V[j], Q=s.Q[j],
+        R=s.R[j], K=t.K[j], L=t.L[j], P=t.P[j], Sigma=t.Sigma[j], cost=float(t.cost[j]), fixed=tuple(fixed),
+        D=s.D[j], Fy=s.F[j], S=s.S[j], information=information,
+        filter_gain=None if t.filter_gain is None else t.filter_gain[j],
     )
-    return LinearStrategy(solution.F[j], solution.L[j], solution.K[j], player=system.responder, model=model)
+    return LinearStrategy(t.F[j], t.G[j], t.H[j], None if t.J is None else t.J[j], player=s.responder, model=model)
+
+
+def information_of(game, information):
+    """``{name: "predictor" | "filter"}`` from one pattern for all or a dict per player (default predictor)."""
+    from .errors import InvalidGameError
+    from .lqg import INFORMATION
+
+    if isinstance(information, str):
+        information = {name: information for name in game.names}
+    if not isinstance(information, dict):
+        raise InvalidGameError("information must be 'predictor', 'filter' or a dict {player: pattern}")
+    unknown = [k for k in information if k not in game.players]
+    if unknown:
+        raise InvalidGameError(f"information names unknown player(s) {', '.join(map(repr, unknown))}")
+    out = {name: information.get(name, "predictor") for name in game.names}
+    bad = {k: v for k, v in out.items() if v not in INFORMATION}
+    if bad:
+        raise InvalidGameError(f"information must be 'predictor' or 'filter', not {bad}")
+    return out
 
 
 @with_blas_threads
-def best_response(game, player, profile):
+def best_response(game, player, profile, information="predictor"):
     """The LQG best response of ``player`` to the fixed strategies of all other players.
 
     Solves the control DARE (gain K, cost-to-go P) and the filter DARE (predictor gain L,
@@ -65,13 +77,18 @@ def best_response(game, player, profile):
     profile : mapping or LinearStrategy
         ``{name: LinearStrategy}`` for the other players (an entry for ``player`` is ignored),
         or, in a two-player game, the other player's strategy.
+    information : {"predictor", "filter"}
+        ``"predictor"`` (the paper's class): u_t uses the measurements up to t-1; ``"filter"``: u_t
+        uses y_t too (the LQG controller with the current estimate, ``u = K xhat_{t|t}``, optimal among
+        all policies on the measurements up to t; the strategy gets a feedthrough J).
 
     Returns
     -------
     LinearStrategy
         Of order ``n + sum of the others' orders``, with its :class:`BeliefModel` in ``.model``;
         ``.model.cost`` is the responder's optimal own cost,
-        ``tr(P N W N') + tr(Sigma K'(R + B'PB) K)`` (LQG separation formula).
+        ``tr(P N W N') + tr(Sigma K'(R + B'PB) K)`` (LQG separation formula; the filter form subtracts
+        what the newest measurement is worth, see :func:`~beliefgames.lqg.solve_lqg`).
 
     Raises
     ------
@@ -101,12 +118,13 @@ def best_response(game, player, profile):
     (2, 3.2547759346)
     """
     game.check_player(player)
+    pattern = information_of(game, {player: information})[player]
     fixed = profile_of(game, profile, exclude=player)
-    system = as_stack(faced_system(game.data, [(j, s.F, s.G, s.H) for j, s in fixed], player))
-    solution = solve_lqg(system, role_of(game, player))
+    system = faced_system(game.data, [(j, *s.matrices) for j, s in fixed], player).stacked()
+    solution = solve_lqg(system, role_of(game, player), pattern)
     if solution.failures:
         raise solution.failures[0].located(player=player)
-    return response_at(system, solution, 0, fixed)
+    return response_at(system, solution, 0, fixed, pattern)
 
 
 def zero_profile(game):

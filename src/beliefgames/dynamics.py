@@ -69,29 +69,15 @@ class Move:
 
 
 def _zero_gains(data, b):
-    return {j: (np.zeros((b, 0, 0)), np.zeros((b, 0, data.C[j].shape[-2])), np.zeros((b, data.B[j].shape[-1], 0)))
+    return {j: (np.zeros((b, 0, 0)), np.zeros((b, 0, data.C[j].shape[-2])), np.zeros((b, data.B[j].shape[-1], 0)), None)
             for j in data.names}
 
 
 def _take(gains, keep):
-    return {j: tuple(M[keep] for M in g) for j, g in gains.items()}
+    return {j: tuple(None if M is None else M[keep] for M in g) for j, g in gains.items()}
 
 
-def _restricted(system, solution, keep):
-    from .lqg import LQGStack
-    from .system import FacedSystem
-
-    def cut(M):
-        return None if M is None else M[keep]
-
-    s = FacedSystem(cut(system.A), cut(system.B), cut(system.C), cut(system.N), cut(system.noise_cov), cut(system.V),
-                    cut(system.Q), cut(system.R), system.responder, system.fixed)
-    t = LQGStack(K=solution.K[keep], L=solution.L[keep], P=solution.P[keep], Sigma=solution.Sigma[keep],
-                 M=solution.M[keep], cost=solution.cost[keep], F=solution.F[keep], ok=solution.ok[keep], failures={})
-    return s, t
-
-
-def moves(data, order, *, schedule="sequential", roles=None, play=None, order_limit=ORDER_LIMIT):
+def moves(data, order, *, schedule="sequential", roles=None, information=None, play=None, order_limit=ORDER_LIMIT):
     """Best-response dynamics on a stack of games, one :class:`Move` per best response (a generator).
 
     Parameters
@@ -103,9 +89,12 @@ def moves(data, order, *, schedule="sequential", roles=None, play=None, order_li
     schedule : {"sequential", "simultaneous"}
     roles : dict, optional
         ``{name: "min" | "max" | None}``, the zero-sum roles for the wording of errors.
+    information : dict, optional
+        ``{name: "predictor" | "filter"}``, each player's information pattern (default predictor).
     play : callable, optional
-        ``play(move) -> (F, G, H)``: the strategies the responder plays next, stacked over
-        ``move.items`` (default: the best responses themselves).  Called before the move is yielded.
+        ``play(move) -> (F, G, H, J)``: the strategies the responder plays next, stacked over
+        ``move.items`` (J None without feedthrough; default: the best responses themselves).  Called
+        before the move is yielded.
     order_limit : int
         Largest order of a full-order best response; a larger step fails with
         :class:`~beliefgames.errors.ResourceLimitError` for every remaining item.
@@ -115,7 +104,7 @@ def moves(data, order, *, schedule="sequential", roles=None, play=None, order_li
     Move
         Runs until every item has failed; the consumer stops it (e.g. after K rounds).
     """
-    roles = roles or {}
+    roles, information = roles or {}, information or {}
     b = data.size
     gains = _zero_gains(data, b)
     alive = np.arange(b)
@@ -128,27 +117,27 @@ def moves(data, order, *, schedule="sequential", roles=None, play=None, order_li
             against = base if schedule == "simultaneous" else gains
             start = time.perf_counter()
             fixed = [(j, *against[j]) for j in data.names if j != player]
-            size = data.n + sum(F.shape[-1] for _, F, _, _ in fixed)
+            size = data.n + sum(f[1].shape[-1] for f in fixed)
             if size > order_limit:
                 error = ResourceLimitError(
                     f"round {k}, player {player!r}: a full-order best response would have order {size} "
-                    f"(n = {data.n} plus the others' orders {', '.join(str(F.shape[-1]) for _, F, _, _ in fixed)}), "
+                    f"(n = {data.n} plus the others' orders {', '.join(str(f[1].shape[-1]) for f in fixed)}), "
                     f"above the limit of {order_limit}; use bounded-order dynamics (max_order=R, --max-order R), "
                     "whose orders stay at most R")
                 yield Move(k, player, alive[:0], {int(i): error for i in alive}, None, None, 0.0)
                 return
             system = faced_system(data, fixed, player)
-            solution = solve_lqg(system, roles.get(player))
+            solution = solve_lqg(system, roles.get(player), information.get(player, "predictor"))
             failures = {int(alive[j]): exc.located(player=player, iteration=k) for j, exc in solution.failures.items()}
             if failures:
                 keep = solution.ok
                 alive, data = alive[keep], data.take(keep)
                 gains, base = _take(gains, keep), _take(base, keep)
                 new = _take(new, keep)
-                system, solution = _restricted(system, solution, keep)
+                system, solution = system.take(keep), solution.take(keep)
             move = Move(k, player, alive, failures, system, solution, time.perf_counter() - start)
             if alive.size:
-                played = (solution.F, solution.L, solution.K) if play is None else play(move)
+                played = (solution.F, solution.G, solution.H, solution.J) if play is None else play(move)
                 (new if schedule == "simultaneous" else gains)[player] = played
             yield move
             if not alive.size:
@@ -302,6 +291,7 @@ class DynamicsResult:
     tol: float | None
     max_order: int | None = None
     _certified: object = None  # the NashConv computed when the run converged (general games)
+    information: dict | None = None
 
     @property
     def players(self):
@@ -360,7 +350,7 @@ class DynamicsResult:
         from .evaluation import nash_conv
 
         try:
-            return nash_conv(self.game, self.profile), None
+            return nash_conv(self.game, self.profile, information=self.information or "predictor"), None
         except SolverError as exc:
             return None, f"a best response against the final profile failed: {exc}"
 
@@ -391,7 +381,8 @@ class DynamicsResult:
         if include_game:
             out["game"] = game_to_dict(self.game)
         nc, reason = self._certificate
-        out.update(players=list(self.game.names), order=list(self.order), schedule=self.schedule, tol=self.tol,
+        out.update(players=list(self.game.names), order=list(self.order), schedule=self.schedule,
+                   information=self.information, tol=self.tol,
                    max_order=self.max_order, status=self.status, steps=[s.to_dict() for s in self.steps],
                    improvements=None if nc is None else nc.improvements,
                    nash_conv=None if nc is None else nc.total,
@@ -466,10 +457,10 @@ def _check_arguments(game, iterations, first, tol, schedule, max_order):
 class _Tracker:
     """Builds the steps of one game: strategy objects, reduction and every player's costs."""
 
-    def __init__(self, game, schedule, max_order):
+    def __init__(self, game, schedule, max_order, information):
         from .evaluation import evaluate
 
-        self.game, self.schedule = game, schedule
+        self.game, self.schedule, self.information = game, schedule, information
         self.evaluate = evaluate
         self.reduce = _reducer(max_order)
         self.profile = {name: LinearStrategy.zero(name, game) for name in game.names}
@@ -482,10 +473,11 @@ class _Tracker:
         player = move.player
         against = self.base if self.schedule == "simultaneous" else self.profile
         fixed = tuple((j, against[j]) for j in self.game.names if j != player)
-        br = response_at(move.system, move.solution, 0, fixed)
+        br = response_at(move.system, move.solution, 0, fixed, self.information[player])
         strategy, bound = self.reduce(br)
         self.current = (br, strategy, bound)
-        return strategy.F[None], strategy.G[None], strategy.H[None]
+        F, G, H, J = strategy.matrices
+        return F[None], G[None], H[None], None if J is None else J[None]
 
     def start_round(self):
         self.base = dict(self.profile)
@@ -520,6 +512,8 @@ class _Tracker:
             return self.evaluate(self.game, self.profile).costs
         if self.game.zero_sum:  # J_other = -J_player, and J_player is the best-response value
             return {name: value if name == player else -value for name in self.game.names}
+        if self.information[player] != "predictor":
+            return self.evaluate(self.game, self.profile).costs
         from .evaluation import response_costs
 
         return response_costs(self.game, self.current[0])
@@ -529,7 +523,7 @@ class _Tracker:
         return {name: s.order for name, s in profile.items()}
 
 
-def _round_converged(game, steps, tol, profile):
+def _round_converged(game, steps, tol, profile, information):
     """(converged, certificate or None) after a round (see best_response_dynamics)."""
     if game.zero_sum:
         return Iteration.from_steps(game, steps).gap <= tol, None
@@ -538,7 +532,7 @@ def _round_converged(game, steps, tol, profile):
     from .evaluation import nash_conv
 
     try:
-        nc = nash_conv(game, profile)
+        nc = nash_conv(game, profile, information=information)
     except SolverError:
         return False, None
     return (nc.epsilon is not None and nc.epsilon <= tol), nc
@@ -546,7 +540,7 @@ def _round_converged(game, steps, tol, profile):
 
 @with_blas_threads
 def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedule="sequential", max_order=None,
-                           throw=True, callback=None, order_limit=ORDER_LIMIT):
+                           information="predictor", throw=True, callback=None, order_limit=ORDER_LIMIT):
     """Best-response dynamics from the all-zero profile: in every round each player answers with its
     LQG best response (DESIGN §4, §8).
 
@@ -578,6 +572,11 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
         at most ``max_order`` (unstable modes are kept) before the others answer it, so the orders
         stop growing.  The best-response values stay exact against the reduced strategies, so the
         certificates (gap, improvements, value bracket) stay valid.
+    information : {"predictor", "filter"} or dict
+        Each player's information pattern, for all or per player ``{name: pattern}``: ``"predictor"``
+        (the paper's: u_t uses y up to t-1) or ``"filter"`` (u_t uses y_t too; the best responses act
+        on the current estimate and get a feedthrough J).  The certificates are then within that
+        pattern: a filter-form player's gain is measured against its filter-form best response.
     throw : bool
         If True (default) a failing step raises its error, with the partial :class:`DynamicsResult`
         in the exception's ``result`` attribute; if False the result is returned with
@@ -608,7 +607,10 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     names = game.names
     start = names.index(first) if first is not None else 0
     order = names[start:] + names[:start]
-    tracker = _Tracker(game, schedule, max_order)
+    from .best_response import information_of
+
+    patterns = information_of(game, information)
+    tracker = _Tracker(game, schedule, max_order, patterns)
     done, status, failure, certified = [], "completed", None, None
     roles = {name: role_of(game, name) for name in names}
     round_steps = []
@@ -621,8 +623,8 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
 
     clock = time.perf_counter()  # each step's seconds: from asking the driver to its record being complete
     try:
-        for move in moves(stack_games([game]), order, schedule=schedule, roles=roles, play=tracker.play,
-                          order_limit=order_limit):
+        for move in moves(stack_games([game]), order, schedule=schedule, roles=roles, information=patterns,
+                          play=tracker.play, order_limit=order_limit):
             if move.failures:
                 status, failure = "failed", move.failures[0]
                 break
@@ -637,7 +639,7 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
                     round_steps[-1] = replace(last, seconds=last.seconds + time.perf_counter() - begin)
                     report(round_steps)
                 if tol is not None:
-                    converged, certified = _round_converged(game, round_steps, tol, tracker.profile)
+                    converged, certified = _round_converged(game, round_steps, tol, tracker.profile, patterns)
                     if converged:
                         status = "converged"
                         break
@@ -648,11 +650,12 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
             clock = time.perf_counter()
     except KeyboardInterrupt as interrupt:  # keep what finished: the caller finds it on the exception
         interrupt.result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done),
-                                          status="interrupted", failure=None, tol=tol, max_order=max_order)
+                                          status="interrupted", failure=None, tol=tol, max_order=max_order,
+                                          information=patterns)
         raise
     result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done), status=status,
                             failure=failure, tol=tol, max_order=max_order,
-                            _certified=certified if status == "converged" else None)
+                            _certified=certified if status == "converged" else None, information=patterns)
     if failure is not None and throw:
         failure.result = result
         raise failure

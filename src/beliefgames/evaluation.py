@@ -19,7 +19,7 @@ from .best_response import best_response
 from .errors import InvalidGameError, LyapunovError, SolverError, UnboundedGameError
 from .linalg import is_schur_stable, solve_dlyap, spectral_radius, with_blas_threads
 from .strategy import LinearStrategy, profile_of
-from .system import faced_system, state_weight
+from .system import faced_system, player_weights
 
 __all__ = ["Evaluation", "NashConv", "Exploitability", "evaluate", "response_costs", "nash_conv", "exploitability",
            "exploitability_from", "closed_loop"]
@@ -69,11 +69,11 @@ class Evaluation:
 
 
 def closed_loop(game, profile, *rest):
-    """The joint closed loop of a profile on ``[x; xi_1; ...; xi_N]`` driven by ``[w; v_1; ...; v_N]``,
-    with every player's weight on that state: ``(FacedSystem, {name: weight})``."""
+    """The joint closed loop of a profile on ``[x; xi_1; ...; xi_N]`` driven by ``e = [w; v_1; ...; v_N]``,
+    with every player's stage-cost weight on ``[X; e]``: ``(FacedSystem, {name: weight})``."""
     pairs = profile_of(game, profile, rest)
-    fixed = [(j, s.F, s.G, s.H) for j, s in pairs]
-    return faced_system(game.data, fixed), {name: state_weight(game.data, fixed, name) for name in game.names}
+    fixed = [(j, *s.matrices) for j, s in pairs]
+    return faced_system(game.data, fixed), player_weights(game.data, fixed)
 
 
 @with_blas_threads
@@ -81,7 +81,8 @@ def evaluate(game, profile, *rest):
     """Every player's ergodic cost under a profile, from one discrete Lyapunov equation.
 
     ``Sigma_cl = A_cl Sigma_cl A_cl' + N cov N'`` and ``J_i = tr(Q_cl,i Sigma_cl)`` on the
-    closed loop of :func:`closed_loop`.
+    closed loop of :func:`closed_loop`, plus ``tr(Q_ee,i cov)`` when strategies act on their newest
+    measurement (their inputs then carry the current measurement noise).
 
     Parameters
     ----------
@@ -114,19 +115,22 @@ def evaluate(game, profile, *rest):
     if not is_schur_stable(loop.A):
         return Evaluation(stable=False, costs=None, spectral_radius=radius, covariance=None, game=game)
     Sigma = solve_dlyap(loop.A, loop.process_cov, name="Sigma_cl")
-    costs = {name: float(np.sum(Q * Sigma)) for name, Q in weights.items()}
+    size = Sigma.shape[0]
+    costs = {name: float(np.sum(Phi[:size, :size] * Sigma) + np.sum(Phi[size:, size:] * loop.noise_cov))
+             for name, Phi in weights.items()}
     return Evaluation(stable=True, costs=costs, spectral_radius=radius, covariance=Sigma, game=game)
 
 
 @with_blas_threads
 def response_costs(game, response):
-    """Every player's cost when ``response``, an exact best response, plays against the strategies
-    it answered (``response.model.fixed``): the same numbers as :func:`evaluate`, cheaper.
+    """Every player's cost when ``response``, an exact predictor-form best response, plays against the
+    strategies it answered (``response.model.fixed``): the same numbers as :func:`evaluate`, cheaper.
 
     The predictor's estimate z of the faced state X and its error are uncorrelated at stationarity,
     so ``cov(X) = Z + Sigma`` with ``Z = (A + BK) Z (A + BK)' + L (C Sigma C' + V) L'``: one Lyapunov
     equation of the best response's order instead of one of the whole closed loop (about twice as
-    large).  Player j's cost is ``tr(Q_j^X (Z + Sigma)) + tr(K' R_ji K Z)``.
+    large).  With player j's weight ``Phi_j`` on ``[X; u; e]`` (u = K z is independent of the current
+    noise e) its cost is ``tr(Phi_XX (Z + Sigma)) + 2 tr(Phi_Xu K Z) + tr(K' Phi_uu K Z) + tr(Phi_ee cov(e))``.
 
     Raises
     ------
@@ -135,13 +139,18 @@ def response_costs(game, response):
         separation value (relative 1e-8): the best response is then not what it claims to be.
     """
     m = response.model
-    fixed = [(j, s.F, s.G, s.H) for j, s in m.fixed]
-    i, d = m.player, game.data
+    if m.information != "predictor":
+        raise InvalidGameError("response_costs is for predictor-form best responses; use evaluate")
+    fixed = [(j, *s.matrices) for j, s in m.fixed]
+    i, N = m.player, m.A.shape[0]
     innovation = m.L @ (m.C @ m.Sigma @ m.C.T + m.V) @ m.L.T
     Z = solve_dlyap(m.A + m.B @ m.K, innovation, name="Z (covariance of the estimate)")
-    cov = Z + m.Sigma
-    costs = {j: float(np.sum(state_weight(d, fixed, j) * cov) + np.sum((m.K.T @ d.R[(j, i)] @ m.K) * Z))
-             for j in game.names}
+    cov, KZ = Z + m.Sigma, m.K @ Z
+    u = slice(N, N + m.K.shape[0])
+    costs = {}
+    for j, Phi in player_weights(game.data, fixed, i).items():
+        costs[j] = float(np.sum(Phi[:N, :N] * cov) + 2 * np.sum(Phi[:N, u] * KZ.T) + np.sum(Phi[u, u] * (KZ @ m.K.T))
+                         + np.sum(Phi[u.stop:, u.stop:] * m.noise_cov))
     if abs(costs[i] - m.cost) > 1e-8 * max(abs(m.cost), 1e-300) + 1e-14:
         raise LyapunovError(f"the cost of player {i!r}'s best response from the covariance of its estimate, "
                             f"{costs[i]:.12g}, disagrees with its separation value {m.cost:.12g}", matrix="Z")
@@ -187,7 +196,7 @@ class NashConv:
 
 
 @with_blas_threads
-def nash_conv(game, profile, *rest):
+def nash_conv(game, profile, *rest, information="predictor"):
     """Each player's gain from deviating alone, and the sum (NashConv, DESIGN §8).
 
     Parameters
@@ -195,6 +204,9 @@ def nash_conv(game, profile, *rest):
     game : Game
     profile : mapping, sequence or LinearStrategy
         A strategy for every player (as for :func:`evaluate`).
+    information : {"predictor", "filter"} or dict
+        The class each player deviates in (for all or per player): its best responses act on the
+        measurements up to t-1 (the paper's) or up to t.
 
     Returns
     -------
@@ -216,12 +228,15 @@ def nash_conv(game, profile, *rest):
     >>> sorted(nc.improvements), nc.total > 0
     (['max', 'min'], True)
     """
+    from .best_response import information_of
+
+    patterns = information_of(game, information)
     pairs = profile_of(game, profile, rest)
     strategies = dict(pairs)
     responses, failures = {}, []
     for name in game.names:
         try:
-            responses[name] = best_response(game, name, strategies)
+            responses[name] = best_response(game, name, strategies, patterns[name])
         except SolverError as exc:
             failures.append(exc)
     if failures:  # an unbounded responder says the most: the profile is infinitely exploitable
@@ -271,7 +286,7 @@ class Exploitability:
 
 
 @with_blas_threads
-def exploitability(game, strategy_min, strategy_max):
+def exploitability(game, strategy_min, strategy_max, information="predictor"):
     """Exact exploitability of an arbitrary strategy pair of a zero-sum game (DESIGN §5):
     :func:`nash_conv` in the two-player words (J is the first player's cost).
 
@@ -285,7 +300,7 @@ def exploitability(game, strategy_min, strategy_max):
     """
     if not game.zero_sum:
         raise InvalidGameError("exploitability is the two-player zero-sum certificate; use nash_conv for this game")
-    return exploitability_from(game, nash_conv(game, strategy_min, strategy_max))
+    return exploitability_from(game, nash_conv(game, strategy_min, strategy_max, information=information))
 
 
 def exploitability_from(game, nc):

@@ -309,13 +309,35 @@ def _dare_terms(A, B, Q, R, X):
     return K[0], M[0], float(residual[0])
 
 
-def solve_control_dare(A, B, Q, R, *, name="P"):
-    """Stabilising solution of ``X = Q + A'XA - A'XB (R + B'XB)^-1 B'XA``.
+def _without_cross_term(A, B, Q, R, S, name):
+    """``(A - B R^-1 S', Q - S R^-1 S', R^-1 S')``: the DARE with cross term S in standard form."""
+    try:
+        RS = np.linalg.solve(R, _T(S))
+    except np.linalg.LinAlgError:
+        raise RiccatiError(f"R is singular, so the cross term S of the Riccati equation for {name} cannot be "
+                           "removed", matrix=name) from None
+    return A - B @ RS, symmetrize(Q - S @ RS), RS
+
+
+def _cross_residual(A, B, Q, R, S, X):
+    """Relative residual of ``X = Q + A'XA - (A'XB + S)(R + B'XB)^-1 (B'XA + S')`` (stacks too)."""
+    AXB = _T(A) @ X @ B + S
+    M = symmetrize(R + _T(B) @ X @ B)
+    corr = AXB @ np.linalg.solve(M, _T(AXB))
+    AXA = _T(A) @ X @ A
+    return _bfro(X - (Q + AXA - corr)) / (_bfro(X) + _bfro(Q) + _bfro(AXA) + _bfro(corr) + np.finfo(float).tiny)
+
+
+def solve_control_dare(A, B, Q, R, S=None, *, name="P"):
+    """Stabilising solution of ``X = Q + A'XA - (A'XB + S)(R + B'XB)^-1 (B'XA + S')``.
 
     ``Q`` and ``R`` may be indefinite (best responses against a maximiser have an
     indefinite state weight; the maximiser itself is solved as "minimise -J").
     Definiteness of ``R + B'XB`` is *not* required here; it is returned in
     :attr:`DareSolution.M` for the caller, whose boundedness condition it is.
+    The cross term ``S`` (cost ``2 x'S u``; scipy's ``s=``, python-control's ``S=``) is removed
+    by the standard substitution ``A - B R^-1 S'``, ``Q - S R^-1 S'``, and the residual is
+    checked on the equation with S; the gain is ``K = -(R + B'XB)^-1 (B'XA + S')``.
 
     Raises
     ------
@@ -326,6 +348,17 @@ def solve_control_dare(A, B, Q, R, *, name="P"):
         symmetric, its relative residual exceeds ``RESIDUAL_RTOL`` after Newton
         refinement, ``R + B'XB`` is singular, or ``A + BK`` is not Schur stable.
     """
+    if S is not None and np.any(S):
+        A, B, Q, R, S = (np.asarray(M, dtype=float) for M in (A, B, Q, R, S))
+        R = symmetrize(R)
+        A0, Q0, RS = _without_cross_term(A, B, symmetrize(Q), R, S, name)
+        sol = solve_control_dare(A0, B, Q0, R, name=name)
+        residual = float(_cross_residual(A, B, symmetrize(Q), R, S, sol.X))
+        if residual > RESIDUAL_RTOL:
+            raise RiccatiError(f"relative residual {residual:.2e} of the Riccati equation with its cross term "
+                               f"exceeds {RESIDUAL_RTOL:.0e}", matrix=name)
+        return DareSolution(X=sol.X, K=sol.K - RS, M=sol.M, residual=residual,
+                            closed_loop_radius=sol.closed_loop_radius)
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
     Q = symmetrize(np.asarray(Q, dtype=float))
@@ -484,15 +517,17 @@ def _hewer_step(A, B, Q, R, K, name):
     return solve_dlyap(Acl.T, Q + K.T @ R @ K, name=name)
 
 
-def solve_filter_dare(A, C, W, V, *, name="Sigma"):
-    """Predictor-form steady-state Kalman filter of ``x+ = A x + w``, ``y = C x + v``.
+def solve_filter_dare(A, C, W, V, S=None, *, name="Sigma"):
+    """Predictor-form steady-state Kalman filter of ``x+ = A x + w``, ``y = C x + v``,
+    with ``cov(w) = W``, ``cov(v) = V`` and cross covariance ``E[w v'] = S`` (default 0).
 
     Returns
     -------
     Sigma : ndarray
-        A-priori error covariance, ``S = A S A' + W - A S C' (V + C S C')^-1 C S A'``.
+        A-priori error covariance,
+        ``Sigma = A Sigma A' + W - (A Sigma C' + S)(V + C Sigma C')^-1 (C Sigma A' + S')``.
     L : ndarray
-        Predictor gain ``L = A S C' (V + C S C')^-1``; ``A - L C`` is Schur stable.
+        Predictor gain ``L = (A Sigma C' + S)(V + C Sigma C')^-1``; ``A - L C`` is Schur stable.
     residual : float
         Relative residual.
 
@@ -503,7 +538,7 @@ def solve_filter_dare(A, C, W, V, *, name="Sigma"):
     """
     A = np.asarray(A, dtype=float)
     C = np.asarray(C, dtype=float)
-    dual = solve_control_dare(A.T, C.T, W, V, name=name)
+    dual = solve_control_dare(A.T, C.T, W, V, S, name=name)
     return dual.X, -dual.K.T, dual.residual
 
 
@@ -617,8 +652,20 @@ def _batched_dare_terms(A, B, Q, R, X):
     res = _bfro(X - (Q + AXA + corr)) / (_bfro(X) + _bfro(Q) + _bfro(AXA) + _bfro(corr) + np.finfo(float).tiny)
     return K, M, res
 
-def batched_checked_dare(A, B, Q, R):
-    """Batched stabilising DARE with every check of linalg.solve_control_dare; ok mask."""
+def batched_checked_dare(A, B, Q, R, S=None):
+    """Batched stabilising DARE with every check of linalg.solve_control_dare (cross term S too); ok mask."""
+    if S is not None and np.any(S):
+        try:
+            RS = np.linalg.solve(R, _T(S))
+        except np.linalg.LinAlgError:
+            b = A.shape[0]
+            return Q.copy(), np.zeros((b, B.shape[2], A.shape[1])), np.zeros((b, B.shape[2], B.shape[2])), \
+                np.zeros(b, dtype=bool)
+        X, K, M, ok = batched_checked_dare(A - B @ RS, B, symmetrize(Q - S @ RS), R)
+        if ok.any():
+            i = np.flatnonzero(ok)
+            ok[i[~(_cross_residual(A[i], B[i], Q[i], R[i], S[i], X[i]) <= RESIDUAL_RTOL)]] = False
+        return X, K - RS, M, ok
     X, ok = batched_sda(A, B, Q, R)
     K = np.zeros((A.shape[0], B.shape[2], A.shape[1]))
     M = np.zeros((A.shape[0], B.shape[2], B.shape[2]))

@@ -273,14 +273,16 @@ def reduced_model_response(game, player, profile, order):
     SolverError
         If the reduced LQG problem has no acceptable solution.
     """
-    from .best_response import as_stack, role_of
+    from .best_response import role_of
     from .lqg import solve_lqg
     from .strategy import profile_of
-    from .system import FacedSystem, faced_system
+    from .system import FacedSystem, block_diag, faced_system
 
     game.check_player(player)
     fixed = profile_of(game, profile, exclude=player)
-    system = faced_system(game.data, [(j, s.F, s.G, s.H) for j, s in fixed], player)
+    if any(s.feedthrough for _, s in fixed):
+        raise InvalidGameError("belief-model reduction is written for strategies without feedthrough (predictor form)")
+    system = faced_system(game.data, [(j, *s.matrices) for j, s in fixed], player)
     m, p = system.B.shape[1], system.C.shape[0]
     lam, U = np.linalg.eigh(system.Q)
     Qf = np.sqrt(np.abs(lam))[:, None] * U.T
@@ -288,9 +290,13 @@ def reduced_model_response(game, player, profile, order):
     carrier = LinearStrategy(system.A, np.hstack([system.B, noise]), np.vstack([system.C, Qf]))
     r = balanced_truncation(carrier, order).strategy
     Hq = r.H[p:]
-    reduced = FacedSystem(A=r.F, B=r.G[:, :m], C=r.H[:p], N=r.G[:, m:], noise_cov=np.eye(noise.shape[1]),
-                          V=system.V, Q=Hq.T @ (np.sign(lam)[:, None] * Hq), R=system.R, responder=player, fixed=())
-    solution = solve_lqg(as_stack(reduced), role_of(game, player))
+    k = noise.shape[1]  # noise [process (k); measurement (p)] of the reduced model
+    reduced = FacedSystem(A=r.F, B=r.G[:, :m], C=r.H[:p], D=np.zeros((p, m)),
+                          N=np.hstack([r.G[:, m:], np.zeros((r.order, p))]),
+                          F=np.hstack([np.zeros((p, k)), np.eye(p)]), noise_cov=block_diag(np.eye(k), system.V),
+                          Q=Hq.T @ (np.sign(lam)[:, None] * Hq), S=np.zeros((r.order, m)), R=system.R,
+                          Que=np.zeros((m, k + p)), Qee=np.zeros((k + p, k + p)), responder=player, fixed=())
+    solution = solve_lqg(reduced.stacked(), role_of(game, player))
     if solution.failures:
         raise solution.failures[0].located(player=player)
     return LinearStrategy(solution.F[0], solution.L[0], solution.K[0], player=player)

@@ -28,9 +28,12 @@ class BeliefModel:
 
     The best responder's state is ``X = [x; xi_j for the fixed players j]``; its model is
 
-        X+ = A X + B u + N e,   cov(e) = noise_cov   (e = [w; v_j for the fixed players])
-        y  = C X + v,           cov(v) = V
-        stage cost  X' Q X + u' R u   (the responder's *own* cost: it minimises it)
+        X+ = A X + B u + N e,   cov(e) = noise_cov   (e = [w; v_j for the fixed players; v])
+        y  = C X + D u + Fy e,  cov(Fy e) = V
+        stage cost  X' Q X + 2 X' S u + u' R u   (the responder's *own* cost: it minimises it)
+
+    ``D``, ``S`` and the correlation of ``N e`` with ``Fy e`` are zero unless a fixed player acts on
+    its newest measurement (a strategy with feedthrough J).
 
     Attributes
     ----------
@@ -57,6 +60,14 @@ class BeliefModel:
     fixed : tuple of (str, LinearStrategy)
         The strategies the model was built against, in the order their internal states are
         stacked in ``X[n:]``, so beliefs can be started from the prior.
+    D, Fy, S : ndarray or None
+        Feedthrough of the responder's input into its measurement, the measurement-noise map and
+        the cost's cross term.
+    information : {"predictor", "filter"}
+        The information pattern of the best response (u_t uses y up to t-1, or up to t).
+    filter_gain : ndarray or None
+        Filter form: ``Sigma C' (C Sigma C' + V)^-1``, the gain of the current estimate
+        ``xhat_{t|t} = z + filter_gain (y - C z - D u)``.
     """
 
     player: str
@@ -74,6 +85,11 @@ class BeliefModel:
     Sigma: np.ndarray
     cost: float
     fixed: tuple = ()
+    D: np.ndarray | None = None
+    Fy: np.ndarray | None = None
+    S: np.ndarray | None = None
+    information: str = "predictor"
+    filter_gain: np.ndarray | None = None
 
     @property
     def process_cov(self):
@@ -93,13 +109,18 @@ class BeliefModel:
 
 @dataclass(frozen=True, eq=False)
 class LinearStrategy:
-    """A linear dynamic output-feedback strategy ``xi+ = F xi + G y``, ``u = H xi``.
+    """A linear dynamic output-feedback strategy ``xi+ = F xi + G y``, ``u = H xi + J y``.
+
+    Without ``J`` (the paper's predictor class) u at time t depends on y up to t-1; with a
+    feedthrough ``J`` it acts on the newest measurement too (the filter form, DESIGN §8).
 
     Parameters
     ----------
     F : (q, q) array_like
     G : (q, p) array_like
     H : (m, q) array_like
+    J : (m, p) array_like, optional
+        Feedthrough of the current measurement into the input (default: none).
     player : str, optional
         Whose strategy this is (checked against the game when evaluated).
     model : BeliefModel, optional
@@ -116,12 +137,18 @@ class LinearStrategy:
     F: np.ndarray
     G: np.ndarray
     H: np.ndarray
+    J: np.ndarray | None = None
     player: str | None = None
     model: BeliefModel | None = None
 
     def __post_init__(self):
         for name in ("F", "G", "H"):
             object.__setattr__(self, name, frozen_matrix(getattr(self, name), f"strategy matrix {name}"))
+        if self.J is not None:
+            object.__setattr__(self, "J", frozen_matrix(self.J, "strategy matrix J"))
+            if self.J.shape != (self.H.shape[0], self.G.shape[1]):
+                raise InvalidGameError(f"strategy matrix J must be m x p = {self.H.shape[0]} x {self.G.shape[1]} "
+                                       f"(rows of H x columns of G), got {self.J.shape[0]} x {self.J.shape[1]}")
         q = self.F.shape[0]
         if self.F.shape != (q, q):
             raise InvalidGameError(f"strategy matrix F must be square, got shape {self.F.shape}")
@@ -138,16 +165,21 @@ class LinearStrategy:
         m, p = game.inputs(player), game.measurements(player)
         return cls(np.zeros((0, 0)), np.zeros((0, p)), np.zeros((m, 0)), player=player)
 
-    @classmethod
-    def from_belief_filter(cls, A, B, C, K, L, *, player=None, model=None):
-        """The strategy of the filter ``z+ = A z + B u + L (y - C z)``, ``u = K z``."""
-        A, B, C, K, L = (np.asarray(M, dtype=float) for M in (A, B, C, K, L))
-        return cls(A + B @ K - L @ C, L, K, player=player, model=model)
 
     @property
     def order(self):
         """Dimension q of the internal state."""
         return self.F.shape[0]
+
+    @property
+    def feedthrough(self):
+        """True when the strategy acts on its newest measurement (a non-zero J)."""
+        return self.J is not None and bool(np.any(self.J))
+
+    @property
+    def matrices(self):
+        """``(F, G, H, J)`` with ``J`` None without feedthrough: what the system builder reads."""
+        return self.F, self.G, self.H, (self.J if self.feedthrough else None)
 
     @property
     def n_inputs(self):
@@ -178,12 +210,17 @@ class LinearStrategy:
 
     def to_dict(self):
         """Plain-list form for JSON."""
-        return {"player": self.player, "order": self.order, "F": self.F.tolist(),
-                "G": self.G.tolist(), "H": self.H.tolist()}
+        out = {"player": self.player, "order": self.order, "F": self.F.tolist(), "G": self.G.tolist(),
+               "H": self.H.tolist()}
+        if self.J is not None:
+            out["J"] = self.J.tolist()
+        return out
 
     def __repr__(self):
         who = f", player={self.player!r}" if self.player else ""
-        return f"LinearStrategy(order={self.order}, inputs={self.n_inputs}, outputs={self.n_outputs}{who})"
+        form = ", feedthrough" if self.feedthrough else ""
+        return (f"LinearStrategy(order={self.order}, inputs={self.n_inputs}, measurements={self.n_outputs}"
+                f"{form}{who})")
 
 
 def profile_of(game, profile, rest=(), *, exclude=None):

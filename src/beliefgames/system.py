@@ -1,14 +1,25 @@
 """The system a player faces when the other players' strategies are fixed (DESIGN §3, §8).
 
-This is the only place that assembles belief dynamics.  Against fixed strategies
-``xi_j+ = F_j xi_j + G_j y_j``, ``u_j = H_j xi_j`` a responder i sees a linear system on
-``X = [x; xi_j for the fixed players j]`` (any number of them), with
+This is the only place that assembles belief dynamics.  Fixed strategies
+``xi_j+ = F_j xi_j + G_j y_j``, ``u_j = H_j xi_j + J_j y_j`` (any number of them; ``J_j`` is the
+feedthrough of a strategy that acts on its newest measurement) and the game's measurements
+``y_j = C_j x + sum_l D_jl u_l + v_j`` form an algebraic loop when ``J_j D_jl != 0``.  Stacking the
+fixed players' inputs ``u_S`` and measurements ``y_S``,
 
-    A_X = [[A,          B_j H_j                      ],
-           [G_j C_j,    F_j  (+ G_j D_jl H_l off the diagonal, feedthrough between fixed players)]]
-    B_X = [B_i; G_j D_ji]             C_X = [C_i, D_ij H_j]
-    N   = blockdiag(I, G_j)           noise [w; v_j],  cov blockdiag(W, V_j)
-    weight of player k on X:  blockdiag(Q_k, H_j' R_kj H_j)
+    (I - J_S D_SS) u_S = J_S C_S x + H_S xi_S + J_S D_Si u_i + J_S v_S,
+
+which is well posed when ``I - J_S D_SS`` is invertible (otherwise the players of the loop are
+named).  With ``u_S = U_X X + U_u u_i + U_v v_S`` on ``X = [x; xi_S]`` the responder i sees
+
+    X+ = A_X X + B_X u_i + N e,        y_i = C_X X + D_X u_i + F e,      e = [w; v_S; v_i],
+    A_X = [[A, 0], [0, F_S]] + [B_S; 0] U_X + [0; G_S] (C_S + D_SS U_X)    (and so on for B_X, N),
+    C_X = [C_i, 0] + D_iS U_X,   D_X = D_iS U_u,   F = [0, D_iS U_v, I],
+
+and player k's stage cost is the quadratic form ``z' Phi_k z`` in ``z = [X; u_i; e]`` with
+``Phi_k = blockdiag(Q_k, 0, R_ki, 0) + Psi' R_kS Psi``, ``Psi = [U_X, U_u, 0, U_v, 0]``.  Without
+feedthrough (``J = 0``, the paper's case) this is the familiar
+``A_X = [[A, B_j H_j], [G_j C_j, F_j + G_j D_jl H_l]]``, ``B_X = [B_i; G_j D_ji]``,
+``C_X = [C_i, D_ij H_j]``, ``N = blockdiag(I, G_j)``, weight ``blockdiag(Q_k, H_j' R_kj H_j)``.
 
 With no responder the same construction is the closed loop of a whole profile, on which
 :func:`beliefgames.evaluate` solves one Lyapunov equation for every player's cost.  All arrays
@@ -22,25 +33,32 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import InvalidGameError
 from .linalg import transpose
 
-__all__ = ["FacedSystem", "faced_system", "state_weight", "block_diag"]
+__all__ = ["FacedSystem", "faced_system", "player_weights", "block_diag", "WELL_POSED_RCOND"]
+
+#: ``I - J_S D_SS`` with a reciprocal condition number below this is an ill-posed algebraic loop.
+WELL_POSED_RCOND = 1e-10
 
 
 @dataclass(frozen=True, eq=False)
 class FacedSystem:
-    """``X+ = A X + B u + N e``, ``y = C X + v`` with ``cov(e) = noise_cov``, ``cov(v) = V``.
+    """``X+ = A X + B u + N e``, ``y = C X + D u + F e`` with ``cov(e) = noise_cov``.
 
     Attributes
     ----------
     A, N, noise_cov : ndarray
-        Dynamics and process noise (for the closed loop of a profile: the whole closed loop).
-    B, C, V : ndarray or None
-        The responder's input map, measurement map and measurement-noise covariance
+        Dynamics and noise (for the closed loop of a profile: the whole closed loop).
+    B, C, D, F : ndarray or None
+        The responder's input map, measurement map, feedthrough of its own input into its
+        measurement (through the others' feedthrough strategies) and measurement-noise map
         (None for a closed loop).
-    Q, R : ndarray or None
-        The responder's own state weight on X and input weight ``R_ii`` (None for a closed loop;
-        use :func:`state_weight` for any player's weight).
+    Q, S, R : ndarray or None
+        The responder's own stage cost ``X'QX + 2 X'S u + u'R u`` (None for a closed loop).
+    Que, Qee : ndarray or None
+        Its cost's weights ``2 u' Que e + e' Qee e`` on the current noise (zero without feedthrough
+        strategies; they matter for the filter form, whose input depends on the current noise).
     responder : str or None
     fixed : tuple of str
         The fixed players, in the order their internal states follow ``x`` in X.
@@ -49,11 +67,15 @@ class FacedSystem:
     A: np.ndarray
     B: np.ndarray | None
     C: np.ndarray | None
+    D: np.ndarray | None
     N: np.ndarray
+    F: np.ndarray | None
     noise_cov: np.ndarray
-    V: np.ndarray | None
     Q: np.ndarray | None
+    S: np.ndarray | None
     R: np.ndarray | None
+    Que: np.ndarray | None
+    Qee: np.ndarray | None
     responder: str | None
     fixed: tuple
 
@@ -61,6 +83,32 @@ class FacedSystem:
     def process_cov(self):
         """``N noise_cov N'``."""
         return self.N @ self.noise_cov @ transpose(self.N)
+
+    @property
+    def V(self):
+        """The responder's measurement-noise covariance ``F noise_cov F'``."""
+        return self.F @ self.noise_cov @ transpose(self.F)
+
+    @property
+    def cross_cov(self):
+        """``E[(N e)(F e)'] = N noise_cov F'``: zero unless feedthrough strategies are fixed."""
+        return self.N @ self.noise_cov @ transpose(self.F)
+
+    def take(self, items):
+        """The sub-stack of the given items."""
+        def cut(M):
+            return None if M is None else M[items]
+
+        return FacedSystem(*(cut(getattr(self, f)) for f in ("A", "B", "C", "D", "N", "F", "noise_cov", "Q", "S", "R",
+                                                             "Que", "Qee")), self.responder, self.fixed)
+
+    def stacked(self):
+        """A single system as a stack of one (arrays get a leading axis)."""
+        def one(M):
+            return None if M is None else M[None]
+
+        return FacedSystem(*(one(getattr(self, f)) for f in ("A", "B", "C", "D", "N", "F", "noise_cov", "Q", "S", "R",
+                                                             "Que", "Qee")), self.responder, self.fixed)
 
 
 def block_diag(*blocks):
@@ -77,16 +125,134 @@ def block_diag(*blocks):
     return out
 
 
-def _blocks(n, fixed):
-    starts = [n]
-    for _, F, _, _ in fixed:
-        starts.append(starts[-1] + F.shape[-1])
-    return [slice(starts[j], starts[j + 1]) for j in range(len(fixed))], starts[-1]
+def _slices(sizes, start=0):
+    out = []
+    for size in sizes:
+        out.append(slice(start, start + size))
+        start += size
+    return out
 
 
-def state_weight(data, fixed, player):
-    """Player ``player``'s weight on ``X = [x; xi_j]``: ``blockdiag(Q_player, H_j' R_player,j H_j)``."""
-    return block_diag(data.Q[player], *[transpose(H) @ data.R[(player, j)] @ H for j, _, _, H in fixed])
+class _Loop:
+    """The fixed players' inputs and measurements as maps of ``X``, the responder's input and ``v_S``."""
+
+    def __init__(self, data, fixed, responder):
+        n, lead = data.n, data.A.shape[:-2]
+        self.names = [f[0] for f in fixed]
+        orders = [f[1].shape[-1] for f in fixed]
+        m = [data.B[j].shape[-1] for j in self.names]
+        p = [data.C[j].shape[-2] for j in self.names]
+        self.xb, self.ub, self.yb = _slices(orders, n), _slices(m), _slices(p)
+        self.size, mS, pS = n + sum(orders), sum(m), sum(p)
+        self.n, self.lead, self.pS = n, lead, pS
+        HS = np.zeros(lead + (mS, self.size))
+        CS = np.zeros(lead + (pS, self.size))
+        DSS = np.zeros(lead + (pS, mS))
+        self.Bpad = np.zeros(lead + (self.size, mS))
+        self.Gpad = np.zeros(lead + (self.size, pS))
+        self.base = np.zeros(lead + (self.size, self.size))
+        self.base[..., :n, :n] = data.A
+        J = [f[4] if len(f) > 4 else None for f in fixed]
+        self.feedthrough = any(Jj is not None and np.any(Jj) for Jj in J)
+        for (j, F, G, H, *_), xb, ub, yb in zip(fixed, self.xb, self.ub, self.yb):
+            HS[..., ub, xb] = H
+            CS[..., yb, :n] = data.C[j]
+            self.Bpad[..., :n, ub] = data.B[j]
+            self.Gpad[..., xb, yb] = G
+            self.base[..., xb, xb] = F
+            for l, ul in zip(self.names, self.ub):
+                if (j, l) in data.D:
+                    DSS[..., yb, ul] = data.D[(j, l)]
+        self.DSS = DSS
+        if self.feedthrough:
+            JS = np.zeros(lead + (mS, pS))
+            for Jj, ub, yb in zip(J, self.ub, self.yb):
+                if Jj is not None:
+                    JS[..., ub, yb] = Jj
+            self.Lam = self._well_posed(np.eye(mS) - JS @ DSS, J, data)
+            self.JS = JS
+            self.UX = self.Lam @ (JS @ CS + HS)
+            self.Uv = self.Lam @ JS
+            self.Yv = np.eye(pS) + DSS @ self.Uv
+        else:
+            self.UX, self.Uv, self.Yv = HS, None, None
+        self.YX = CS + DSS @ self.UX
+        self.A = self.base + self.Bpad @ self.UX + self.Gpad @ self.YX
+        # noise e = [w; v_S] (+ v_i for a responder): its map into X
+        Nv = self.Gpad if not self.feedthrough else self.Bpad @ self.Uv + self.Gpad @ self.Yv
+        self.N = np.concatenate([np.broadcast_to(np.eye(self.size, n), lead + (self.size, n)), Nv], axis=-1)
+        if responder is not None:
+            i = responder
+            self.DSi = np.zeros(lead + (pS, data.B[i].shape[-1]))
+            self.DiS = np.zeros(lead + (data.C[i].shape[-2], mS))
+            for j, ub, yb in zip(self.names, self.ub, self.yb):
+                if (j, i) in data.D:
+                    self.DSi[..., yb, :] = data.D[(j, i)]
+                if (i, j) in data.D:
+                    self.DiS[..., :, ub] = data.D[(i, j)]
+            self.Uu = self.Lam @ self.JS @ self.DSi if self.feedthrough else None
+
+    def _well_posed(self, I_JD, J, data):
+        """``(I - J_S D_SS)^-1``, or an InvalidGameError naming the players of the ill-posed loop."""
+        try:
+            rcond = 1.0 / np.linalg.cond(I_JD)
+        except np.linalg.LinAlgError:
+            rcond = 0.0
+        if np.all(np.asarray(rcond) > WELL_POSED_RCOND):
+            return np.linalg.inv(I_JD)
+        # the loop: players whose input depends on another's input through J_j D_jl, in a cycle
+        edges = {j: {l for l in self.names if (j, l) in data.D and Jj is not None and np.any(Jj)}
+                 for j, Jj in zip(self.names, J)}
+        cycle = sorted(j for j in self.names if _reaches(edges, j, j))
+        who = ", ".join(map(repr, cycle)) or ", ".join(map(repr, self.names))
+        raise InvalidGameError(
+            f"the strategies of players {who} form an ill-posed algebraic loop: each acts on its newest "
+            f"measurement (feedthrough J) and sees the others' inputs through D, and I - J D is singular "
+            f"(reciprocal condition number {float(np.min(rcond)):.1e}), so the inputs are not determined")
+
+    def weight(self, data, k, responder=None):
+        """Player k's weight ``Phi_k`` on ``z = [X; u_i; e]`` (on ``[X; e]`` for a closed loop)."""
+        T = transpose
+        n, size = self.n, self.size
+        m_i = 0 if responder is None else data.B[responder].shape[-1]
+        p_i = 0 if responder is None else data.C[responder].shape[-2]
+        total = size + m_i + n + self.pS + p_i
+        Psi = np.zeros(self.lead + (self.UX.shape[-2], total))
+        Psi[..., :, :size] = self.UX
+        if responder is not None and self.feedthrough:
+            Psi[..., :, size:size + m_i] = self.Uu
+        if self.feedthrough:
+            Psi[..., :, size + m_i + n:size + m_i + n + self.pS] = self.Uv
+        RkS = block_diag(*[data.R[(k, j)] for j in self.names]) if self.names else np.zeros((0, 0))
+        Phi = T(Psi) @ RkS @ Psi
+        Phi[..., :n, :n] += data.Q[k]
+        if responder is not None:
+            Phi[..., size:size + m_i, size:size + m_i] += data.R[(k, responder)]
+        return Phi
+
+
+def _reaches(edges, start, goal):
+    seen, todo = set(), list(edges.get(start, ()))
+    while todo:
+        j = todo.pop()
+        if j == goal:
+            return True
+        if j not in seen:
+            seen.add(j)
+            todo.extend(edges.get(j, ()))
+    return False
+
+
+def _fixed(fixed):
+    """Normalise ``(name, F, G, H[, J])`` entries (J None for a strategy without feedthrough)."""
+    return [tuple(f) if len(f) == 5 else (*f, None) for f in fixed]
+
+
+def player_weights(data, fixed, responder=None):
+    """Every player's stage-cost weight ``Phi_k`` on ``z = [X; u_responder; e]`` (``[X; e]`` without a
+    responder), ``{name: Phi_k}``; slice it with the sizes of :func:`faced_system`'s result."""
+    loop = _Loop(data, _fixed(fixed), responder)
+    return {k: loop.weight(data, k, responder) for k in data.names}
 
 
 def faced_system(data, fixed, responder=None):
@@ -96,42 +262,45 @@ def faced_system(data, fixed, responder=None):
     ----------
     data : GameData
         A game's :attr:`~beliefgames.Game.data`, or a stack of games.
-    fixed : sequence of (name, F, G, H)
+    fixed : sequence of (name, F, G, H) or (name, F, G, H, J)
         The fixed players and their strategy matrices (stacked like ``data``), in the order
-        their internal states are stacked after ``x``.
+        their internal states are stacked after ``x``; ``J`` (or None) is a strategy's feedthrough.
     responder : str, optional
         The best-responding player; None builds the closed loop of ``fixed`` alone.
 
     Returns
     -------
     FacedSystem
+
+    Raises
+    ------
+    InvalidGameError
+        If the fixed strategies form an ill-posed algebraic loop (naming its players).
     """
-    n = data.n
-    blocks, size = _blocks(n, fixed)
-    lead = data.A.shape[:-2]
-    A = np.zeros(lead + (size, size))
-    A[..., :n, :n] = data.A
-    for (j, Fj, Gj, Hj), bj in zip(fixed, blocks):
-        A[..., :n, bj] = data.B[j] @ Hj
-        A[..., bj, :n] = Gj @ data.C[j]
-        A[..., bj, bj] = Fj
-        for (l, _, _, Hl), bl in zip(fixed, blocks):
-            if (j, l) in data.D:
-                A[..., bj, bl] = Gj @ data.D[(j, l)] @ Hl
-    N = block_diag(np.eye(n), *[G for _, _, G, _ in fixed])
-    noise_cov = block_diag(data.W, *[data.V[j] for j, _, _, _ in fixed])
-    names = tuple(j for j, _, _, _ in fixed)
+    fixed = _fixed(fixed)
+    loop = _Loop(data, fixed, responder)
+    lead, n, size = loop.lead, loop.n, loop.size
+    names = tuple(loop.names)
+    covs = [data.W] + [data.V[j] for j in names]
     if responder is None:
-        return FacedSystem(A, None, None, N, noise_cov, None, None, None, None, names)
+        noise_cov = block_diag(*covs)
+        return FacedSystem(loop.A, None, None, None, loop.N, None, noise_cov, None, None, None, None, None, None, names)
     i = responder
-    m, p = data.B[i].shape[-1], data.C[i].shape[-2]
-    B = np.zeros(lead + (size, m))
-    B[..., :n, :] = data.B[i]
-    C = np.zeros(lead + (p, size))
-    C[..., :, :n] = data.C[i]
-    for (j, _, Gj, Hj), bj in zip(fixed, blocks):
-        if (j, i) in data.D:
-            B[..., bj, :] = Gj @ data.D[(j, i)]
-        if (i, j) in data.D:
-            C[..., :, bj] = data.D[(i, j)] @ Hj
-    return FacedSystem(A, B, C, N, noise_cov, data.V[i], state_weight(data, fixed, i), data.R[(i, i)], i, names)
+    m_i, p_i = data.B[i].shape[-1], data.C[i].shape[-2]
+    noise_cov = block_diag(*covs, data.V[i])
+    Bi = np.zeros(lead + (size, m_i))
+    Bi[..., :n, :] = data.B[i]
+    Yu = loop.DSi if not loop.feedthrough else loop.DSS @ loop.Uu + loop.DSi
+    B = Bi + loop.Gpad @ Yu + (loop.Bpad @ loop.Uu if loop.feedthrough else 0.0)
+    C = loop.DiS @ loop.UX
+    C[..., :, :n] += data.C[i]
+    D = loop.DiS @ loop.Uu if loop.feedthrough else np.zeros(lead + (p_i, m_i))
+    N = np.concatenate([loop.N, np.zeros(lead + (size, p_i))], axis=-1)
+    F = np.zeros(lead + (p_i, n + loop.pS + p_i))
+    if loop.feedthrough:
+        F[..., :, n:n + loop.pS] = loop.DiS @ loop.Uv
+    F[..., :, n + loop.pS:] = np.eye(p_i)
+    Phi = loop.weight(data, i, i)
+    u, e = slice(size, size + m_i), slice(size + m_i, None)
+    return FacedSystem(loop.A, B, C, D, N, F, noise_cov, Phi[..., :size, :size], Phi[..., :size, u], Phi[..., u, u],
+                       Phi[..., u, e], Phi[..., e, e], i, names)
