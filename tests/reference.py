@@ -67,3 +67,61 @@ def monte_carlo_cost(g, s_min, s_max, runs=400, steps=3000, burn_in=300, seed=0)
 def _psd_factor(M):
     lam, U = np.linalg.eigh(M)
     return U * np.sqrt(np.clip(lam, 0.0, None))
+
+
+def textbook_filter_lqg(A, B, C, Q, R, W, V, steps=20000, tol=1e-15):
+    """Current-estimate LQG (u_t = K xhat_{t|t}) by the finite-horizon recursions run long.
+
+    Backward: the LQR Riccati difference equation.  Forward: the Kalman filter's measurement update
+    ``M = S C'(C S C' + V)^-1``, ``S_post = (I - M C) S`` and time update ``S+ = A S_post A' + W``.
+    Returns ``K, M, P, S`` (S the a-priori covariance) and the stage cost
+    ``tr(P W) + tr(K'(R + B'PB) K S_post)`` of the stationary limit.
+    """
+    P = np.array(Q, dtype=float)
+    S = np.array(W, dtype=float)
+    n = A.shape[0]
+    for _ in range(steps):
+        K = -np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+        P_next = Q + A.T @ P @ (A + B @ K)
+        M = S @ C.T @ np.linalg.inv(C @ S @ C.T + V)
+        S_next = A @ (np.eye(n) - M @ C) @ S @ A.T + W
+        done = (np.linalg.norm(P_next - P) <= tol * np.linalg.norm(P)
+                and np.linalg.norm(S_next - S) <= tol * np.linalg.norm(S))
+        P, S = 0.5 * (P_next + P_next.T), 0.5 * (S_next + S_next.T)
+        if done:
+            break
+    K = -np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    M = S @ C.T @ np.linalg.inv(C @ S @ C.T + V)
+    S_post = (np.eye(n) - M @ C) @ S
+    cost = float(np.trace(P @ W) + np.trace(K.T @ (R + B.T @ P @ B) @ K @ S_post))
+    return K, M, P, S, cost
+
+
+def monte_carlo_feedthrough(g, s_min, s_max, runs=400, steps=3000, burn_in=300, seed=0):
+    """Like :func:`monte_carlo_cost`, for strategies ``u = H xi + J y`` that act on their newest
+    measurement: each step solves ``u1 = H1 xi1 + J1 (C1 x + D12 u2 + v1)``,
+    ``u2 = H2 xi2 + J2 (C2 x + D21 u1 + v2)`` for both inputs at once."""
+    rng = np.random.default_rng(seed)
+    cw, c1, c2 = (_psd_factor(M) for M in (g.W, g.V1, g.V2))
+    J1 = np.zeros((g.m1, g.p1)) if s_min.J is None else s_min.J
+    J2 = np.zeros((g.m2, g.p2)) if s_max.J is None else s_max.J
+    loop = np.block([[np.eye(g.m1), -J1 @ g.D12], [-J2 @ g.D21, np.eye(g.m2)]])
+    x = np.zeros((runs, g.n))
+    xi1, xi2 = np.zeros((runs, s_min.order)), np.zeros((runs, s_max.order))
+    total = np.zeros(runs)
+    for t in range(steps):
+        v1 = rng.standard_normal((runs, g.p1)) @ c1.T
+        v2 = rng.standard_normal((runs, g.p2)) @ c2.T
+        rhs = np.hstack([xi1 @ s_min.H.T + (x @ g.C1.T + v1) @ J1.T, xi2 @ s_max.H.T + (x @ g.C2.T + v2) @ J2.T])
+        u = np.linalg.solve(loop, rhs.T).T
+        u1, u2 = u[:, :g.m1], u[:, g.m1:]
+        y1 = x @ g.C1.T + u2 @ g.D12.T + v1
+        y2 = x @ g.C2.T + u1 @ g.D21.T + v2
+        if t >= burn_in:
+            total += (np.einsum("ri,ij,rj->r", x, g.Q, x) + np.einsum("ri,ij,rj->r", u1, g.R1, u1)
+                      + np.einsum("ri,ij,rj->r", u2, g.R2, u2))
+        x = x @ g.A.T + u1 @ g.B1.T + u2 @ g.B2.T + rng.standard_normal((runs, g.n)) @ cw.T
+        xi1 = xi1 @ s_min.F.T + y1 @ s_min.G.T
+        xi2 = xi2 @ s_max.F.T + y2 @ s_max.G.T
+    per_run = total / (steps - burn_in)
+    return float(per_run.mean()), float(per_run.std(ddof=1) / np.sqrt(runs))

@@ -30,6 +30,19 @@ def test_strategy_round_trip(paper_run):
     assert np.allclose(sys(z), ours, rtol=1e-10)
 
 
+def test_filter_form_strategy_round_trip_keeps_the_feedthrough(paper):
+    """A filter-form best response has D = J in python-control; dropping it would lose the newest
+    measurement's term (its frequency response would differ)."""
+    s = bg.best_response(paper, "min", bg.LinearStrategy.zero("max", paper), information="filter")
+    assert s.feedthrough
+    sys = s.to_statespace()
+    assert np.array_equal(np.asarray(sys.D), s.J)
+    back = strategy_from_statespace(sys, player="min")
+    assert np.array_equal(back.J, s.J)
+    z = np.exp(0.3j)
+    assert np.allclose(sys(z), s.H @ np.linalg.solve(z * np.eye(s.order) - s.F, s.G) + s.J, rtol=1e-10)
+
+
 def test_game_from_statespace_reproduces_the_spoofing_game(spoofing):
     g = spoofing
     D = np.block([[np.zeros((g.p1, g.m1)), g.D12], [g.D21, np.zeros((g.p2, g.m2))]])
@@ -43,8 +56,6 @@ def test_game_from_statespace_reproduces_the_spoofing_game(spoofing):
 def test_bad_statespace_inputs(paper):
     with pytest.raises(bg.InvalidGameError, match="discrete-time"):
         strategy_from_statespace(control.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]]))
-    with pytest.raises(bg.InvalidGameError, match="strictly proper"):
-        strategy_from_statespace(control.ss([[0.5]], [[1.0]], [[1.0]], [[1.0]], True))
     plant = control.ss(paper.A, np.hstack([paper.B1, paper.B2]), np.vstack([paper.C1, paper.C2]), [[1.0, 0], [0, 0]], True)
     with pytest.raises(bg.InvalidGameError, match="D11 = 0"):
         game_from_statespace(plant, 1, 1, W=paper.W, V1=paper.V1, V2=paper.V2, Q=paper.Q, R1=paper.R1, R2=paper.R2)

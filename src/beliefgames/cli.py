@@ -76,6 +76,19 @@ def _nonnegative_float(text):
     return value
 
 
+def _information(text):
+    """argparse type: 'predictor', 'filter', or NAME=PATTERN,... (checked against the game later)."""
+    if text in ("predictor", "filter"):
+        return text
+    out = {}
+    for part in text.split(","):
+        name, _, pattern = part.partition("=")
+        if not name.strip() or pattern.strip() not in ("predictor", "filter"):
+            raise argparse.ArgumentTypeError(f"expected predictor, filter or NAME=predictor|filter,..., got {text!r}")
+        out[name.strip()] = pattern.strip()
+    return out
+
+
 def _add_game_source(parser):
     """GAME_FILE or --example NAME, exactly one."""
     source = parser.add_mutually_exclusive_group(required=True)
@@ -119,6 +132,10 @@ def build_parser():
     run.add_argument("--schedule", choices=("sequential", "simultaneous"), default="sequential",
                      help="sequential: players respond in turn, each to the newest strategies of all others (the "
                           "paper's alternation); simultaneous: all respond to the previous round (default sequential)")
+    run.add_argument("--information", type=_information, default="predictor", metavar="PATTERN",
+                     help="predictor (default, the paper's: u_t uses y up to t-1) or filter (u_t uses y_t too: "
+                          "best responses act on the current estimate); per player as NAME=PATTERN,... "
+                          "(e.g. min=filter,max=predictor)")
     run.add_argument("--tol", type=_nonnegative_float, default=None, metavar="EPS",
                      help="stop once the certificate is at most EPS: the gap of a zero-sum game, else every "
                           "player's gain from deviating alone")
@@ -272,7 +289,8 @@ def _run(args):
     interrupted = False
     try:
         result = best_response_dynamics(game, args.iterations, first=args.first, tol=args.tol,
-                                        schedule=args.schedule, max_order=args.max_order, throw=False,
+                                        schedule=args.schedule, max_order=args.max_order,
+                                        information=args.information, throw=False,
                                         callback=_printer(game, args.quiet))
     except KeyboardInterrupt as exc:
         result, interrupted = exc.result, True

@@ -2,7 +2,8 @@
 
 * :func:`to_statespace` / :meth:`LinearStrategy.to_statespace`: a strategy as a discrete
   ``control.StateSpace(F, G, H, 0, dt)`` from y to u;
-* :func:`strategy_from_statespace`: back (D must be zero: strategies act on y up to t-1);
+* :func:`strategy_from_statespace`: back (a non-zero D becomes the feedthrough J of a strategy
+  that acts on its newest measurement);
 * :func:`game_from_statespace`: a game from a discrete plant with inputs ``[u1, u2]`` and
   outputs ``[y1, y2]``, i.e. ``B = [B1 B2]``, ``C = [C1; C2]``, ``D = [[0, D12], [D21, 0]]``.
 
@@ -34,7 +35,8 @@ def _control():
 def to_statespace(strategy, dt=True):
     """The strategy as a discrete-time ``control.StateSpace`` from y to u (``dt=True``: unspecified step)."""
     control = _control()
-    return control.ss(strategy.F, strategy.G, strategy.H, np.zeros((strategy.n_inputs, strategy.n_outputs)), dt)
+    D = strategy.J if strategy.J is not None else np.zeros((strategy.n_inputs, strategy.n_outputs))
+    return control.ss(strategy.F, strategy.G, strategy.H, D, dt)
 
 
 def _discrete(sys, what):
@@ -43,11 +45,11 @@ def _discrete(sys, what):
 
 
 def strategy_from_statespace(sys, player=None):
-    """A :class:`LinearStrategy` from a discrete ``control.StateSpace`` with D = 0."""
+    """A :class:`LinearStrategy` from a discrete ``control.StateSpace`` (its D is the feedthrough J)."""
     _discrete(sys, "a strategy")
-    if np.any(np.asarray(sys.D) != 0):
-        raise InvalidGameError("a strategy must be strictly proper (D = 0): u at time t uses y up to t - 1")
-    return LinearStrategy(np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C), player=player)
+    D = np.asarray(sys.D, dtype=float)
+    return LinearStrategy(np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C), D if np.any(D) else None,
+                          player=player)
 
 
 def game_from_statespace(plant, m1, p1, *, W, V1, V2, Q, R1, R2, x0_mean=None, X0=None):

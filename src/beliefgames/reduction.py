@@ -1,6 +1,7 @@
 """Reduced-order strategies by balanced truncation (DESIGN §7).
 
-A strategy ``xi+ = F xi + G y``, ``u = H xi`` is an LTI system from y to u.  LQG controllers
+A strategy ``xi+ = F xi + G y``, ``u = H xi + J y`` is an LTI system from y to u (its feedthrough
+J, if any, is kept as it is: truncation changes only the dynamic part).  LQG controllers
 can be unstable, so the strategy is split (ordered real Schur form and a Sylvester
 equation) into a stable part and an unstable-or-marginal part; only the stable part is
 balanced and truncated, by the square-root method on the Gramian factors of
@@ -120,7 +121,7 @@ class _Balancing:
         T = self.Sc @ self.Vt[:keep].T * scale  # right projection
         Ti = (scale[:, None] * self.U[:, :keep].T) @ self.So.T  # left projection, Ti T = I
         reduced = LinearStrategy(sla.block_diag(Ti @ Fs @ T, Fu), np.vstack([Ti @ Gs, Gu]),
-                                 np.hstack([Hs @ T, Hu]), player=self.strategy.player)
+                                 np.hstack([Hs @ T, Hu]), self.strategy.J, player=self.strategy.player)
         return ReducedStrategy(reduced, keep + nu, q, nu, self.hsv, bound, limited)
 
 

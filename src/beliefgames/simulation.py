@@ -37,6 +37,40 @@ def initial_state(strategy, x0_mean):
     return np.concatenate(parts)
 
 
+def _input_solver(game, pairs):
+    """``(x, xi, v) -> {name: u}`` for one time step.
+
+    Without feedthrough ``u_j = H_j xi_j``.  With strategies that act on their newest measurement,
+    ``u_j = H_j xi_j + J_j (C_j x + sum_l D_jl u_l + v_j)`` is a linear system for all inputs at once:
+    ``(I - J D) u = J (C x + v) + H xi``, solved with the loop matrix factored once (its
+    well-posedness is checked when the profile is evaluated).
+    """
+    d = game.data
+    if not any(s.feedthrough for _, s in pairs):
+        return lambda x, xi, v: {j: xi[j] @ s.H.T for j, s in pairs}
+    m = [d.B[j].shape[1] for j, _ in pairs]
+    p = [d.C[j].shape[0] for j, _ in pairs]
+    ub = np.cumsum([0] + m)
+    yb = np.cumsum([0] + p)
+    Js = np.zeros((ub[-1], yb[-1]))
+    Ds = np.zeros((yb[-1], ub[-1]))
+    for a, (j, s) in enumerate(pairs):
+        if s.J is not None:
+            Js[ub[a]:ub[a + 1], yb[a]:yb[a + 1]] = s.J
+        for c, (l, _) in enumerate(pairs):
+            if (j, l) in d.D:
+                Ds[yb[a]:yb[a + 1], ub[c]:ub[c + 1]] = d.D[(j, l)]
+    loop = np.linalg.inv(np.eye(ub[-1]) - Js @ Ds)
+
+    def solve(x, xi, v):
+        rhs = np.concatenate([xi[j] @ s.H.T for j, s in pairs], axis=1)
+        rhs += np.concatenate([x @ d.C[j].T + v[j] for j, _ in pairs], axis=1) @ Js.T
+        u_all = rhs @ loop.T
+        return {j: u_all[:, ub[a]:ub[a + 1]] for a, (j, _) in enumerate(pairs)}
+
+    return solve
+
+
 @dataclass(frozen=True, eq=False)
 class Simulation:
     """Simulated trajectories (layout ``[run, time, component]``) and every player's average cost.
@@ -146,9 +180,10 @@ class Simulation:
 def simulate(game, profile, *rest, steps=1000, runs=100, seed=0, x0_mean=None, x0_cov=None, burn_in=None):
     """Simulate the real closed loop of a profile, batched over runs.
 
-    Per time step: ``u_j = H_j xi_j`` for every player (u at time t uses y up to t - 1),
-    ``y_j = C_j x + sum_l D_jl u_l + v_j``, then ``x+ = A x + sum_j B_j u_j + w`` and
-    ``xi_j+ = F_j xi_j + G_j y_j``.
+    Per time step: draw the measurement noises; the inputs ``u_j = H_j xi_j + J_j y_j`` and the
+    measurements ``y_j = C_j x + sum_l D_jl u_l + v_j`` (solved together when strategies act on
+    their newest measurement; without J, u at time t uses y up to t - 1); then
+    ``x+ = A x + sum_j B_j u_j + w`` and ``xi_j+ = F_j xi_j + G_j y_j``.
 
     Parameters
     ----------
@@ -168,6 +203,7 @@ def simulate(game, profile, *rest, steps=1000, runs=100, seed=0, x0_mean=None, x
     Simulation
     """
     pairs = profile_of(game, profile, rest)
+    analytic = evaluate(game, dict(pairs)).costs  # also refuses an ill-posed loop of feedthrough strategies
     if steps < 1 or runs < 2:
         raise InvalidGameError("simulate needs steps >= 1 and runs >= 2 (for a confidence interval)")
     # validated like the game's own x0_mean and X0 (shape, finiteness, symmetric PSD)
@@ -187,11 +223,14 @@ def simulate(game, profile, *rest, steps=1000, runs=100, seed=0, x0_mean=None, x
     x[:, 0] = x0_mean + rng.standard_normal((runs, n)) @ c0.T
     for j, s in pairs:
         xi[j][:, 0] = initial_state(s, x0_mean)
+    solve_inputs = _input_solver(game, pairs)
     for t in range(steps):
+        v = {j: rng.standard_normal((runs, cv[j].shape[0])) @ cv[j].T for j, _ in pairs}
+        inputs = solve_inputs(x[:, t], {j: xi[j][:, t] for j, _ in pairs}, v)
         for j, s in pairs:
-            u[j][:, t] = xi[j][:, t] @ s.H.T
+            u[j][:, t] = inputs[j]
         for j, s in pairs:
-            yj = x[:, t] @ d.C[j].T + rng.standard_normal((runs, cv[j].shape[0])) @ cv[j].T
+            yj = x[:, t] @ d.C[j].T + v[j]
             for (i, l), D in d.D.items():
                 if i == j:
                     yj += u[l][:, t] @ D.T
@@ -207,7 +246,6 @@ def simulate(game, profile, *rest, steps=1000, runs=100, seed=0, x0_mean=None, x
         for j, _ in pairs:
             c += np.einsum("rti,ij,rtj->rt", u[j], d.R[(i, j)], u[j])
         costs[i] = c
-    analytic = evaluate(game, dict(pairs)).costs
     return Simulation(game, x, xi, u, y, costs, burn_in, analytic)
 
 
@@ -249,7 +287,8 @@ def beliefs(strategy, xi, x0_cov):
     steps = xi.shape[1]
     N = model.A.shape[0]
     Acl = model.A - model.L @ model.C
-    noise = model.process_cov + model.L @ model.V @ model.L.T
+    drive = model.N - model.L @ model.Fy  # the predictor error's noise (the input terms D u cancel)
+    noise = drive @ model.noise_cov @ drive.T
     P = np.zeros((N, N))
     P[:n, :n] = x0_cov
     covs = np.empty((steps, N, N))
