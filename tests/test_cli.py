@@ -292,3 +292,32 @@ def test_reduce_and_simulate_general_game(tmp_path):
         se = (hi - lo) / (2 * 1.96)
         assert abs(sim["average_costs"][name] - sim["analytic_costs"][name]) < 4 * se
         assert se < 0.05 * abs(sim["analytic_costs"][name])
+
+
+def test_information_study_command(tmp_path):
+    """``beliefgames information`` writes the four brackets per game; each equals the library's run with
+    that pattern, and the newest measurement helps whoever acts on it."""
+    proc = run_cli("information", "--example", "paper", "-k", 12, "--tol", "1e-8", "--out", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "information.json").read_text())
+    study = data["studies"][0]
+    assert study["name"] == "paper" and set(study["brackets"]) == {"pp", "ff", "fp", "pf"}
+    ref = bg.best_response_dynamics(bg.examples.paper_game(), 12, tol=1e-8, information={"min": "filter"})
+    assert study["brackets"]["fp"] == pytest.approx(list(ref.value_bracket), rel=1e-12)
+    b = {k: sum(v) / 2 for k, v in study["brackets"].items()}
+    assert b["fp"] < b["pp"] < b["pf"] and b["fp"] < b["ff"] < b["pf"]
+    assert all(lo > 0 for lo, _ in study["gains"].values())
+    assert (tmp_path / "information.png").stat().st_size > 5000
+    refused = run_cli("information", "--example", "two-pursuers")
+    assert refused.returncode == 2 and "two-player zero-sum" in refused.stderr
+
+
+def test_run_information_flag():
+    proc = run_cli("run", "--example", "paper", "-k", 8, "--information", "filter", "-q")
+    assert proc.returncode == 0, proc.stderr
+    line = next(x for x in proc.stdout.splitlines() if x.startswith("value bracket"))
+    low, high = (float(v) for v in line.split("[")[1].split("]")[0].split(","))
+    ref = bg.best_response_dynamics(bg.examples.paper_game(), 8, information="filter").value_bracket
+    assert (low, high) == pytest.approx(ref, rel=1e-11) and high - low < 1e-9  # filter form: 7e-11 at k = 8
+    bad = run_cli("run", "--example", "paper", "-k", 2, "--information", "min=psychic")
+    assert bad.returncode == 2 and "expected predictor, filter or NAME=" in bad.stderr

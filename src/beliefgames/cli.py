@@ -89,6 +89,13 @@ def _information(text):
     return out
 
 
+def _add_information(parser):
+    parser.add_argument("--information", type=_information, default="predictor", metavar="PATTERN",
+                        help="predictor (default, the paper's: u_t uses y up to t-1) or filter (u_t uses y_t too: "
+                             "best responses act on the current estimate); per player as NAME=PATTERN,... "
+                             "(e.g. min=filter,max=predictor)")
+
+
 def _add_game_source(parser):
     """GAME_FILE or --example NAME, exactly one."""
     source = parser.add_mutually_exclusive_group(required=True)
@@ -132,10 +139,7 @@ def build_parser():
     run.add_argument("--schedule", choices=("sequential", "simultaneous"), default="sequential",
                      help="sequential: players respond in turn, each to the newest strategies of all others (the "
                           "paper's alternation); simultaneous: all respond to the previous round (default sequential)")
-    run.add_argument("--information", type=_information, default="predictor", metavar="PATTERN",
-                     help="predictor (default, the paper's: u_t uses y up to t-1) or filter (u_t uses y_t too: "
-                          "best responses act on the current estimate); per player as NAME=PATTERN,... "
-                          "(e.g. min=filter,max=predictor)")
+    _add_information(run)
     run.add_argument("--tol", type=_nonnegative_float, default=None, metavar="EPS",
                      help="stop once the certificate is at most EPS: the gap of a zero-sum game, else every "
                           "player's gain from deviating alone")
@@ -160,6 +164,7 @@ def build_parser():
     )
     _add_game_source(reduce)
     reduce.add_argument("--iterations", "-k", type=_positive_int, required=True, metavar="K")
+    _add_information(reduce)
     reduce.add_argument("--orders", type=_orders, default=[1, 2, 4, 8, 16, 32], metavar="R1,R2,...",
                         help="orders to reduce to (default 1,2,4,8,16,32)")
     reduce.add_argument("--out", type=Path, default=None, metavar="DIR",
@@ -177,6 +182,7 @@ def build_parser():
     )
     _add_game_source(simulate)
     simulate.add_argument("--iterations", "-k", type=_positive_int, default=6, metavar="K", help="default 6")
+    _add_information(simulate)
     simulate.add_argument("--steps", type=_positive_int, default=1000, metavar="T", help="time steps (default 1000)")
     simulate.add_argument("--runs", type=_positive_int, default=200, metavar="R", help="independent runs (default 200)")
     simulate.add_argument("--seed", type=int, default=0, metavar="S")
@@ -228,6 +234,24 @@ def build_parser():
     paper.add_argument("--workers", type=_positive_int, default=None, metavar="W", help="local worker processes")
     paper.add_argument("--no-progress", action="store_true", help="no progress bars")
     paper.set_defaults(handler=_paper)
+
+    info = sub.add_parser(
+        "information", help="what the newest measurement is worth: value brackets under each information pattern",
+        description="For two-player zero-sum games, runs the best-response dynamics with both players in "
+                    "predictor form (u_t uses y up to t-1, the paper's class), both in filter form (u_t uses y_t "
+                    "too), and one of each, each to a certified value bracket, and reports what each player gains "
+                    "from acting on its newest measurement. Default games: paper and pursuit-evasion.",
+    )
+    info.add_argument("game_file", nargs="*", metavar="GAME_FILE", help="zero-sum game files")
+    info.add_argument("--example", action="append", choices=list(EXAMPLES), default=None,
+                      help="a built-in example (repeatable)")
+    info.add_argument("--iterations", "-k", type=_positive_int, default=40, metavar="K",
+                      help="largest number of iterations per pattern (default 40)")
+    info.add_argument("--tol", type=_nonnegative_float, default=1e-9, metavar="EPS",
+                      help="stop each run once its gap is at most EPS (default 1e-9)")
+    info.add_argument("--out", type=Path, default=None, metavar="DIR",
+                      help="write DIR/information.json and DIR/information.png/.pdf")
+    info.set_defaults(handler=_information_study)
 
     example = sub.add_parser(
         "example", help="print a built-in example as a TOML game file",
@@ -362,9 +386,9 @@ def _reduce(args):
     from .reduction import order_study
 
     game = _game(args)
-    result = best_response_dynamics(game, args.iterations)  # a failure is reported by main()
+    result = best_response_dynamics(game, args.iterations, information=args.information)  # failures: main()
     profile = result.profile
-    rows = order_study(game, profile, args.orders)
+    rows = order_study(game, profile, args.orders, information=result.information)
     full = "/".join(str(s.order) for s in profile.values())
     if game.zero_sum:
         last = result.last
@@ -411,7 +435,7 @@ def _simulate(args):
     positions = args.positions or args.example in ("pursuit-evasion", "spoofing")
     if positions and (game.n != 4 or not game.zero_sum):
         raise InvalidGameError("--positions needs a two-player zero-sum game with state [px, py, vx, vy] (n = 4)")
-    result = best_response_dynamics(game, args.iterations)  # a failure is reported by main()
+    result = best_response_dynamics(game, args.iterations, information=args.information)  # failures: main()
     profile = result.profile
     x0_mean = game.x0_mean
     if positions and not np.any(x0_mean):
@@ -500,6 +524,32 @@ def _paper(args):
               "run the same command to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
     print(f"wrote {path}")
+    return 0
+
+
+def _information_study(args):
+    from .information import figure_information, information_study
+
+    sources = [(str(path), load_game(path)) for path in args.game_file]
+    sources += [(name, EXAMPLES[name]()) for name in (args.example or [])]
+    if not sources:
+        sources = [(name, EXAMPLES[name]()) for name in ("paper", "pursuit-evasion")]
+    studies = []
+    for name, game in sources:
+        study = information_study(game, name, iterations=args.iterations, tol=args.tol)
+        studies.append(study)
+        first, second = game.names
+        print(f"{name}: value brackets by information pattern ({first} / {second})")
+        for label, (low, high) in study.brackets.items():
+            a, b = ("filter" if c == "f" else "predictor" for c in label)
+            print(f"  {a:>9} / {b:<9} [{low:.10f}, {high:.10f}]  ({study.iterations[label]} iterations, "
+                  f"{study.status[label]})")
+        for what, (lo, hi) in study.gains.items():
+            print(f"  gain of the newest measurement, {what}: {lo:.6g} to {hi:.6g}")
+    if args.out is not None:
+        write_json(args.out / "information.json", {"studies": [s.to_dict() for s in studies]})
+        figure_information(studies, args.out)
+        print(f"wrote {args.out / 'information.json'} and {args.out / 'information.png'}")
     return 0
 
 

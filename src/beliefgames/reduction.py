@@ -224,7 +224,7 @@ class OrderResult:
 
 
 @with_blas_threads
-def order_study(game, profile, orders):
+def order_study(game, profile, orders, *, information="predictor"):
     """Reduce every strategy of a profile to each order and certify the reduced profile exactly.
 
     Parameters
@@ -233,6 +233,8 @@ def order_study(game, profile, orders):
     profile : mapping or sequence of LinearStrategy
         A strategy for every player (``(s_min, s_max)`` for the zero-sum game).
     orders : iterable of int
+    information : {"predictor", "filter"} or dict
+        The class the certifying best responses range over (as in :func:`~beliefgames.nash_conv`).
 
     An order at which a best response against the reduced profile fails (it is unbounded: a reduced
     strategy is infinitely exploitable, or the responder cannot stabilise what the reduced strategies
@@ -250,7 +252,7 @@ def order_study(game, profile, orders):
             raise InvalidGameError(f"order must be non-negative, not {r}")
         reduced = {name: bal.reduce(r) for name, bal in balanced.items()}
         try:
-            nc, why = nash_conv(game, {name: x.strategy for name, x in reduced.items()}), None
+            nc, why = nash_conv(game, {name: x.strategy for name, x in reduced.items()}, information=information), None
         except SolverError as exc:
             nc, why = None, str(exc)
         out.append(OrderResult(r, {name: x.order for name, x in reduced.items()},
