@@ -216,8 +216,10 @@ def reference_dynamics(A, W, players, rounds, schedule="sequential"):
 def reference_monte_carlo(A, W, players, strategies, runs=400, steps=3000, burn_in=300, seed=0):
     """Simulate the raw game equations over `runs` trajectories (all states start at 0).
 
-    Per step: u_j = H_j xi_j; y_j = C_j x + sum_{l != j} D_jl u_l + v_j; stage costs summed for
-    t >= burn_in; x+ = A x + sum B_j u_j + w; xi_j+ = F_j xi_j + G_j y_j.
+    Per step: u_j = H_j xi_j (+ J_j y_j when a strategy is given as (F, G, H, J): then all inputs
+    solve u_j = H_j xi_j + J_j (C_j x + sum_l D_jl u_l + v_j) jointly, by one dense linear solve);
+    y_j = C_j x + sum_{l != j} D_jl u_l + v_j; stage costs summed for t >= burn_in;
+    x+ = A x + sum B_j u_j + w; xi_j+ = F_j xi_j + G_j y_j.
     Returns name -> (mean of per-run time averages, standard error across runs).
     """
     rng = np.random.default_rng(seed)
@@ -225,14 +227,26 @@ def reference_monte_carlo(A, W, players, strategies, runs=400, steps=3000, burn_
     cw = _psd_factor(W)
     cv = {j: _psd_factor(players[j]["V"]) for j in names}
     F, G, H = ({j: np.asarray(strategies[j][a], float) for j in names} for a in range(3))
+    J = {j: (np.asarray(strategies[j][3], float) if len(strategies[j]) > 3 and strategies[j][3] is not None
+             else np.zeros((H[j].shape[0], G[j].shape[1]))) for j in names}
+    m = {j: H[j].shape[0] for j in names}
+    off = dict(zip(names, np.cumsum([0] + [m[j] for j in names])[:-1]))
+    big = np.eye(sum(m.values()))  # I - J D over all inputs
+    for j in names:
+        for l in names:
+            if l != j:
+                big[off[j]:off[j] + m[j], off[l]:off[l] + m[l]] -= J[j] @ _D(players[j], l, m[l])
     x = np.zeros((runs, A.shape[0]))
     xi = {j: np.zeros((runs, F[j].shape[0])) for j in names}
     tot = {i: np.zeros(runs) for i in names}
     for t in range(steps):
-        u = {j: xi[j] @ H[j].T for j in names}
+        v = {j: rng.standard_normal((runs, cv[j].shape[1])) @ cv[j].T for j in names}
+        rhs = np.hstack([xi[j] @ H[j].T + (x @ _m(players[j]["C"]).T + v[j]) @ J[j].T for j in names])
+        u_all = np.linalg.solve(big, rhs.T).T
+        u = {j: u_all[:, off[j]:off[j] + m[j]] for j in names}
         y = {}
         for j in names:
-            y[j] = x @ _m(players[j]["C"]).T + rng.standard_normal((runs, cv[j].shape[1])) @ cv[j].T
+            y[j] = x @ _m(players[j]["C"]).T + v[j]
             for l in names:
                 if l != j:
                     y[j] += u[l] @ _D(players[j], l, u[l].shape[1]).T

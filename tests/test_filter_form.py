@@ -115,3 +115,29 @@ def test_mixed_information_patterns_bracket_each_value():
     assert value["fp"] < value["pp"] - 0.1  # the minimiser acting on y_t lowers J
     assert value["pf"] > value["pp"] + 0.01  # the maximiser acting on y_t raises it
     assert value["fp"] < value["ff"] < value["pf"]
+
+
+def _as_reference(game):
+    """(A, W, players) of a bg.Game in the reference's plain form."""
+    return game.A, game.W, {name: {"B": p.B, "C": p.C, "V": p.V, "Q": p.Q, "R": dict(p.R), "D": dict(p.D)}
+                            for name, p in game.players.items()}
+
+
+@pytest.mark.parametrize("name, rounds", [("general-sum", 3), ("two-pursuers", 2)])
+def test_filter_form_general_games_monte_carlo(name, rounds):
+    """N players with their own costs, feedthrough D, every player in filter form: each step's value
+    is its cost in the joint Lyapunov evaluation, and the final profile's costs match an independent
+    simulation of the raw equations that solves all inputs jointly (tests/reference_nplayer.py)."""
+    from reference_nplayer import reference_monte_carlo
+
+    game = bg.examples.EXAMPLES[name]()
+    result = bg.best_response_dynamics(game, rounds, information="filter")
+    for step in result.steps:
+        assert step.strategy.feedthrough
+        assert step.value == pytest.approx(step.costs[step.player], rel=1e-10, abs=1e-12)
+        assert step.improvement >= -1e-10 * abs(step.value)
+    exact = bg.evaluate(game, result.profile).costs
+    strategies = {k: (s.F, s.G, s.H, s.J) for k, s in result.profile.items()}
+    mc = reference_monte_carlo(*_as_reference(game), strategies, runs=600, steps=2500, burn_in=300, seed=5)
+    for k, (mean, se) in mc.items():
+        assert abs(mean - exact[k]) < 4 * se and se < 0.01 * abs(exact[k]), (k, mean, se, exact[k])
