@@ -145,3 +145,46 @@ def test_single_and_batched_sda_agree(seed, N, m):
     X1 = bg.linalg._sda(A, B, Q, R)
     X2, ok = bg.linalg.batched_sda(A[None], B[None], Q[None], R[None])
     assert ok[0] and np.allclose(X1, X2[0], rtol=1e-13, atol=1e-13 * np.abs(X1).max())
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_cross_term_dare_matches_scipy(seed):
+    """The cross term S (cost 2 x'S u) is removed by the standard substitution; the solution must be
+    scipy's (which solves the pencil with s= directly), and the gain K = -(R + B'XB)^-1 (B'XA + S')."""
+    import scipy.linalg as sla
+
+    from beliefgames.linalg import batched_checked_dare, solve_control_dare
+
+    rng = np.random.default_rng(seed)
+    n, m = 4, 2
+    A = 0.9 * rng.standard_normal((n, n)) / np.sqrt(n)
+    B = rng.standard_normal((n, m))
+    S = 0.3 * rng.standard_normal((n, m))
+    Q = np.eye(n) + S @ S.T  # keeps the problem standard (Q - S R^-1 S' >= 0 for R = I)
+    R = np.eye(m)
+    sol = solve_control_dare(A, B, Q, R, S)
+    X = sla.solve_discrete_are(A, B, Q, R, s=S)
+    assert np.allclose(sol.X, X, rtol=1e-10, atol=1e-12)
+    assert np.allclose(sol.K, -np.linalg.solve(R + B.T @ X @ B, B.T @ X @ A + S.T), rtol=1e-9, atol=1e-12)
+    assert sol.residual < 1e-12 and sol.closed_loop_radius < 1
+    Xb, Kb, _, ok = batched_checked_dare(A[None], B[None], Q[None], R[None], S[None])
+    assert ok[0] and np.allclose(Xb[0], X, rtol=1e-10, atol=1e-12) and np.allclose(Kb[0], sol.K, rtol=1e-9)
+
+
+def test_correlated_noise_filter_matches_scipy():
+    """The predictor with correlated process and measurement noise (E[w v'] = S) is the dual DARE with s=."""
+    import scipy.linalg as sla
+
+    from beliefgames.linalg import solve_filter_dare
+
+    rng = np.random.default_rng(7)
+    n, p = 3, 2
+    A = 0.8 * rng.standard_normal((n, n)) / np.sqrt(n)
+    C = rng.standard_normal((p, n))
+    G = rng.standard_normal((n + p, n + p))
+    cov = G @ G.T + 0.1 * np.eye(n + p)  # joint covariance of [w; v]
+    W, V, S = cov[:n, :n], cov[n:, n:], cov[:n, n:]
+    Sigma, L, residual = solve_filter_dare(A, C, W, V, S)
+    X = sla.solve_discrete_are(A.T, C.T, W, V, s=S)
+    assert np.allclose(Sigma, X, rtol=1e-10, atol=1e-12) and residual < 1e-12
+    assert np.allclose(L, (A @ X @ C.T + S) @ np.linalg.inv(V + C @ X @ C.T), rtol=1e-9)

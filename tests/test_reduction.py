@@ -113,3 +113,20 @@ def test_model_reduction_before_lqg(paper):
         controller_loss = bg.evaluate(paper, balanced_truncation(full, r).strategy, opp).cost - full.model.cost
         assert model_loss >= -1e-12 and controller_loss >= -1e-12  # nothing beats the best response
         assert controller_loss < model_loss
+
+
+def test_filter_form_strategies_reduce_and_keep_their_feedthrough(pursuit):
+    """Balanced truncation acts on the dynamic part only: J is kept, so the error y -> u stays within
+    the bound; reduced filter-form pairs are certified exactly in the filter class."""
+    result = bg.best_response_dynamics(pursuit, 6, information="filter")
+    last = result.last
+    red = balanced_truncation(last.strategy_min, 8)
+    assert np.array_equal(red.strategy.J, last.strategy_min.J)
+    w = np.linspace(0, np.pi, 3000)
+    full = _frequency_response(last.strategy_min, w) + last.strategy_min.J
+    small = _frequency_response(red.strategy, w) + red.strategy.J
+    assert max(np.linalg.norm(d, 2) for d in full - small) <= red.error_bound * (1 + 1e-8) + 1e-12
+    rows = order_study(pursuit, (last.strategy_min, last.strategy_max), [8, 1000], information="filter")
+    assert rows[0].exploitability.total >= -1e-10 and rows[0].exploitability.total < 1e-4 * last.cost_max
+    assert rows[1].exploitability.total == pytest.approx(
+        bg.exploitability(pursuit, last.strategy_min, last.strategy_max, information="filter").total, rel=1e-9)
