@@ -11,9 +11,9 @@ measurements up to t-1, so its value is exact.
 from __future__ import annotations
 
 from .linalg import with_blas_threads
-from .lqg import solve_lqg
-from .strategy import BeliefModel, LinearStrategy, profile_of
-from .system import faced_system
+from .lqg import solve_lqg, solve_lqg_finite
+from .strategy import BeliefModel, LinearStrategy, initial_state, profile_of
+from .system import faced_prior, faced_system
 
 __all__ = ["best_response", "zero_profile", "role_of", "response_at", "information_of"]
 
@@ -28,17 +28,20 @@ def role_of(game, player):
 def response_at(system, solution, item, fixed, information="predictor"):
     """Item ``item`` of a stacked LQG solution as a :class:`LinearStrategy` with its :class:`BeliefModel`.
 
-    ``fixed`` is the tuple ``((name, LinearStrategy), ...)`` the responder answered.
+    ``fixed`` is the tuple ``((name, LinearStrategy), ...)`` the responder answered.  A finite-horizon
+    solution gives a time-varying strategy (arrays over stages) that starts at the prior mean.
     """
     j = item
     s, t = system, solution
+    finite = hasattr(t, "xi0")
     model = BeliefModel(
         player=s.responder, A=s.A[j], B=s.B[j], C=s.C[j], N=s.N[j], noise_cov=s.noise_cov[j], V=s.V[j], Q=s.Q[j],
         R=s.R[j], K=t.K[j], L=t.L[j], P=t.P[j], Sigma=t.Sigma[j], cost=float(t.cost[j]), fixed=tuple(fixed),
         D=s.D[j], Fy=s.F[j], S=s.S[j], information=information,
         filter_gain=None if t.filter_gain is None else t.filter_gain[j],
     )
-    return LinearStrategy(t.F[j], t.G[j], t.H[j], None if t.J is None else t.J[j], player=s.responder, model=model)
+    return LinearStrategy(t.F[j], t.G[j], t.H[j], None if t.J is None else t.J[j], player=s.responder, model=model,
+                          xi0=t.xi0[j] if finite else None)
 
 
 def information_of(game, information):
@@ -121,7 +124,11 @@ def best_response(game, player, profile, information="predictor"):
     pattern = information_of(game, {player: information})[player]
     fixed = profile_of(game, profile, exclude=player)
     system = faced_system(game.data, [(j, *s.matrices) for j, s in fixed], player).stacked()
-    solution = solve_lqg(system, role_of(game, player), pattern)
+    if game.horizon is None:
+        solution = solve_lqg(system, role_of(game, player), pattern)
+    else:
+        prior = faced_prior(game.data, [initial_state(s, game.x0_mean) for _, s in fixed], player)
+        solution = solve_lqg_finite(system, game.horizon, *(x[None] for x in prior), role_of(game, player), pattern)
     if solution.failures:
         raise solution.failures[0].located(player=player)
     return response_at(system, solution, 0, fixed, pattern)

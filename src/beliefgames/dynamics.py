@@ -22,9 +22,9 @@ import numpy as np
 from .best_response import response_at, role_of
 from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, SolverError
 from .linalg import with_blas_threads
-from .lqg import solve_lqg
+from .lqg import solve_lqg, solve_lqg_finite
 from .strategy import LinearStrategy
-from .system import faced_system
+from .system import faced_prior, faced_system
 
 __all__ = ["Step", "Iteration", "DynamicsResult", "best_response_dynamics", "moves", "Move",
            "ORDER_LIMIT", "SCHEDULES"]
@@ -69,8 +69,34 @@ class Move:
 
 
 def _zero_gains(data, b):
-    return {j: (np.zeros((b, 0, 0)), np.zeros((b, 0, data.C[j].shape[-2])), np.zeros((b, data.B[j].shape[-1], 0)), None)
-            for j in data.names}
+    """Every player's order-0 strategy: ``(F, G, H, J, xi0)`` stacked over the items."""
+    return {j: (np.zeros((b, 0, 0)), np.zeros((b, 0, data.C[j].shape[-2])), np.zeros((b, data.B[j].shape[-1], 0)), None,
+                np.zeros((b, 0))) for j in data.names}
+
+
+#: A finite-horizon step keeps about this many arrays of T x N x N numbers alive.
+_FINITE_ARRAYS = 30
+#: Memory a finite-horizon step may use (bytes); refused above, with the advice to shorten it.
+FINITE_MEMORY_LIMIT = 8 * 2**30
+
+
+def _too_large(data, fixed, k, player, order_limit):
+    """A ResourceLimitError when a full-order step would not fit (order, or memory over the horizon)."""
+    size = data.n + sum(f[1].shape[-1] for f in fixed)
+    orders = ", ".join(str(f[1].shape[-1]) for f in fixed)
+    if size > order_limit:
+        return ResourceLimitError(
+            f"round {k}, player {player!r}: a full-order best response would have order {size} "
+            f"(n = {data.n} plus the others' orders {orders}), above the limit of {order_limit}; use "
+            "bounded-order dynamics (max_order=R, --max-order R), whose orders stay at most R")
+    if data.horizon is not None:
+        need = _FINITE_ARRAYS * data.horizon * size**2 * 8.0
+        if need > FINITE_MEMORY_LIMIT:
+            return ResourceLimitError(
+                f"round {k}, player {player!r}: a finite-horizon best response of order {size} over {data.horizon} "
+                f"stages needs about {need / 2**30:.1f} GiB, above the limit of {FINITE_MEMORY_LIMIT / 2**30:.0f} GiB; "
+                "run fewer rounds or a shorter horizon")
+    return None
 
 
 def _take(gains, keep):
@@ -116,18 +142,18 @@ def moves(data, order, *, schedule="sequential", roles=None, information=None, p
         for player in order:
             against = base if schedule == "simultaneous" else gains
             start = time.perf_counter()
-            fixed = [(j, *against[j]) for j in data.names if j != player]
-            size = data.n + sum(f[1].shape[-1] for f in fixed)
-            if size > order_limit:
-                error = ResourceLimitError(
-                    f"round {k}, player {player!r}: a full-order best response would have order {size} "
-                    f"(n = {data.n} plus the others' orders {', '.join(str(f[1].shape[-1]) for f in fixed)}), "
-                    f"above the limit of {order_limit}; use bounded-order dynamics (max_order=R, --max-order R), "
-                    "whose orders stay at most R")
+            fixed = [(j, *against[j][:4]) for j in data.names if j != player]
+            error = _too_large(data, fixed, k, player, order_limit)
+            if error is not None:
                 yield Move(k, player, alive[:0], {int(i): error for i in alive}, None, None, 0.0)
                 return
             system = faced_system(data, fixed, player)
-            solution = solve_lqg(system, roles.get(player), information.get(player, "predictor"))
+            pattern = information.get(player, "predictor")
+            if data.horizon is None:
+                solution = solve_lqg(system, roles.get(player), pattern)
+            else:
+                prior = faced_prior(data, [against[j][4] for j in data.names if j != player], player)
+                solution = solve_lqg_finite(system, data.horizon, *prior, roles.get(player), pattern)
             failures = {int(alive[j]): exc.located(player=player, iteration=k) for j, exc in solution.failures.items()}
             if failures:
                 keep = solution.ok
@@ -137,7 +163,8 @@ def moves(data, order, *, schedule="sequential", roles=None, information=None, p
                 system, solution = system.take(keep), solution.take(keep)
             move = Move(k, player, alive, failures, system, solution, time.perf_counter() - start)
             if alive.size:
-                played = (solution.F, solution.G, solution.H, solution.J) if play is None else play(move)
+                played = ((solution.F, solution.G, solution.H, solution.J, getattr(solution, "xi0", None))
+                          if play is None else play(move))
                 (new if schedule == "simultaneous" else gains)[player] = played
             yield move
             if not alive.size:
@@ -452,6 +479,9 @@ def _check_arguments(game, iterations, first, tol, schedule, max_order):
     if max_order is not None and (isinstance(max_order, bool) or not isinstance(max_order, numbers.Integral)
                                   or max_order < 0):
         raise InvalidGameError(f"max_order must be a non-negative integer, not {max_order!r}")
+    if max_order is not None and game.horizon is not None:
+        raise InvalidGameError("bounded-order dynamics (max_order) reduce stationary strategies by balanced truncation; "
+                               "a finite-horizon game has time-varying strategies: run it at full order")
 
 
 class _Tracker:
@@ -477,7 +507,8 @@ class _Tracker:
         strategy, bound = self.reduce(br)
         self.current = (br, strategy, bound)
         F, G, H, J = strategy.matrices
-        return F[None], G[None], H[None], None if J is None else J[None]
+        xi0 = strategy.xi0 if strategy.xi0 is not None else np.zeros(strategy.order)
+        return F[None], G[None], H[None], None if J is None else J[None], xi0[None]
 
     def start_round(self):
         self.base = dict(self.profile)
@@ -512,7 +543,7 @@ class _Tracker:
             return self.evaluate(self.game, self.profile).costs
         if self.game.zero_sum:  # J_other = -J_player, and J_player is the best-response value
             return {name: value if name == player else -value for name in self.game.names}
-        if self.information[player] != "predictor":
+        if self.information[player] != "predictor" or self.game.horizon is not None:
             return self.evaluate(self.game, self.profile).costs
         from .evaluation import response_costs
 

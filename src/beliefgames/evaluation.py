@@ -18,7 +18,7 @@ import numpy as np
 from .best_response import best_response
 from .errors import InvalidGameError, LyapunovError, SolverError, UnboundedGameError
 from .linalg import is_schur_stable, solve_dlyap, spectral_radius, with_blas_threads
-from .strategy import LinearStrategy, profile_of
+from .strategy import LinearStrategy, initial_state, profile_of
 from .system import faced_system, player_weights
 
 __all__ = ["Evaluation", "NashConv", "Exploitability", "evaluate", "response_costs", "nash_conv", "exploitability",
@@ -39,14 +39,15 @@ class Evaluation:
     Attributes
     ----------
     stable : bool
-        Whether the joint closed loop on ``[x; xi_1; ...; xi_N]`` is Schur stable.
+        Whether the joint closed loop on ``[x; xi_1; ...; xi_N]`` is Schur stable (always True for a
+        finite horizon: its costs are finite whatever the dynamics).
     costs : dict or None
-        ``{name: J_name}``, each player's own cost ``tr(Q_cl,name Sigma_cl)``; None when the
-        closed loop is unstable (the costs are then not finite numbers).
-    spectral_radius : float
-        Spectral radius of the closed-loop matrix.
+        ``{name: J_name}``, each player's own cost ``tr(Q_cl,name Sigma_cl)`` (a finite horizon: the
+        expected total); None when the closed loop is unstable (the costs are then not finite numbers).
+    spectral_radius : float or None
+        Spectral radius of the closed-loop matrix (None for a finite horizon).
     covariance : ndarray or None
-        Stationary covariance ``Sigma_cl`` of ``[x; xi_1; ...; xi_N]``.
+        Stationary covariance ``Sigma_cl`` of ``[x; xi_1; ...; xi_N]`` (finite horizon: at T).
     game : Game
     """
 
@@ -111,6 +112,8 @@ def evaluate(game, profile, *rest):
     (True, 3.293481, -3.293481)
     """
     loop, weights = closed_loop(game, profile, *rest)
+    if game.horizon is not None:
+        return _evaluate_finite(game, profile_of(game, profile, rest), loop, weights)
     radius = spectral_radius(loop.A)
     if not is_schur_stable(loop.A):
         return Evaluation(stable=False, costs=None, spectral_radius=radius, covariance=None, game=game)
@@ -119,6 +122,34 @@ def evaluate(game, profile, *rest):
     costs = {name: float(np.sum(Phi[:size, :size] * Sigma) + np.sum(Phi[size:, size:] * loop.noise_cov))
              for name, Phi in weights.items()}
     return Evaluation(stable=True, costs=costs, spectral_radius=radius, covariance=Sigma, game=game)
+
+
+def _evaluate_finite(game, pairs, loop, weights):
+    """Expected totals over the horizon by the forward recursion of the closed loop's mean and covariance:
+    ``mu+ = A_t mu``, ``Sigma+ = A_t Sigma A_t' + N_t cov N_t'`` from the prior ``[x0_mean; xi_0]``,
+    ``blockdiag(X0, 0)``; ``J_k = sum_t tr(Phi_k,t (Sigma_t + mu_t mu_t')) + tr(Phi_k,ee cov) + E[x_T'Qf_k x_T]``."""
+    T, n = game.horizon, game.n
+    size = loop.A.shape[-1]
+    A = np.broadcast_to(loop.A, (T, size, size))
+    W = np.broadcast_to(loop.process_cov, (T, size, size))
+    mu = np.concatenate([game.x0_mean] + [initial_state(s, game.x0_mean) for _, s in pairs])
+    Sigma = np.zeros((size, size))
+    Sigma[:n, :n] = game.X0
+    Phi = {k: np.broadcast_to(w, (T,) + w.shape[-2:]) for k, w in weights.items()}
+    noise = loop.noise_cov
+    costs = {k: 0.0 for k in weights}
+    for t in range(T):
+        second = Sigma + np.outer(mu, mu)
+        for k, w in Phi.items():
+            costs[k] += float(np.sum(w[t, :size, :size] * second) + np.sum(w[t, size:, size:] * noise))
+        mu, Sigma = A[t] @ mu, A[t] @ Sigma @ A[t].T + W[t]
+    second = (Sigma + np.outer(mu, mu))[:n, :n]
+    for k in costs:
+        costs[k] += float(np.sum(game.data.Qf[k] * second))
+    if not all(np.isfinite(c) for c in costs.values()):
+        raise LyapunovError("the forward covariance recursion of the finite-horizon closed loop overflowed",
+                            matrix="Sigma_t")
+    return Evaluation(stable=True, costs=costs, spectral_radius=None, covariance=Sigma, game=game)
 
 
 @with_blas_threads

@@ -73,6 +73,14 @@ def _shape(M, want, what, hint):
         raise InvalidGameError(f"{what} must be {want[0]} x {want[1]} ({hint}), got {M.shape[0]} x {M.shape[1]}")
 
 
+def _horizon(value):
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise InvalidGameError(f"horizon must be a positive integer (the number of stages T), not {value!r}")
+    return int(value)
+
+
 def _initial_mean(value, n):
     if value is None:
         return _frozen(np.zeros(n))
@@ -107,6 +115,8 @@ class PlayerSpec:
     D : mapping of player name to array_like, optional
         Feedthrough ``D[j]`` (p x m_j) of player j's input into this player's measurement
         (sensor jamming or spoofing); a missing name means zero.
+    Qf : (n, n) array_like, optional
+        Terminal weight ``x_T' Qf x_T`` of a finite-horizon game (default 0; symmetric).
 
     Inside a game the arrays are validated and read-only, and ``R`` and ``D`` hold exactly the
     entries given (use :meth:`Game.weight` and :meth:`Game.feedthrough` for the zero defaults).
@@ -118,6 +128,7 @@ class PlayerSpec:
     Q: np.ndarray
     R: Mapping = field(default_factory=dict)
     D: Mapping = field(default_factory=dict)
+    Qf: np.ndarray | None = None
 
     @property
     def m(self):
@@ -149,6 +160,10 @@ class GameData:
     Q: dict
     R: dict
     D: dict
+    Qf: dict = None
+    horizon: int | None = None
+    x0_mean: np.ndarray = None
+    X0: np.ndarray = None
 
     @property
     def size(self):
@@ -161,7 +176,8 @@ class GameData:
             return {key: value[items] for key, value in table.items()}
 
         return GameData(self.names, self.n, self.A[items], self.W[items], pick(self.B), pick(self.C),
-                        pick(self.V), pick(self.Q), pick(self.R), pick(self.D))
+                        pick(self.V), pick(self.Q), pick(self.R), pick(self.D), pick(self.Qf), self.horizon,
+                        self.x0_mean[items], self.X0[items])
 
 
 class Game:
@@ -175,9 +191,13 @@ class Game:
         Process-noise covariance (positive semidefinite).
     players : mapping of name to PlayerSpec
         The players in the order of play (the order of the mapping).
+    horizon : int, optional
+        A finite horizon T: stages t = 0..T-1 and the cost ``J_i = E[sum_{t<T} stage + x_T' Qf_i x_T]``
+        (a total, not an average).  None (default) is the stationary, average-cost game.
     x0_mean, X0 : array_like, optional
-        Mean and covariance of the initial state (default 0 and 0); the ergodic costs do not
-        depend on them, simulations start from them.
+        Mean and covariance of the initial state.  Default 0 and, with a horizon, I (the prior then
+        enters the cost), without one 0 (the ergodic costs do not depend on it; simulations start
+        from it).
 
     Raises
     ------
@@ -194,11 +214,13 @@ class Game:
     (('a', 'b'), 1, False)
     """
 
-    def __init__(self, A, W, players, *, x0_mean=None, X0=None):
-        self._setup(A, W, players, x0_mean, X0, checked=False)
+    def __init__(self, A, W, players, *, horizon=None, x0_mean=None, X0=None):
+        self._setup(A, W, players, x0_mean, X0, checked=False, horizon=horizon)
 
     # -- construction --------------------------------------------------------------------
-    def _setup(self, A, W, players, x0_mean, X0, checked):
+    def _setup(self, A, W, players, x0_mean, X0, checked, horizon=None):
+        self._horizon = _horizon(horizon)
+        explicit_X0 = X0 is not None
         A = frozen_matrix(A, "A (the state matrix)")
         if A.shape[0] != A.shape[1] or A.shape[0] == 0:
             raise InvalidGameError(f"A (the state matrix) must be square and non-empty, got shape {A.shape}")
@@ -238,10 +260,12 @@ class Game:
         self._names = names
         self._dims = dims
         self._x0_mean = _initial_mean(x0_mean, n)
-        X0 = np.zeros((n, n)) if X0 is None else X0
+        X0 = (np.zeros((n, n)) if self._horizon is None else np.eye(n)) if X0 is None else X0
         X0 = frozen_matrix(X0, "X0 (the covariance of the initial state)")
         _shape(X0, (n, n), "X0 (the covariance of the initial state)", "n x n")
         self._X0 = _symmetric(X0, "X0 (the covariance of the initial state)", "psd")
+        if not hasattr(self, "_x0_given"):
+            self._x0_given = X0 is not None and explicit_X0
         self._data = self._build_data()
         self._zero_sum = self._is_zero_sum()
         self._sealed = True
@@ -272,6 +296,11 @@ class Game:
             M = frozen_matrix(value, what)
             _shape(M, (dims[j][0], dims[j][0]), what, f"m x m, m the number of player {j!r}'s inputs")
             R[j] = _symmetric(M, what, "pd" if (j == name and not checked) else None)
+        Qf = None
+        if spec.Qf is not None:
+            Qf = frozen_matrix(spec.Qf, f"{who}: Qf (its terminal weight)")
+            _shape(Qf, (n, n), f"{who}: Qf (its terminal weight)", "n x n")
+            Qf = _symmetric(Qf, f"{who}: Qf (its terminal weight)")
         D = {}
         for j, value in spec.D.items():
             what = f"{who}: D[{j!r}] (the feedthrough of player {j!r}'s input into its measurement)"
@@ -281,16 +310,18 @@ class Game:
             M = frozen_matrix(value, what)
             _shape(M, (p, dims[j][0]), what, f"p x m, p its measurements, m player {j!r}'s inputs")
             D[j] = M
-        return PlayerSpec(B=B, C=C, V=V, Q=Q, R=MappingProxyType(R), D=MappingProxyType(D))
+        return PlayerSpec(B=B, C=C, V=V, Q=Q, R=MappingProxyType(R), D=MappingProxyType(D), Qf=Qf)
 
     def _build_data(self):
         P = self._players
         zeros = {j: _frozen(np.zeros((self._dims[j][0],) * 2)) for j in self._names}
         R = {(i, j): P[i].R.get(j, zeros[j]) for i in self._names for j in self._names}
         D = {(i, j): M for i in self._names for j, M in P[i].D.items() if np.any(M)}
+        zero = _frozen(np.zeros((self._n, self._n)))
+        Qf = {i: zero if P[i].Qf is None else P[i].Qf for i in self._names}
         return GameData(self._names, self._n, self._A, self._W, {i: P[i].B for i in self._names},
                         {i: P[i].C for i in self._names}, {i: P[i].V for i in self._names},
-                        {i: P[i].Q for i in self._names}, R, D)
+                        {i: P[i].Q for i in self._names}, R, D, Qf, self._horizon, self._x0_mean, self._X0)
 
     def _is_zero_sum(self):
         if len(self._names) != 2:
@@ -301,7 +332,8 @@ class Game:
         def negatives(X, Y):
             return np.allclose(X, -Y, rtol=ZERO_SUM_RTOL, atol=0.0)
 
-        return negatives(d.Q[a], d.Q[b]) and all(negatives(d.R[(a, j)], d.R[(b, j)]) for j in (a, b))
+        return (negatives(d.Q[a], d.Q[b]) and negatives(d.Qf[a], d.Qf[b])
+                and all(negatives(d.R[(a, j)], d.R[(b, j)]) for j in (a, b)))
 
     def __setattr__(self, name, value):
         if not self.__dict__.get("_sealed"):
@@ -334,6 +366,11 @@ class Game:
     def X0(self):
         """Covariance of the initial state."""
         return self._X0
+
+    @property
+    def horizon(self):
+        """The finite horizon T, or None for the stationary (average-cost) game."""
+        return self._horizon
 
     @property
     def players(self):
@@ -399,8 +436,9 @@ class Game:
         return self._names[1] if name == self._names[0] else self._names[0]
 
     def replace(self, **changes):
-        """A validated copy with some data changed (``A``, ``W``, ``players``, ``x0_mean``, ``X0``)."""
-        data = {"A": self._A, "W": self._W, "players": dict(self._players), "x0_mean": self._x0_mean, "X0": self._X0}
+        """A validated copy with some data changed (``A``, ``W``, ``players``, ``horizon``, ``x0_mean``, ``X0``)."""
+        data = {"A": self._A, "W": self._W, "players": dict(self._players), "horizon": self._horizon,
+                "x0_mean": self._x0_mean, "X0": self._X0 if self._x0_given else None}
         unknown = sorted(set(changes) - set(data))
         if unknown:
             raise InvalidGameError(f"unknown field(s) {', '.join(map(repr, unknown))}; a Game has {', '.join(data)}")
@@ -410,7 +448,8 @@ class Game:
     def __repr__(self):
         parts = ", ".join(f"{k}: m={m}, p={p}" for k, (m, p) in self._dims.items())
         kind = ", zero-sum" if self._zero_sum else ""
-        return f"Game(n={self._n}, players={{{parts}}}{kind})"
+        horizon = "" if self._horizon is None else f", horizon={self._horizon}"
+        return f"Game(n={self._n}, players={{{parts}}}{kind}{horizon})"
 
 
 _LQ_DESCRIPTION = {
@@ -429,12 +468,14 @@ _LQ_DESCRIPTION = {
     "D21": "the feedthrough of the minimiser's input into the maximiser's measurement",
     "x0_mean": "the mean of the initial state",
     "X0": "the covariance of the initial state",
+    "Qf": "the terminal weight",
 }
 _LQ_SHAPES = {"A": ("n", "n"), "B1": ("n", "m1"), "B2": ("n", "m2"), "C1": ("p1", "n"), "C2": ("p2", "n"),
               "W": ("n", "n"), "V1": ("p1", "p1"), "V2": ("p2", "p2"), "Q": ("n", "n"), "R1": ("m1", "m1"),
-              "R2": ("m2", "m2"), "D12": ("p1", "m2"), "D21": ("p2", "m1"), "X0": ("n", "n")}
-_LQ_DEFINITENESS = {"W": "psd", "V1": "pd", "V2": "pd", "Q": "psd", "R1": "pd", "R2": "nd", "X0": "psd"}
-_LQ_NAMES = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2", "D12", "D21", "x0_mean", "X0")
+              "R2": ("m2", "m2"), "D12": ("p1", "m2"), "D21": ("p2", "m1"), "X0": ("n", "n"), "Qf": ("n", "n")}
+_LQ_DEFINITENESS = {"W": "psd", "V1": "pd", "V2": "pd", "Q": "psd", "R1": "pd", "R2": "nd", "X0": "psd", "Qf": "psd"}
+_LQ_NAMES = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2", "D12", "D21", "x0_mean", "X0", "Qf",
+             "horizon")
 
 
 class LQGame(Game):
@@ -456,7 +497,12 @@ class LQGame(Game):
         Feedthrough of the maximiser's input into the minimiser's measurement (p1 x m2) and of
         the minimiser's input into the maximiser's measurement (p2 x m1); zero by default.
     x0_mean, X0 : array_like, optional
-        Mean and covariance of the initial state (simulation only; zero by default).
+        Mean and covariance of the initial state (default 0, and X0 = 0 for the stationary game,
+        I with a horizon).
+    Qf : array_like, optional
+        Terminal weight ``x_T' Qf x_T`` of a finite-horizon game (positive semidefinite; default 0).
+    horizon : int, optional
+        A finite horizon T (the cost is then the expected total over t = 0..T-1 plus the terminal term).
 
     Examples
     --------
@@ -467,7 +513,8 @@ class LQGame(Game):
     (1, 1, 1, 1, 1, ('min', 'max'), True)
     """
 
-    def __init__(self, A, B1, B2, C1, C2, W, V1, V2, Q, R1, R2, D12=None, D21=None, x0_mean=None, X0=None):
+    def __init__(self, A, B1, B2, C1, C2, W, V1, V2, Q, R1, R2, D12=None, D21=None, x0_mean=None, X0=None, Qf=None,
+                 horizon=None):
         M = {name: frozen_matrix(value, f"{name} ({_LQ_DESCRIPTION[name]})")
              for name, value in (("A", A), ("B1", B1), ("B2", B2), ("C1", C1), ("C2", C2), ("W", W), ("V1", V1),
                                  ("V2", V2), ("Q", Q), ("R1", R1), ("R2", R2))}
@@ -475,8 +522,11 @@ class LQGame(Game):
             raise InvalidGameError(f"A (the state matrix) must be square and non-empty, got shape {M['A'].shape}")
         dims = {"n": M["A"].shape[0], "m1": M["B1"].shape[1], "m2": M["B2"].shape[1],
                 "p1": M["C1"].shape[0], "p2": M["C2"].shape[0]}
+        n = dims["n"]
+        object.__setattr__(self, "_x0_given", X0 is not None)  # replace() keeps only an X0 that was given
+        X0 = (np.zeros((n, n)) if horizon is None else np.eye(n)) if X0 is None else X0
         for name, value, default in (("D12", D12, (dims["p1"], dims["m2"])), ("D21", D21, (dims["p2"], dims["m1"])),
-                                     ("X0", X0, (dims["n"], dims["n"]))):
+                                     ("X0", X0, (n, n)), ("Qf", Qf, (n, n))):
             M[name] = frozen_matrix(np.zeros(default) if value is None else value, f"{name} ({_LQ_DESCRIPTION[name]})")
         for name, (rows, cols) in _LQ_SHAPES.items():
             want = (dims[rows], dims[cols])
@@ -488,12 +538,13 @@ class LQGame(Game):
             M[name] = _symmetric(M[name], f"{name} ({_LQ_DESCRIPTION[name]})", kind)
         players = {
             "min": PlayerSpec(B=M["B1"], C=M["C1"], V=M["V1"], Q=M["Q"], R={"min": M["R1"], "max": M["R2"]},
-                              D={"max": M["D12"]}),
+                              D={"max": M["D12"]}, Qf=M["Qf"]),
             "max": PlayerSpec(B=M["B2"], C=M["C2"], V=M["V2"], Q=_frozen(-M["Q"]),
-                              R={"min": _frozen(-M["R1"]), "max": _frozen(-M["R2"])}, D={"min": M["D21"]}),
+                              R={"min": _frozen(-M["R1"]), "max": _frozen(-M["R2"])}, D={"min": M["D21"]},
+                              Qf=_frozen(-M["Qf"])),
         }
-        self._setup(M["A"], M["W"], players, x0_mean, M["X0"], checked=True)
-        object.__setattr__(self, "_matrices", {**M, "x0_mean": self._x0_mean, "X0": self._X0})
+        self._setup(M["A"], M["W"], players, x0_mean, M["X0"], checked=True, horizon=horizon)
+        object.__setattr__(self, "_matrices", {**M, "x0_mean": self._x0_mean, "X0": self._X0, "horizon": self._horizon})
 
     def __getattr__(self, name):
         # the paper's names: game.B1, game.R2, ... (only reached when normal lookup fails)
@@ -533,11 +584,14 @@ class LQGame(Game):
             raise InvalidGameError(f"unknown matrix name(s) {', '.join(map(repr, unknown))}; "
                                    f"an LQGame has {', '.join(_LQ_NAMES)}")
         data = self.matrices()
+        if not self._x0_given:
+            data["X0"] = None  # the default follows the horizon (0 stationary, I finite)
         data.update(changes)
         return LQGame(**data)
 
     def __repr__(self):
-        return f"LQGame(n={self.n}, m1={self.m1}, m2={self.m2}, p1={self.p1}, p2={self.p2})"
+        horizon = "" if self.horizon is None else f", horizon={self.horizon}"
+        return f"LQGame(n={self.n}, m1={self.m1}, m2={self.m2}, p1={self.p1}, p2={self.p2}{horizon})"
 
 
 def stack_games(games):
@@ -554,7 +608,7 @@ def stack_games(games):
     first = games[0].data
     for g in games[1:]:
         d = g.data
-        if (d.names != first.names or d.A.shape != first.A.shape or set(d.D) != set(first.D)
+        if (d.names != first.names or d.A.shape != first.A.shape or set(d.D) != set(first.D) or d.horizon != first.horizon
                 or any(d.B[i].shape != first.B[i].shape or d.C[i].shape != first.C[i].shape for i in d.names)):
             raise InvalidGameError("stacked games must have the same players, dimensions and feedthrough pattern")
     data = [g.data for g in games]
@@ -563,4 +617,5 @@ def stack_games(games):
         return {k: np.stack([getattr(d, key)[k] for d in data]) for k in getattr(first, key)}
 
     return GameData(first.names, first.n, np.stack([d.A for d in data]), np.stack([d.W for d in data]),
-                    stack("B"), stack("C"), stack("V"), stack("Q"), stack("R"), stack("D"))
+                    stack("B"), stack("C"), stack("V"), stack("Q"), stack("R"), stack("D"), stack("Qf"), first.horizon,
+                    np.stack([d.x0_mean for d in data]), np.stack([d.X0 for d in data]))

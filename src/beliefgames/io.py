@@ -32,7 +32,7 @@ from .game import Game, LQGame, PlayerSpec
 __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "FORMATS"]
 
 _REQUIRED = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2")
-_OPTIONAL = ("D12", "D21", "x0_mean", "X0")
+_OPTIONAL = ("D12", "D21", "x0_mean", "X0", "Qf", "horizon")
 FORMATS = (".toml", ".json", ".npz", ".mat")
 
 
@@ -161,7 +161,8 @@ def game_from_mapping(mapping):
     missing = [key for key in _REQUIRED if key not in mapping]
     if missing:
         raise InvalidGameError(f"missing key(s) {', '.join(map(repr, missing))}")
-    arrays = {key: _array(key, value) for key, value in mapping.items()}
+    horizon = _horizon(mapping)
+    arrays = {key: _array(key, value) for key, value in mapping.items() if key != "horizon"}
 
     def dim(key, axis):
         """A dimension read off a matrix; a flat B is a column, a flat C a row."""
@@ -172,14 +173,28 @@ def game_from_mapping(mapping):
     m1, m2, p1, p2 = dim("B1", 1), dim("B2", 1), dim("C1", 0), dim("C2", 0)
     expected = {"A": (n, n), "B1": (n, m1), "B2": (n, m2), "C1": (p1, n), "C2": (p2, n),
                 "W": (n, n), "V1": (p1, p1), "V2": (p2, p2), "Q": (n, n), "R1": (m1, m1),
-                "R2": (m2, m2), "D12": (p1, m2), "D21": (p2, m1), "X0": (n, n)}
+                "R2": (m2, m2), "D12": (p1, m2), "D21": (p2, m1), "X0": (n, n), "Qf": (n, n)}
     matrices = {key: (arr.reshape(-1) if key == "x0_mean" else _shape_to(key, arr, *expected[key]))
                 for key, arr in arrays.items()}
-    return LQGame(**matrices)
+    return LQGame(**matrices, horizon=horizon)
 
 
-_GAME_KEYS = ("A", "W", "x0_mean", "X0", "players")
-_PLAYER_KEYS = ("B", "C", "V", "Q", "R", "D")
+def _horizon(mapping):
+    """The optional ``horizon`` key: a positive integer number of stages."""
+    if "horizon" not in mapping:
+        return None
+    value = mapping["horizon"]
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise InvalidGameError(f"key 'horizon' must be a positive integer (the number of stages T), not {value!r}")
+    return value
+
+
+_GAME_KEYS = ("A", "W", "x0_mean", "X0", "horizon", "players")
+_PLAYER_KEYS = ("B", "C", "V", "Q", "R", "D", "Qf")
 
 
 def _general_game(mapping):
@@ -226,10 +241,11 @@ def _general_game(mapping):
 
         R = {j: mat(f"{where}.R.{j}", v, inputs(j), inputs(j)) for j, v in table["R"].items()}
         D = {j: mat(f"{where}.D.{j}", v, p, inputs(j)) for j, v in table.get("D", {}).items()}
+        Qf = mat(f"{where}.Qf", table["Qf"], n, n) if "Qf" in table else None
         specs[name] = PlayerSpec(B=mat(f"{where}.B", table["B"], n, m), C=mat(f"{where}.C", table["C"], p, n),
                                  V=mat(f"{where}.V", table["V"], p, p), Q=mat(f"{where}.Q", table["Q"], n, n),
-                                 R=R, D=D)
-    optional = {}
+                                 R=R, D=D, Qf=Qf)
+    optional = {"horizon": _horizon(mapping)}
     if "x0_mean" in mapping:
         optional["x0_mean"] = _array("x0_mean", mapping["x0_mean"]).reshape(-1)
     if "X0" in mapping:
@@ -240,20 +256,34 @@ def _general_game(mapping):
 def game_to_dict(game):
     """The game's data as nested lists (JSON-ready), zero defaults included: the DESIGN §1 names
     for an :class:`LQGame`, else ``A``, ``W``, ``x0_mean``, ``X0`` and ``players``."""
+    finite = game.horizon is not None  # Qf and horizon only where they mean something
     if isinstance(game, LQGame):
-        return {key: np.asarray(value).tolist() for key, value in game.matrices().items()}
+        out = {key: np.asarray(value).tolist() for key, value in game.matrices().items()
+               if key not in ("horizon", "Qf")}
+        if finite:
+            out.update(Qf=game.Qf.tolist(), horizon=game.horizon)
+        return out
     players = {}
     for name, spec in game.players.items():
         entry = {"B": spec.B.tolist(), "C": spec.C.tolist(), "V": spec.V.tolist(), "Q": spec.Q.tolist(),
                  "R": {j: M.tolist() for j, M in spec.R.items()}}
         if spec.D:
             entry["D"] = {j: M.tolist() for j, M in spec.D.items()}
+        if finite and spec.Qf is not None:
+            entry["Qf"] = spec.Qf.tolist()
         players[name] = entry
-    return {"A": game.A.tolist(), "W": game.W.tolist(), "x0_mean": game.x0_mean.tolist(), "X0": game.X0.tolist(),
-            "players": players}
+    out = {"A": game.A.tolist(), "W": game.W.tolist(), "x0_mean": game.x0_mean.tolist(), "X0": game.X0.tolist()}
+    if finite:
+        out["horizon"] = game.horizon
+    out["players"] = players
+    return out
 
 
 def _toml_value(value):
+    if isinstance(value, bool):
+        raise TypeError("booleans have no place in a game file")
+    if isinstance(value, int):
+        return str(value)
     if isinstance(value, dict):
         return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
     if isinstance(value, list):

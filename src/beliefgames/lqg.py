@@ -27,12 +27,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidGameError, NoStabilisingSolutionError, SolverError, UnboundedGameError
+from .errors import InvalidGameError, NoStabilisingSolutionError, RiccatiError, SolverError, UnboundedGameError
 from .linalg import (STABILITY_MARGIN, batched_checked_dare, batched_radius_bound, is_schur_stable,
-                     solve_control_dare, solve_filter_dare, spectral_radius)
+                     solve_control_dare, solve_filter_dare, spectral_radius, symmetrize)
 from .linalg import transpose as _T
 
-__all__ = ["LQGStack", "solve_lqg", "solve_regulator"]
+__all__ = ["LQGStack", "FiniteLQG", "solve_lqg", "solve_lqg_finite", "solve_regulator"]
+
+#: The responder's own algebraic loop (filter form with feedthrough) is ill posed below this.
+WELL_POSED_RCOND = 1e-10
 
 _EPS = np.finfo(float).eps
 
@@ -237,8 +240,14 @@ def solve_lqg(system, role=None, information="predictor"):
                     filter_gain=Lx)
 
 
-def _filter_form(system, K, P, M, L, Sigma, ok, failures):
-    """Gains of the current-estimate controller and the value it gains over the predictor form."""
+def _filter_gains(system, K, P, M, L, Sigma):
+    """Gains of the current-estimate controller and the value it gains over the predictor form.
+
+    Vectorised over the leading axes: for a stationary stack P and Sigma are the Riccati solutions of
+    each item; for a finite horizon P holds P_{t+1} and Sigma the a-priori Sigma_t of each stage.
+    Returns ``F, G, H, J, filter_gain, gain, rcond`` with ``rcond`` the reciprocal condition of the
+    responder's own loop ``I + K_nu D`` (its input enters its newest measurement through D).
+    """
     A, B, C, D, N, Fn, noise = system.A, system.B, system.C, system.D, system.N, system.F, system.noise_cov
     Vbar = C @ Sigma @ _T(C) + system.V
     Vinv = np.linalg.inv(Vbar)
@@ -249,19 +258,168 @@ def _filter_form(system, K, P, M, L, Sigma, ok, failures):
         if np.any(coupling):
             Ke = -np.linalg.solve(M, coupling)
             Knu = Knu + Ke @ noise @ _T(Fn) @ Vinv
-    gain = np.einsum("bij,bji->b", M @ Knu @ Vbar, _T(Knu))
-    loop = np.eye(K.shape[1]) + Knu @ D  # the responder's own algebraic loop: y_t depends on u_t through D
-    rcond = np.array([1.0 / np.linalg.cond(x) if np.all(np.isfinite(x)) else 0.0 for x in loop])
-    for j in np.flatnonzero(ok & ~(rcond > 1e-10)):
-        failures[int(j)] = UnboundedGameError(
-            "its filter-form best response is not implementable: its input would enter its own newest "
-            f"measurement through the others' feedthrough with I + K_nu D singular (rcond {rcond[j]:.1e})",
-            matrix="I + K_nu D")
-        ok[j] = False
-    Delta = np.linalg.inv(np.where(ok[:, None, None], loop, np.eye(K.shape[1])))
+    gain = np.einsum("...ij,...ji->...", M @ Knu @ Vbar, _T(Knu))
+    loop = np.eye(K.shape[-2]) + Knu @ D
+    with np.errstate(all="ignore"):
+        rcond = 1.0 / np.linalg.cond(loop)
+    rcond = np.where(np.isfinite(rcond), rcond, 0.0)
+    safe = rcond[..., None, None] > WELL_POSED_RCOND
+    Delta = np.linalg.inv(np.where(safe, loop, np.eye(K.shape[-2])))
     H = Delta @ (K - Knu @ C)
     J = Delta @ Knu
     BLD = B - L @ D
-    F = A - L @ C + BLD @ H
-    G = L + BLD @ J
+    return A - L @ C + BLD @ H, L + BLD @ J, H, J, Lx, gain, rcond
+
+
+def _own_loop_error(rcond, stage=None):
+    where = "" if stage is None else f"stage {stage}: "
+    return UnboundedGameError(
+        f"{where}its filter-form best response is not implementable: its input would enter its own newest "
+        f"measurement through the others' feedthrough with I + K_nu D singular (rcond {rcond:.1e})",
+        matrix="I + K_nu D")
+
+
+def _filter_form(system, K, P, M, L, Sigma, ok, failures):
+    F, G, H, J, Lx, gain, rcond = _filter_gains(system, K, P, M, L, Sigma)
+    for j in np.flatnonzero(ok & ~(rcond > WELL_POSED_RCOND)):
+        failures[int(j)] = _own_loop_error(rcond[j])
+        ok[j] = False
     return F, G, H, J, Lx, gain
+
+
+# -- finite horizon ----------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class FiniteLQG:
+    """Finite-horizon LQG solutions of a stack of problems (arrays ``[item, stage, ...]``).
+
+    ``P`` and ``Sigma`` have T + 1 stages (``P[:, T]`` the terminal weight, ``Sigma[:, 0]`` the prior
+    covariance); ``xi0`` is the controller's initial state (the prior mean); the rest as
+    :class:`LQGStack`, per stage.
+    """
+
+    K: np.ndarray
+    L: np.ndarray
+    P: np.ndarray
+    Sigma: np.ndarray
+    M: np.ndarray
+    cost: np.ndarray
+    F: np.ndarray
+    ok: np.ndarray
+    failures: dict
+    G: np.ndarray
+    H: np.ndarray
+    J: np.ndarray | None
+    filter_gain: np.ndarray | None
+    xi0: np.ndarray
+
+    def take(self, keep):
+        def cut(M):
+            return None if M is None else M[keep]
+
+        return FiniteLQG(*(cut(getattr(self, f)) for f in ("K", "L", "P", "Sigma", "M", "cost", "F", "ok")), {},
+                         *(cut(getattr(self, f)) for f in ("G", "H", "J", "filter_gain", "xi0")))
+
+
+def _finite_item(s, terminal, mean, cov, role, information):
+    """One finite-horizon problem: backward Riccati recursion, forward Kalman recursion, gains, value."""
+    T = s.A.shape[0]
+    A, B, C, Q, S, R = s.A, s.B, s.C, s.Q, s.S, s.R
+    W, V, Se = s.process_cov, s.V, s.cross_cov
+    N = A.shape[-1]
+    P = np.empty((T + 1, N, N))
+    K = np.empty((T,) + B.shape[-1:] + (N,))
+    M = np.empty((T,) + (B.shape[-1],) * 2)
+    P[T] = terminal
+    for t in range(T - 1, -1, -1):  # backward: the cost-to-go from stage t on
+        Pn = P[t + 1]
+        M[t] = symmetrize(R[t] + B[t].T @ Pn @ B[t])
+        try:
+            _check_bounded(M[t], role)
+        except UnboundedGameError as exc:
+            raise UnboundedGameError(f"stage {t}: {exc.condition}", matrix=exc.matrix) from None
+        K[t] = -np.linalg.solve(M[t], B[t].T @ Pn @ A[t] + S[t].T)
+        P[t] = symmetrize(Q[t] + A[t].T @ Pn @ A[t] + (A[t].T @ Pn @ B[t] + S[t]) @ K[t])
+    Sigma = np.empty((T + 1, N, N))
+    L = np.empty((T, N) + C.shape[-2:-1])
+    Sigma[0] = cov
+    for t in range(T):  # forward: the a-priori covariance of the predictor
+        Vbar = C[t] @ Sigma[t] @ C[t].T + V[t]
+        L[t] = np.linalg.solve(Vbar, C[t] @ Sigma[t] @ A[t].T + Se[t].T).T
+        Sigma[t + 1] = symmetrize(A[t] @ Sigma[t] @ A[t].T + W[t] - L[t] @ Vbar @ L[t].T)
+    if not (np.all(np.isfinite(P)) and np.all(np.isfinite(Sigma))):
+        raise RiccatiError("the finite-horizon Riccati recursions overflowed", matrix="P")
+    cost = (mean @ P[0] @ mean + np.sum(P[0] * cov) + np.einsum("tij,tji->", P[1:], W)
+            + np.einsum("tij,tji->", Sigma[:T], _T(K) @ M @ K))
+    if s.Qee is not None and np.any(s.Qee):
+        cost += np.einsum("tij,tji->", s.Qee, np.broadcast_to(s.noise_cov, s.Qee.shape))
+    if information == "predictor":
+        F, G, H, J, Lx = A + B @ K - L @ (C + s.D @ K), L, K, None, None
+    else:
+        F, G, H, J, Lx, gain, rcond = _filter_gains(s, K, P[1:], M, L, Sigma[:T])
+        bad = np.flatnonzero(~(rcond > WELL_POSED_RCOND))
+        if bad.size:
+            raise _own_loop_error(rcond[bad[0]], int(bad[0]))
+        cost -= gain.sum()
+    return K, L, P, Sigma, M, float(cost), F, G, H, J, Lx
+
+
+def solve_lqg_finite(system, horizon, terminal, mean, cov, role=None, information="predictor"):
+    """Finite-horizon best responses of a stack of time-varying faced systems (DESIGN §8).
+
+    Parameters
+    ----------
+    system : FacedSystem
+        Arrays ``[item, stage, ...]`` over the T stages, or ``[item, ...]`` for what does not vary.
+    horizon : int
+        The number of stages T.
+    terminal : (b, N, N) ndarray
+        The responder's terminal weight on ``X_T``.
+    mean, cov : ndarray
+        The prior of ``X_0`` (``[x0_mean; xi_0 of the others]``, ``blockdiag(X0, 0)``).
+    role, information
+        As for :func:`solve_lqg`.
+
+    Returns
+    -------
+    FiniteLQG
+
+    Notes
+    -----
+    Backward ``P_t = Q_t + A_t'P_{t+1}A_t - (A_t'P_{t+1}B_t + S_t) M_t^-1 (...)'`` from ``P_T`` = the
+    terminal weight, with ``M_t = R_t + B_t'P_{t+1}B_t`` positive definite at every stage (else the
+    responder's value is unbounded: the stage is named); forward Kalman predictor from the prior.
+    Value: ``E[X_0'P_0 X_0] + sum_t tr(P_{t+1} W_t) + tr(Sigma_t K_t'M_t K_t)`` (minus the filter form's
+    gain per stage).
+    """
+    if information not in INFORMATION:
+        raise InvalidGameError(f"information must be 'predictor' or 'filter', not {information!r}")
+    b, T = system.A.shape[0], horizon
+
+    def stage(M):  # every array as [item, stage, ...] (parts that do not vary are broadcast)
+        return None if M is None else M if M.ndim == 4 else np.broadcast_to(M[:, None], (b, T) + M.shape[-2:])
+
+    from .system import FacedSystem
+
+    full = FacedSystem(*(stage(getattr(system, f)) for f in ("A", "B", "C", "D", "N", "F")), system.noise_cov,
+                       *(stage(getattr(system, f)) for f in ("Q", "S", "R", "Que", "Qee")),
+                       system.responder, system.fixed)
+    rows, failures = [], {}
+    ok = np.ones(b, dtype=bool)
+    for j in range(b):
+        item = full.take(j)  # arrays [stage, ...]; the noise covariance is the same at every stage
+        try:
+            rows.append(_finite_item(item, terminal[j], mean[j], cov[j], role, information))
+        except SolverError as exc:
+            failures[j] = exc
+            ok[j] = False
+            rows.append(None)
+    template = next((r for r in rows if r is not None), None)
+    if template is None:
+        empty = np.zeros((b, 0))
+        return FiniteLQG(*(empty,) * 5, np.zeros(b), empty, ok, failures, empty, empty, None, None, mean)
+    filled = [r if r is not None else tuple(np.zeros_like(x) if isinstance(x, np.ndarray) else
+                                            (0.0 if isinstance(x, float) else None) for x in template) for r in rows]
+    K, L, P, Sigma, M, cost, F, G, H, J, Lx = (None if template[i] is None else np.stack([r[i] for r in filled])
+                                               for i in range(11))
+    return FiniteLQG(K, L, P, Sigma, M, cost, F, ok, failures, G, H, J, Lx, np.asarray(mean))

@@ -16,38 +16,31 @@ import numpy as np
 from .errors import InvalidGameError
 from .evaluation import evaluate
 from .linalg import psd_factor
-from .strategy import profile_of
+from .strategy import initial_state, profile_of
 
 __all__ = ["Simulation", "simulate", "initial_state", "Beliefs", "beliefs"]
 
 
-def initial_state(strategy, x0_mean):
-    """A strategy's internal state at t = 0, consistent with its structure.
-
-    A best response's state is its predictor estimate of ``[x; xi_j for the fixed players]``;
-    before any measurement it is the prior mean ``[x0_mean; xi_j_0]``, with the others' initial
-    states obtained the same way (each is a deterministic function of the prior).  A strategy
-    without a belief model (e.g. a reduced one) starts at zero, which matches the prior only when
-    ``x0_mean = 0``.
-    """
-    model = strategy.model
-    if model is None or strategy.order == 0:
-        return np.zeros(strategy.order)
-    parts = [np.asarray(x0_mean, dtype=float)] + [initial_state(s, x0_mean) for _, s in model.fixed]
-    return np.concatenate(parts)
+def _at(strategy, t):
+    """``(F, G, H, J)`` acting at stage t (the same at every stage for a stationary strategy)."""
+    F, G, H, J = strategy.F, strategy.G, strategy.H, strategy.J
+    if strategy.horizon is None:
+        return F, G, H, J
+    return F[t], G[t], H[t], None if J is None else J[t]
 
 
-def _input_solver(game, pairs):
-    """``(x, xi, v) -> {name: u}`` for one time step.
+def _input_solver(game, pairs, t=0):
+    """``(x, xi, v) -> {name: u}`` at stage t.
 
     Without feedthrough ``u_j = H_j xi_j``.  With strategies that act on their newest measurement,
     ``u_j = H_j xi_j + J_j (C_j x + sum_l D_jl u_l + v_j)`` is a linear system for all inputs at once:
-    ``(I - J D) u = J (C x + v) + H xi``, solved with the loop matrix factored once (its
+    ``(I - J D) u = J (C x + v) + H xi``, solved with the loop matrix factored once per stage (its
     well-posedness is checked when the profile is evaluated).
     """
     d = game.data
+    stage = {j: _at(s, t) for j, s in pairs}
     if not any(s.feedthrough for _, s in pairs):
-        return lambda x, xi, v: {j: xi[j] @ s.H.T for j, s in pairs}
+        return lambda x, xi, v: {j: xi[j] @ stage[j][2].T for j, _ in pairs}
     m = [d.B[j].shape[1] for j, _ in pairs]
     p = [d.C[j].shape[0] for j, _ in pairs]
     ub = np.cumsum([0] + m)
@@ -55,15 +48,15 @@ def _input_solver(game, pairs):
     Js = np.zeros((ub[-1], yb[-1]))
     Ds = np.zeros((yb[-1], ub[-1]))
     for a, (j, s) in enumerate(pairs):
-        if s.J is not None:
-            Js[ub[a]:ub[a + 1], yb[a]:yb[a + 1]] = s.J
+        if stage[j][3] is not None:
+            Js[ub[a]:ub[a + 1], yb[a]:yb[a + 1]] = stage[j][3]
         for c, (l, _) in enumerate(pairs):
             if (j, l) in d.D:
                 Ds[yb[a]:yb[a + 1], ub[c]:ub[c + 1]] = d.D[(j, l)]
     loop = np.linalg.inv(np.eye(ub[-1]) - Js @ Ds)
 
     def solve(x, xi, v):
-        rhs = np.concatenate([xi[j] @ s.H.T for j, s in pairs], axis=1)
+        rhs = np.concatenate([xi[j] @ stage[j][2].T for j, _ in pairs], axis=1)
         rhs += np.concatenate([x @ d.C[j].T + v[j] for j, _ in pairs], axis=1) @ Js.T
         u_all = rhs @ loop.T
         return {j: u_all[:, ub[a]:ub[a + 1]] for a, (j, _) in enumerate(pairs)}
@@ -89,7 +82,10 @@ class Simulation:
     burn_in : int
         Steps left out of the averages.
     analytic_costs : dict or None
-        :func:`~beliefgames.evaluate` of the profile (None if its closed loop is unstable).
+        :func:`~beliefgames.evaluate` of the profile (None if its closed loop is unstable); for a finite
+        horizon the expected totals, to compare with ``total_costs``.
+    terminal : dict or None
+        Finite horizon: ``{name: x_T' Qf x_T [run]}``.
 
     The averages (``average_costs``, ``ci95s``, ``running_averages``, ``running_ci95s``) are
     properties; a two-player zero-sum game also has the paper's names (``xi_min``, ``u_max``,
@@ -104,8 +100,28 @@ class Simulation:
     costs: dict
     burn_in: int
     analytic_costs: dict | None
+    terminal: dict | None = None
 
     # -- every player ----------------------------------------------------------------------
+    def _totals(self, k):
+        total = self.costs[k].sum(axis=1)
+        return total + self.terminal[k] if self.terminal is not None else total
+
+    @property
+    def total_costs(self):
+        """``{name: mean over runs of the total cost}`` (stages plus the terminal term of a finite horizon)."""
+        return {k: float(self._totals(k).mean()) for k in self.costs}
+
+    @property
+    def total_ci95s(self):
+        """``{name: 95 % confidence interval of its total cost}``."""
+        out = {}
+        for k in self.costs:
+            per_run = self._totals(k)
+            mean, se = float(per_run.mean()), float(per_run.std(ddof=1) / np.sqrt(self.runs))
+            out[k] = (mean - 1.96 * se, mean + 1.96 * se)
+        return out
+
     @property
     def runs(self):
         return self.x.shape[0]
@@ -172,12 +188,15 @@ class Simulation:
         out = {"players": list(self.game.names), "average_costs": self.average_costs,
                "ci95": {k: list(v) for k, v in self.ci95s.items()}, "analytic_costs": self.analytic_costs,
                "runs": int(self.runs), "steps": int(self.x.shape[1] - 1), "burn_in": self.burn_in}
+        if self.terminal is not None:
+            out.update(horizon=self.game.horizon, total_costs=self.total_costs,
+                       total_ci95={k: list(v) for k, v in self.total_ci95s.items()})
         if self.game.zero_sum:
             out.update(average_cost=self.average_cost, ci95=list(self.ci95), analytic_cost=self.analytic_cost)
         return out
 
 
-def simulate(game, profile, *rest, steps=1000, runs=100, seed=0, x0_mean=None, x0_cov=None, burn_in=None):
+def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x0_cov=None, burn_in=None):
     """Simulate the real closed loop of a profile, batched over runs.
 
     Per time step: draw the measurement noises; the inputs ``u_j = H_j xi_j + J_j y_j`` and the
@@ -191,6 +210,7 @@ def simulate(game, profile, *rest, steps=1000, runs=100, seed=0, x0_mean=None, x
     profile : mapping, sequence or LinearStrategy
         A strategy for every player (``simulate(game, s_min, s_max, ...)`` for the zero-sum game).
     steps, runs : int
+        Time steps (default 1000; a finite-horizon game runs its T stages) and independent runs.
     seed : int
         Seed of ``numpy.random.default_rng``.
     x0_mean, x0_cov : array_like, optional
@@ -204,6 +224,11 @@ def simulate(game, profile, *rest, steps=1000, runs=100, seed=0, x0_mean=None, x
     """
     pairs = profile_of(game, profile, rest)
     analytic = evaluate(game, dict(pairs)).costs  # also refuses an ill-posed loop of feedthrough strategies
+    if game.horizon is not None:
+        if steps is not None and steps != game.horizon:
+            raise InvalidGameError(f"a finite-horizon game is simulated over its {game.horizon} stages, not {steps}")
+        steps, burn_in = game.horizon, 0 if burn_in is None else burn_in
+    steps = 1000 if steps is None else steps
     if steps < 1 or runs < 2:
         raise InvalidGameError("simulate needs steps >= 1 and runs >= 2 (for a confidence interval)")
     # validated like the game's own x0_mean and X0 (shape, finiteness, symmetric PSD)
@@ -223,8 +248,11 @@ def simulate(game, profile, *rest, steps=1000, runs=100, seed=0, x0_mean=None, x
     x[:, 0] = x0_mean + rng.standard_normal((runs, n)) @ c0.T
     for j, s in pairs:
         xi[j][:, 0] = initial_state(s, x0_mean)
+    varying = any(s.horizon is not None for _, s in pairs)
     solve_inputs = _input_solver(game, pairs)
     for t in range(steps):
+        if varying and t:
+            solve_inputs = _input_solver(game, pairs, t)
         v = {j: rng.standard_normal((runs, cv[j].shape[0])) @ cv[j].T for j, _ in pairs}
         inputs = solve_inputs(x[:, t], {j: xi[j][:, t] for j, _ in pairs}, v)
         for j, s in pairs:
@@ -237,8 +265,9 @@ def simulate(game, profile, *rest, steps=1000, runs=100, seed=0, x0_mean=None, x
             y[j][:, t] = yj
         x[:, t + 1] = x[:, t] @ game.A.T + rng.standard_normal((runs, n)) @ cw.T
         for j, s in pairs:
+            F, G, _, _ = _at(s, t)
             x[:, t + 1] += u[j][:, t] @ d.B[j].T
-            xi[j][:, t + 1] = xi[j][:, t] @ s.F.T + y[j][:, t] @ s.G.T
+            xi[j][:, t + 1] = xi[j][:, t] @ F.T + y[j][:, t] @ G.T
     X = x[:, :steps]
     costs = {}
     for i in game.names:
@@ -246,7 +275,10 @@ def simulate(game, profile, *rest, steps=1000, runs=100, seed=0, x0_mean=None, x
         for j, _ in pairs:
             c += np.einsum("rti,ij,rtj->rt", u[j], d.R[(i, j)], u[j])
         costs[i] = c
-    return Simulation(game, x, xi, u, y, costs, burn_in, analytic)
+    terminal = None
+    if game.horizon is not None:
+        terminal = {i: np.einsum("ri,ij,rj->r", x[:, steps], d.Qf[i], x[:, steps]) for i in game.names}
+    return Simulation(game, x, xi, u, y, costs, burn_in, analytic, terminal)
 
 
 @dataclass(frozen=True, eq=False)
@@ -285,16 +317,18 @@ def beliefs(strategy, xi, x0_cov):
         raise InvalidGameError("beliefs need a best-response strategy (one with a belief model)")
     n = np.asarray(x0_cov).shape[0]
     steps = xi.shape[1]
-    N = model.A.shape[0]
-    Acl = model.A - model.L @ model.C
-    drive = model.N - model.L @ model.Fy  # the predictor error's noise (the input terms D u cancel)
-    noise = drive @ model.noise_cov @ drive.T
+    N = model.A.shape[-1]
+    varying = model.A.ndim == 3  # a finite-horizon best response: gains per stage
     P = np.zeros((N, N))
     P[:n, :n] = x0_cov
     covs = np.empty((steps, N, N))
     for t in range(steps):
         covs[t] = P
-        P = Acl @ P @ Acl.T + noise
+        if t == steps - 1:
+            break
+        A, L, C, Nn, Fy = ((M[t] if varying else M) for M in (model.A, model.L, model.C, model.N, model.Fy))
+        Acl, drive = A - L @ C, Nn - L @ Fy  # the predictor error's noise (the input terms D u cancel)
+        P = Acl @ P @ Acl.T + drive @ model.noise_cov @ drive.T
     opp = model.fixed[0][1] if model.fixed else None
     higher = opp is not None and opp.model is not None and opp.order >= n
     return Beliefs(

@@ -19,7 +19,7 @@ import numpy as np
 from .errors import InvalidGameError
 from .game import frozen_matrix
 
-__all__ = ["LinearStrategy", "BeliefModel", "profile_of"]
+__all__ = ["LinearStrategy", "BeliefModel", "profile_of", "initial_state"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,10 +121,15 @@ class LinearStrategy:
     H : (m, q) array_like
     J : (m, p) array_like, optional
         Feedthrough of the current measurement into the input (default: none).
+    xi0 : (q,) array_like, optional
+        The internal state at t = 0 (default: as :func:`beliefgames.simulation.initial_state` says).
     player : str, optional
         Whose strategy this is (checked against the game when evaluated).
     model : BeliefModel, optional
         The belief model the strategy was built from, for best responses.
+
+    A finite-horizon strategy is time-varying: F, G, H (and J) then carry a leading time axis of
+    length T, ``F[t]`` acting at stage t (all stages share the order q).
 
     Examples
     --------
@@ -140,22 +145,36 @@ class LinearStrategy:
     J: np.ndarray | None = None
     player: str | None = None
     model: BeliefModel | None = None
+    xi0: np.ndarray | None = None
 
     def __post_init__(self):
         for name in ("F", "G", "H"):
-            object.__setattr__(self, name, frozen_matrix(getattr(self, name), f"strategy matrix {name}"))
+            object.__setattr__(self, name, _frozen_array(getattr(self, name), f"strategy matrix {name}"))
+        lead = self.F.shape[:-2]
         if self.J is not None:
-            object.__setattr__(self, "J", frozen_matrix(self.J, "strategy matrix J"))
-            if self.J.shape != (self.H.shape[0], self.G.shape[1]):
-                raise InvalidGameError(f"strategy matrix J must be m x p = {self.H.shape[0]} x {self.G.shape[1]} "
-                                       f"(rows of H x columns of G), got {self.J.shape[0]} x {self.J.shape[1]}")
-        q = self.F.shape[0]
-        if self.F.shape != (q, q):
+            object.__setattr__(self, "J", _frozen_array(self.J, "strategy matrix J"))
+            if self.J.shape[-2:] != (self.H.shape[-2], self.G.shape[-1]):
+                raise InvalidGameError(f"strategy matrix J must be m x p = {self.H.shape[-2]} x {self.G.shape[-1]} "
+                                       f"(rows of H x columns of G), got {self.J.shape[-2]} x {self.J.shape[-1]}")
+        q = self.F.shape[-1]
+        if self.F.shape[-2:] != (q, q):
             raise InvalidGameError(f"strategy matrix F must be square, got shape {self.F.shape}")
-        if self.G.shape[0] != q:
-            raise InvalidGameError(f"strategy matrix G must have q = {q} rows (the order of F), got {self.G.shape[0]}")
-        if self.H.shape[1] != q:
-            raise InvalidGameError(f"strategy matrix H must have q = {q} columns (the order of F), got {self.H.shape[1]}")
+        if self.G.shape[-2] != q:
+            raise InvalidGameError(f"strategy matrix G must have q = {q} rows (the order of F), got {self.G.shape[-2]}")
+        if self.H.shape[-1] != q:
+            raise InvalidGameError(f"strategy matrix H must have q = {q} columns (the order of F), "
+                                   f"got {self.H.shape[-1]}")
+        for name in ("G", "H", "J"):
+            M = getattr(self, name)
+            if M is not None and M.shape[:-2] != lead:
+                raise InvalidGameError(f"strategy matrix {name} must have the same time axis as F "
+                                       f"({lead[0] if lead else 'none'}), got {M.shape[:-2] or 'none'}")
+        if self.xi0 is not None:
+            xi0 = np.array(self.xi0, dtype=float).reshape(-1)
+            if xi0.shape != (q,) or not np.all(np.isfinite(xi0)):
+                raise InvalidGameError(f"the initial internal state xi0 must hold q = {q} finite numbers")
+            xi0.flags.writeable = False
+            object.__setattr__(self, "xi0", xi0)
         if self.player is not None and not isinstance(self.player, str):
             raise InvalidGameError(f"strategy player must be a player name or None, not {self.player!r}")
 
@@ -169,7 +188,12 @@ class LinearStrategy:
     @property
     def order(self):
         """Dimension q of the internal state."""
-        return self.F.shape[0]
+        return self.F.shape[-1]
+
+    @property
+    def horizon(self):
+        """The number of stages T of a time-varying (finite-horizon) strategy; None if stationary."""
+        return self.F.shape[0] if self.F.ndim == 3 else None
 
     @property
     def feedthrough(self):
@@ -184,12 +208,12 @@ class LinearStrategy:
     @property
     def n_inputs(self):
         """Dimension of the player's input u (rows of H)."""
-        return self.H.shape[0]
+        return self.H.shape[-2]
 
     @property
     def n_outputs(self):
         """Dimension of the measurement y the strategy reads (columns of G)."""
-        return self.G.shape[1]
+        return self.G.shape[-1]
 
     def check_for(self, game, player):
         """Raise :class:`InvalidGameError` unless this can be ``player``'s strategy in ``game``."""
@@ -201,6 +225,10 @@ class LinearStrategy:
                 f"player {player!r}'s strategy must map {p} measurement(s) to {m} input(s); "
                 f"this one maps {self.n_outputs} to {self.n_inputs}"
             )
+        if self.horizon is not None and self.horizon != game.horizon:
+            raise InvalidGameError(
+                f"player {player!r}'s strategy is time-varying over {self.horizon} stages but the game's horizon is "
+                f"{game.horizon if game.horizon is not None else 'infinite (stationary)'}")
 
     def to_statespace(self, dt=True):
         """This strategy as a discrete ``control.StateSpace`` (needs python-control)."""
@@ -214,13 +242,30 @@ class LinearStrategy:
                "H": self.H.tolist()}
         if self.J is not None:
             out["J"] = self.J.tolist()
+        if self.xi0 is not None:
+            out["xi0"] = self.xi0.tolist()
         return out
 
     def __repr__(self):
         who = f", player={self.player!r}" if self.player else ""
         form = ", feedthrough" if self.feedthrough else ""
+        stages = "" if self.horizon is None else f", stages={self.horizon}"
         return (f"LinearStrategy(order={self.order}, inputs={self.n_inputs}, measurements={self.n_outputs}"
-                f"{form}{who})")
+                f"{form}{stages}{who})")
+
+
+def _frozen_array(value, what):
+    """A read-only finite float array of 2 dimensions (stationary) or 3 (a leading time axis)."""
+    try:
+        M = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidGameError(f"{what} must be a real matrix of numbers") from None
+    if M.ndim == 3:
+        if not np.all(np.isfinite(M)):
+            raise InvalidGameError(f"{what} has non-finite entries (NaN or infinity)")
+        M.flags.writeable = False
+        return M
+    return frozen_matrix(M, what)
 
 
 def profile_of(game, profile, rest=(), *, exclude=None):
@@ -264,3 +309,21 @@ def profile_of(game, profile, rest=(), *, exclude=None):
             raise InvalidGameError(f"player {name!r}'s strategy must be a LinearStrategy, not {type(strategy).__name__}")
         strategy.check_for(game, name)
     return pairs
+
+
+def initial_state(strategy, x0_mean):
+    """A strategy's internal state at t = 0, consistent with its structure.
+
+    A strategy's own ``xi0`` if it has one (finite-horizon best responses carry theirs).  Otherwise a
+    best response's state is its predictor estimate of ``[x; xi_j for the fixed players]``; before any
+    measurement it is the prior mean ``[x0_mean; xi_j_0]``, with the others' initial states obtained
+    the same way (each is a deterministic function of the prior).  A strategy without a belief model
+    (e.g. a reduced one) starts at zero, which matches the prior only when ``x0_mean = 0``.
+    """
+    if strategy.xi0 is not None:
+        return np.array(strategy.xi0)
+    model = strategy.model
+    if model is None or strategy.order == 0:
+        return np.zeros(strategy.order)
+    parts = [np.asarray(x0_mean, dtype=float)] + [initial_state(s, x0_mean) for _, s in model.fixed]
+    return np.concatenate(parts)

@@ -36,7 +36,7 @@ import numpy as np
 from .errors import InvalidGameError
 from .linalg import transpose
 
-__all__ = ["FacedSystem", "faced_system", "player_weights", "block_diag", "WELL_POSED_RCOND"]
+__all__ = ["FacedSystem", "faced_system", "faced_prior", "player_weights", "block_diag", "WELL_POSED_RCOND"]
 
 #: ``I - J_S D_SS`` with a reciprocal condition number below this is an ill-posed algebraic loop.
 WELL_POSED_RCOND = 1e-10
@@ -137,7 +137,8 @@ class _Loop:
     """The fixed players' inputs and measurements as maps of ``X``, the responder's input and ``v_S``."""
 
     def __init__(self, data, fixed, responder):
-        n, lead = data.n, data.A.shape[:-2]
+        # leading axes: a stack of games, and/or the time axis of time-varying (finite-horizon) strategies
+        n, lead = data.n, np.broadcast_shapes(data.A.shape[:-2], *(f[1].shape[:-2] for f in fixed))
         self.names = [f[0] for f in fixed]
         orders = [f[1].shape[-1] for f in fixed]
         m = [data.B[j].shape[-1] for j in self.names]
@@ -304,3 +305,22 @@ def faced_system(data, fixed, responder=None):
     u, e = slice(size, size + m_i), slice(size + m_i, None)
     return FacedSystem(loop.A, B, C, D, N, F, noise_cov, Phi[..., :size, :size], Phi[..., :size, u], Phi[..., u, u],
                        Phi[..., u, e], Phi[..., e, e], i, names)
+
+
+def faced_prior(data, initial_states, responder):
+    """A finite-horizon responder's terminal weight and the prior of ``X_0`` (DESIGN §8).
+
+    ``initial_states`` holds the fixed players' initial internal states in the order of ``X``
+    (known to everybody: they are functions of the common prior).  Returns
+    ``(terminal, mean, cov)``: ``blockdiag(Qf_responder, 0)``, ``[x0_mean; xi_j_0]`` and
+    ``blockdiag(X0, 0)``, with the leading axes of ``data``.
+    """
+    lead = data.A.shape[:-2]
+    q = sum(x.shape[-1] for x in initial_states)
+    n = data.n
+    terminal = np.zeros(lead + (n + q, n + q))
+    terminal[..., :n, :n] = data.Qf[responder]
+    cov = np.zeros(lead + (n + q, n + q))
+    cov[..., :n, :n] = data.X0
+    mean = np.concatenate([data.x0_mean] + [np.broadcast_to(x, lead + x.shape[-1:]) for x in initial_states], axis=-1)
+    return terminal, mean, cov
