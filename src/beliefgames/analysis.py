@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .errors import LyapunovError
+from .errors import InvalidGameError, LyapunovError
 from .linalg import (batched_gramian_factors, gramian_factor, is_schur_stable, spectral_radius_bound, transpose,
                      with_blas_threads)
 
@@ -422,6 +422,10 @@ def analyse_dynamics(result, *, cholesky=True):
         ``[{name: BeliefAnalysis, ...}, ...]``, one per round (for the zero-sum game
         ``{"min": ..., "max": ...}`` per iteration).
     """
+    if result.game.horizon is not None:
+        raise InvalidGameError("the belief analysis (Gramians, Hankel singular values, Cholesky estimates) is for "
+                               "stationary belief models; this game has a finite horizon of "
+                               f"{result.game.horizon} stages, whose models vary in time")
     out = []
     for step in result.steps:
         if step.k > len(out):

@@ -136,6 +136,9 @@ def build_parser():
     run.add_argument("--first", default=None, metavar="PLAYER",
                      help="who responds first in each round (default: the game's first player; in the zero-sum "
                           "game 'max' needs a stable A)")
+    run.add_argument("--horizon", type=_positive_int, default=None, metavar="T",
+                     help="a finite horizon of T stages (costs become expected totals; the game file's own "
+                          "'horizon' otherwise, stationary without one)")
     run.add_argument("--schedule", choices=("sequential", "simultaneous"), default="sequential",
                      help="sequential: players respond in turn, each to the newest strategies of all others (the "
                           "paper's alternation); simultaneous: all respond to the previous round (default sequential)")
@@ -253,6 +256,24 @@ def build_parser():
                       help="write DIR/information.json and DIR/information.png/.pdf")
     info.set_defaults(handler=_information_study)
 
+    hz = sub.add_parser(
+        "horizon", help="the value of finite-horizon games against the horizon T, and the stationary limit",
+        description="For two-player zero-sum games, brackets the value of the T-stage game (expected total "
+                    "cost, prior and terminal weight included) for a range of horizons and compares the value "
+                    "per stage with the stationary game's average cost. Default games: paper and pursuit-evasion.",
+    )
+    hz.add_argument("game_file", nargs="*", metavar="GAME_FILE", help="zero-sum game files")
+    hz.add_argument("--example", action="append", choices=list(EXAMPLES), default=None,
+                    help="a built-in example (repeatable)")
+    hz.add_argument("--horizons", type=_orders, default=[1, 2, 5, 10, 20, 50, 100, 200, 500], metavar="T1,T2,...",
+                    help="horizons to bracket (default 1,2,5,10,20,50,100,200,500)")
+    hz.add_argument("--iterations", "-k", type=_positive_int, default=20, metavar="K",
+                    help="largest number of iterations per horizon (default 20)")
+    hz.add_argument("--tol", type=_nonnegative_float, default=1e-7, metavar="EPS",
+                    help="stop each run once its gap per stage is at most EPS (default 1e-7)")
+    hz.add_argument("--out", type=Path, default=None, metavar="DIR", help="write DIR/horizons.json and the figure")
+    hz.set_defaults(handler=_horizon_study)
+
     example = sub.add_parser(
         "example", help="print a built-in example as a TOML game file",
         description="Print a built-in game as TOML, a template for your own game files. "
@@ -306,6 +327,11 @@ def _printer(game, quiet):
 
 def _run(args):
     game = _game(args)
+    if args.horizon is not None:
+        game = game.replace(horizon=args.horizon)
+    if game.horizon is not None and (args.analyse or args.max_order is not None):
+        raise InvalidGameError("--analyse and --max-order are for stationary games (Gramians and balanced "
+                               f"truncation of time-invariant models); this game has a horizon of {game.horizon} stages")
     if args.first is not None:
         game.check_player(args.first)
     if not args.quiet:
@@ -352,7 +378,7 @@ def _perfect_information(game, result):
         return out
     value = pi.value
     out = {"perfect_information_value": value}
-    line = f"perfect-information value {value:.12g}"
+    line = f"perfect-information value {value:.12g}" + ("" if game.horizon is None else " (total over the horizon)")
     if result.value_bracket is not None:
         low, high = result.value_bracket
         out["price_of_partial_information"] = [low - value, high - value]
@@ -370,6 +396,9 @@ def _summarise(result):
             crossed = ": negative, the bounds meet to round-off" if high < low else ""
             print(f"value bracket after {len(result.iterations)} iteration(s): [{low:.12g}, {high:.12g}] "
                   f"(width {high - low:.3e}{crossed})")
+            if game.horizon is not None:
+                T = game.horizon
+                print(f"horizon {T}: total costs; per stage [{low / T:.12g}, {high / T:.12g}]")
     elif result.steps and result.status != "failed":
         nc = result.nash_conv
         if nc is None:
@@ -528,7 +557,7 @@ def _paper(args):
 
 
 def _information_study(args):
-    from .information import figure_information, information_study
+    from .studies import figure_information, information_study
 
     sources = [(str(path), load_game(path)) for path in args.game_file]
     sources += [(name, EXAMPLES[name]()) for name in (args.example or [])]
@@ -550,6 +579,33 @@ def _information_study(args):
         write_json(args.out / "information.json", {"studies": [s.to_dict() for s in studies]})
         figure_information(studies, args.out)
         print(f"wrote {args.out / 'information.json'} and {args.out / 'information.png'}")
+    return 0
+
+
+def _horizon_study(args):
+    from .studies import figure_horizons, horizon_study
+
+    sources = [(str(path), load_game(path)) for path in args.game_file]
+    sources += [(name, EXAMPLES[name]()) for name in (args.example or [])]
+    if not sources:
+        sources = [(name, EXAMPLES[name]()) for name in ("paper", "pursuit-evasion")]
+    if min(args.horizons) < 1:
+        raise InvalidGameError("horizons must be positive integers")
+    studies = []
+    for name, game in sources:
+        study = horizon_study(game, name, args.horizons, iterations=args.iterations, tol=args.tol)
+        studies.append(study)
+        lo, hi = study.stationary
+        print(f"{name}: stationary value (average cost per stage) in [{lo:.10f}, {hi:.10f}]")
+        print(f"  {'T':>6} {'value bracket (total)':>38} {'per stage':>14} {'minus stationary':>17} {'k':>3} "
+              f"{'seconds':>8}")
+        for T, (a, b), k, sec in zip(study.horizons, study.brackets, study.iterations, study.seconds):
+            mid = 0.5 * (a + b) / T
+            print(f"  {T:>6} [{a:>17.10g}, {b:>17.10g}] {mid:>14.9f} {mid - 0.5 * (lo + hi):>17.3e} {k:>3} {sec:>8.2f}")
+    if args.out is not None:
+        write_json(args.out / "horizons.json", {"studies": [s.to_dict() for s in studies]})
+        figure_horizons(studies, args.out)
+        print(f"wrote {args.out / 'horizons.json'} and {args.out / 'horizons.png'}")
     return 0
 
 

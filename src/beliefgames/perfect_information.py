@@ -26,7 +26,7 @@ from .errors import NoStabilisingSolutionError, SolverError, UnboundedGameError
 from .linalg import RESIDUAL_RTOL, solve_control_dare, spectral_radius, with_blas_threads
 from .lqg import solve_regulator
 
-__all__ = ["PerfectInformation", "perfect_information_game", "feedback_nash"]
+__all__ = ["PerfectInformation", "perfect_information_game", "feedback_nash", "finite_horizon_feedback_nash"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,6 +92,8 @@ def perfect_information_game(game):
     SolverError
         If the coupled iteration of a general game does not converge (see :func:`feedback_nash`).
     """
+    if game.horizon is not None:
+        return finite_horizon_feedback_nash(game)
     if not game.zero_sum:
         return feedback_nash(game)
     first, second = game.names
@@ -179,3 +181,54 @@ def feedback_nash(game, *, sweeps=500, tol=1e-12):
                           f"{residual:.2e}, closed-loop spectral radius {radius:.6g}", matrix="P")
     values = {i: float(np.sum(P[i] * game.W)) for i in game.names}
     return PerfectInformation(values=values, P=P, K=K, residual=residual, sweeps=sweep, game=game)
+
+
+@with_blas_threads
+def finite_horizon_feedback_nash(game):
+    """The finite-horizon game with full state information, by the backward recursion of the
+    feedback Nash equilibrium (for two-player zero-sum games: the saddle point).
+
+    At every stage, from ``P_i,T = Qf_i`` backwards, the gains solve the coupled linear equations
+    ``(R_ii + B_i'P_i B_i) K_i + B_i'P_i sum_{j != i} B_j K_j = -B_i'P_i A`` (P at t + 1), then
+    ``P_i,t = Q_i + sum_j K_j'R_ij K_j + A_cl'P_i A_cl``.  Each player's second-order condition
+    ``R_ii + B_i'P_i,t+1 B_i > 0`` must hold at every stage (otherwise it is unbounded with full
+    information: UnboundedGameError naming the stage).  Player i's expected total is
+    ``x0'P_i,0 x0 + tr(P_i,0 X0) + sum_t tr(P_i,t+1 W)``; ``P`` and ``K`` hold the stage-0 matrices.
+    """
+    d, names, T = game.data, game.names, game.horizon
+    m = {i: d.B[i].shape[1] for i in names}
+    off = dict(zip(names, np.cumsum([0] + [m[i] for i in names])[:-1]))
+    total_m = sum(m.values())
+    P = {i: d.Qf[i].copy() for i in names}
+    noise = {i: 0.0 for i in names}
+    for t in range(T - 1, -1, -1):
+        lhs = np.zeros((total_m, total_m))
+        rhs = np.zeros((total_m, game.n))
+        for i in names:
+            rows = slice(off[i], off[i] + m[i])
+            Mi = d.R[(i, i)] + d.B[i].T @ P[i] @ d.B[i]
+            if not np.linalg.eigvalsh(0.5 * (Mi + Mi.T))[0] > 0:
+                raise UnboundedGameError(f"stage {t}: with full information player {i!r}'s value is unbounded below: "
+                                         "R + B'PB is not positive definite", matrix="R + B'PB", player=i)
+            for j in names:
+                cols = slice(off[j], off[j] + m[j])
+                lhs[rows, cols] = Mi if j == i else d.B[i].T @ P[i] @ d.B[j]
+            rhs[rows] = -d.B[i].T @ P[i] @ game.A
+        try:
+            K_all = np.linalg.solve(lhs, rhs)
+        except np.linalg.LinAlgError:
+            raise SolverError(f"stage {t}: the coupled equations of the feedback Nash gains are singular",
+                              matrix="K") from None
+        K = {i: K_all[off[i]:off[i] + m[i]] for i in names}
+        Acl = game.A + sum(d.B[j] @ K[j] for j in names)
+        for i in names:
+            noise[i] += float(np.sum(P[i] * game.W))
+            P[i] = _stage_weight(d, i, K, names) + Acl.T @ P[i] @ Acl
+            P[i] = 0.5 * (P[i] + P[i].T)
+    values = {i: float(game.x0_mean @ P[i] @ game.x0_mean + np.sum(P[i] * game.X0) + noise[i]) for i in names}
+    return PerfectInformation(values=values, P=P, K=K, residual=0.0, sweeps=0, game=game)
+
+
+def _stage_weight(d, i, K, names):
+    """Player i's stage weight on x under the gains K: ``Q_i + sum_j K_j'R_ij K_j``."""
+    return d.Q[i] + sum(K[j].T @ d.R[(i, j)] @ K[j] for j in names)

@@ -149,6 +149,9 @@ def balanced_truncation(strategy, order=None, *, tol=None):
     InvalidGameError
         If neither or both of ``order`` and ``tol`` are given, or ``order`` is negative.
     """
+    if strategy.horizon is not None:
+        raise InvalidGameError("balanced truncation reduces stationary strategies; this one is time-varying "
+                               f"over {strategy.horizon} stages (a finite-horizon game)")
     if (order is None) == (tol is None):
         raise InvalidGameError("give exactly one of order and tol")
     if order is not None and order >= strategy.order:  # nothing to truncate: the same strategy
@@ -244,6 +247,9 @@ def order_study(game, profile, orders, *, information="predictor"):
     from .evaluation import nash_conv
     from .strategy import profile_of
 
+    if game.horizon is not None:
+        raise InvalidGameError("the order study reduces stationary strategies by balanced truncation; "
+                               "a finite-horizon game has time-varying strategies")
     pairs = profile_of(game, profile)
     balanced = {name: _Balancing(s) for name, s in pairs}  # once, not once per order
     out = []

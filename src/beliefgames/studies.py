@@ -1,4 +1,6 @@
-"""What the information pattern is worth: value brackets under each pattern (DESIGN §8).
+"""Studies beyond the paper: what the information pattern is worth, and what a finite horizon does.
+
+**Information patterns** (DESIGN §8).
 
 In the paper's class a player's input at time t uses its measurements up to t-1 (``"predictor"``);
 a player who controls a real system acts on the newest reading too (``"filter"``).  For a two-player
@@ -9,6 +11,10 @@ zero-sum game this study runs the best-response dynamics under the four combinat
 each to a certified value bracket, and reports what each player gains from its newest measurement:
 the minimiser lowers the value from pp to fp (against a predictor-form maximiser) and from pf to ff
 (against a filter-form one); the maximiser raises it from pp to pf and from fp to ff.
+
+**Horizons.**  :func:`horizon_study` brackets the value of the T-stage game (an expected total) for a
+range of horizons and compares the value per stage with the stationary (average-cost) value, which it
+approaches like 1/T (the prior and the terminal stage are end effects).
 """
 
 from __future__ import annotations
@@ -18,7 +24,8 @@ from dataclasses import dataclass
 from .dynamics import best_response_dynamics
 from .errors import InvalidGameError
 
-__all__ = ["PATTERNS", "InformationStudy", "information_study", "figure_information"]
+__all__ = ["PATTERNS", "InformationStudy", "information_study", "figure_information", "HorizonStudy",
+           "horizon_study", "figure_horizons"]
 
 #: label -> (minimiser's pattern, maximiser's pattern)
 PATTERNS = {"pp": ("predictor", "predictor"), "ff": ("filter", "filter"),
@@ -119,3 +126,87 @@ def figure_information(studies, out):
         ax.margins(x=0.1, y=0.15)
     fig.tight_layout()
     return save(fig, out, "information")
+
+
+@dataclass(frozen=True, eq=False)
+class HorizonStudy:
+    """Value brackets of a zero-sum game over a range of horizons, with its stationary bracket.
+
+    Attributes
+    ----------
+    name : str
+    horizons : tuple of int
+    brackets : tuple of (low, high)
+        The T-stage games' certified brackets (expected totals).
+    stationary : (low, high)
+        The stationary game's bracket (average cost per stage).
+    iterations : tuple of int
+    seconds : tuple of float
+    """
+
+    name: str
+    horizons: tuple
+    brackets: tuple
+    stationary: tuple
+    iterations: tuple
+    seconds: tuple
+
+    @property
+    def per_stage(self):
+        """Brackets divided by T."""
+        return tuple((lo / T, hi / T) for T, (lo, hi) in zip(self.horizons, self.brackets))
+
+    def to_dict(self):
+        return {"name": self.name, "horizons": list(self.horizons), "brackets": [list(b) for b in self.brackets],
+                "per_stage": [list(b) for b in self.per_stage], "stationary": list(self.stationary),
+                "iterations": list(self.iterations), "seconds": list(self.seconds)}
+
+
+def horizon_study(game, name="game", horizons=(1, 2, 5, 10, 20, 50, 100, 200, 500), *, iterations=20, tol=1e-7):
+    """Certified value brackets of the T-stage game for each T, and of the stationary game.
+
+    ``game`` is stationary (its ``horizon`` is replaced).  Each run stops once its gap is at most
+    ``tol`` times its horizon (``tol`` per stage; the stationary run: ``tol``), within ``iterations``.
+    """
+    import time
+
+    if not game.zero_sum:
+        raise InvalidGameError("the horizon study brackets the value of a two-player zero-sum game")
+    stationary = game.replace(horizon=None)
+    base = best_response_dynamics(stationary, iterations, tol=tol)
+    brackets, done, seconds = [], [], []
+    for T in horizons:
+        start = time.perf_counter()
+        result = best_response_dynamics(game.replace(horizon=int(T)), iterations, tol=tol * T)
+        seconds.append(time.perf_counter() - start)
+        brackets.append(result.value_bracket)
+        done.append(len(result.iterations))
+    return HorizonStudy(name, tuple(int(T) for T in horizons), tuple(brackets), base.value_bracket, tuple(done),
+                        tuple(seconds))
+
+
+def figure_horizons(studies, out):
+    """Value per stage of the T-stage game against T, with the stationary value (T -> infinity)."""
+    from .plotting import pyplot, save
+
+    plt = pyplot()
+    fig, axes = plt.subplots(2, len(studies), figsize=(5.2 * len(studies), 6.2), squeeze=False, sharex="col")
+    for col, study in enumerate(studies):
+        T = list(study.horizons)
+        mid = [0.5 * (lo + hi) for lo, hi in study.per_stage]
+        s_lo, s_hi = study.stationary
+        value = 0.5 * (s_lo + s_hi)
+        ax = axes[0, col]
+        ax.semilogx(T, mid, "o-", label="T-stage game: value / T (bracket narrower than the marks)")
+        ax.axhline(value, color="k", ls="--", lw=1, label=f"stationary value {value:.6f}")
+        ax.set_ylabel("value per stage")
+        ax.set_title(study.name, fontsize=9)
+        ax.legend(fontsize=7)
+        ax = axes[1, col]
+        ax.loglog(T, [abs(m - value) for m in mid], "s-", label="|value / T - stationary value|")
+        ax.loglog(T, [abs(mid[-1] - value) * T[-1] / t for t in T], ":", color="0.5", label="slope -1 (1/T)")
+        ax.set_xlabel("horizon T (stages)")
+        ax.set_ylabel("difference per stage")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return save(fig, out, "horizons")
