@@ -40,28 +40,11 @@ def monte_carlo_cost(g, s_min, s_max, runs=400, steps=3000, burn_in=300, seed=0)
     """Average stage cost of the real closed loop, with its standard error.
 
     Simulates ``runs`` independent trajectories of DESIGN §1 with both strategies
-    ``xi+ = F xi + G y``, ``u = H xi`` (u at time t depends on y up to t-1), starting at
-    zero, discarding ``burn_in`` steps.  Returns (mean, standard error across runs).
+    ``xi+ = F xi + G y``, ``u = H xi`` (u at time t depends on y up to t-1; with a feedthrough J
+    see :func:`monte_carlo_feedthrough`, which this is for J = 0), starting at zero, discarding
+    ``burn_in`` steps.  Returns (mean, standard error across runs).
     """
-    rng = np.random.default_rng(seed)
-    cw, c1, c2 = (_psd_factor(M) for M in (g.W, g.V1, g.V2))
-    x = np.zeros((runs, g.n))
-    xi1 = np.zeros((runs, s_min.order))
-    xi2 = np.zeros((runs, s_max.order))
-    total = np.zeros(runs)
-    for t in range(steps):
-        u1 = xi1 @ s_min.H.T
-        u2 = xi2 @ s_max.H.T
-        y1 = x @ g.C1.T + u2 @ g.D12.T + rng.standard_normal((runs, g.p1)) @ c1.T
-        y2 = x @ g.C2.T + u1 @ g.D21.T + rng.standard_normal((runs, g.p2)) @ c2.T
-        if t >= burn_in:
-            total += (np.einsum("ri,ij,rj->r", x, g.Q, x) + np.einsum("ri,ij,rj->r", u1, g.R1, u1)
-                      + np.einsum("ri,ij,rj->r", u2, g.R2, u2))
-        x = x @ g.A.T + u1 @ g.B1.T + u2 @ g.B2.T + rng.standard_normal((runs, g.n)) @ cw.T
-        xi1 = xi1 @ s_min.F.T + y1 @ s_min.G.T
-        xi2 = xi2 @ s_max.F.T + y2 @ s_max.G.T
-    per_run = total / (steps - burn_in)
-    return float(per_run.mean()), float(per_run.std(ddof=1) / np.sqrt(runs))
+    return monte_carlo_feedthrough(g, s_min, s_max, runs=runs, steps=steps, burn_in=burn_in, seed=seed)
 
 
 def _psd_factor(M):
@@ -70,29 +53,16 @@ def _psd_factor(M):
 
 
 def textbook_filter_lqg(A, B, C, Q, R, W, V, steps=20000, tol=1e-15):
-    """Current-estimate LQG (u_t = K xhat_{t|t}) by the finite-horizon recursions run long.
+    """Current-estimate LQG (u_t = K xhat_{t|t}) from the finite-horizon recursions run long.
 
-    Backward: the LQR Riccati difference equation.  Forward: the Kalman filter's measurement update
-    ``M = S C'(C S C' + V)^-1``, ``S_post = (I - M C) S`` and time update ``S+ = A S_post A' + W``.
-    Returns ``K, M, P, S`` (S the a-priori covariance) and the stage cost
-    ``tr(P W) + tr(K'(R + B'PB) K S_post)`` of the stationary limit.
+    The regulator and the a-priori covariance are those of :func:`textbook_lqg` (the same Riccati
+    difference equations); the filter adds the measurement update ``M = S C'(C S C' + V)^-1`` and
+    ``S_post = (I - M C) S``.  Returns ``K, M, P, S`` and the stationary stage cost
+    ``tr(P W) + tr(K'(R + B'PB) K S_post)``.
     """
-    P = np.array(Q, dtype=float)
-    S = np.array(W, dtype=float)
-    n = A.shape[0]
-    for _ in range(steps):
-        K = -np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
-        P_next = Q + A.T @ P @ (A + B @ K)
-        M = S @ C.T @ np.linalg.inv(C @ S @ C.T + V)
-        S_next = A @ (np.eye(n) - M @ C) @ S @ A.T + W
-        done = (np.linalg.norm(P_next - P) <= tol * np.linalg.norm(P)
-                and np.linalg.norm(S_next - S) <= tol * np.linalg.norm(S))
-        P, S = 0.5 * (P_next + P_next.T), 0.5 * (S_next + S_next.T)
-        if done:
-            break
-    K = -np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    K, _, P, S = textbook_lqg(A, B, C, Q, R, W, V, steps=steps, tol=tol)
     M = S @ C.T @ np.linalg.inv(C @ S @ C.T + V)
-    S_post = (np.eye(n) - M @ C) @ S
+    S_post = (np.eye(A.shape[0]) - M @ C) @ S
     cost = float(np.trace(P @ W) + np.trace(K.T @ (R + B.T @ P @ B) @ K @ S_post))
     return K, M, P, S, cost
 

@@ -96,6 +96,13 @@ def _add_information(parser):
                              "(e.g. min=filter,max=predictor)")
 
 
+def _add_study_sources(parser):
+    """Zero-sum game files and/or --example NAME (repeatable); see _study_sources."""
+    parser.add_argument("game_file", nargs="*", metavar="GAME_FILE", help="zero-sum game files")
+    parser.add_argument("--example", action="append", choices=list(EXAMPLES), default=None,
+                        help="a built-in example (repeatable; default: paper and pursuit-evasion)")
+
+
 def _add_game_source(parser):
     """GAME_FILE or --example NAME, exactly one."""
     source = parser.add_mutually_exclusive_group(required=True)
@@ -245,9 +252,7 @@ def build_parser():
                     "too), and one of each, each to a certified value bracket, and reports what each player gains "
                     "from acting on its newest measurement. Default games: paper and pursuit-evasion.",
     )
-    info.add_argument("game_file", nargs="*", metavar="GAME_FILE", help="zero-sum game files")
-    info.add_argument("--example", action="append", choices=list(EXAMPLES), default=None,
-                      help="a built-in example (repeatable)")
+    _add_study_sources(info)
     info.add_argument("--iterations", "-k", type=_positive_int, default=40, metavar="K",
                       help="largest number of iterations per pattern (default 40)")
     info.add_argument("--tol", type=_nonnegative_float, default=1e-9, metavar="EPS",
@@ -262,9 +267,7 @@ def build_parser():
                     "cost, prior and terminal weight included) for a range of horizons and compares the value "
                     "per stage with the stationary game's average cost. Default games: paper and pursuit-evasion.",
     )
-    hz.add_argument("game_file", nargs="*", metavar="GAME_FILE", help="zero-sum game files")
-    hz.add_argument("--example", action="append", choices=list(EXAMPLES), default=None,
-                    help="a built-in example (repeatable)")
+    _add_study_sources(hz)
     hz.add_argument("--horizons", type=_orders, default=[1, 2, 5, 10, 20, 50, 100, 200, 500], metavar="T1,T2,...",
                     help="horizons to bracket (default 1,2,5,10,20,50,100,200,500)")
     hz.add_argument("--iterations", "-k", type=_positive_int, default=20, metavar="K",
@@ -556,13 +559,17 @@ def _paper(args):
     return 0
 
 
+def _study_sources(args):
+    """(name, game) for the files and examples given; by default the paper's example and pursuit-evasion."""
+    sources = [(str(path), load_game(path)) for path in args.game_file]
+    sources += [(name, EXAMPLES[name]()) for name in (args.example or [])]
+    return sources or [(name, EXAMPLES[name]()) for name in ("paper", "pursuit-evasion")]
+
+
 def _information_study(args):
     from .studies import figure_information, information_study
 
-    sources = [(str(path), load_game(path)) for path in args.game_file]
-    sources += [(name, EXAMPLES[name]()) for name in (args.example or [])]
-    if not sources:
-        sources = [(name, EXAMPLES[name]()) for name in ("paper", "pursuit-evasion")]
+    sources = _study_sources(args)
     studies = []
     for name, game in sources:
         study = information_study(game, name, iterations=args.iterations, tol=args.tol)
@@ -585,10 +592,7 @@ def _information_study(args):
 def _horizon_study(args):
     from .studies import figure_horizons, horizon_study
 
-    sources = [(str(path), load_game(path)) for path in args.game_file]
-    sources += [(name, EXAMPLES[name]()) for name in (args.example or [])]
-    if not sources:
-        sources = [(name, EXAMPLES[name]()) for name in ("paper", "pursuit-evasion")]
+    sources = _study_sources(args)
     if min(args.horizons) < 1:
         raise InvalidGameError("horizons must be positive integers")
     studies = []

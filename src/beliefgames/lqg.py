@@ -290,7 +290,7 @@ def _filter_form(system, K, P, M, L, Sigma, ok, failures):
 # -- finite horizon ----------------------------------------------------------------------------
 
 @dataclass(frozen=True, eq=False)
-class FiniteLQG:
+class FiniteLQG(LQGStack):
     """Finite-horizon LQG solutions of a stack of problems (arrays ``[item, stage, ...]``).
 
     ``P`` and ``Sigma`` have T + 1 stages (``P[:, T]`` the terminal weight, ``Sigma[:, 0]`` the prior
@@ -298,27 +298,14 @@ class FiniteLQG:
     :class:`LQGStack`, per stage.
     """
 
-    K: np.ndarray
-    L: np.ndarray
-    P: np.ndarray
-    Sigma: np.ndarray
-    M: np.ndarray
-    cost: np.ndarray
-    F: np.ndarray
-    ok: np.ndarray
-    failures: dict
-    G: np.ndarray
-    H: np.ndarray
-    J: np.ndarray | None
-    filter_gain: np.ndarray | None
-    xi0: np.ndarray
+    xi0: np.ndarray | None = None
 
     def take(self, keep):
         def cut(M):
             return None if M is None else M[keep]
 
-        return FiniteLQG(*(cut(getattr(self, f)) for f in ("K", "L", "P", "Sigma", "M", "cost", "F", "ok")), {},
-                         *(cut(getattr(self, f)) for f in ("G", "H", "J", "filter_gain", "xi0")))
+        base = LQGStack.take(self, keep)
+        return FiniteLQG(**{f: getattr(base, f) for f in base.__dataclass_fields__}, xi0=cut(self.xi0))
 
 
 def _finite_item(s, terminal, mean, cov, role, information):
@@ -417,9 +404,9 @@ def solve_lqg_finite(system, horizon, terminal, mean, cov, role=None, informatio
     template = next((r for r in rows if r is not None), None)
     if template is None:
         empty = np.zeros((b, 0))
-        return FiniteLQG(*(empty,) * 5, np.zeros(b), empty, ok, failures, empty, empty, None, None, mean)
+        return FiniteLQG(*(empty,) * 5, np.zeros(b), empty, ok, failures, empty, empty, None, None, xi0=mean)
     filled = [r if r is not None else tuple(np.zeros_like(x) if isinstance(x, np.ndarray) else
                                             (0.0 if isinstance(x, float) else None) for x in template) for r in rows]
     K, L, P, Sigma, M, cost, F, G, H, J, Lx = (None if template[i] is None else np.stack([r[i] for r in filled])
                                                for i in range(11))
-    return FiniteLQG(K, L, P, Sigma, M, cost, F, ok, failures, G, H, J, Lx, np.asarray(mean))
+    return FiniteLQG(K, L, P, Sigma, M, cost, F, ok, failures, G, H, J, Lx, xi0=np.asarray(mean))
