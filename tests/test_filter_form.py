@@ -90,11 +90,11 @@ def test_ill_posed_loop_is_refused_naming_the_players():
     g = bg.examples.paper_game().replace(D12=[[1.0]], D21=[[1.0]])
     s1 = bg.LinearStrategy(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[1.0]], player="min")
     s2 = bg.LinearStrategy(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[1.0]], player="max")
-    with pytest.raises(bg.InvalidGameError, match="'max', 'min'.*ill-posed algebraic loop"):
+    with pytest.raises(bg.IllPosedLoopError, match="'max', 'min'.*ill-posed algebraic loop"):
         bg.evaluate(g, s1, s2)
     from beliefgames.simulation import simulate
 
-    with pytest.raises(bg.InvalidGameError, match="ill-posed algebraic loop"):
+    with pytest.raises(bg.IllPosedLoopError, match="ill-posed algebraic loop"):
         simulate(g, s1, s2, steps=10, runs=3)
     # half the gain closes a well-posed loop: u = 0.5 (x-terms + u_other + v) solves uniquely
     well = bg.LinearStrategy(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[0.5]], player="max")

@@ -19,6 +19,7 @@ from .dynamics import Step as Step
 from .dynamics import best_response_dynamics as best_response_dynamics
 from .errors import BeliefGamesError as BeliefGamesError
 from .errors import GameFileError as GameFileError
+from .errors import IllPosedLoopError as IllPosedLoopError
 from .errors import InvalidGameError as InvalidGameError
 from .errors import LyapunovError as LyapunovError
 from .errors import NoStabilisingSolutionError as NoStabilisingSolutionError
@@ -49,6 +50,6 @@ __all__ = [
     "Game", "PlayerSpec", "LQGame", "LinearStrategy", "BeliefModel", "zero_profile", "best_response", "evaluate",
     "nash_conv", "exploitability", "Evaluation", "NashConv", "Exploitability", "best_response_dynamics",
     "DynamicsResult", "Step", "Iteration", "load_game", "game_to_toml", "examples", "BeliefGamesError",
-    "InvalidGameError", "GameFileError", "ResourceLimitError", "SolverError", "RiccatiError",
+    "InvalidGameError", "GameFileError", "ResourceLimitError", "IllPosedLoopError", "SolverError", "RiccatiError",
     "NoStabilisingSolutionError", "LyapunovError", "UnboundedGameError", "__version__",
 ]

@@ -27,9 +27,11 @@ from .strategy import LinearStrategy
 from .system import faced_prior, faced_system
 
 __all__ = ["Step", "Iteration", "DynamicsResult", "best_response_dynamics", "moves", "Move",
-           "ORDER_LIMIT", "SCHEDULES"]
+           "ORDER_LIMIT", "SCHEDULES", "MAX_ROUNDS"]
 
 SCHEDULES = ("sequential", "simultaneous")
+#: Rounds of an until-converged run (``iterations=None``) at the most.
+MAX_ROUNDS = 100
 #: Largest best-response order a full-order step may have (about 6 GB of work arrays and
 #: minutes per Riccati solve above it); bounded-order dynamics (``max_order``) is the way on.
 ORDER_LIMIT = 2000
@@ -86,14 +88,14 @@ def _too_large(data, fixed, k, player, order_limit):
     orders = ", ".join(str(f[1].shape[-1]) for f in fixed)
     if size > order_limit:
         return ResourceLimitError(
-            f"round {k}, player {player!r}: a full-order best response would have order {size} "
+            f"a full-order best response would have order {size} "
             f"(n = {data.n} plus the others' orders {orders}), above the limit of {order_limit}; use "
             "bounded-order dynamics (max_order=R, --max-order R), whose orders stay at most R")
     if data.horizon is not None:
         need = _FINITE_ARRAYS * data.horizon * size**2 * 8.0
         if need > FINITE_MEMORY_LIMIT:
             return ResourceLimitError(
-                f"round {k}, player {player!r}: a finite-horizon best response of order {size} over {data.horizon} "
+                f"a finite-horizon best response of order {size} over {data.horizon} "
                 f"stages needs about {need / 2**30:.1f} GiB, above the limit of {FINITE_MEMORY_LIMIT / 2**30:.0f} GiB; "
                 "run fewer rounds or a shorter horizon")
     return None
@@ -132,6 +134,9 @@ def moves(data, order, *, schedule="sequential", roles=None, information=None, p
     """
     roles, information = roles or {}, information or {}
     b = data.size
+    if data.horizon is not None and data.A.ndim == 3 and b > 1:
+        raise InvalidGameError("stacks of finite-horizon games are not supported (the stack axis and the stage "
+                               "axis would be confused); run the games one by one")
     gains = _zero_gains(data, b)
     alive = np.arange(b)
     k = 0
@@ -144,16 +149,21 @@ def moves(data, order, *, schedule="sequential", roles=None, information=None, p
             start = time.perf_counter()
             fixed = [(j, *against[j][:4]) for j in data.names if j != player]
             error = _too_large(data, fixed, k, player, order_limit)
+            if error is None:
+                try:
+                    system = faced_system(data, fixed, player)
+                    pattern = information.get(player, "predictor")
+                    if data.horizon is None:
+                        solution = solve_lqg(system, roles.get(player), pattern)
+                    else:
+                        prior = faced_prior(data, [against[j][4] for j in data.names if j != player], player)
+                        solution = solve_lqg_finite(system, data.horizon, *prior, roles.get(player), pattern)
+                except SolverError as exc:  # e.g. an ill-posed loop of the fixed strategies: every item stops
+                    error = exc
             if error is not None:
+                error.located(player=player, iteration=k)
                 yield Move(k, player, alive[:0], {int(i): error for i in alive}, None, None, 0.0)
                 return
-            system = faced_system(data, fixed, player)
-            pattern = information.get(player, "predictor")
-            if data.horizon is None:
-                solution = solve_lqg(system, roles.get(player), pattern)
-            else:
-                prior = faced_prior(data, [against[j][4] for j in data.names if j != player], player)
-                solution = solve_lqg_finite(system, data.horizon, *prior, roles.get(player), pattern)
             failures = {int(alive[j]): exc.located(player=player, iteration=k) for j, exc in solution.failures.items()}
             if failures:
                 keep = solution.ok
@@ -201,7 +211,8 @@ class Step:
     best_response : LinearStrategy
         The full-order best response (with its belief model) whose value is ``value``.
     error_bound : float or None
-        A-priori balanced-truncation bound of the reduction (None when not reduced).
+        A-priori balanced-truncation bound of the reduction: None without ``max_order``, 0.0 when the
+        best response already fitted.
     """
 
     k: int
@@ -301,9 +312,10 @@ class DynamicsResult:
     schedule : {"sequential", "simultaneous"}
     steps : tuple of Step
         Every completed best response (also when a later one failed).
-    status : {"completed", "converged", "failed", "interrupted"}
-        ``"converged"`` when the certificate fell below ``tol`` (see
-        :func:`best_response_dynamics`); ``"failed"`` when a step raised (``failure`` says why).
+    status : {"completed", "converged", "not_converged", "failed", "interrupted"}
+        ``"converged"`` when the certificate fell below ``tol`` (see :func:`best_response_dynamics`),
+        ``"not_converged"`` when ``tol`` was given and the rounds ran out first, ``"completed"`` when no
+        ``tol`` was given; ``"failed"`` when a step raised (``failure`` says why).
     failure : BeliefGamesError or None
     tol : float or None
     max_order : int or None
@@ -471,7 +483,11 @@ def _check_arguments(game, iterations, first, tol, schedule, max_order):
         game.check_player(first)
     if schedule not in SCHEDULES:
         raise InvalidGameError(f"schedule must be one of {', '.join(map(repr, SCHEDULES))}, not {schedule!r}")
-    if (isinstance(iterations, bool) or not isinstance(iterations, numbers.Real) or not math.isfinite(iterations)
+    if iterations is None:
+        if tol is None:
+            raise InvalidGameError("give iterations, or tol to iterate until converged (at most "
+                                   f"{MAX_ROUNDS} rounds)")
+    elif (isinstance(iterations, bool) or not isinstance(iterations, numbers.Real) or not math.isfinite(iterations)
             or int(iterations) != iterations or iterations < 1):
         raise InvalidGameError(f"iterations must be a positive integer, not {iterations!r}")
     if tol is not None and (isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not tol >= 0):
@@ -497,10 +513,12 @@ class _Tracker:
         self.costs = evaluate(game, self.profile).costs  # the profile the first step answers
         self.pending = {}  # simultaneous: this round's new strategies
         self.base_costs = self.costs
+        self.where = (1, None)  # (round, player) of the work in progress, to locate its failures
 
     def play(self, move):
         """Called by the driver: build the best response, reduce it, return the played gains."""
         player = move.player
+        self.where = (move.k, player)
         against = self.base if self.schedule == "simultaneous" else self.profile
         fixed = tuple((j, against[j]) for j in self.game.names if j != player)
         br = response_at(move.system, move.solution, 0, fixed, self.information[player])
@@ -532,6 +550,7 @@ class _Tracker:
 
     def end_round(self, steps):
         """Simultaneous schedule: replace all strategies at once and fill in orders and costs."""
+        self.where = (steps[0].k, None)
         self.profile.update(self.pending)
         self.pending = {}
         self.costs = self.evaluate(self.game, self.profile).costs
@@ -584,8 +603,9 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     Parameters
     ----------
     game : Game
-    iterations : int
-        Largest number of rounds (iterations); in each, every player responds once.
+    iterations : int or None
+        Largest number of rounds (iterations); in each, every player responds once.  None (with
+        ``tol``) iterates until converged, at most :data:`MAX_ROUNDS` rounds.
     first : str, optional
         Who responds first in each round (the order of play is rotated to start with it); default
         the game's first player.  ``first="max"`` in the zero-sum game needs a stable A.
@@ -674,11 +694,15 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
                     if converged:
                         status = "converged"
                         break
-                if round_steps[0].k >= iterations:
+                if round_steps[0].k >= (MAX_ROUNDS if iterations is None else iterations):
+                    if tol is not None:
+                        status = "not_converged"
                     break
                 round_steps = []
                 tracker.start_round()
             clock = time.perf_counter()
+    except SolverError as exc:  # a check after a best response (reduction, evaluation) failed
+        status, failure = "failed", exc.located(player=tracker.where[1], iteration=tracker.where[0])
     except KeyboardInterrupt as interrupt:  # keep what finished: the caller finds it on the exception
         interrupt.result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done),
                                           status="interrupted", failure=None, tol=tol, max_order=max_order,

@@ -23,6 +23,7 @@ __all__ = [
     "LyapunovError",
     "UnboundedGameError",
     "ResourceLimitError",
+    "IllPosedLoopError",
 ]
 
 
@@ -36,11 +37,6 @@ class InvalidGameError(BeliefGamesError, ValueError):
 
 class GameFileError(BeliefGamesError):
     """A game file cannot be read or does not describe a game."""
-
-
-class ResourceLimitError(BeliefGamesError):
-    """A computation was refused before it started because it would exceed a documented limit
-    (memory or time); the message says what to do instead."""
 
 
 class SolverError(BeliefGamesError):
@@ -84,6 +80,16 @@ class SolverError(BeliefGamesError):
         if self.matrix is not None:
             prefix = f"{prefix}: matrix {self.matrix}" if prefix else f"matrix {self.matrix}"
         return f"{prefix}: {self.condition}" if prefix else self.condition
+
+
+class ResourceLimitError(SolverError):
+    """A computation was refused before it started because it would exceed a documented limit
+    (memory or time); the message says what to do instead."""
+
+
+class IllPosedLoopError(SolverError):
+    """Strategies that act on their newest measurement (feedthrough J) and sensors that see other
+    players' inputs (D) form an algebraic loop with ``I - J D`` singular: the inputs are not determined."""
 
 
 class RiccatiError(SolverError):

@@ -178,12 +178,15 @@ def response_costs(game, response):
     Z = solve_dlyap(m.A + m.B @ m.K, innovation, name="Z (covariance of the estimate)")
     cov, KZ = Z + m.Sigma, m.K @ Z
     u = slice(N, N + m.K.shape[0])
-    costs = {}
+    costs, scale = {}, 0.0
     for j, Phi in player_weights(game.data, fixed, i).items():
-        costs[j] = float(np.sum(Phi[:N, :N] * cov) + 2 * np.sum(Phi[:N, u] * KZ.T) + np.sum(Phi[u, u] * (KZ @ m.K.T))
-                         + np.sum(Phi[u.stop:, u.stop:] * m.noise_cov))
-    if abs(costs[i] - m.cost) > 1e-8 * max(abs(m.cost), 1e-300) + 1e-14:
-        raise LyapunovError(f"the cost of player {i!r}'s best response from the covariance of its estimate, "
+        terms = (np.sum(Phi[:N, :N] * cov), 2 * np.sum(Phi[:N, u] * KZ.T), np.sum(Phi[u, u] * (KZ @ m.K.T)),
+                 np.sum(Phi[u.stop:, u.stop:] * m.noise_cov))
+        costs[j] = float(sum(terms))
+        if j == i:  # the size of the terms that cancel, for a tolerance that holds when the value is near zero
+            scale = sum(abs(x) for x in terms)
+    if abs(costs[i] - m.cost) > 1e-8 * max(scale, abs(m.cost)) + 1e-14:
+        raise LyapunovError(f"the cost of the best response of player {i!r} from the covariance of its estimate, "
                             f"{costs[i]:.12g}, disagrees with its separation value {m.cost:.12g}", matrix="Z")
     return costs
 

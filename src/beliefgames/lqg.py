@@ -27,8 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidGameError, NoStabilisingSolutionError, RiccatiError, SolverError, UnboundedGameError
-from .linalg import (STABILITY_MARGIN, batched_checked_dare, batched_radius_bound, is_schur_stable,
+from .errors import (IllPosedLoopError, InvalidGameError, NoStabilisingSolutionError, RiccatiError, SolverError,
+                     UnboundedGameError)
+from .linalg import (STABILITY_MARGIN, _quiet_overflow, batched_checked_dare, batched_radius_bound, is_schur_stable,
                      solve_control_dare, solve_filter_dare, spectral_radius, symmetrize)
 from .linalg import transpose as _T
 
@@ -233,8 +234,9 @@ def solve_lqg(system, role=None, information="predictor"):
         cost = cost + np.einsum("bij,bji->b", system.Qee, noise)
     if information == "predictor":
         F, G, H, J, Lx = A + B @ K - L @ (C + D @ K), L, K, None, None
-    else:
-        F, G, H, J, Lx, gain = _filter_form(system, K, P, M, L, S, ok, failures)
+    else:  # failed items carry no solution: give them a harmless M so the stacked algebra stays finite
+        M_ok = np.where(ok[:, None, None], M, np.eye(M.shape[-1]))
+        F, G, H, J, Lx, gain = _filter_form(system, K, P, M_ok, L, S, ok, failures)
         cost = cost - gain
     return LQGStack(K=K, L=L, P=P, Sigma=S, M=M, cost=cost, F=F, ok=ok, failures=failures, G=G, H=H, J=J,
                     filter_gain=Lx)
@@ -273,7 +275,7 @@ def _filter_gains(system, K, P, M, L, Sigma):
 
 def _own_loop_error(rcond, stage=None):
     where = "" if stage is None else f"stage {stage}: "
-    return UnboundedGameError(
+    return IllPosedLoopError(
         f"{where}its filter-form best response is not implementable: its input would enter its own newest "
         f"measurement through the others' feedthrough with I + K_nu D singular (rcond {rcond:.1e})",
         matrix="I + K_nu D")
@@ -308,8 +310,10 @@ class FiniteLQG(LQGStack):
         return FiniteLQG(**{f: getattr(base, f) for f in base.__dataclass_fields__}, xi0=cut(self.xi0))
 
 
+@_quiet_overflow
 def _finite_item(s, terminal, mean, cov, role, information):
-    """One finite-horizon problem: backward Riccati recursion, forward Kalman recursion, gains, value."""
+    """One finite-horizon problem: backward Riccati recursion, forward Kalman recursion, gains, value.
+    Divergence shows as non-finite numbers, which are checked (stage by stage), not as warnings."""
     T = s.A.shape[0]
     A, B, C, Q, S, R = s.A, s.B, s.C, s.Q, s.S, s.R
     W, V, Se = s.process_cov, s.V, s.cross_cov
@@ -320,6 +324,9 @@ def _finite_item(s, terminal, mean, cov, role, information):
     P[T] = terminal
     for t in range(T - 1, -1, -1):  # backward: the cost-to-go from stage t on
         Pn = P[t + 1]
+        if not np.all(np.isfinite(Pn)):
+            raise RiccatiError(f"stage {t}: the backward Riccati recursion overflowed (the cost-to-go from stage "
+                               f"{t + 1} on is not finite)", matrix="P")
         M[t] = symmetrize(R[t] + B[t].T @ Pn @ B[t])
         try:
             _check_bounded(M[t], role)

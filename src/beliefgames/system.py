@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidGameError
+from .errors import IllPosedLoopError
 from .linalg import transpose
 
 __all__ = ["FacedSystem", "faced_system", "faced_prior", "player_weights", "block_diag", "WELL_POSED_RCOND"]
@@ -194,22 +194,27 @@ class _Loop:
             self.Uu = self.Lam @ self.JS @ self.DSi if self.feedthrough else None
 
     def _well_posed(self, I_JD, J, data):
-        """``(I - J_S D_SS)^-1``, or an InvalidGameError naming the players of the ill-posed loop."""
-        try:
-            rcond = 1.0 / np.linalg.cond(I_JD)
-        except np.linalg.LinAlgError:
-            rcond = 0.0
-        if np.all(np.asarray(rcond) > WELL_POSED_RCOND):
+        """``(I - J_S D_SS)^-1``, or an IllPosedLoopError naming the players (and the stage, for
+        time-varying strategies) of the ill-posed loop."""
+        with np.errstate(all="ignore"):
+            rcond = np.asarray(1.0 / np.linalg.cond(I_JD))
+        rcond = np.where(np.isfinite(rcond), rcond, 0.0)
+        if np.all(rcond > WELL_POSED_RCOND):
             return np.linalg.inv(I_JD)
         # the loop: players whose input depends on another's input through J_j D_jl, in a cycle
         edges = {j: {l for l in self.names if (j, l) in data.D and Jj is not None and np.any(Jj)}
                  for j, Jj in zip(self.names, J)}
         cycle = sorted(j for j in self.names if _reaches(edges, j, j))
         who = ", ".join(map(repr, cycle)) or ", ".join(map(repr, self.names))
-        raise InvalidGameError(
-            f"the strategies of players {who} form an ill-posed algebraic loop: each acts on its newest "
+        where = ""
+        if rcond.ndim:
+            index = np.unravel_index(int(np.argmin(rcond)), rcond.shape)
+            where = f" (at {'stage' if rcond.ndim == 1 and data.A.ndim == 2 else 'index'} {', '.join(map(str, index))})"
+        raise IllPosedLoopError(
+            f"the strategies of players {who} form an ill-posed algebraic loop{where}: each acts on its newest "
             f"measurement (feedthrough J) and sees the others' inputs through D, and I - J D is singular "
-            f"(reciprocal condition number {float(np.min(rcond)):.1e}), so the inputs are not determined")
+            f"(reciprocal condition number {float(np.min(rcond)):.1e}), so the inputs are not determined",
+            matrix="I - J D")
 
     def weight(self, data, k, responder=None):
         """Player k's weight ``Phi_k`` on ``z = [X; u_i; e]`` (on ``[X; e]`` for a closed loop)."""
@@ -275,7 +280,7 @@ def faced_system(data, fixed, responder=None):
 
     Raises
     ------
-    InvalidGameError
+    IllPosedLoopError
         If the fixed strategies form an ill-posed algebraic loop (naming its players).
     """
     fixed = _fixed(fixed)
