@@ -55,6 +55,21 @@ def test_tol_stops_early(pursuit):
     assert len(result.iterations) == 6
 
 
+def test_until_converged_and_not_converged(pursuit):
+    """iterations=None runs until tol is met (the same rounds as a long run); a tolerance the rounds
+    cannot meet ends as not_converged, and without tol the status stays completed."""
+    until = bg.best_response_dynamics(pursuit, iterations=None, tol=1e-6)
+    assert until.status == "converged" and len(until.iterations) == 6
+    long = bg.best_response_dynamics(pursuit, iterations=6)
+    assert [it.gap for it in until.iterations] == pytest.approx([it.gap for it in long.iterations], rel=1e-12)
+    assert until.last.gap <= 1e-6 < until.iterations[-2].gap
+    short = bg.best_response_dynamics(pursuit, iterations=2, tol=1e-6)
+    assert short.status == "not_converged" and len(short.iterations) == 2 and short.last.gap > 1e-6
+    assert bg.best_response_dynamics(pursuit, iterations=2).status == "completed"
+    with pytest.raises(bg.InvalidGameError, match="give iterations, or tol"):
+        bg.best_response_dynamics(pursuit, iterations=None)
+
+
 def test_failure_keeps_finished_iterations(paper):
     """R2 = -5 is bounded for two iterations; the maximiser's third best response is not."""
     g = paper.replace(R2=[[-5.0]])
