@@ -24,10 +24,10 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(0, str(Path(__file__).parent.parent / "tests"))  # the reference package, tests/reference/
 
 import beliefgames as bg  # noqa: E402
-from transcription import paper_transcription  # noqa: E402
+from reference.transcription import paper_transcription  # noqa: E402
 
 from beliefgames.batch import batch_dynamics  # noqa: E402
 

@@ -3,8 +3,7 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))  # for tests/reference.py
-sys.path.insert(0, str(Path(__file__).parent.parent / "benchmarks"))  # for the paper transcription
+sys.path.insert(0, str(Path(__file__).parent))  # for the reference package, tests/reference/
 
 import beliefgames as bg  # noqa: E402
 

@@ -35,17 +35,55 @@ def test_square_root_hsv_agree_with_naive_above_its_floor(models):
 
 
 def test_square_root_method_resolves_tiny_hsv():
-    """A symmetric system (A = A', C = B') has Wo = Wc, so its HSV are the eigenvalues of Wc:
-    two different factor computations must agree far below the naive method's 1e-8 floor."""
-    a = np.linspace(0.05, 0.6, 12)
-    A, B = np.diag(a), np.ones((12, 1))
-    s = an.spectra(A, B, B.T)
-    assert s.hsv[-1] < 1e-18 * s.hsv[0]  # decays by 19 orders of magnitude
-    assert np.allclose(s.hsv, s.wc_eigs, rtol=1e-5)  # svd(So'Sc) vs svd(Sc)^2, all 12
-    Wc = s.Sc @ s.Sc.T
-    naive = np.sort(np.sqrt(np.abs(np.linalg.eigvals(Wc @ Wc))))[::-1]
-    assert naive[-1] > 1e-9 * naive[0]  # the naive method floors near 1e-8 and cannot see them
-    assert np.sum(s.hsv < 1e-9 * s.hsv[0]) >= 4
+    """Tiny HSV of a non-symmetric system (B != C', so Sc != So) against a 60-digit mpmath
+    reference from the closed-form Cauchy-like Gramians (tests/reference/hankel.py).
+
+    12 poles in [0.05, 0.6]: the HSV decay to 5e-20 of the largest.  The library must get each
+    one to a relative accuracy of 1e-11 above 1e-6 of the largest, 1e-8 down to 1e-12 and 1e-5
+    below (measured here: 4e-15, 1e-10, 5e-8; worst over 40 perturbed variants of this system:
+    5e-14, 5e-10, 5e-7; rounding the exact factors to double and taking svd(Lq' Lp) does no
+    better).  It fails if the HSV are computed wrongly:
+
+    * sqrt(eig(Wc Wo)) instead of svd(So' Sc) fails (relative errors 1e2..1e10 below 1e-11);
+    * clipping (or zeroing) the values below ``floor["hsv"]`` (~3e-15 here) fails;
+    * using one factor for both Gramians, or sigma_i(Sc) sigma_i(So), fails (errors ~1e-2);
+    * factors of Lyapunov solutions computed in double (eigh/Cholesky of W) fail (~1e-6 at
+      1e-11, ~1e2 at 1e-20), as does a lost factor (sqrt(2), a square) anywhere.
+
+    The naive route is checked on the same system: right above its sqrt(eps) floor, wrong by
+    orders of magnitude below it, so this case cannot be passed by plain double precision.
+    """
+    from beliefgames.reduction import balanced_truncation
+    from reference.hankel import hankel_singular_values
+
+    n = 12
+    a = np.linspace(0.05, 0.6, n)
+    A, B, C = np.diag(a), np.ones((n, 1)), np.linspace(2.0, 0.5, n)[None, :]
+    ref = np.array([float(x) for x in hankel_singular_values(a, B, C, dps=60, check=True)])
+    r = ref / ref[0]
+    assert r[-1] < 1e-19 and np.sum(r < 1e-12) >= 4  # 19 orders of magnitude, 4 values below 1e-12
+
+    # tolerances per magnitude of hsv / hsv_1, each about 20x the worst measured
+    tiers = [(r >= 1e-6, 1e-11), ((r < 1e-6) & (r >= 1e-12), 1e-8), (r < 1e-12, 1e-5)]
+
+    def check(hsv, what):
+        rel = np.abs(np.asarray(hsv) - ref) / ref
+        for mask, tol in tiers:
+            assert np.all(rel[mask] <= tol), (what, r[mask], rel[mask], tol)
+
+    s = an.spectra(A, B, C)
+    assert not np.allclose(s.Sc, s.So)  # the two factors really differ
+    check(s.hsv, "spectra")
+    check(balanced_truncation(bg.LinearStrategy(A, B, C), order=n - 1).hsv, "balanced_truncation")
+
+    # the naive route: sqrt(eig(P Q)) with P, Q from scipy's Lyapunov solver
+    P = sla.solve_discrete_lyapunov(A, B @ B.T)
+    Q = sla.solve_discrete_lyapunov(A.T, C.T @ C)
+    naive = np.sort(np.sqrt(np.abs(np.linalg.eigvals(P @ Q))))[::-1]
+    naive_rel = np.abs(naive - ref) / ref
+    assert np.all(naive_rel[r >= 1e-4] <= 1e-8)  # same quantity, fine above its floor ...
+    assert np.all(naive_rel[r < 1e-11] > 10)  # ... wrong by > 10x on every value below 1e-11
+    assert naive_rel[-1] > 1e6
 
 
 def test_cholesky_delta_equals_ldl_diagonal(models):
@@ -58,9 +96,17 @@ def test_cholesky_delta_equals_ldl_diagonal(models):
         assert np.allclose(np.triu(L, 1), 0.0)
         formula = an._delta_by_formula(lam, order)
         assert np.allclose(formula, delta, rtol=1e-10, atol=1e-14 * delta[0])
-        # greedy ordering: the chosen pivot is the largest candidate at every step
-        d2, o2 = an.cholesky_estimates(lam)
-        assert np.array_equal(o2, order) and np.all(np.diff(delta) <= 1e-15 * delta[0])
+        # greedy ordering, checked by dense elimination on the paper's Cauchy matrix written out here:
+        # at every step the chosen pivot is the largest diagonal of the remaining Schur complement
+        C = -np.outer(lam + 1, np.conj(lam) + 1) / (2 * (np.outer(lam, np.conj(lam)) - 1))
+        S, rest = C.copy(), list(range(lam.size))
+        roundoff = 1e3 * np.finfo(float).eps * np.abs(C).max()  # dense elimination's absolute accuracy
+        for step, h in enumerate(order):
+            candidates = S[rest, rest].real
+            assert S[h, h].real >= candidates.max() * (1 - 1e-9) - roundoff, (step, S[h, h], candidates)
+            assert abs(S[h, h].real - delta[step]) <= 1e-8 * delta[step] + roundoff
+            S = S - np.outer(S[:, h], S[h, :]) / S[h, h]
+            rest.remove(h)
 
 
 def test_generator_elimination_keeps_tiny_pivots():

@@ -28,6 +28,33 @@ def test_pursuit_costs_match_paper_transcription(pursuit):
         assert it.cost_max == pytest.approx(r["J2"][0], rel=1e-10)
 
 
+def test_feedthrough_costs_match_paper_transcription(paper):
+    """D12, D21 != 0: each player's input enters the other's measurement.  A builder that drops
+    either feedthrough term (the responder's C-bar block D_ij H_j, or the opponent's filter input
+    G_j D_ji) changes every cost from the second best response on."""
+    g = _feedthrough_paper()
+    result = bg.best_response_dynamics(g, iterations=6)
+    ref = paper_transcription(g, 6)
+    plain = paper_transcription(paper, 6)
+    for it, r in zip(result.iterations, ref):
+        assert it.cost_min == pytest.approx(r["J1"][0], rel=1e-10)
+        assert it.cost_min == pytest.approx(r["J1"][1], rel=1e-10)
+        assert it.cost_max == pytest.approx(r["J2"][0], rel=1e-10)
+    # the feedthrough matters at these sizes: the costs differ from the game without it
+    assert abs(ref[2]["J1"][0] - plain[2]["J1"][0]) > 1e-4 and abs(ref[2]["J2"][0] - plain[2]["J2"][0]) > 1e-4
+
+
+def test_first_max_matches_paper_transcription(paper):
+    """first="max": the maximiser answers the zero minimiser, then each answers the other's newest
+    strategy; an independent transcription of that order (also with feedthrough)."""
+    for g in (paper, _feedthrough_paper()):
+        result = bg.best_response_dynamics(g, iterations=6, first="max")
+        for it, r in zip(result.iterations, paper_transcription(g, 6, first="max")):
+            assert it.cost_max == pytest.approx(r["J2"][0], rel=1e-10)
+            assert it.cost_min == pytest.approx(r["J1"][0], rel=1e-10)
+            assert np.allclose(it.strategy_max.model.K, r["K2"], rtol=1e-8, atol=1e-10)
+
+
 @pytest.mark.parametrize("name", ["paper", "pursuit-evasion", "spoofing"])
 def test_separation_formula_equals_joint_lyapunov(name):
     """model.cost (two traces) equals evaluate (one Lyapunov equation on [x; xi1; xi2])."""
@@ -62,11 +89,15 @@ def test_first_iteration_pursuit_textbook(pursuit):
     assert np.allclose(br.model.L, L, rtol=1e-7, atol=1e-9)
 
 
-@pytest.mark.parametrize("name, k", [("paper", 2), ("spoofing", 2), ("pursuit-evasion", 1)])
+def _feedthrough_paper():
+    return bg.examples.paper_game().replace(D12=[[2.0]], D21=[[-1.5]])
+
+
+@pytest.mark.parametrize("name, k", [("paper", 2), ("spoofing", 2), ("pursuit-evasion", 1), ("feedthrough", 3)])
 def test_monte_carlo_agrees_with_evaluate(name, k):
-    """Simulating the raw game equations (state, both filters, all noises, D12 included)
+    """Simulating the raw game equations (state, both filters, all noises, D12 and D21 included)
     reproduces the analytic cost within 4 standard errors."""
-    g = bg.examples.EXAMPLES[name]()
+    g = _feedthrough_paper() if name == "feedthrough" else bg.examples.EXAMPLES[name]()
     it = bg.best_response_dynamics(g, iterations=k).iterations[-1]
     analytic = bg.evaluate(g, it.strategy_min, it.strategy_max).cost
     mean, se = monte_carlo_cost(g, it.strategy_min, it.strategy_max, runs=400, steps=2500, burn_in=500)

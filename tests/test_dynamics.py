@@ -110,12 +110,22 @@ def _check_invariants(g, iterations):
     return result
 
 
-@settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 10_000), n=st.integers(1, 3), m1=st.integers(1, 2), m2=st.integers(1, 2),
-       p1=st.integers(1, 2), p2=st.integers(1, 2))
-def test_invariants_on_random_games(seed, n, m1, m2, p1, p2):
-    g = bg.examples.random_game(seed=seed, n=n, m1=m1, m2=m2, p1=p1, p2=p2)
-    _check_invariants(g, iterations=4)
+def test_invariants_on_random_games():
+    """Gap >= 0 and cost_min <= cost_max on random games of every small shape; the invariants must
+    really be checked (all four iterations) on most of the drawn games, not skipped because a
+    game failed at k = 1."""
+    iterations_checked = []
+
+    @settings(max_examples=25, deadline=None, database=None)
+    @given(seed=st.integers(0, 10_000), n=st.integers(1, 3), m1=st.integers(1, 2), m2=st.integers(1, 2),
+           p1=st.integers(1, 2), p2=st.integers(1, 2))
+    def check(seed, n, m1, m2, p1, p2):
+        g = bg.examples.random_game(seed=seed, n=n, m1=m1, m2=m2, p1=p1, p2=p2)
+        iterations_checked.append(len(_check_invariants(g, iterations=4).iterations))
+
+    check()
+    assert len(iterations_checked) >= 25
+    assert sum(k == 4 for k in iterations_checked) >= 20, iterations_checked
 
 
 def test_random_games_mostly_succeed():
@@ -125,13 +135,26 @@ def test_random_games_mostly_succeed():
 
 
 def test_best_response_values_bound_random_perturbations():
-    """cost_min[k] <= J(pi, s_max_{k-1}) for perturbed pi; J(s_min_k, mu) <= cost_max[k]."""
+    """Both halves of optimality, on perturbed strategies of every matrix (F, G, H):
+    cost_min[k] <= J(pi, s_max_{k-1}) for perturbed pi, and J(s_min_k, mu) <= cost_max[k] for
+    perturbed mu.  A best response that is not optimal (a wrong gain, a swapped answer) breaks one;
+    each half must be checked on at least 15 stable perturbations."""
     rng = np.random.default_rng(5)
     g = bg.examples.random_game(seed=11, n=3, m1=2, m2=1, p1=2, p2=1)
-    it = bg.best_response_dynamics(g, iterations=2).iterations[-1]
+    first, second = bg.best_response_dynamics(g, iterations=2).iterations
+
+    def perturbed(s, scale=1e-3):
+        return bg.LinearStrategy(*(M + scale * rng.standard_normal(M.shape) for M in (s.F, s.G, s.H)),
+                                 player=s.player)
+
+    checked = {"min": 0, "max": 0}
     for _ in range(20):
-        mu = bg.LinearStrategy(it.strategy_max.F + 1e-3 * rng.standard_normal(it.strategy_max.F.shape),
-                               it.strategy_max.G, it.strategy_max.H)
-        e = bg.evaluate(g, it.strategy_min, mu)
+        e = bg.evaluate(g, perturbed(second.strategy_min), first.strategy_max)  # the pair cost_min[2] answered
         if e.stable:
-            assert e.cost <= it.cost_max + 1e-10 * abs(it.cost_max)
+            assert e.cost >= second.cost_min - 1e-10 * abs(second.cost_min)
+            checked["min"] += 1
+        e = bg.evaluate(g, second.strategy_min, perturbed(second.strategy_max))
+        if e.stable:
+            assert e.cost <= second.cost_max + 1e-10 * abs(second.cost_max)
+            checked["max"] += 1
+    assert min(checked.values()) >= 15, checked

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from reference import monte_carlo_cost
+from reference.nplayer import reference_best_response, reference_costs, reference_of
 
 import beliefgames as bg
 
@@ -40,8 +41,15 @@ def test_exploitability_of_arbitrary_pair(paper):
     s1 = bg.LinearStrategy([[0.2]], [[0.3]], [[-0.3]], player="min")
     s2 = bg.LinearStrategy([[0.1]], [[0.2]], [[0.3]], player="max")
     ex = bg.exploitability(paper, s1, s2)
-    assert ex.min_improvement > 0 and ex.max_improvement > 0
-    assert ex.total == pytest.approx(ex.min_improvement + ex.max_improvement, rel=1e-12)
+    # each improvement against the independent N-player oracle (Riccati iterations, Lyapunov values)
+    A, W, players = reference_of(paper)
+    fixed = {"min": (s1.F, s1.G, s1.H), "max": (s2.F, s2.G, s2.H)}
+    cost = reference_costs(A, W, players, fixed)["min"]
+    best_min = reference_best_response(A, W, players, "min", {"max": fixed["max"]})["value"]
+    best_max = -reference_best_response(A, W, players, "max", {"min": fixed["min"]})["value"]  # it minimises -J
+    assert ex.min_improvement == pytest.approx(cost - best_min, rel=1e-8)
+    assert ex.max_improvement == pytest.approx(best_max - cost, rel=1e-8)
+    assert ex.total == pytest.approx(best_max - best_min, rel=1e-8) and ex.min_improvement > 0.01
     # the certificates bracket the value found by best-response dynamics
     low, high = bg.best_response_dynamics(paper, iterations=8).value_bracket
     assert ex.lower <= low + 1e-12 and ex.upper >= high - 1e-12

@@ -43,15 +43,30 @@ def test_batch_engine_matches_the_library():
             assert (k, type(exc)) == (single.failure.iteration, type(single.failure))
 
 
-def test_batch_spectra_match_the_library(paper_run):
-    from beliefgames.analysis import spectra
+def test_batch_spectra_match_scipy_item_by_item(paper_run):
+    """A stack of three different systems (the belief models of two games, of equal order, and an unstable one):
+    each item's Gramian eigenvalues and HSV equal scipy's Lyapunov solutions of that item, so a batch
+    that mixes items up, broadcasts the first, or marks the unstable item ok fails."""
+    import scipy.linalg as sla
 
-    models = [paper_run.iterations[k].strategy_max.model for k in (2, 2)]
-    A, B, C = (np.stack([getattr(m, x) for m in models]) for x in "ABC")
+    m1 = paper_run.iterations[2].strategy_max.model
+    m2 = bg.best_response_dynamics(paper_run.game.replace(R2=[[-10.0]]), 3).iterations[2].strategy_max.model
+    assert m1.A.shape == m2.A.shape
+    unstable = (1.01 * np.eye(m1.A.shape[0]), m1.B, m1.C)
+    items = [(m1.A, m1.B, m1.C), (m2.A, m2.B, m2.C), unstable]
+    A, B, C = (np.stack([item[x] for item in items]) for x in range(3))
     wc, wo, hsv, ok, _ = batch_spectra(A, B, C)
-    s = spectra(models[0].A, models[0].B, models[0].C)
-    assert ok.all()
-    assert np.allclose(wc[0], s.wc_eigs, rtol=1e-9, atol=1e-25) and np.allclose(hsv[1], s.hsv, rtol=1e-9, atol=1e-25)
+    assert ok.tolist() == [True, True, False]
+    for j in (0, 1):
+        P = sla.solve_discrete_lyapunov(A[j], B[j] @ B[j].T)
+        Q = sla.solve_discrete_lyapunov(A[j].T, C[j].T @ C[j])
+        ref_wc, ref_wo = np.linalg.eigvalsh(P)[::-1], np.linalg.eigvalsh(Q)[::-1]
+        ref_hsv = np.sqrt(np.sort(np.abs(np.linalg.eigvals(P @ Q)))[::-1])
+        big = ref_hsv > 1e-6 * ref_hsv[0]  # where the direct route is accurate
+        assert big.sum() >= 3
+        assert np.allclose(hsv[j][big], ref_hsv[big], rtol=1e-6)
+        assert np.allclose(wc[j][:3], ref_wc[:3], rtol=1e-8) and np.allclose(wo[j][:3], ref_wo[:3], rtol=1e-8)
+    assert abs(hsv[0][0] - hsv[1][0]) > 1e-5 * hsv[0][0]  # the items differ by far more than the tolerance
 
 
 def test_chosen_r2_is_the_least_bounded_grid_value(reference_store):

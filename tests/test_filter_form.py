@@ -127,8 +127,8 @@ def _as_reference(game):
 def test_filter_form_general_games_monte_carlo(name, rounds):
     """N players with their own costs, feedthrough D, every player in filter form: each step's value
     is its cost in the joint Lyapunov evaluation, and the final profile's costs match an independent
-    simulation of the raw equations that solves all inputs jointly (tests/reference_nplayer.py)."""
-    from reference_nplayer import reference_monte_carlo
+    simulation of the raw equations that solves all inputs jointly (tests/reference/nplayer.py)."""
+    from reference.nplayer import reference_monte_carlo
 
     game = bg.examples.EXAMPLES[name]()
     result = bg.best_response_dynamics(game, rounds, information="filter")

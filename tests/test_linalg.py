@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import scipy.linalg as sla
 
 import beliefgames as bg
 from beliefgames.linalg import solve_control_dare, solve_dlyap, solve_filter_dare
@@ -45,9 +46,16 @@ def test_dare_indefinite_weight_is_accepted():
     A = np.array([[0.5, 0.2], [0.0, 0.3]])
     B = np.array([[1.0], [0.5]])
     Q = np.diag([1.0, -0.2])
-    sol = solve_control_dare(A, B, Q, [[1.0]])
-    assert np.min(np.linalg.eigvalsh(sol.X)) < 0 or np.min(np.linalg.eigvalsh(Q)) < 0
-    assert sol.residual < 1e-12 and sol.closed_loop_radius < 1
+    R = np.array([[1.0]])
+    sol = solve_control_dare(A, B, Q, R)
+    X = sol.X
+    assert np.min(np.linalg.eigvalsh(X)) < -0.1  # the solution itself is indefinite: no PSD shortcut applies
+    # independently: the Riccati residual, the closed loop, and scipy's (Schur-pencil) solution
+    K = -np.linalg.solve(R + B.T @ X @ B, B.T @ X @ A)
+    residual = A.T @ X @ A - X - A.T @ X @ B @ np.linalg.solve(R + B.T @ X @ B, B.T @ X @ A) + Q
+    assert np.linalg.norm(residual) < 1e-13 * np.linalg.norm(X) and np.array_equal(X, X.T)
+    assert max(abs(np.linalg.eigvals(A + B @ K))) < 1
+    assert np.allclose(X, sla.solve_discrete_are(A, B, Q, R), rtol=1e-12, atol=1e-14)
 
 
 def test_dare_unstabilisable_raises():
@@ -124,9 +132,22 @@ def test_blas_threads_setting(monkeypatch):
 
     with bg.linalg.blas_threads(1):
         assert all(p["num_threads"] == 1 for p in threadpool_info() if p["user_api"] == "blas")
+    def blas():
+        return [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
+
+    outside = blas()
     monkeypatch.setenv(bg.linalg.THREADS_ENV, "0")
-    with bg.linalg.blas_threads():  # leaves BLAS alone
-        pass
+    with bg.linalg.blas_threads(2):
+        with bg.linalg.blas_threads():  # "0" leaves BLAS alone: the enclosing limit of 2 stays
+            assert blas() == [min(2, n) for n in outside]
+    monkeypatch.setenv(bg.linalg.THREADS_ENV, "1")
+    with bg.linalg.blas_threads():
+        assert all(n == 1 for n in blas())
+    assert blas() == outside  # restored
+    monkeypatch.setenv(bg.linalg.THREADS_ENV, "two")
+    with pytest.raises(bg.BeliefGamesError, match="BELIEFGAMES_BLAS_THREADS.*'two'"):
+        with bg.linalg.blas_threads():
+            pass
 
 
 def test_diverging_doubling_is_not_converged():

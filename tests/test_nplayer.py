@@ -1,4 +1,4 @@
-"""N-player games (DESIGN §8) checked against the independent oracle in tests/reference_nplayer.py.
+"""N-player games (DESIGN §8) checked against the independent oracle in tests/reference/nplayer.py.
 
 The oracle is written from the game equations only (numpy/scipy, Riccati *difference* iterations,
 its own closed-loop assembly and its own Monte Carlo simulator), so agreement with it checks the
@@ -17,8 +17,8 @@ from threadpoolctl import threadpool_limits
 
 import beliefgames as bg
 from beliefgames.simulation import simulate
-from reference_nplayer import (general_sum_game, reference_best_response, reference_costs, reference_dynamics,
-                               reference_monte_carlo, three_player_game)
+from reference.nplayer import (general_sum_game, reference_best_response, reference_costs, reference_dynamics,
+                               reference_monte_carlo, reference_of, three_player_game)
 
 # tolerances of the step-by-step comparison with the oracle
 VALUE_RTOL = 1e-9
@@ -32,14 +32,6 @@ def game_from_reference(A, W, players):
     return bg.Game(A=A, W=W, players={
         name: bg.PlayerSpec(B=p["B"], C=p["C"], V=p["V"], Q=p["Q"], R=dict(p["R"]), D=dict(p.get("D") or {}))
         for name, p in players.items()})
-
-
-def reference_of(game):
-    """The oracle tuple (A, W, players) of a bg.Game."""
-    players = {name: {"B": np.array(s.B), "C": np.array(s.C), "V": np.array(s.V), "Q": np.array(s.Q),
-                      "R": {j: np.array(M) for j, M in s.R.items()}, "D": {j: np.array(M) for j, M in s.D.items()}}
-               for name, s in game.players.items()}
-    return np.array(game.A), np.array(game.W), players
 
 
 def triple(strategy):

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .errors import LyapunovError, NoStabilisingSolutionError, RiccatiError
+from .errors import BeliefGamesError, LyapunovError, NoStabilisingSolutionError, RiccatiError
 
 __all__ = [
     "RESIDUAL_RTOL",
@@ -83,7 +83,7 @@ def blas_threads(limit=None):
     """
     global _controller
     if limit is None:
-        limit = int(os.environ.get(THREADS_ENV, "1"))
+        limit = _threads_from_environment()
     if limit <= 0:
         yield
         return
@@ -93,6 +93,13 @@ def blas_threads(limit=None):
         _controller = ThreadpoolController()
     with _controller.limit(limits=limit, user_api="blas"):
         yield
+
+
+def _threads_from_environment():
+    text = os.environ.get(THREADS_ENV, "1").strip()
+    if not text.isdigit():
+        raise BeliefGamesError(f"{THREADS_ENV} must be a whole number of threads (0 leaves BLAS alone), not {text!r}")
+    return int(text)
 
 
 def with_blas_threads(function):

@@ -38,6 +38,15 @@ def _D(pl, j, m_j):
     return _m(D[j]) if j in D else np.zeros((_m(pl["C"]).shape[0], m_j))
 
 
+def reference_of(game):
+    """The oracle tuple (A, W, players) of a game object (only its arrays are read: the players'
+    B, C, V, Q, R, D by name, as in DESIGN §8; a zero-sum game's maximiser minimises -J)."""
+    players = {name: {"B": np.array(s.B), "C": np.array(s.C), "V": np.array(s.V), "Q": np.array(s.Q),
+                      "R": {j: np.array(M) for j, M in s.R.items()}, "D": {j: np.array(M) for j, M in s.D.items()}}
+               for name, s in game.players.items()}
+    return np.array(game.A), np.array(game.W), players
+
+
 def zero_strategy(pl, n):
     """Order-0 strategy (u = 0): F 0x0, G 0xp, H mx0."""
     return (np.zeros((0, 0)), np.zeros((0, _m(pl["C"]).shape[0])), np.zeros((_m(pl["B"]).shape[1], 0)))

@@ -1,10 +1,7 @@
-"""Independent reference implementations used to check beliefgames.
+"""Textbook LQG, Monte Carlo of the raw two-player equations, and brute-force history policies.
 
 Nothing here imports beliefgames' solvers or its augmented-system construction:
 
-* :func:`paper_transcription` (in ``benchmarks/transcription.py``, the benchmarks' baseline)
-  follows the paper's recursion of Section III literally with scipy's default solvers and the
-  paper's Lyapunov cost formula Tr(P~ W~) on each responder's own closed loop.
 * :func:`textbook_lqg` computes a Kalman predictor and LQR gain by iterating the Riccati
   difference equations to convergence (no algebraic Riccati solver).
 * :func:`monte_carlo_cost` simulates the real closed loop (state, both players' internal
@@ -14,7 +11,6 @@ Nothing here imports beliefgames' solvers or its augmented-system construction:
 from __future__ import annotations
 
 import numpy as np
-from transcription import paper_transcription  # noqa: F401  (re-exported for the tests)
 
 
 def textbook_lqg(A, B, C, Q, R, W, V, steps=20000, tol=1e-15):
