@@ -166,6 +166,10 @@ def test_single_and_batched_sda_agree(seed, N, m):
     X1 = bg.linalg._sda(A, B, Q, R)
     X2, ok = bg.linalg.batched_sda(A[None], B[None], Q[None], R[None])
     assert ok[0] and np.allclose(X1, X2[0], rtol=1e-13, atol=1e-13 * np.abs(X1).max())
+    # the solutions are symmetric to the last bit (every iterate is symmetrised), also through the public solver
+    assert np.array_equal(X1, X1.T) and np.array_equal(X2[0], X2[0].T)
+    X = bg.linalg.solve_control_dare(A, B, Q, R).X
+    assert np.array_equal(X, X.T)
 
 
 @pytest.mark.parametrize("seed", range(4))

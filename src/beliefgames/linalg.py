@@ -353,7 +353,9 @@ def solve_control_dare(A, B, Q, R, S=None, *, name="P"):
     RiccatiError
         If the solution is not finite or not
         symmetric, its relative residual exceeds ``RESIDUAL_RTOL`` after Newton
-        refinement, ``R + B'XB`` is singular, or ``A + BK`` is not Schur stable.
+        refinement, ``R + B'XB`` is singular, or ``A + BK`` is not Schur stable; or ``R`` is
+        singular while ``S != 0`` (the substitution needs R^-1; the games here always have a
+        definite R_ii, and scipy's ``solve_discrete_are(..., s=S)`` covers the singular case).
     """
     if S is not None and np.any(S):
         A, B, Q, R, S = (np.asarray(M, dtype=float) for M in (A, B, Q, R, S))

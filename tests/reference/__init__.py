@@ -13,6 +13,9 @@ the game equations (DESIGN §1, §3, §8) or the paper (Section III) with numpy 
   dynamics by Riccati iterations, Monte Carlo of the raw equations.
 * :mod:`reference.hankel` — Hankel singular values in extended precision (mpmath) from the
   closed-form Gramians of a diagonal system.
+* :mod:`reference.darex` — the DAREX Riccati benchmark problems (Benner, Laub & Mehrmann 1995, as in
+  scipy's tests) and Lyapunov (Stein) cases, with tolerances and verified known failures; also used
+  by ``benchmarks/solvers.py``.
 """
 
 from .lqg import (best_history_policy, history_policy_cost, monte_carlo_cost, monte_carlo_feedthrough,

@@ -1,0 +1,164 @@
+"""Mutation check: apply deliberate bugs to a copy of the library, one at a time, and show that
+the test suite fails on each.
+
+Run from the repository root (about a minute per mutant; ``-x`` stops each run at the first
+failing test)::
+
+    python tests/mutants.py               # every mutant
+    python tests/mutants.py --list        # the list, without running
+    python tests/mutants.py feedthrough-C flip-max-sign   # some of them
+
+Each mutant is an exact text replacement in one source file of ``src/beliefgames``.  The copy
+is imported first (``PYTHONPATH``), so the installed package is untouched; the script checks
+that the tests really import the copy.  Exit status 0 when every mutant is caught, 1 when one
+survives (or a replacement no longer matches the source: the list must follow the code).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    path: str  # relative to src/beliefgames
+    old: str
+    new: str
+    bug: str
+
+
+MUTANTS = (
+    Mutant("feedthrough-C", "system.py",
+           "                    self.DiS[..., :, ub] = data.D[(i, j)]",
+           "                    pass",
+           "drop a feedthrough term: the responder no longer sees the others' inputs D_ij u_j"),
+    Mutant("feedthrough-B", "system.py",
+           "                    self.DSi[..., yb, :] = data.D[(j, i)]",
+           "                    pass",
+           "drop a feedthrough term: the responder's input no longer reaches the others' filters (G_j D_ji)"),
+    Mutant("game-D21", "game.py",
+           'D={"min": M["D21"]}',
+           'D={"min": 0 * M["D21"]}',
+           "the zero-sum game's D21 feedthrough is zero whatever the user gave"),
+    Mutant("flip-max-sign", "game.py",
+           'R={"min": _frozen(-M["R1"]), "max": _frozen(-M["R2"])}',
+           'R={"min": _frozen(M["R1"]), "max": _frozen(-M["R2"])}',
+           "flip the maximiser's sign on the minimiser's input cost (it minimises -J with +R1)"),
+    Mutant("a-posteriori-cost", "lqg.py",
+           'cost = np.einsum("bij,bji->b", P, Wp) + np.einsum("bij,bji->b", S, _T(K) @ M @ K)',
+           'cost = np.einsum("bij,bji->b", P, Wp) + np.einsum("bij,bji->b", '
+           'S - S @ _T(C) @ np.linalg.solve(C @ S @ _T(C) + system.V, C @ S), _T(K) @ M @ K)',
+           "use the a-posteriori (filtered) error covariance in the predictor's cost"),
+    Mutant("skip-symmetrisation", "game.py",
+           "    S = 0.5 * (M + M.T)\n",
+           "    S = M\n",
+           "skip the symmetrisation of a game's nearly symmetric input matrix (accepted within the tolerance)"),
+    Mutant("skip-symmetrisation-sda", "linalg.py",
+           "        H = symmetrize(H + step)\n        Ak = Ak @ WA\n        size, h_norm = _fro(Ak), _fro(H)",
+           "        H = H + step\n        Ak = Ak @ WA\n        size, h_norm = _fro(Ak), _fro(H)",
+           "skip the symmetrisation of the fast (doubling) Riccati solver's iterate"),
+    Mutant("clip-tiny-hsv", "analysis.py",
+           "    hsv = np.linalg.svd(T(So) @ Sc, compute_uv=False)\n",
+           "    hsv = np.linalg.svd(T(So) @ Sc, compute_uv=False)\n"
+           "    hsv = np.where(hsv < 1e-12 * hsv[..., :1], 0.0, hsv)\n",
+           "clip Hankel singular values below 1e-12 of the largest to zero"),
+    Mutant("swap-response-order", "dynamics.py",
+           'against = base if schedule == "simultaneous" else gains',
+           'against = base if schedule == "sequential" else gains',
+           "swap the order of a best response: sequential players answer the round's start, "
+           "simultaneous ones the newest strategies"),
+    Mutant("first-ignored", "dynamics.py",
+           "start = names.index(first) if first is not None else 0",
+           "start = 0",
+           "first= is ignored: the game's first player always responds first"),
+    Mutant("terminal-weight-dropped", "lqg.py",
+           "    P[T] = terminal\n",
+           "    P[T] = 0 * terminal\n",
+           "a finite horizon's terminal weight Qf is dropped from the backward Riccati recursion"),
+    Mutant("filter-gain-sign", "lqg.py",
+           "        cost = cost - gain\n",
+           "        cost = cost + gain\n",
+           "the filter form's value gains the newest measurement's worth with the wrong sign"),
+)
+
+
+def _copy_with(mutant: Mutant, where: Path) -> Path:
+    src = where / "src"
+    shutil.copytree(ROOT / "src" / "beliefgames", src / "beliefgames",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    target = src / "beliefgames" / mutant.path
+    text = target.read_text()
+    if text.count(mutant.old) != 1:
+        raise SystemExit(f"mutant {mutant.name!r}: its text occurs {text.count(mutant.old)} times in "
+                         f"src/beliefgames/{mutant.path} (it must occur once): update the list")
+    target.write_text(text.replace(mutant.old, mutant.new))
+    return src
+
+
+def run(mutant: Mutant, pytest_args: list[str]) -> tuple[bool, str, float]:
+    """Run the suite against the mutated copy: (caught, first failing test or reason, seconds)."""
+    with tempfile.TemporaryDirectory(prefix=f"mutant-{mutant.name}-") as tmp:
+        src = _copy_with(mutant, Path(tmp))
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")]),
+               "PYTHONDONTWRITEBYTECODE": "1"}
+        probe = subprocess.run([sys.executable, "-c", "import beliefgames; print(beliefgames.__file__)"],
+                               env=env, capture_output=True, text=True, cwd=ROOT)
+        if not probe.stdout.strip().startswith(str(src)):
+            raise SystemExit(f"the mutated copy is not the one imported ({probe.stdout.strip() or probe.stderr})")
+        start = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "tests",
+                               *pytest_args], env=env, capture_output=True, text=True, cwd=ROOT)
+        seconds = time.perf_counter() - start
+    failed = [line.split(" ", 1)[1].split(" - ")[0] for line in proc.stdout.splitlines()
+              if line.startswith(("FAILED ", "ERROR "))]
+    if proc.returncode == 0:
+        return False, "the suite passed", seconds
+    if proc.returncode != 1:  # 2 interrupted, 3 internal error, 4 usage error, 5 no tests: not a catch
+        raise SystemExit(f"mutant {mutant.name!r}: pytest could not run the suite (exit {proc.returncode}):\n"
+                         + (proc.stdout + proc.stderr)[-2000:])
+    return True, failed[0] if failed else "a test failed", seconds
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("names", nargs="*", metavar="MUTANT", help="mutants to run (default: all)")
+    parser.add_argument("--list", action="store_true", help="list the mutants and exit")
+    parser.add_argument("--pytest-args", default="", metavar="ARGS",
+                        help='extra pytest arguments, e.g. "-k transcription"')
+    args = parser.parse_args(argv)
+    known = {m.name: m for m in MUTANTS}
+    unknown = [n for n in args.names if n not in known]
+    if unknown:
+        parser.error(f"unknown mutants {', '.join(unknown)}; --list shows them")
+    chosen = [known[n] for n in args.names] or list(MUTANTS)
+    if args.list:
+        for m in chosen:
+            print(f"{m.name:26} {m.path:14} {m.bug}")
+        return 0
+    survivors = []
+    print(f"{'mutant':26} {'caught':7} {'seconds':>8}  first failing test")
+    for m in chosen:
+        caught, detail, seconds = run(m, shlex.split(args.pytest_args))
+        print(f"{m.name:26} {'yes' if caught else 'NO':7} {seconds:8.1f}  {detail}", flush=True)
+        if not caught:
+            survivors.append(m.name)
+    print(f"\n{len(chosen) - len(survivors)} of {len(chosen)} mutants caught"
+          + (f"; survivors: {', '.join(survivors)}" if survivors else ""))
+    return 1 if survivors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
