@@ -2,13 +2,15 @@
 
 Exit codes: 0 success; 1 the game failed numerically or is unbounded (the iterations
 finished before the failure are still printed and written); 2 bad usage or bad input;
-130 interrupted (what finished is written); 141 the output pipe was closed.
+128 + the signal's number when interrupted by SIGINT (Ctrl-C, 130), SIGTERM (143) or SIGHUP (129):
+every command ends the same way, and what finished is written; 141 the output pipe was closed.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -25,6 +27,29 @@ from .io import game_to_dict, game_to_toml, load_game, write_json
 __all__ = ["main"]
 
 EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 1, 2, 130, 141
+#: The signals that end a command like Ctrl-C does: what finished is written, exit 128 + signal.
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+
+class Stopped(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised where the command is, so that it ends like a Ctrl-C."""
+
+    def __init__(self, signum):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _stop(signum, frame):
+    raise Stopped(signum)
+
+
+def _signal_name(interrupt):
+    return signal.Signals(getattr(interrupt, "signum", signal.SIGINT)).name
+
+
+def _exit_code(interrupt):
+    """128 + the number of the signal that stopped the command (SIGINT for a plain Ctrl-C)."""
+    return 128 + getattr(interrupt, "signum", signal.SIGINT)
 
 _EXAMPLE_HELP = ", ".join(EXAMPLES)
 
@@ -346,17 +371,30 @@ def _run(args):
                                         information=args.information, throw=False,
                                         callback=_printer(game, args.quiet))
     except KeyboardInterrupt as exc:
-        result, interrupted = exc.result, True
+        result, interrupted = getattr(exc, "result", None), exc
+        if result is None:  # stopped before the first step began: nothing to keep
+            raise
     _summarise(result)
-    extra = _perfect_information(game, result)
+    extra, analysis = {}, None
+    try:
+        extra = _perfect_information(game, result)
+        if args.analyse and args.out is not None and not interrupted:
+            analysis = analyse_dynamics(result)
+    except KeyboardInterrupt as exc:  # the iterations are finished: write them without what was cut short
+        interrupted = interrupted or exc
     if args.out is not None:
-        analysis = analyse_dynamics(result) if args.analyse else None
+        if args.analyse and analysis is None:
+            extra.update(analysis=None, analysis_skipped="interrupted before the belief analysis finished")
         write_json(args.out / "result.json", {**result.to_dict(analysis=analysis), **extra})
         print(f"wrote {args.out / 'result.json'}")
     if result.failure is not None:
         print(f"beliefgames: error: {result.failure}", file=sys.stderr)
         return EXIT_FAILED
-    return EXIT_INTERRUPTED if interrupted else 0
+    if interrupted:
+        print(f"beliefgames: interrupted ({_signal_name(interrupted)}); the finished iterations are kept",
+              file=sys.stderr)
+        return _exit_code(interrupted)
+    return 0
 
 
 def _perfect_information(game, result):
@@ -522,13 +560,13 @@ def _sweep(args):
     try:
         store = run_sweep(settings, store_path, workers=args.workers, scheduler=args.scheduler,
                           progress=not args.no_progress)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         from .experiments import SweepStore
 
         kept = len(SweepStore(store_path, settings).done())
         print(f"beliefgames: interrupted: {kept} of {settings.instances} games are stored in {store_path}; "
               "run the same command to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _exit_code(exc)
     table = table1(store.records(), settings)
     write_json(args.out / "table1.json", table)
     print(f"{'':10} {'<= 1e-5':>9} {'<= 1e-10':>9}   paper: {'<= 1e-5':>8} {'<= 1e-10':>9}")
@@ -551,10 +589,10 @@ def _paper(args):
     try:
         path = run_paper_study(out, instances=args.instances, iterations=args.iterations,
                                workers=args.workers, progress=not args.no_progress)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print(f"beliefgames: interrupted; finished sweeps are kept under {out / 'sweeps'}: "
               "run the same command to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return _exit_code(exc)
     print(f"wrote {path}")
     return 0
 
@@ -632,7 +670,14 @@ def main(argv=None):
     """Entry point of the ``beliefgames`` command; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    previous = {}
     try:
+        for signum in STOP_SIGNALS:
+            previous[signum] = signal.signal(signum, _stop)
+    except ValueError:  # not the main thread (an embedding application): leave its signals alone
+        pass
+    try:
+        _check_output(getattr(args, "out", None))
         return args.handler(args)
     except (InvalidGameError, GameFileError, SweepStoreError) as exc:
         print(f"beliefgames: error: {exc}", file=sys.stderr)
@@ -640,15 +685,34 @@ def main(argv=None):
     except BeliefGamesError as exc:  # SolverError and anything else the library detects
         print(f"beliefgames: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
-    except KeyboardInterrupt:
-        print("beliefgames: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:
+        print(f"beliefgames: interrupted ({_signal_name(exc)})", file=sys.stderr)
+        return _exit_code(exc)
     except BrokenPipeError:  # e.g. "beliefgames example paper | head": stop quietly, like other tools
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_BROKEN_PIPE
     except OSError as exc:
         print(f"beliefgames: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def _check_output(out):
+    """Check an output directory before any computation: it is a directory (created if missing)
+    in which this process may create files."""
+    if out is None:
+        return
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InvalidGameError(f"--out {out}: exists and is not a directory; give a directory for the outputs")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InvalidGameError(f"--out {out}: cannot create the directory ({exc.strerror})") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise InvalidGameError(f"--out {out}: the directory is not writable")
 
 
 if __name__ == "__main__":

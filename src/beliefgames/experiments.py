@@ -25,8 +25,10 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import sqlite3
 import sys
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, fields
@@ -353,20 +355,35 @@ def run_sweep(settings, store_path, *, workers=None, scheduler=None, progress=Tr
                 store.add(start, rows, seconds)
                 bar.update(len(rows))
         else:
-            with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+            with ProcessPoolExecutor(max_workers=workers or os.cpu_count(), initializer=_worker_start,
+                                     initargs=(os.getpid(),)) as pool:
                 futures = [pool.submit(_timed_chunk, args, a, b) for a, b in todo]
                 try:
                     for future in as_completed(futures):
                         start, rows, seconds = future.result()
                         store.add(start, rows, seconds)
                         bar.update(len(rows))
-                except BaseException:
-                    for f in futures:
-                        f.cancel()
+                except BaseException:  # interrupted: keep what is stored, stop the workers now
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    for process in list((getattr(pool, "_processes", None) or {}).values()):
+                        process.terminate()
                     raise
     finally:
         bar.close()
     return store
+
+
+def _worker_start(parent):
+    """In each sweep worker: leave Ctrl-C to the parent (which stops the pool and keeps the store),
+    and end when the parent is gone, however it ended (SIGKILL included), instead of running on."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="beliefgames-parent-watch", daemon=True).start()
 
 
 def _run_dask(scheduler, args, todo, store, bar):

@@ -19,8 +19,10 @@ a flat ``C`` a row).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import tempfile
 import tomllib
 from pathlib import Path
 
@@ -29,7 +31,8 @@ import numpy as np
 from .errors import GameFileError, InvalidGameError
 from .game import Game, LQGame, PlayerSpec
 
-__all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "FORMATS"]
+__all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "write_text",
+           "write_atomically", "FORMATS"]
 
 _REQUIRED = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2")
 _OPTIONAL = ("D12", "D21", "x0_mean", "X0", "Qf", "horizon")
@@ -322,9 +325,38 @@ def _dumps(value, indent=0):
     return json.dumps(value, allow_nan=False)
 
 
-def write_json(path, data):
-    """Write ``data`` as JSON atomically (never a half-written file); NaN is refused."""
+def write_atomically(path, write, *, binary=False):
+    """Write a file so that ``path`` is never half-written and nothing else is touched.
+
+    ``write(fh)`` fills a new temporary file in the target directory, created exclusively under a
+    unique name (``O_CREAT | O_EXCL``: a symlink planted there is never followed, two writers never
+    share it); it is flushed to disk and then renamed over ``path`` (``os.replace``, which replaces a
+    symlink at ``path`` itself, not its target).  On any failure the temporary file is removed.
+    """
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(_dumps(data) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8"})) as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp's 0600 would make results unreadable to the group
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_text(path, text):
+    """Write ``text`` to ``path`` atomically (see :func:`write_atomically`)."""
+    return write_atomically(path, lambda fh: fh.write(text))
+
+
+def write_json(path, data):
+    """Write ``data`` as JSON atomically (never a half-written file); NaN and infinity are refused
+    (callers write None with a reason instead)."""
+    text = _dumps(data) + "\n"  # before the file exists: a refused value leaves nothing behind
+    return write_text(path, text)

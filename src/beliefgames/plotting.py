@@ -3,6 +3,8 @@ the order study, and the closed-loop simulation (states, beliefs, running cost, 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 __all__ = ["pyplot", "save", "figure_reduce", "figure_simulation", "figure_positions"]
@@ -21,11 +23,13 @@ def pyplot():
 
 def save(fig, out, name):
     """Write ``out/name.png`` and ``out/name.pdf``; returns both paths."""
-    out.mkdir(parents=True, exist_ok=True)
+    from .io import write_atomically
+
+    out = Path(out)
     paths = []
     for ext in ("png", "pdf"):
         path = out / f"{name}.{ext}"
-        fig.savefig(path, bbox_inches="tight")
+        write_atomically(path, lambda fh: fig.savefig(fh, format=ext, bbox_inches="tight"), binary=True)
         paths.append(path)
     pyplot().close(fig)
     return paths

@@ -15,7 +15,7 @@ import numpy as np
 from .analysis import analyse_dynamics
 from .dynamics import best_response_dynamics
 from .examples import paper_game
-from .io import write_json
+from .io import write_json, write_text
 from .experiments import PAPER_TABLE1, SPECTRA, THRESHOLDS, SweepSettings, run_sweep, table1
 from .plotting import pyplot as _plt
 from .plotting import save as _save
@@ -173,7 +173,7 @@ def run_paper_study(out, *, instances=1000, iterations=10, workers=None, progres
                                                                            progress, log)
     figure_margin(margin_tables, margin_records, out)
     path = out / "report.md"
-    path.write_text(_report(result, analysis, main_table, sensitivity, margin_tables, margin_records, base))
+    write_text(path, _report(result, analysis, main_table, sensitivity, margin_tables, margin_records, base))
     return path
 
 
