@@ -112,7 +112,7 @@ def _check_invariants(g, iterations):
 
 def test_invariants_on_random_games():
     """Gap >= 0 and cost_min <= cost_max on random games of every small shape; the invariants must
-    really be checked (all four iterations) on most of the drawn games, not skipped because a
+    really be checked (on at least two iterations, all that ran) on most of the drawn games, not skipped because a
     game failed at k = 1."""
     iterations_checked = []
 
@@ -121,17 +121,18 @@ def test_invariants_on_random_games():
            p1=st.integers(1, 2), p2=st.integers(1, 2))
     def check(seed, n, m1, m2, p1, p2):
         g = bg.examples.random_game(seed=seed, n=n, m1=m1, m2=m2, p1=p1, p2=p2)
-        iterations_checked.append(len(_check_invariants(g, iterations=4).iterations))
+        result = _check_invariants(g, iterations=4)
+        iterations_checked.append(len(result.iterations) if result.status in ("completed", "converged") else 0)
 
     check()
     assert len(iterations_checked) >= 25
-    assert sum(k == 4 for k in iterations_checked) >= 20, iterations_checked
+    assert sum(k >= 2 for k in iterations_checked) >= 20, iterations_checked
 
 
 def test_random_games_mostly_succeed():
     """The automatic R2 (3x the H-infinity threshold) keeps most random games bounded."""
     statuses = [_check_invariants(bg.examples.random_game(seed=s, n=2), 6).status for s in range(30)]
-    assert statuses.count("completed") >= 25
+    assert statuses.count("completed") + statuses.count("converged") >= 25  # converged: gap at round-off
 
 
 def test_best_response_values_bound_random_perturbations():

@@ -34,7 +34,7 @@ def test_batch_engine_matches_the_library():
     games = [bg.examples.random_game(seed=s, n=2, m1=1, m2=2, p1=2, p2=1) for s in range(30)]
     result = batch_dynamics(games, 4)
     for i, g in enumerate(games):
-        single = bg.best_response_dynamics(g, 4, throw=False)
+        single = bg.best_response_dynamics(g, 4, throw=False, stop_at_roundoff=False)
         assert [it.cost_min for it in single.iterations] == pytest.approx(result.cost_min[i], rel=1e-12)
         assert [it.cost_max for it in single.iterations] == pytest.approx(result.cost_max[i], rel=1e-12)
         assert (single.failure is None) == (i not in result.failures)
@@ -78,10 +78,10 @@ def test_chosen_r2_is_the_least_bounded_grid_value(reference_store):
         assert rec["status"] == "completed"
         r = -rec["r2"]
         game = instance_game(s, rec["index"], r)
-        ok = bg.best_response_dynamics(game, s.iterations)
+        ok = bg.best_response_dynamics(game, s.iterations, stop_at_roundoff=False)
         assert [it.cost_min for it in ok.iterations] == pytest.approx(rec["cost_min"], rel=1e-12)
         weaker = bg.best_response_dynamics(instance_game(s, rec["index"], r / s.r2_grid_ratio), s.iterations,
-                                           throw=False)
+                                           throw=False, stop_at_roundoff=False)
         assert isinstance(weaker.failure, bg.UnboundedGameError)
         assert r >= -rec["r2_lower_bound"] * (1 - 1e-12)
 
@@ -167,7 +167,7 @@ def test_batch_engine_classifies_failures_like_the_library(paper):
     result = batch_dynamics(games, 5)
     assert [i in result.failures for i in range(5)] == [False, True, True, True, False]
     for i, g in enumerate(games):
-        single = bg.best_response_dynamics(g, 5, throw=False)
+        single = bg.best_response_dynamics(g, 5, throw=False, stop_at_roundoff=False)
         assert result.cost_max[i] == pytest.approx([it.cost_max for it in single.iterations], rel=1e-12)
         if single.failure is not None:
             k, exc = result.failures[i]

@@ -47,7 +47,7 @@ def test_replace_validates(paper):
         ({"R2": [[0.5]]}, ["R2", "negative definite", "0.5"]),
         ({"R2": [[0.0]]}, ["R2", "negative definite"]),
         ({"D12": np.ones((2, 1))}, ["D12", "p1 x m2"]),
-        ({"A": "abc"}, ["A", "real matrix"]),
+        ({"A": "abc"}, ["A", "real numbers", "string"]),
         ({"A": [1.0, 2.0]}, ["A", "2-D"]),
         ({"x0_mean": [1.0]}, ["x0_mean", "2 entries"]),
     ],

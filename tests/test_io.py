@@ -62,7 +62,7 @@ R2 = -7.5
         ("[game]\nA = 1\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = 1\nV1 = 1\nV2 = 1\nQ = [1, 2]\nR1 = 1\nR2 = -1\n",
          ["'Q'", "flat list of 2", "1 x 1"]),
         ("[game]\nA = 1\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = 1\nV1 = 1\nV2 = 1\nQ = 1\nR1 = 1\nR2 = 'x'\n",
-         ["'R2'", "matrix of numbers"]),
+         ["'R2'", "real numbers", "string"]),
         ("[game]\nA = [[1, 2], [3]]\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = 1\nV1 = 1\nV2 = 1\nQ = 1\nR1 = 1\nR2 = -1\n",
          ["'A'", "matrix of numbers"]),
     ],

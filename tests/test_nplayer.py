@@ -549,7 +549,7 @@ def test_bounded_order_three_player_dynamics():
     the step equal the oracle's (rel 1e-9)."""
     game = bg.examples.two_pursuers()
     A, W, players = three_player_game()
-    result = bg.best_response_dynamics(game, 30, max_order=8)
+    result = bg.best_response_dynamics(game, 30, max_order=8, stop_at_roundoff=False)
     assert result.status == "completed" and len(result.steps) == 90
     answered = answered_profiles(result)
     reduced = 0

@@ -94,7 +94,7 @@ def test_bounded_order_dynamics_gaps_are_exact(pursuit):
 
 
 def test_bounded_order_runs_many_iterations(pursuit):
-    result = bg.best_response_dynamics(pursuit, 100, max_order=16)
+    result = bg.best_response_dynamics(pursuit, 100, max_order=16, stop_at_roundoff=False)
     assert len(result.iterations) == 100 and max(it.order_max for it in result.iterations) <= 16
     assert abs(result.last.gap) < 1e-9 * result.last.cost_max
 

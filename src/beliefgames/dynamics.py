@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import functools
 import math
-import numbers
 import time
 from dataclasses import dataclass, replace
 
@@ -26,12 +25,15 @@ from .lqg import solve_lqg, solve_lqg_finite
 from .strategy import LinearStrategy
 from .system import faced_prior, faced_system
 
-__all__ = ["Step", "Iteration", "DynamicsResult", "best_response_dynamics", "moves", "Move",
+__all__ = ["Step", "Iteration", "DynamicsResult", "best_response_dynamics", "moves", "Move", "ROUNDOFF_RTOL",
            "ORDER_LIMIT", "SCHEDULES", "MAX_ROUNDS"]
 
 SCHEDULES = ("sequential", "simultaneous")
 #: Rounds of an until-converged run (``iterations=None``) at the most.
 MAX_ROUNDS = 100
+#: A round whose certificate is at most this times the largest |cost| has reached round-off: the
+#: run stops there as converged (with or without ``tol``), since further rounds change nothing.
+ROUNDOFF_RTOL = 1e-13
 #: Largest best-response order a full-order step may have (about 6 GB of work arrays and
 #: minutes per Riccati solve above it); bounded-order dynamics (``max_order``) is the way on.
 ORDER_LIMIT = 2000
@@ -315,7 +317,7 @@ class DynamicsResult:
     status : {"completed", "converged", "not_converged", "failed", "interrupted"}
         ``"converged"`` when the certificate fell below ``tol`` (see :func:`best_response_dynamics`),
         ``"not_converged"`` when ``tol`` was given and the rounds ran out first, ``"completed"`` when no
-        ``tol`` was given; ``"failed"`` when a step raised (``failure`` says why).
+        ``tol`` was given (and round-off was not reached); ``"failed"`` when a step raised (``failure`` says why).
     failure : BeliefGamesError or None
     tol : float or None
     max_order : int or None
@@ -475,7 +477,7 @@ def _reducer(max_order):
 
 
 def _check_arguments(game, iterations, first, tol, schedule, max_order):
-    from .game import Game
+    from .game import Game, check_count, check_tolerance
 
     if not isinstance(game, Game):
         raise InvalidGameError(f"best_response_dynamics needs a Game, not {type(game).__name__}")
@@ -487,14 +489,12 @@ def _check_arguments(game, iterations, first, tol, schedule, max_order):
         if tol is None:
             raise InvalidGameError("give iterations, or tol to iterate until converged (at most "
                                    f"{MAX_ROUNDS} rounds)")
-    elif (isinstance(iterations, bool) or not isinstance(iterations, numbers.Real) or not math.isfinite(iterations)
-            or int(iterations) != iterations or iterations < 1):
-        raise InvalidGameError(f"iterations must be a positive integer, not {iterations!r}")
-    if tol is not None and (isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not tol >= 0):
-        raise InvalidGameError(f"tol must be a non-negative number, not {tol!r}")
-    if max_order is not None and (isinstance(max_order, bool) or not isinstance(max_order, numbers.Integral)
-                                  or max_order < 0):
-        raise InvalidGameError(f"max_order must be a non-negative integer, not {max_order!r}")
+    else:
+        check_count(iterations, "iterations", 1)
+    if tol is not None:
+        check_tolerance(tol, "tol")
+    if max_order is not None:
+        check_count(max_order, "max_order", 0)
     if max_order is not None and game.horizon is not None:
         raise InvalidGameError("bounded-order dynamics (max_order) reduce stationary strategies by balanced truncation; "
                                "a finite-horizon game has time-varying strategies: run it at full order")
@@ -573,6 +573,12 @@ class _Tracker:
         return {name: s.order for name, s in profile.items()}
 
 
+def _roundoff(steps):
+    """The round-off level of a round's certificate (see :data:`ROUNDOFF_RTOL`)."""
+    costs = [abs(c) for s in steps for c in s.costs.values() if c is not None]
+    return ROUNDOFF_RTOL * max(costs, default=1.0)
+
+
 def _round_converged(game, steps, tol, profile, information):
     """(converged, certificate or None) after a round (see best_response_dynamics)."""
     if game.zero_sum:
@@ -590,7 +596,8 @@ def _round_converged(game, steps, tol, profile, information):
 
 @with_blas_threads
 def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedule="sequential", max_order=None,
-                           information="predictor", throw=True, callback=None, order_limit=ORDER_LIMIT):
+                           information="predictor", throw=True, callback=None, order_limit=ORDER_LIMIT,
+                           stop_at_roundoff=True):
     """Best-response dynamics from the all-zero profile: in every round each player answers with its
     LQG best response (DESIGN §4, §8).
 
@@ -614,7 +621,9 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
         game the gap (the exact exploitability of the pair the round's responses answered); for other
         games every step of the round improved its responder by at most ``tol`` *and* the final
         profile's exact NashConv has every improvement at most ``tol`` (an epsilon-Nash equilibrium,
-        ``result.nash_conv``).
+        ``result.nash_conv``).  With or without ``tol``, a run also stops as converged once the
+        certificate is at round-off level (:data:`ROUNDOFF_RTOL` times the largest |cost|), unless
+        ``stop_at_roundoff=False``.
     schedule : {"sequential", "simultaneous"}
         Players respond in turn, each against the newest strategies of all others, or all against
         the previous round's profile.
@@ -628,6 +637,10 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
         (the paper's: u_t uses y up to t-1) or ``"filter"`` (u_t uses y_t too; the best responses act
         on the current estimate and get a feedthrough J).  The certificates are then within that
         pattern: a filter-form player's gain is measured against its filter-form best response.
+    stop_at_roundoff : bool
+        Stop once the certificate reaches round-off (default), so that a long run never goes on
+        computing noise; False runs every round asked for (a study that needs exactly K iterations,
+        like the paper's Table I).
     throw : bool
         If True (default) a failing step raises its error, with the partial :class:`DynamicsResult`
         in the exception's ``result`` attribute; if False the result is returned with
@@ -689,11 +702,13 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
                     last = round_steps[-1]
                     round_steps[-1] = replace(last, seconds=last.seconds + time.perf_counter() - begin)
                     report(round_steps)
-                if tol is not None:
-                    converged, certified = _round_converged(game, round_steps, tol, tracker.profile, patterns)
-                    if converged:
-                        status = "converged"
-                        break
+                threshold = max(tol or 0.0, _roundoff(round_steps) if stop_at_roundoff else 0.0)
+                if tol is None and not stop_at_roundoff:
+                    threshold = -math.inf  # no test at all (a gap can be exactly 0)
+                converged, certified = _round_converged(game, round_steps, threshold, tracker.profile, patterns)
+                if converged:
+                    status = "converged"
+                    break
                 if round_steps[0].k >= (MAX_ROUNDS if iterations is None else iterations):
                     if tol is not None:
                         status = "not_converged"

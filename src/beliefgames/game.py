@@ -13,6 +13,8 @@ construction (shape, finiteness, symmetry, definiteness) and stored read-only.
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping
@@ -29,16 +31,96 @@ SYMMETRY_RTOL = 1e-9
 ZERO_SUM_RTOL = 1e-12
 
 
-def frozen_matrix(value, what):
-    """``value`` as a read-only finite 2-D float array; ``what`` names it in errors."""
+#: Largest magnitude of a game's entries: products and squares of such numbers stay finite in
+#: every solve (1e308 entries would overflow already in the symmetrisation).  Scale the game instead.
+MAX_ENTRY = 1e150
+_KINDS = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "byte strings", "M": "dates",
+          "m": "time spans", "V": "raw records"}
+
+
+def _leaf_problem(value):
+    """Why a scalar is not a real number (None when it is one): no booleans, complex numbers,
+    strings or dates are taken for numbers, however they would convert."""
+    if isinstance(value, (bool, np.bool_)):
+        return f"a boolean ({value!r})"
+    if isinstance(value, numbers.Integral):
+        return None if abs(int(value)) <= MAX_ENTRY else f"an integer of {len(str(abs(int(value))))} digits"
+    if isinstance(value, numbers.Real):
+        return None
+    if isinstance(value, numbers.Complex):
+        return f"a complex number ({value!r})"
+    if isinstance(value, (str, bytes)):
+        return f"a string ({value[:20]!r})"
+    return f"a {type(value).__name__}"
+
+
+def _first_problem(value, index=()):
+    """(index, reason) of the first entry of a nested list that is not a real number, or None."""
+    if isinstance(value, (list, tuple)):
+        for k, item in enumerate(value):
+            found = _first_problem(item, index + (k,))
+            if found:
+                return found
+        return None
+    reason = _leaf_problem(value)
+    return (index, reason) if reason else None
+
+
+def real_array(value, what):
+    """``value`` as a float array of real, finite numbers of at most :data:`MAX_ENTRY` in magnitude.
+
+    Strict at the boundary: booleans, complex numbers (also with a zero imaginary part), strings
+    ("1.0"), dates and objects are refused, naming ``what`` and the entry, never converted.
+    """
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in _KINDS:
+            raise InvalidGameError(f"{what} must hold real numbers, not {_KINDS[value.dtype.kind]} "
+                                   f"(an array of dtype {value.dtype})")
+        if value.dtype.kind == "O":
+            value = value.tolist()
+    if not isinstance(value, np.ndarray):
+        found = _first_problem(value)
+        if found:
+            index, reason = found
+            at = "".join(f"[{k}]" for k in index)
+            raise InvalidGameError(f"{what} must hold real numbers; its entry{' ' + at if at else ''} is {reason}")
     try:
         M = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidGameError(f"{what} must be a real matrix of numbers") from None
-    if M.ndim != 2:
-        raise InvalidGameError(f"{what} must be a 2-D matrix, got an array with {M.ndim} dimension(s)")
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidGameError(f"{what} must be a real matrix of numbers (a nested list of rows of equal length)") \
+            from None
     if not np.all(np.isfinite(M)):
         raise InvalidGameError(f"{what} has non-finite entries (NaN or infinity)")
+    if M.size and np.max(np.abs(M)) > MAX_ENTRY:
+        raise InvalidGameError(f"{what} has an entry of magnitude {np.max(np.abs(M)):.3g}, above {MAX_ENTRY:g}; "
+                               "scale the game (its solutions scale with it)")
+    return M
+
+
+def check_count(value, what, minimum=0):
+    """``value`` as an int if it is a whole number >= ``minimum`` (2.0 is accepted, 1.5, True, NaN,
+    infinity and strings are not); an InvalidGameError naming ``what`` otherwise."""
+    if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real)
+            or not (isinstance(value, numbers.Integral) or math.isfinite(value)) or int(value) != value
+            or value < minimum):
+        kind = "positive" if minimum == 1 else "non-negative" if minimum == 0 else f"at least {minimum}, an"
+        raise InvalidGameError(f"{what} must be a {kind} integer, not {value!r}")
+    return int(value)
+
+
+def check_tolerance(value, what):
+    """``value`` as a float if it is a finite number >= 0; an InvalidGameError naming ``what`` otherwise."""
+    if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not math.isfinite(value)
+            or value < 0):
+        raise InvalidGameError(f"{what} must be a finite non-negative number, not {value!r}")
+    return float(value)
+
+
+def frozen_matrix(value, what):
+    """``value`` as a read-only finite 2-D float array; ``what`` names it in errors."""
+    M = real_array(value, what)
+    if M.ndim != 2:
+        raise InvalidGameError(f"{what} must be a 2-D matrix, got an array with {M.ndim} dimension(s)")
     M.flags.writeable = False
     return M
 
@@ -84,14 +166,9 @@ def _horizon(value):
 def _initial_mean(value, n):
     if value is None:
         return _frozen(np.zeros(n))
-    try:
-        mean = np.array(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise InvalidGameError("x0_mean (the mean of the initial state) must be a vector of numbers") from None
+    mean = real_array(value, "x0_mean (the mean of the initial state)").reshape(-1)
     if mean.shape != (n,):
         raise InvalidGameError(f"x0_mean (the mean of the initial state) must have n = {n} entries, got {mean.size}")
-    if not np.all(np.isfinite(mean)):
-        raise InvalidGameError("x0_mean (the mean of the initial state) has non-finite entries")
     return _frozen(mean)
 
 
@@ -129,6 +206,9 @@ class PlayerSpec:
     R: Mapping = field(default_factory=dict)
     D: Mapping = field(default_factory=dict)
     Qf: np.ndarray | None = None
+
+    def __reduce__(self):  # its weight tables may be read-only mapping proxies, which do not pickle
+        return (PlayerSpec, (self.B, self.C, self.V, self.Q, dict(self.R), dict(self.D), self.Qf))
 
     @property
     def m(self):
@@ -435,10 +515,19 @@ class Game:
             raise InvalidGameError(f"'the other player' needs a two-player game; this one has {len(self._names)}")
         return self._names[1] if name == self._names[0] else self._names[0]
 
+    def _arguments(self):
+        """The constructor's arguments that rebuild this game (defaults left to the constructor)."""
+        return {"A": self._A, "W": self._W, "players": dict(self._players), "horizon": self._horizon,
+                "x0_mean": self._x0_mean, "X0": self._X0 if self._x0_given else None}
+
+    def __reduce__(self):
+        """Pickling rebuilds the game through its validating constructor: an unpickled game is
+        checked again and read-only like any other (never a writeable copy of the arrays)."""
+        return (_rebuild, (type(self), self._arguments()))
+
     def replace(self, **changes):
         """A validated copy with some data changed (``A``, ``W``, ``players``, ``horizon``, ``x0_mean``, ``X0``)."""
-        data = {"A": self._A, "W": self._W, "players": dict(self._players), "horizon": self._horizon,
-                "x0_mean": self._x0_mean, "X0": self._X0 if self._x0_given else None}
+        data = self._arguments()
         unknown = sorted(set(changes) - set(data))
         if unknown:
             raise InvalidGameError(f"unknown field(s) {', '.join(map(repr, unknown))}; a Game has {', '.join(data)}")
@@ -577,15 +666,19 @@ class LQGame(Game):
         """All matrices by their DESIGN §1 names (zero defaults included), e.g. for a game file."""
         return {name: self._matrices[name] for name in _LQ_NAMES}
 
+    def _arguments(self):
+        data = self.matrices()
+        if not self._x0_given:
+            data["X0"] = None  # the default follows the horizon (0 stationary, I finite)
+        return data
+
     def replace(self, **changes):
         """A validated copy with some matrices changed, e.g. ``game.replace(R2=[[-0.5]])``."""
         unknown = sorted(set(changes) - set(_LQ_NAMES))
         if unknown:
             raise InvalidGameError(f"unknown matrix name(s) {', '.join(map(repr, unknown))}; "
                                    f"an LQGame has {', '.join(_LQ_NAMES)}")
-        data = self.matrices()
-        if not self._x0_given:
-            data["X0"] = None  # the default follows the horizon (0 stationary, I finite)
+        data = self._arguments()
         data.update(changes)
         return LQGame(**data)
 
@@ -619,3 +712,11 @@ def stack_games(games):
     return GameData(first.names, first.n, np.stack([d.A for d in data]), np.stack([d.W for d in data]),
                     stack("B"), stack("C"), stack("V"), stack("Q"), stack("R"), stack("D"), stack("Qf"), first.horizon,
                     np.stack([d.x0_mean for d in data]), np.stack([d.X0 for d in data]))
+
+
+def _rebuild(cls, arguments):
+    """Unpickling: the validating constructor of ``cls`` (see :meth:`Game.__reduce__`)."""
+    arguments = dict(arguments)
+    if cls is LQGame or issubclass(cls, LQGame):
+        return cls(**arguments)
+    return cls(arguments.pop("A"), arguments.pop("W"), arguments.pop("players"), **arguments)

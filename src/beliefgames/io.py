@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import GameFileError, InvalidGameError
-from .game import Game, LQGame, PlayerSpec
+from .game import Game, LQGame, PlayerSpec, real_array
 
 __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "write_text",
            "write_atomically", "FORMATS"]
@@ -93,9 +93,19 @@ def _with_players(path, game, players):
     return {**game, "players": players}
 
 
+def _unique_keys(pairs):
+    """JSON objects with a key given twice are refused (as TOML does), never the last one taken."""
+    seen = {}
+    for key, value in pairs:
+        if key in seen:
+            raise GameFileError(f"the key {key!r} is given twice in one object")
+        seen[key] = value
+    return seen
+
+
 def _read_json(path):
     with open(path, encoding="utf-8") as fh:
-        data = json.load(fh)
+        data = json.load(fh, object_pairs_hook=_unique_keys)
     if not isinstance(data, dict):
         raise GameFileError(f"{path}: a JSON game file must hold an object of matrices")
     if "game" not in data:
@@ -122,10 +132,7 @@ def _read_mat(path):
 
 
 def _array(key, value):
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidGameError(f"key {key!r} must be a matrix of numbers (a nested list of rows)") from None
+    arr = real_array(value, f"key {key!r}")
     if arr.ndim > 2:
         raise InvalidGameError(f"key {key!r} must be a matrix, got an array with {arr.ndim} dimensions")
     return arr

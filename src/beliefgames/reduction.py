@@ -19,6 +19,7 @@ import scipy.linalg as sla
 
 from .analysis import gramian_factor
 from .errors import InvalidGameError
+from .game import check_count, check_tolerance
 from .linalg import STABILITY_MARGIN, psd_factor, with_blas_threads
 from .strategy import LinearStrategy
 
@@ -154,6 +155,8 @@ def balanced_truncation(strategy, order=None, *, tol=None):
                                f"over {strategy.horizon} stages (a finite-horizon game)")
     if (order is None) == (tol is None):
         raise InvalidGameError("give exactly one of order and tol")
+    order = None if order is None else check_count(order, "order", 0)
+    tol = None if tol is None else check_tolerance(tol, "tol")
     if order is not None and order >= strategy.order:  # nothing to truncate: the same strategy
         return ReducedStrategy(strategy, strategy.order, strategy.order, 0, np.zeros(0), 0.0, False)
     return _Balancing(strategy).reduce(order, tol)
@@ -254,8 +257,7 @@ def order_study(game, profile, orders, *, information="predictor"):
     balanced = {name: _Balancing(s) for name, s in pairs}  # once, not once per order
     out = []
     for r in orders:
-        if r < 0:
-            raise InvalidGameError(f"order must be non-negative, not {r}")
+        r = check_count(r, "order", 0)
         reduced = {name: bal.reduce(r) for name, bal in balanced.items()}
         try:
             nc, why = nash_conv(game, {name: x.strategy for name, x in reduced.items()}, information=information), None

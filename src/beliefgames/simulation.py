@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InvalidGameError
+from .game import check_count
 from .evaluation import evaluate
 from .linalg import psd_factor
 from .strategy import initial_state, profile_of
@@ -228,13 +229,13 @@ def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x
         if steps is not None and steps != game.horizon:
             raise InvalidGameError(f"a finite-horizon game is simulated over its {game.horizon} stages, not {steps}")
         steps, burn_in = game.horizon, 0 if burn_in is None else burn_in
-    steps = 1000 if steps is None else steps
-    if steps < 1 or runs < 2:
-        raise InvalidGameError("simulate needs steps >= 1 and runs >= 2 (for a confidence interval)")
+    steps = check_count(1000 if steps is None else steps, "steps", 1)
+    runs = check_count(runs, "runs (at least 2, for a confidence interval)", 2)
+    seed = check_count(seed, "seed", 0)
     # validated like the game's own x0_mean and X0 (shape, finiteness, symmetric PSD)
     prior = game.replace(x0_mean=game.x0_mean if x0_mean is None else x0_mean, X0=game.X0 if x0_cov is None else x0_cov)
     x0_mean, x0_cov = prior.x0_mean, prior.X0
-    burn_in = steps // 5 if burn_in is None else int(burn_in)
+    burn_in = steps // 5 if burn_in is None else check_count(burn_in, "burn_in", 0)
     if not 0 <= burn_in < steps:
         raise InvalidGameError(f"burn_in must lie in [0, steps), not {burn_in}")
     rng = np.random.default_rng(seed)

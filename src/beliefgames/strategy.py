@@ -17,7 +17,7 @@ from typing import Mapping
 import numpy as np
 
 from .errors import InvalidGameError
-from .game import frozen_matrix
+from .game import frozen_matrix, real_array
 
 __all__ = ["LinearStrategy", "BeliefModel", "profile_of", "initial_state"]
 
@@ -256,13 +256,8 @@ class LinearStrategy:
 
 def _frozen_array(value, what):
     """A read-only finite float array of 2 dimensions (stationary) or 3 (a leading time axis)."""
-    try:
-        M = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidGameError(f"{what} must be a real matrix of numbers") from None
+    M = real_array(value, what)  # real, finite numbers only (no booleans, complex numbers, strings)
     if M.ndim == 3:
-        if not np.all(np.isfinite(M)):
-            raise InvalidGameError(f"{what} has non-finite entries (NaN or infinity)")
         M.flags.writeable = False
         return M
     return frozen_matrix(M, what)
