@@ -12,8 +12,11 @@ import time
 
 import pytest
 
+import beliefgames as bg
 from beliefgames import cli
-from beliefgames.io import write_json
+from beliefgames.io import game_to_dict, write_json
+from beliefgames.reduction import balanced_truncation, order_study
+from beliefgames.simulation import simulate
 
 # --- writes ------------------------------------------------------------------------------------
 
@@ -162,3 +165,176 @@ def test_stopped_is_a_keyboard_interrupt_naming_the_signal():
     exc = cli.Stopped(signal.SIGHUP)
     assert isinstance(exc, KeyboardInterrupt) and str(exc) == "SIGHUP" and cli._exit_code(exc) == 129
     assert cli._exit_code(KeyboardInterrupt()) == 130
+
+
+# --- strict types at the boundary ----------------------------------------------------------------
+
+def _paper_json(tmp_path, **changes):
+    data = {**game_to_dict(bg.examples.paper_game()), **changes}
+    path = tmp_path / "game.json"
+    path.write_text(json.dumps(data))
+    return path
+
+
+@pytest.mark.parametrize("value, words", [
+    ([[True]], ["'Q'", "boolean"]),
+    ([["1.0"]], ["'Q'", "string"]),
+    ([[1.0, 0.0], [0.0, 10**400]], ["'Q'", "[1][1]", "integer of 401 digits"]),
+    ([[1e308, 0.0], [0.0, 1e308]], ["'Q'", "magnitude", "scale the game"]),
+])
+def test_a_value_that_is_not_a_real_number_is_refused(tmp_path, capsys, value, words):
+    """Before: booleans and numeric strings were taken as numbers, a 400-digit integer raised
+    OverflowError, and 1e308 overflowed in the symmetrisation after the finiteness check."""
+    code = cli.main(["run", str(_paper_json(tmp_path, Q=value)), "-k", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    for word in words:
+        assert word in err
+
+
+@pytest.mark.parametrize("dtype, word", [(complex, "complex"), (bool, "booleans"), ("datetime64[D]", "dates"),
+                                         ("U3", "strings")])
+def test_npz_arrays_of_other_kinds_are_refused(tmp_path, capsys, dtype, word):
+    """Before: a complex matrix in an NPZ file was replaced by its real part with only a warning,
+    and dates were taken as day numbers."""
+    import numpy as np
+
+    matrices = {k: np.asarray(v) for k, v in bg.examples.paper_game().matrices().items() if k not in ("horizon",)
+                and v is not None}
+    matrices["W"] = np.ones((2, 2), dtype=dtype) if dtype != "datetime64[D]" else np.array(
+        [["2020-01-01"] * 2] * 2, dtype=dtype)
+    path = tmp_path / "game.npz"
+    np.savez(path, **matrices)
+    code = cli.main(["run", str(path), "-k", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and "'W'" in err and word in err
+
+
+def test_a_duplicated_json_key_is_refused(tmp_path, capsys):
+    """Before: JSON took the last of two values of one key silently (TOML refuses it)."""
+    path = _paper_json(tmp_path)
+    text = path.read_text().replace('"R2": [[', '"R2": [[-1.0]], "R2": [[', 1)
+    path.write_text(text)
+    assert cli.main(["run", str(path), "-k", "1"]) == 2
+    assert "'R2' is given twice" in capsys.readouterr().err
+
+
+def test_an_unpickled_game_is_validated_and_read_only():
+    import pickle
+
+    for game in (bg.examples.paper_game(), bg.examples.two_pursuers(), bg.examples.paper_game().replace(horizon=4)):
+        copy = pickle.loads(pickle.dumps(game))
+        assert type(copy) is type(game) and copy.names == game.names and copy.horizon == game.horizon
+        assert not copy.A.flags.writeable and not copy.players[copy.names[0]].B.flags.writeable
+        with pytest.raises(ValueError):
+            copy.A[0, 0] = 5.0
+
+
+@pytest.mark.parametrize("call, words", [
+    (lambda g, r: bg.best_response_dynamics(g, iterations=float("nan")), ["iterations", "nan"]),
+    (lambda g, r: bg.best_response_dynamics(g, iterations=2, max_order=float("nan")), ["max_order"]),
+    (lambda g, r: bg.best_response_dynamics(g, iterations=2, tol="x"), ["tol", "'x'"]),
+    (lambda g, r: bg.evaluate(g, [1, 2], r.profile["max"]), ["LinearStrategy", "list"]),
+    (lambda g, r: simulate(g, r.profile, steps=1.5, runs=3),
+     ["steps", "1.5"]),
+    (lambda g, r: balanced_truncation(r.profile["min"], tol=-1),
+     ["tol", "-1"]),
+    (lambda g, r: balanced_truncation(r.profile["min"], tol=float("nan")), ["tol"]),
+    (lambda g, r: order_study(g, r.profile, [1.5]), ["order"]),
+    (lambda g, r: bg.LinearStrategy([[True]], [[1.0]], [[1.0]]), ["F", "boolean"]),
+])
+def test_api_arguments_of_the_wrong_type(call, words):
+    """Before: these raised TypeError or IndexError tracebacks, or (balanced truncation with tol=-1 or
+    NaN) returned order 0 with a bound above the tolerance asked."""
+    g = bg.examples.paper_game()
+    r = bg.best_response_dynamics(g, iterations=2)
+    with pytest.raises(bg.InvalidGameError) as info:
+        call(g, r)
+    for word in words:
+        assert word in str(info.value)
+
+
+def test_a_long_run_stops_at_round_off():
+    """Before: `run -k 1000` went on until memory ran out although the gap had reached round-off."""
+    result = bg.best_response_dynamics(bg.examples.pursuit_evasion(), iterations=10**22)
+    assert result.status == "converged" and len(result.iterations) < 15
+    assert abs(result.last.gap) <= bg.dynamics.ROUNDOFF_RTOL * abs(result.last.cost_max)
+
+
+# --- resources -----------------------------------------------------------------------------------
+
+def test_a_huge_declared_npz_array_is_refused_before_it_is_read(tmp_path, capsys):
+    """Before: a 3 MB NPZ declaring a 20000 x 20000 A grew to 12.5 GB before a MemoryError.  The
+    member here holds only its header: the refusal must come from the declared shape alone."""
+    import io
+    import zipfile
+
+    import numpy as np
+
+    path = tmp_path / "huge.npz"
+    with zipfile.ZipFile(path, "w") as archive:
+        header = io.BytesIO()
+        np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False,
+                                                      "shape": (20000, 20000)})
+        archive.writestr("A.npy", header.getvalue())
+    start = time.perf_counter()
+    code = cli.main(["run", str(path), "-k", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and time.perf_counter() - start < 1.0
+    assert "'A' is 20000 x 20000" in err and "MAX_DIMENSION" in err
+
+
+def test_a_game_above_the_dimension_limit_is_refused_at_once(monkeypatch):
+    """Before: a consistent n = 12000 game validated for hours.  The limit is a documented module
+    constant (lowered here so that the test is cheap)."""
+    import numpy as np
+
+    monkeypatch.setattr(bg.game, "MAX_DIMENSION", 50)
+    g = bg.examples.random_game(seed=0, n=2)
+    with pytest.raises(bg.ResourceLimitError, match="above the limit of 50"):
+        g.replace(A=0.5 * np.eye(60))
+
+
+def test_a_simulation_too_large_for_memory_is_refused_at_once(tmp_path, capsys):
+    start = time.perf_counter()
+    code = cli.main(["simulate", "--example", "paper", "-k", "1", "--steps", "1000000", "--runs", "200",
+                     "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2 and time.perf_counter() - start < 2.0
+    assert "GiB of trajectories" in err and "fewer runs or steps" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_oversized_sweep_is_refused(tmp_path, capsys):
+    """Before: `sweep --instances 1e11` died with a traceback."""
+    assert cli.main(["sweep", "--instances", str(10**11), "--out", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err
+    assert "above the limit of 10000000" in err and "several sweeps" in err
+    with pytest.raises(SystemExit):  # argparse: "1e11" is not an integer
+        cli.main(["sweep", "--instances", "1e11", "--out", str(tmp_path / "s")])
+    assert "expected a positive integer, got '1e11'" in capsys.readouterr().err
+
+
+# --- every number written is finite or null with a reason ------------------------------------------
+
+def test_a_diverging_simulation_writes_null_with_its_reason(tmp_path):
+    """Before: a simulated cost that overflowed made the JSON writer refuse the whole file."""
+    import numpy as np
+
+    game = bg.examples.paper_game().replace(A=3.0 * np.eye(2))
+    zero = {name: bg.LinearStrategy.zero(name, game) for name in game.names}
+    data = simulate(game, zero, steps=2000, runs=3).to_dict()
+    assert data["average_cost"] is None and data["analytic_cost"] is None
+    assert "diverged" in data["null_reasons"]["average_cost"]
+    write_json(tmp_path / "simulation.json", data)
+    assert json.loads((tmp_path / "simulation.json").read_text())["average_cost"] is None
+
+
+def test_a_table_without_data_says_so(tmp_path):
+    """Before: a sweep printed 0.00 % where no game had completed."""
+    from beliefgames.experiments import SPECTRA, SweepSettings, table1
+
+    settings = SweepSettings(instances=1, iterations=2)
+    table = table1([{"index": 0, "status": "unbounded", "reason": "R2", "failed_iteration": 1}], settings)
+    assert len(SPECTRA) == 6 and all(table[name] == [None, None] for name, _, _ in SPECTRA)
+    assert cli._percent(None) == "no data"

@@ -19,7 +19,7 @@ import numpy as np
 from . import __version__
 from .analysis import analyse_dynamics
 from .dynamics import best_response_dynamics
-from .errors import BeliefGamesError, GameFileError, InvalidGameError, SolverError
+from .errors import BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError, SolverError
 from .examples import EXAMPLES
 from .experiments import SweepStoreError
 from .io import game_to_dict, game_to_toml, load_game, write_json
@@ -573,12 +573,16 @@ def _sweep(args):
     for name, _, _ in SPECTRA:
         a, b = table[name]
         pa, pb = PAPER_TABLE1[name]
-        print(f"{name:10} {a:>8.2f}% {b:>8.2f}%   {'':7}{pa:>7.2f}% {pb:>8.2f}%")
+        print(f"{name:10} {_percent(a):>9} {_percent(b):>9}   {'':7}{pa:>7.2f}% {pb:>8.2f}%")
     print(f"instances: {table['instances']} ({', '.join(f'{k} {v}' for k, v in sorted(table['status'].items()))}); "
           f"gap below {settings.convergence_tol:g} (relative) within K: {table['converged']}")
     print(f"compute time {store.seconds():.2f} s (sum over tasks); wrote {args.out / 'table1.json'}")
     store.close()
     return 0
+
+
+def _percent(value):
+    return "no data" if value is None else f"{value:.2f}%"
 
 
 def _paper(args):
@@ -679,7 +683,7 @@ def main(argv=None):
     try:
         _check_output(getattr(args, "out", None))
         return args.handler(args)
-    except (InvalidGameError, GameFileError, SweepStoreError) as exc:
+    except (InvalidGameError, GameFileError, SweepStoreError, ResourceLimitError) as exc:  # refused before work
         print(f"beliefgames: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except BeliefGamesError as exc:  # SolverError and anything else the library detects

@@ -38,8 +38,8 @@ import numpy as np
 
 from .analysis import batch_spectra, squared_gain_on_grid
 from .batch import batch_dynamics, first_maximiser_models
-from .errors import BeliefGamesError, InvalidGameError, UnboundedGameError
-from .game import LQGame
+from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, UnboundedGameError
+from .game import LQGame, check_count
 from .linalg import spectral_radius
 
 __all__ = ["SweepSettings", "SweepStore", "SweepStoreError", "instance_game", "run_chunk", "run_sweep",
@@ -55,6 +55,11 @@ RELIABLE_FLOOR = 0.1 * min(THRESHOLDS)
 #: The paper's Table I, percent of values at most 1e-5 and 1e-10.
 PAPER_TABLE1 = {"Wc_min": (73.67, 54.67), "Wo_min": (75.12, 55.79), "Wc_max": (73.99, 55.65),
                 "Wo_max": (76.08, 56.22), "HSV_min": (78.21, 20.43), "HSV_max": (77.93, 36.65)}
+
+
+#: Largest sweep (games), and most iterations per game, accepted; see :class:`SweepSettings`.
+MAX_INSTANCES = 10**7
+MAX_SWEEP_ITERATIONS = 200
 
 
 class SweepStoreError(BeliefGamesError):
@@ -81,8 +86,16 @@ class SweepSettings:
 
     def __post_init__(self):
         for f in ("instances", "iterations", "n", "m1", "m2", "p1", "p2", "chunk_size"):
-            if int(getattr(self, f)) != getattr(self, f) or getattr(self, f) < 1:
-                raise InvalidGameError(f"sweep setting {f} must be a positive integer, not {getattr(self, f)!r}")
+            check_count(getattr(self, f), f"sweep setting {f}", 1)
+        check_count(self.seed, "sweep setting seed", 0)
+        if self.instances > MAX_INSTANCES:
+            raise ResourceLimitError(
+                f"a sweep of {self.instances} games is above the limit of {MAX_INSTANCES} (its store and task "
+                "list alone would not fit in memory); run several sweeps with different seeds instead")
+        if self.iterations > MAX_SWEEP_ITERATIONS or max(self.n, self.m1, self.m2, self.p1, self.p2) > 50:
+            raise ResourceLimitError(
+                f"sweep games are small (dimensions at most 50, at most {MAX_SWEEP_ITERATIONS} iterations: the "
+                "orders grow with every iteration); run a large game with `beliefgames run` and --max-order")
         if not 0 < self.spectral_radius < 1:
             raise InvalidGameError("sweep setting spectral_radius must lie in (0, 1)")
         if not self.r2_grid_ratio > 1 or not self.r2_margin > 0 or not self.convergence_tol > 0:
@@ -406,7 +419,8 @@ def _run_dask(scheduler, args, todo, store, bar):
 def table1(records, settings):
     """Table I from a sweep's records (the layout of ``table1.json``).
 
-    Percentages pool every value of every completed instance over all iterations (each
+    Percentages are None where no completed instance gave a value.  They pool every value of every
+    completed instance over all iterations (each
     instance contributes the same number of values, so this equals the average of the
     per-instance percentages).  Values are magnitudes, as in the paper; those below the
     round-off floor are counted as computed (never clipped), and ``round_off`` says how many.
@@ -425,10 +439,10 @@ def table1(records, settings):
             _add(nv, r["spectra_naive"][name])
         total["floor_max"] = floor_max
         total.setdefault("unreliable_systems", 0)
-        n_values = max(total.get("total", 0), 1)
-        out[name] = [100.0 * total.get(f"below_{t:g}", 0) / n_values for t in THRESHOLDS]
+        n_values = total.get("total", 0)  # no values (no completed game): None, never a made-up 0 %
+        out[name] = [100.0 * total.get(f"below_{t:g}", 0) / n_values if n_values else None for t in THRESHOLDS]
         counts[name] = total
-        naive[name] = [100.0 * nv.get(f"below_{t:g}", 0) / n_values for t in THRESHOLDS]
+        naive[name] = [100.0 * nv.get(f"below_{t:g}", 0) / n_values if n_values else None for t in THRESHOLDS]
     conv = [r["converged_at"] for r in completed]
     failures = [{"index": r["index"], "status": r["status"], "reason": r.get("reason"),
                  "iteration": r.get("failed_iteration")} for r in records if r["status"] != "completed"]

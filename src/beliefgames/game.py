@@ -21,7 +21,7 @@ from typing import Mapping
 
 import numpy as np
 
-from .errors import InvalidGameError
+from .errors import InvalidGameError, ResourceLimitError
 
 __all__ = ["Game", "PlayerSpec", "LQGame", "GameData", "frozen_matrix", "stack_games"]
 
@@ -34,6 +34,10 @@ ZERO_SUM_RTOL = 1e-12
 #: Largest magnitude of a game's entries: products and squares of such numbers stay finite in
 #: every solve (1e308 entries would overflow already in the symmetrisation).  Scale the game instead.
 MAX_ENTRY = 1e150
+#: Largest dimension (states, inputs, measurements) a game may have; checked before its matrices are
+#: converted or factorised (an n = 12000 game would take hours to validate and GBs to hold).  A module
+#: constant so that a user with the memory can raise it: ``beliefgames.game.MAX_DIMENSION = 5000``.
+MAX_DIMENSION = 2000
 _KINDS = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "byte strings", "M": "dates",
           "m": "time spans", "V": "raw records"}
 
@@ -66,12 +70,31 @@ def _first_problem(value, index=()):
     return (index, reason) if reason else None
 
 
+def _list_shape(value):
+    """The leading sizes of a nested list, read off its first elements (cheap, before any walk)."""
+    shape = []
+    while isinstance(value, (list, tuple)):
+        shape.append(len(value))
+        value = value[0] if value else None
+    return tuple(shape)
+
+
+def check_dimensions(shape, what):
+    """Refuse, before any allocation, a matrix with a side above :data:`MAX_DIMENSION`."""
+    if any(int(d) > MAX_DIMENSION for d in shape):
+        raise ResourceLimitError(
+            f"{what} is {' x '.join(map(str, shape))}, above the limit of {MAX_DIMENSION} per dimension "
+            f"(about {8 * MAX_DIMENSION**2 / 2**20:.0f} MiB per matrix and minutes per factorisation); reduce the "
+            "model first, or raise beliefgames.game.MAX_DIMENSION if this machine has the memory")
+
+
 def real_array(value, what):
     """``value`` as a float array of real, finite numbers of at most :data:`MAX_ENTRY` in magnitude.
 
     Strict at the boundary: booleans, complex numbers (also with a zero imaginary part), strings
     ("1.0"), dates and objects are refused, naming ``what`` and the entry, never converted.
     """
+    check_dimensions(value.shape if isinstance(value, np.ndarray) else _list_shape(value), what)
     if isinstance(value, np.ndarray):
         if value.dtype.kind in _KINDS:
             raise InvalidGameError(f"{what} must hold real numbers, not {_KINDS[value.dtype.kind]} "

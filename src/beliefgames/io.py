@@ -24,15 +24,16 @@ import json
 import os
 import tempfile
 import tomllib
+import zipfile
 from pathlib import Path
 
 import numpy as np
 
-from .errors import GameFileError, InvalidGameError
-from .game import Game, LQGame, PlayerSpec, real_array
+from .errors import GameFileError, InvalidGameError, ResourceLimitError
+from .game import Game, LQGame, PlayerSpec, check_dimensions, real_array
 
 __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "write_text",
-           "write_atomically", "FORMATS"]
+           "write_atomically", "null_nonfinite", "FORMATS"]
 
 _REQUIRED = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2")
 _OPTIONAL = ("D12", "D21", "x0_mean", "X0", "Qf", "horizon")
@@ -63,12 +64,16 @@ def load_game(path):
         mapping = readers[suffix](path)
     except GameFileError:
         raise
+    except ResourceLimitError as exc:
+        raise ResourceLimitError(f"{path}: {exc}") from None
     except Exception as exc:  # parse errors of four libraries: one message, no traceback
         raise GameFileError(f"{path}: cannot read {suffix[1:].upper()} file ({exc})") from None
     try:
         return game_from_mapping(mapping)
     except InvalidGameError as exc:
         raise InvalidGameError(f"{path}: {exc}") from None
+    except ResourceLimitError as exc:
+        raise ResourceLimitError(f"{path}: {exc}") from None
 
 
 def _read_toml(path):
@@ -119,7 +124,21 @@ def _read_json(path):
     return _with_players(path, game, players)
 
 
+def _npz_shapes(path):
+    """``{key: shape}`` of an NPZ archive from its members' headers, without reading any data."""
+    shapes = {}
+    with zipfile.ZipFile(path) as archive:
+        for member in archive.namelist():
+            with archive.open(member) as fh:
+                version = np.lib.format.read_magic(fh)
+                read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+                shapes[member.removesuffix(".npy")] = read(fh)[0]
+    return shapes
+
+
 def _read_npz(path):
+    for key, shape in _npz_shapes(path).items():  # refuse a huge declared array before it is allocated
+        check_dimensions(shape, f"key {key!r}")
     with np.load(path, allow_pickle=False) as archive:
         return {key: archive[key] for key in archive.files}
 
@@ -127,6 +146,8 @@ def _read_npz(path):
 def _read_mat(path):
     import scipy.io
 
+    for key, shape, _ in scipy.io.whosmat(path):  # declared sizes first, before anything is read
+        check_dimensions(shape, f"key {key!r}")
     data = scipy.io.loadmat(path)
     return {key: value for key, value in data.items() if not key.startswith("__")}
 
@@ -330,6 +351,24 @@ def _dumps(value, indent=0):
     if isinstance(value, list) and value and any(isinstance(v, dict) for v in value):
         return "[\n" + ",\n".join(pad + _dumps(v, indent + 1) for v in value) + "\n" + "  " * indent + "]"
     return json.dumps(value, allow_nan=False)
+
+
+def null_nonfinite(data, reason):
+    """``data`` with every non-finite float replaced by None, and ``{path: reason}`` of the replaced
+    ones (JSON has no NaN or infinity; a number is written finite or as null with its reason)."""
+    reasons = {}
+
+    def clean(value, where):
+        if isinstance(value, dict):
+            return {k: clean(v, f"{where}.{k}" if where else str(k)) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [clean(v, f"{where}[{i}]") for i, v in enumerate(value)]
+        if isinstance(value, (float, np.floating)) and not np.isfinite(value):
+            reasons[where] = reason
+            return None
+        return value
+
+    return clean(data, ""), reasons
 
 
 def write_atomically(path, write, *, binary=False):

@@ -177,8 +177,14 @@ def run_paper_study(out, *, instances=1000, iterations=10, workers=None, progres
     return path
 
 
+def _quantile(values, q):
+    """A percentile for the report, "-" where there are no values (never "nan")."""
+    return f"{np.percentile(values, q):.1e}" if len(values) else "-"
+
+
 def _fmt(x):
-    return f"{x:.2f}"
+    """A percentage for the report; "n/a" where there is no value (never "nan")."""
+    return "n/a" if x is None or not np.isfinite(x) else f"{x:.2f}"
 
 
 def _reliability(largest_floor):
@@ -318,9 +324,10 @@ def _report(result, analysis, table, sensitivity, margin_tables, margin_records,
     for (k, seed), t in sorted(sensitivity.items()):
         cells = " | ".join(f"{_fmt(t[name][0])} / {_fmt(t[name][1])}" for name, _, _ in SPECTRA)
         lines.append(f"| {k} | {seed} | {cells} | {t['status'].get('completed', 0)} | {t['converged']}/{t['instances']} |")
-    spread = max(abs(sensitivity[k, a][name][j] - sensitivity[k, b][name][j])
-                 for (k, a) in sensitivity for (k2, b) in sensitivity if k2 == k
-                 for name, _, _ in SPECTRA for j in (0, 1))
+    spread = max((abs(sensitivity[k, a][name][j] - sensitivity[k, b][name][j])
+                  for (k, a) in sensitivity for (k2, b) in sensitivity if k2 == k
+                  for name, _, _ in SPECTRA for j in (0, 1)
+                  if sensitivity[k, a][name][j] is not None and sensitivity[k, b][name][j] is not None), default=0.0)
     lines += [
         "",
         "Each cell is `% <= 1e-5 / % <= 1e-10`. The fractions grow with K (a game with K iterations has",
@@ -342,7 +349,7 @@ def _report(result, analysis, table, sensitivity, margin_tables, margin_records,
         gaps = [r["gap_rel"][-1] for r in recs if r["status"] == "completed"]
         med = t["converged_at_median"]
         lines.append(f"| {m:g} | {t['status'].get('completed', 0)}/{t['instances']} | {t['converged']} | "
-                     f"{'-' if med is None else f'{med:g}'} | {np.median(gaps):.1e} | {np.percentile(gaps, 95):.1e} |")
+                     f"{'-' if med is None else f'{med:g}'} | {_quantile(gaps, 50)} | {_quantile(gaps, 95)} |")
     first, rest = margin_tables[MARGINS[0]], [margin_tables[m] for m in MARGINS[1:]]
     failed = sum(t["instances"] - t["status"].get("completed", 0) for t in margin_tables.values())
     lines += [

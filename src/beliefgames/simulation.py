@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidGameError
+from .errors import InvalidGameError, ResourceLimitError
 from .game import check_count
 from .evaluation import evaluate
-from .linalg import psd_factor
+from .linalg import _quiet_overflow, psd_factor
 from .strategy import initial_state, profile_of
 
 __all__ = ["Simulation", "simulate", "initial_state", "Beliefs", "beliefs"]
@@ -194,9 +194,32 @@ class Simulation:
                        total_ci95={k: list(v) for k, v in self.total_ci95s.items()})
         if self.game.zero_sum:
             out.update(average_cost=self.average_cost, ci95=list(self.ci95), analytic_cost=self.analytic_cost)
+        from .io import null_nonfinite
+
+        out, reasons = null_nonfinite(out, "the simulated trajectories diverged (the closed loop is unstable), so "
+                                           "this average overflowed")
+        if reasons:
+            out["null_reasons"] = reasons
         return out
 
 
+#: Most memory the trajectories of one simulation may take (bytes); a module constant that a user
+#: with more memory may raise.
+SIMULATION_MEMORY_LIMIT = 4 * 2**30
+
+
+def _check_memory(runs, steps, width):
+    """Refuse, before allocating, trajectories above :data:`SIMULATION_MEMORY_LIMIT`."""
+    need = 8.0 * runs * (steps + 1) * width
+    if need > SIMULATION_MEMORY_LIMIT:
+        raise ResourceLimitError(
+            f"{runs} runs of {steps} steps would hold about {need / 2**30:.1f} GiB of trajectories ({width} numbers "
+            f"per step and run), above the limit of {SIMULATION_MEMORY_LIMIT / 2**30:.0f} GiB; use fewer runs or "
+            "steps (the confidence interval narrows like 1/sqrt(runs x steps), so several smaller simulations "
+            "with different seeds give the same precision)")
+
+
+@_quiet_overflow  # a diverging closed loop shows as non-finite averages, written as null with the reason
 def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x0_cov=None, burn_in=None):
     """Simulate the real closed loop of a profile, batched over runs.
 
@@ -238,8 +261,9 @@ def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x
     burn_in = steps // 5 if burn_in is None else check_count(burn_in, "burn_in", 0)
     if not 0 <= burn_in < steps:
         raise InvalidGameError(f"burn_in must lie in [0, steps), not {burn_in}")
-    rng = np.random.default_rng(seed)
     d, n = game.data, game.n
+    _check_memory(runs, steps, n + sum(s.order + d.B[j].shape[1] + d.C[j].shape[0] for j, s in pairs))
+    rng = np.random.default_rng(seed)
     cw, c0 = psd_factor(game.W), psd_factor(x0_cov)
     cv = {j: psd_factor(d.V[j]) for j, _ in pairs}
     x = np.empty((runs, steps + 1, n))
