@@ -338,3 +338,159 @@ def test_a_table_without_data_says_so(tmp_path):
     table = table1([{"index": 0, "status": "unbounded", "reason": "R2", "failed_iteration": 1}], settings)
     assert len(SPECTRA) == 6 and all(table[name] == [None, None] for name, _, _ in SPECTRA)
     assert cli._percent(None) == "no data"
+
+
+# --- malformed files: always exit 2 and a message naming the key -------------------------------
+
+def _bad_values():
+    from hypothesis import strategies as st
+
+    scalar = st.one_of(st.booleans(), st.text(alphabet="abxyz019.-e ", max_size=4), st.none(), st.just(10**400),
+                       st.just(float("nan")), st.just(float("inf")), st.just(-1e200))
+    return st.one_of(scalar, st.lists(scalar, min_size=1, max_size=3),
+                     st.lists(st.lists(scalar, min_size=1, max_size=2), min_size=1, max_size=2),
+                     st.dictionaries(st.text(alphabet="abxyz", min_size=1, max_size=3), st.integers(), min_size=1,
+                                     max_size=2),
+                     st.just([[1.0, 2.0], [3.0]]), st.just([[[1.0]]]), st.just([]))
+
+
+def test_random_malformed_files_exit_2_naming_the_key(tmp_path):
+    """A property test: a game file (JSON or TOML) with one entry replaced by a malformed value, or
+    removed, is always refused with exit 2 and a message that names that entry, never a traceback."""
+    import contextlib
+    import io
+    import re
+
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    from beliefgames.io import game_to_dict
+
+    base = game_to_dict(bg.examples.paper_game())
+    keys = sorted(base)
+    checked = []
+
+    @settings(max_examples=150, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(key=st.sampled_from(keys), value=_bad_values(), remove=st.booleans(), form=st.sampled_from(["json", "toml"]))
+    def check(key, value, remove, form):
+        data = dict(base)
+        if remove:
+            del data[key]
+        else:
+            data[key] = value
+        path = tmp_path / f"bad.{form}"
+        if form == "json":
+            path.write_text(json.dumps(data))
+        else:
+            if not remove and (value is None or _has_none(value)):  # TOML has no null: not a TOML file to test
+                return
+            from beliefgames.io import _toml_key
+
+            lines = ["[game]"] + [f"{_toml_key(k)} = {_toml(v)}" for k, v in data.items()]
+            path.write_text("\n".join(lines) + "\n")
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            code = cli.main(["run", str(path), "-k", "1"])
+        message = err.getvalue()
+        if remove and key in ("D12", "D21", "x0_mean", "X0"):  # optional: the game is still valid
+            assert code == 0, message
+            return
+        assert code == 2, message
+        assert "Traceback" not in message
+        assert re.search(rf"(?<![A-Za-z0-9_]){key}(?![A-Za-z0-9_])", message), (key, value, message)
+        checked.append(key)
+
+    check()
+    assert len(checked) >= 80 and len(set(checked)) >= 10
+
+
+def _has_none(value):
+    if isinstance(value, (list, tuple)):
+        return any(_has_none(v) for v in value)
+    if isinstance(value, dict):
+        return any(_has_none(v) for v in value.values())
+    return value is None
+
+
+def _toml(value):
+    """A TOML value (the writer of the library refuses what a hostile file may hold)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):  # a TOML basic string (non-ASCII kept: JSON's surrogate escapes are not TOML)
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, float) and value != value:
+        return "nan"
+    if isinstance(value, float) and abs(value) == float("inf"):
+        return "inf" if value > 0 else "-inf"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{json.dumps(k, ensure_ascii=False)} = {_toml(v)}" for k, v in value.items()) + " }"
+    return "[" + ", ".join(_toml(v) for v in value) + "]"
+
+
+# --- sweep stores --------------------------------------------------------------------------------
+
+def _store(tmp_path, instances=4):
+    from beliefgames.experiments import SweepSettings, SweepStore
+
+    return SweepStore(tmp_path / "store.sqlite", SweepSettings(instances=instances, iterations=2))
+
+
+def test_a_planted_row_outside_the_sweep_is_not_counted(tmp_path):
+    """Before: a planted store row counted 201 of 200."""
+    store = _store(tmp_path)
+    store.add(0, [(0, {"index": 0, "status": "completed"})], 0.1)
+    with store.db:
+        store.db.execute("INSERT INTO instances VALUES (?, ?)", (4, json.dumps({"index": 4, "status": "completed"})))
+        store.db.execute("INSERT INTO instances VALUES (?, ?)", (-1, json.dumps({"index": -1, "status": "x"})))
+    assert store.done() == {0} and [r["index"] for r in store.records()] == [0]
+
+
+def test_a_corrupted_row_is_refused_with_its_index(tmp_path):
+    """Before: a corrupted store row ended a sweep with a traceback."""
+    from beliefgames.experiments import SweepStoreError
+
+    store = _store(tmp_path)
+    with store.db:
+        store.db.execute("INSERT INTO instances VALUES (?, ?)", (2, "{not json"))
+    with pytest.raises(SweepStoreError, match="instance 2 is not a record"):
+        store.records()
+
+
+def test_two_processes_creating_one_store(tmp_path):
+    """Before: two processes creating one sweep store at once: IntegrityError."""
+    from beliefgames.experiments import SweepSettings, SweepStore
+
+    settings = SweepSettings(instances=4, iterations=2)
+    path = tmp_path / "store.sqlite"
+    first = SweepStore(path, settings)
+    with first.db:  # the other process has created the tables but not yet read the settings row
+        first.db.execute("DELETE FROM meta")
+    second = SweepStore(path, settings)  # inserts the settings
+    third = SweepStore(path, settings)  # finds them: no IntegrityError, no second row
+    assert second.db.execute("SELECT COUNT(*) FROM meta").fetchone()[0] == 1 and third.done() == set()
+
+
+def test_scheduler_without_dask(tmp_path, monkeypatch, capsys):
+    """Before: `--scheduler` without Dask installed ended in a traceback."""
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_dask(name, *args, **kwargs):
+        if name.startswith("dask"):
+            raise ImportError(f"No module named {name!r}")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_dask)
+    code = cli.main(["sweep", "--instances", "4", "--iterations", "2", "--scheduler", "tcp://127.0.0.1:1",
+                     "--no-progress", "--out", str(tmp_path)])
+    assert code == 2 and "Dask is not installed" in capsys.readouterr().err
+
+
+def test_a_malformed_thread_setting_is_refused(tmp_path, monkeypatch, capsys):
+    """Before: BELIEFGAMES_BLAS_THREADS=two ended in a ValueError traceback."""
+    monkeypatch.setenv("BELIEFGAMES_BLAS_THREADS", "two")
+    assert cli.main(["run", "--example", "paper", "-k", "1"]) == 2
+    assert "BELIEFGAMES_BLAS_THREADS must be a whole number" in capsys.readouterr().err

@@ -292,16 +292,23 @@ class SweepStore:
         except sqlite3.DatabaseError as exc:
             raise SweepStoreError(f"{self.path}: not a sweep store ({exc})") from None
         wanted = json.dumps(settings.to_dict(), sort_keys=True)
-        if row is None:
-            with self.db:
-                self.db.execute("INSERT INTO meta VALUES ('settings', ?)", (wanted,))
-        elif row[0] != wanted:
+        if row is None:  # two processes may create the store at once: the first settings win, once
+            try:
+                with self.db:
+                    self.db.execute("INSERT OR IGNORE INTO meta VALUES ('settings', ?)", (wanted,))
+                row = self.db.execute("SELECT value FROM meta WHERE key = 'settings'").fetchone()
+            except sqlite3.DatabaseError as exc:
+                raise SweepStoreError(f"{self.path}: cannot initialise the sweep store ({exc})") from None
+        if row[0] != wanted:
             raise SweepStoreError(f"{self.path} holds a sweep with other settings ({row[0]}); "
                                   "use another output directory to start a new sweep")
         self.settings = settings
 
     def done(self):
-        return {idx for (idx,) in self.db.execute("SELECT idx FROM instances")}
+        """Indices of the stored instances of this sweep (rows outside ``range(instances)`` are not
+        part of it and are ignored)."""
+        return {idx for (idx,) in self.db.execute("SELECT idx FROM instances WHERE idx >= 0 AND idx < ?",
+                                                 (self.settings.instances,))}
 
     def add(self, start, rows, seconds):
         with self.db:  # one transaction: the chunk's instances land together or not at all
@@ -310,7 +317,21 @@ class SweepStore:
             self.db.execute("INSERT OR REPLACE INTO timings VALUES (?, ?)", (start, seconds))
 
     def records(self):
-        return [json.loads(r) for (r,) in self.db.execute("SELECT record FROM instances ORDER BY idx")]
+        """The stored records of this sweep in index order; a row that is not a record of it (corrupted,
+        planted, out of range) is refused with its index, never counted."""
+        out = []
+        rows = self.db.execute("SELECT idx, record FROM instances WHERE idx >= 0 AND idx < ? ORDER BY idx",
+                               (self.settings.instances,))
+        for idx, text in rows:
+            try:
+                record = json.loads(text)
+            except (TypeError, ValueError):
+                record = None
+            if not isinstance(record, dict) or record.get("index") != idx or not isinstance(record.get("status"), str):
+                raise SweepStoreError(f"{self.path}: the stored row of instance {idx} is not a record of this sweep "
+                                      "(corrupted?); delete the store or use another output directory")
+            out.append(record)
+        return out
 
     def seconds(self):
         return float(self.db.execute("SELECT COALESCE(SUM(seconds), 0) FROM timings").fetchone()[0])
@@ -400,7 +421,11 @@ def _worker_start(parent):
 
 
 def _run_dask(scheduler, args, todo, store, bar):
-    from dask.distributed import Client, as_completed as dask_completed
+    try:
+        from dask.distributed import Client, as_completed as dask_completed
+    except ImportError:
+        raise SweepStoreError("--scheduler runs the sweep on a Dask cluster, and Dask is not installed: "
+                              "pip install 'dask[distributed]' (or run without --scheduler)") from None
 
     client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
     try:

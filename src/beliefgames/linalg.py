@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .errors import BeliefGamesError, LyapunovError, NoStabilisingSolutionError, RiccatiError
+from .errors import InvalidGameError, LyapunovError, NoStabilisingSolutionError, RiccatiError
 
 __all__ = [
     "RESIDUAL_RTOL",
@@ -98,7 +98,7 @@ def blas_threads(limit=None):
 def _threads_from_environment():
     text = os.environ.get(THREADS_ENV, "1").strip()
     if not text.isdigit():
-        raise BeliefGamesError(f"{THREADS_ENV} must be a whole number of threads (0 leaves BLAS alone), not {text!r}")
+        raise InvalidGameError(f"{THREADS_ENV} must be a whole number of threads (0 leaves BLAS alone), not {text!r}")
     return int(text)
 
 
