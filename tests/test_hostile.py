@@ -494,3 +494,24 @@ def test_a_malformed_thread_setting_is_refused(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("BELIEFGAMES_BLAS_THREADS", "two")
     assert cli.main(["run", "--example", "paper", "-k", "1"]) == 2
     assert "BELIEFGAMES_BLAS_THREADS must be a whole number" in capsys.readouterr().err
+
+
+def test_an_interrupted_study_writes_the_finished_sources(tmp_path, monkeypatch, capsys):
+    """A stop signal during the second game of `beliefgames information` keeps the first one's study."""
+    import beliefgames.studies as studies
+
+    real, calls = studies.information_study, []
+
+    def second_stops(game, name, **kwargs):
+        calls.append(name)
+        if len(calls) == 2:
+            raise cli.Stopped(signal.SIGTERM)
+        return real(game, name, **kwargs)
+
+    monkeypatch.setattr(studies, "information_study", second_stops)
+    code = cli.main(["information", "--example", "paper", "--example", "pursuit-evasion", "-k", "3",
+                     "--out", str(tmp_path)])
+    assert code == 143 and calls == ["paper", "pursuit-evasion"]
+    data = json.loads((tmp_path / "information.json").read_text())
+    assert [s["name"] for s in data["studies"]] == ["paper"]
+    assert "1 finished study is kept" in capsys.readouterr().err

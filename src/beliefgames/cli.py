@@ -608,14 +608,32 @@ def _study_sources(args):
     return sources or [(name, EXAMPLES[name]()) for name in ("paper", "pursuit-evasion")]
 
 
+def _each_study(sources, study_of, show):
+    """Run ``study_of(name, game)`` for each source and ``show`` it; a stop signal ends the loop and
+    returns the finished studies with the interrupt, so that they are still written."""
+    studies = []
+    try:
+        for name, game in sources:
+            study = study_of(name, game)
+            studies.append(study)
+            show(name, game, study)
+    except KeyboardInterrupt as exc:
+        return studies, exc
+    return studies, None
+
+
+def _study_exit(stopped, studies):
+    if stopped is None:
+        return 0
+    print(f"beliefgames: interrupted ({_signal_name(stopped)}); {len(studies)} finished stud"
+          f"{'y is' if len(studies) == 1 else 'ies are'} kept", file=sys.stderr)
+    return _exit_code(stopped)
+
+
 def _information_study(args):
     from .studies import figure_information, information_study
 
-    sources = _study_sources(args)
-    studies = []
-    for name, game in sources:
-        study = information_study(game, name, iterations=args.iterations, tol=args.tol)
-        studies.append(study)
+    def show(name, game, study):
         first, second = game.names
         print(f"{name}: value brackets by information pattern ({first} / {second})")
         for label, (low, high) in study.brackets.items():
@@ -624,11 +642,14 @@ def _information_study(args):
                   f"{study.status[label]})")
         for what, (lo, hi) in study.gains.items():
             print(f"  gain of the newest measurement, {what}: {lo:.6g} to {hi:.6g}")
-    if args.out is not None:
+
+    studies, stopped = _each_study(_study_sources(args), lambda name, game: information_study(
+        game, name, iterations=args.iterations, tol=args.tol), show)
+    if args.out is not None and studies:
         write_json(args.out / "information.json", {"studies": [s.to_dict() for s in studies]})
         figure_information(studies, args.out)
         print(f"wrote {args.out / 'information.json'} and {args.out / 'information.png'}")
-    return 0
+    return _study_exit(stopped, studies)
 
 
 def _horizon_study(args):
@@ -637,10 +658,8 @@ def _horizon_study(args):
     sources = _study_sources(args)
     if min(args.horizons) < 1:
         raise InvalidGameError("horizons must be positive integers")
-    studies = []
-    for name, game in sources:
-        study = horizon_study(game, name, args.horizons, iterations=args.iterations, tol=args.tol)
-        studies.append(study)
+
+    def show(name, game, study):
         lo, hi = study.stationary
         print(f"{name}: stationary value (average cost per stage) in [{lo:.10f}, {hi:.10f}]")
         print(f"  {'T':>6} {'value bracket (total)':>38} {'per stage':>14} {'minus stationary':>17} {'k':>3} "
@@ -648,11 +667,14 @@ def _horizon_study(args):
         for T, (a, b), k, sec in zip(study.horizons, study.brackets, study.iterations, study.seconds):
             mid = 0.5 * (a + b) / T
             print(f"  {T:>6} [{a:>17.10g}, {b:>17.10g}] {mid:>14.9f} {mid - 0.5 * (lo + hi):>17.3e} {k:>3} {sec:>8.2f}")
-    if args.out is not None:
+
+    studies, stopped = _each_study(sources, lambda name, game: horizon_study(
+        game, name, args.horizons, iterations=args.iterations, tol=args.tol), show)
+    if args.out is not None and studies:
         write_json(args.out / "horizons.json", {"studies": [s.to_dict() for s in studies]})
         figure_horizons(studies, args.out)
         print(f"wrote {args.out / 'horizons.json'} and {args.out / 'horizons.png'}")
-    return 0
+    return _study_exit(stopped, studies)
 
 
 def _summary_line(function):
