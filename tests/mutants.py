@@ -10,8 +10,10 @@ failing test)::
 
 Each mutant is an exact text replacement in one source file of ``src/beliefgames``.  The copy
 is imported first (``PYTHONPATH``), so the installed package is untouched; the script checks
-that the tests really import the copy.  Exit status 0 when every mutant is caught, 1 when one
-survives (or a replacement no longer matches the source: the list must follow the code).
+that the tests really import the copy.  The suite is first run on the unchanged copy and must pass
+(otherwise every mutant would look caught).  Exit status 0 when every mutant is caught, 1 when one
+survives, 2 when the baseline fails (or a replacement no longer matches the source: the list must
+follow the code).
 """
 
 from __future__ import annotations
@@ -102,10 +104,18 @@ MUTANTS = (
 )
 
 
+#: The unchanged copy: the suite must pass on it before any mutant counts as caught.
+BASELINE = Mutant("baseline (no bug)", "__init__.py", "", "", "the package as it is")
+
+
 def _copy_with(mutant: Mutant, where: Path) -> Path:
     src = where / "src"
     shutil.copytree(ROOT / "src" / "beliefgames", src / "beliefgames",
                     ignore=shutil.ignore_patterns("__pycache__"))
+    if mutant is BASELINE:
+        return src
+    if mutant.old == mutant.new:
+        raise SystemExit(f"mutant {mutant.name!r} changes nothing (its old and new texts are equal)")
     target = src / "beliefgames" / mutant.path
     text = target.read_text()
     if text.count(mutant.old) != 1:
@@ -157,6 +167,11 @@ def main(argv=None) -> int:
             print(f"{m.name:26} {m.path:14} {m.bug}")
         return 0
     survivors = []
+    failed, detail, seconds = run(BASELINE, shlex.split(args.pytest_args))
+    if failed:  # a failing suite would "catch" every mutant
+        print(f"the suite fails without any mutant ({detail}); fix that first", file=sys.stderr)
+        return 2
+    print(f"baseline: the suite passes on the unchanged copy ({seconds:.1f} s)")
     print(f"{'mutant':26} {'caught':7} {'seconds':>8}  first failing test")
     for m in chosen:
         caught, detail, seconds = run(m, shlex.split(args.pytest_args))

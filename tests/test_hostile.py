@@ -132,27 +132,34 @@ def _children(pid):
     return psutil.Process(pid).children(recursive=True)
 
 
-@pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGTERM])
-def test_sweep_workers_die_with_their_parent(tmp_path, signum):
-    """Before: killing a sweep (SIGKILL or SIGTERM) left its worker processes running forever."""
+@pytest.mark.parametrize("signum, group", [(signal.SIGKILL, False), (signal.SIGTERM, False), (signal.SIGTERM, True)])
+def test_sweep_workers_die_with_their_parent(tmp_path, signum, group):
+    """Before: killing a sweep (SIGKILL or SIGTERM) left its worker processes running forever; an
+    interrupt waited for the running chunks (tens of seconds here) and then threw them away; a
+    SIGTERM to the whole process group raised in every worker (pages of tracebacks)."""
     import psutil
 
-    proc = _start("sweep", "--instances", 400, "--iterations", 10, "--chunk-size", 5, "--workers", 2,
+    proc = _start("sweep", "--instances", 40, "--iterations", 20, "--n", 4, "--chunk-size", 20, "--workers", 2,
                   "--no-progress", "--out", tmp_path / "sweep", cwd=tmp_path)
     deadline = time.monotonic() + 60
     while len(_children(proc.pid)) < 2:
         assert proc.poll() is None and time.monotonic() < deadline, "the sweep ended before it was killed"
         time.sleep(0.2)
-    time.sleep(1.0)
+    time.sleep(2.0)  # the workers are inside their (long) chunks
     workers = _children(proc.pid)
-    os.kill(proc.pid, signum)
-    proc.communicate(timeout=60)
-    if signum == signal.SIGTERM:
-        assert proc.returncode == 128 + signum
+    start = time.monotonic()
+    if group:
+        os.killpg(proc.pid, signum)  # as systemd, Slurm's scancel or `kill -- -PGID` do
+    else:
+        os.kill(proc.pid, signum)
+    _, err = proc.communicate(timeout=60)
     gone, alive = psutil.wait_procs(workers, timeout=10)
     for p in alive:  # do not leave them behind even when the check fails
         p.kill()
     assert alive == [], f"workers still running: {[p.pid for p in alive]}"
+    if signum == signal.SIGTERM:
+        assert proc.returncode == 128 + signum and time.monotonic() - start < 10, err
+        assert "Traceback" not in err and "games are stored" in err
 
 
 def test_stop_signal_handlers_are_restored():
@@ -179,7 +186,7 @@ def _paper_json(tmp_path, **changes):
 @pytest.mark.parametrize("value, words", [
     ([[True]], ["'Q'", "boolean"]),
     ([["1.0"]], ["'Q'", "string"]),
-    ([[1.0, 0.0], [0.0, 10**400]], ["'Q'", "[1][1]", "integer of 401 digits"]),
+    ([[1.0, 0.0], [0.0, 10**400]], ["'Q'", "[1][1]", "integer of about 401 digits"]),
     ([[1e308, 0.0], [0.0, 1e308]], ["'Q'", "magnitude", "scale the game"]),
 ])
 def test_a_value_that_is_not_a_real_number_is_refused(tmp_path, capsys, value, words):
@@ -515,3 +522,129 @@ def test_an_interrupted_study_writes_the_finished_sources(tmp_path, monkeypatch,
     data = json.loads((tmp_path / "information.json").read_text())
     assert [s["name"] for s in data["studies"]] == ["paper"]
     assert "1 finished study is kept" in capsys.readouterr().err
+
+
+# --- after review: legitimate input still accepted; the details of refusals ------------------------
+
+def test_array_likes_and_rows_are_still_accepted():
+    import numpy as np
+
+    g = bg.examples.paper_game()
+    rows = [row for row in np.asarray(g.A)]  # a list of numpy rows
+    assert np.array_equal(g.replace(A=rows).A, g.A)
+    assert np.array_equal(g.replace(x0_mean=[np.array(1.0), np.array(2.0)]).x0_mean, [1.0, 2.0])
+    assert g.replace(R1=np.array([[2]], dtype=np.int64)).R1.tolist() == [[2.0]]  # integer arrays are numbers
+    with pytest.raises(bg.InvalidGameError, match=r"entry \[1\] is an array of booleans"):
+        g.replace(A=[np.array([0.5, 0.0]), np.array([True, False])])
+    from beliefgames.game import real_array
+
+    assert real_array(range(3), "v").tolist() == [0.0, 1.0, 2.0]
+    with pytest.raises(bg.InvalidGameError, match="about 5001 digits"):
+        real_array([[10**5000]], "v")
+
+
+def test_simulation_seeds_and_counts_numpy_accepts():
+    import numpy as np
+
+    g = bg.examples.paper_game()
+    profile = bg.best_response_dynamics(g, iterations=1).profile
+    for seed in (None, np.random.default_rng(1), np.random.SeedSequence(2), [1, 2]):
+        assert simulate(g, profile, steps=20, runs=2, seed=seed).runs == 2
+    assert simulate(g, profile, steps=np.array(20), runs=np.array(3), seed=0).runs == 3
+    for seed in (True, -1, "x"):
+        with pytest.raises(bg.InvalidGameError, match="seed"):
+            simulate(g, profile, steps=20, runs=2, seed=seed)
+    with pytest.raises(bg.InvalidGameError, match=r"runs \(two at least, for a confidence interval\) must be an "
+                                                  r"integer >= 2, not 1"):
+        simulate(g, profile, steps=20, runs=1)
+
+
+def test_a_declared_array_of_three_dimensions_is_refused_before_it_is_read(tmp_path, capsys):
+    import io
+    import zipfile
+
+    import numpy as np
+
+    path = tmp_path / "cube.npz"
+    with zipfile.ZipFile(path, "w") as archive:
+        header = io.BytesIO()
+        np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False,
+                                                      "shape": (2000, 2000, 2000)})
+        archive.writestr("A.npy", header.getvalue())
+    assert cli.main(["run", str(path), "-k", "1"]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "'A' must be a matrix" in err and "(2000, 2000, 2000)" in err
+
+
+def test_writes_keep_the_umask_and_the_files_own_mode(tmp_path):
+    """After review: the atomic writer forced 0644, making private results world-readable."""
+    import stat
+
+    from beliefgames import io
+
+    old = os.umask(0o077)
+    try:
+        monkey = io._UMASK
+        io._UMASK = 0o077
+        write_json(tmp_path / "new.json", {"a": 1})
+        assert stat.S_IMODE((tmp_path / "new.json").stat().st_mode) == 0o600
+        (tmp_path / "old.json").write_text("{}")
+        os.chmod(tmp_path / "old.json", 0o660)
+        write_json(tmp_path / "old.json", {"b": 2})
+        assert stat.S_IMODE((tmp_path / "old.json").stat().st_mode) == 0o660
+    finally:
+        io._UMASK = monkey
+        os.umask(old)
+
+
+def test_refused_input_leaves_no_output_directory(tmp_path, capsys):
+    bad = tmp_path / "tiny.json"
+    bad.write_text('{"A": 1}')
+    out = tmp_path / "new" / "deep"
+    assert cli.main(["run", str(bad), "-k", "1", "--out", str(out)]) == 2
+    assert not (tmp_path / "new").exists() and "missing key" in capsys.readouterr().err
+
+
+def test_duplicated_key_message_names_the_file(tmp_path, capsys):
+    path = tmp_path / "dup.json"
+    path.write_text('{"A": 1, "A": 2}')
+    assert cli.main(["run", str(path), "-k", "1"]) == 2
+    assert f"{path}: the key 'A' is given twice" in capsys.readouterr().err
+
+
+def test_sweep_settings_are_normalised():
+    import numpy as np
+
+    from beliefgames.experiments import SweepSettings
+
+    s = SweepSettings(instances=4.0, chunk_size=np.int64(2), iterations=2)
+    assert s.instances == 4 and type(s.instances) is int and type(s.chunk_size) is int
+    assert json.dumps(s.to_dict()) and len(s.chunks) == 2
+
+
+def test_a_forkserver_default_does_not_break_a_sweep(tmp_path):
+    """After review: under fork-server (Python 3.14's default on Linux) every worker's parent is the
+    server, so the parent watch ended them all.  The sweep uses spawn whatever the default."""
+    script = (
+        "import multiprocessing as mp, sys\n"
+        "from beliefgames.experiments import SweepSettings, run_sweep\n"
+        "if __name__ == '__main__':\n"
+        "    mp.set_start_method('forkserver')\n"
+        "    store = run_sweep(SweepSettings(instances=4, iterations=2, chunk_size=2), sys.argv[1], workers=2,"
+        " progress=False)\n"
+        "    print(len(store.done()))\n")
+    (tmp_path / "fs.py").write_text(script)
+    proc = subprocess.run([sys.executable, str(tmp_path / "fs.py"), str(tmp_path / "store.sqlite")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and proc.stdout.strip() == "4", proc.stderr
+
+
+def test_the_cli_says_why_a_run_stopped(tmp_path, capsys):
+    assert cli.main(["run", "--example", "pursuit-evasion", "-k", "30", "--out", str(tmp_path), "-q"]) == 0
+    data = json.loads((tmp_path / "result.json").read_text())
+    assert data["status"] == "converged" and data["stopped_by"] == "round-off" and len(data["iterations"]) < 30
+    assert "reached round-off" in capsys.readouterr().out
+    assert cli.main(["run", "--example", "pursuit-evasion", "-k", "12", "--all-iterations", "--out", str(tmp_path),
+                     "-q"]) == 0
+    data = json.loads((tmp_path / "result.json").read_text())
+    assert data["status"] == "completed" and len(data["iterations"]) == 12 and data["stopped_by"] is None

@@ -178,6 +178,9 @@ def build_parser():
     run.add_argument("--tol", type=_nonnegative_float, default=None, metavar="EPS",
                      help="stop once the certificate is at most EPS: the gap of a zero-sum game, else every "
                           "player's gain from deviating alone")
+    run.add_argument("--all-iterations", action="store_true",
+                     help="run all K iterations even when the certificate has reached round-off (by default the "
+                          "run stops there as converged: further iterations only compute noise)")
     run.add_argument("--out", type=Path, default=None, metavar="DIR",
                      help="write DIR/result.json (nothing is written without --out)")
     run.add_argument("--max-order", type=_nonnegative_int, default=None, metavar="R",
@@ -369,7 +372,7 @@ def _run(args):
         result = best_response_dynamics(game, args.iterations, first=args.first, tol=args.tol,
                                         schedule=args.schedule, max_order=args.max_order,
                                         information=args.information, throw=False,
-                                        callback=_printer(game, args.quiet))
+                                        callback=_printer(game, args.quiet), stop_at_roundoff=not args.all_iterations)
     except KeyboardInterrupt as exc:
         result, interrupted = getattr(exc, "result", None), exc
         if result is None:  # stopped before the first step began: nothing to keep
@@ -449,7 +452,9 @@ def _summarise(result):
             total = "n/a" if nc.total is None else f"{nc.total:.3e}"
             print(f"final profile after {result.rounds} round(s): NashConv {total} (gains from deviating alone: "
                   f"{gains})")
-    print(f"status: {result.status}")
+    why = {"round-off": " (the certificate reached round-off; --all-iterations runs every iteration)",
+           "tol": " (the certificate met --tol)"}.get(result.stopped_by, "")
+    print(f"status: {result.status}{why}")
 
 
 def _reduce(args):
@@ -733,12 +738,13 @@ def _check_output(out):
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InvalidGameError(f"--out {out}: exists and is not a directory; give a directory for the outputs")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InvalidGameError(f"--out {out}: cannot create the directory ({exc.strerror})") from None
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise InvalidGameError(f"--out {out}: the directory is not writable")
+    existing = out  # the directory is created at the first write; here only whether it can be
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise InvalidGameError(f"--out {out}: {existing} is not a directory")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise InvalidGameError(f"--out {out}: {existing} is not writable")
 
 
 if __name__ == "__main__":

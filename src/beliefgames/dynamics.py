@@ -321,6 +321,9 @@ class DynamicsResult:
     failure : BeliefGamesError or None
     tol : float or None
     max_order : int or None
+    stopped_by : {"tol", "round-off"} or None
+        Why a converged run stopped: its certificate met ``tol``, or reached round-off first
+        (:data:`ROUNDOFF_RTOL`).
     """
 
     game: object
@@ -332,6 +335,7 @@ class DynamicsResult:
     tol: float | None
     max_order: int | None = None
     _certified: object = None  # the NashConv computed when the run converged (general games)
+    stopped_by: str | None = None  # "tol" or "round-off" when converged
     information: dict | None = None
 
     @property
@@ -424,7 +428,8 @@ class DynamicsResult:
         nc, reason = self._certificate
         out.update(players=list(self.game.names), order=list(self.order), schedule=self.schedule,
                    information=self.information, tol=self.tol,
-                   max_order=self.max_order, status=self.status, steps=[s.to_dict() for s in self.steps],
+                   max_order=self.max_order, status=self.status, stopped_by=self.stopped_by,
+                   steps=[s.to_dict() for s in self.steps],
                    improvements=None if nc is None else nc.improvements,
                    nash_conv=None if nc is None else nc.total,
                    epsilon=None if nc is None else nc.epsilon)
@@ -675,7 +680,7 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
 
     patterns = information_of(game, information)
     tracker = _Tracker(game, schedule, max_order, patterns)
-    done, status, failure, certified = [], "completed", None, None
+    done, status, failure, certified, stopped_by = [], "completed", None, None, None
     roles = {name: role_of(game, name) for name in names}
     round_steps = []
     tracker.start_round()
@@ -702,12 +707,11 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
                     last = round_steps[-1]
                     round_steps[-1] = replace(last, seconds=last.seconds + time.perf_counter() - begin)
                     report(round_steps)
-                threshold = max(tol or 0.0, _roundoff(round_steps) if stop_at_roundoff else 0.0)
-                if tol is None and not stop_at_roundoff:
-                    threshold = -math.inf  # no test at all (a gap can be exactly 0)
+                level = _roundoff(round_steps) if stop_at_roundoff else -math.inf  # -inf: no round-off test
+                threshold = level if tol is None else max(tol, level)
                 converged, certified = _round_converged(game, round_steps, threshold, tracker.profile, patterns)
                 if converged:
-                    status = "converged"
+                    status, stopped_by = "converged", "tol" if tol is not None and tol >= level else "round-off"
                     break
                 if round_steps[0].k >= (MAX_ROUNDS if iterations is None else iterations):
                     if tol is not None:
@@ -725,7 +729,8 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
         raise
     result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done), status=status,
                             failure=failure, tol=tol, max_order=max_order,
-                            _certified=certified if status == "converged" else None, information=patterns)
+                            _certified=certified if status == "converged" else None, information=patterns,
+                            stopped_by=stopped_by)
     if failure is not None and throw:
         failure.result = result
         raise failure

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing as mp
 import os
 import signal
 import sqlite3
@@ -86,8 +87,8 @@ class SweepSettings:
 
     def __post_init__(self):
         for f in ("instances", "iterations", "n", "m1", "m2", "p1", "p2", "chunk_size"):
-            check_count(getattr(self, f), f"sweep setting {f}", 1)
-        check_count(self.seed, "sweep setting seed", 0)
+            object.__setattr__(self, f, check_count(getattr(self, f), f"sweep setting {f}", 1))  # 4.0 -> 4
+        object.__setattr__(self, "seed", check_count(self.seed, "sweep setting seed", 0))
         if self.instances > MAX_INSTANCES:
             raise ResourceLimitError(
                 f"a sweep of {self.instances} games is above the limit of {MAX_INSTANCES} (its store and task "
@@ -389,8 +390,10 @@ def run_sweep(settings, store_path, *, workers=None, scheduler=None, progress=Tr
                 store.add(start, rows, seconds)
                 bar.update(len(rows))
         else:
-            with ProcessPoolExecutor(max_workers=workers or os.cpu_count(), initializer=_worker_start,
-                                     initargs=(os.getpid(),)) as pool:
+            # spawn on every platform: each worker's parent is this process (under fork-server it would
+            # be the server, and the parent watch would end every worker at once)
+            with ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=mp.get_context("spawn"),
+                                     initializer=_worker_start, initargs=(os.getpid(),)) as pool:
                 futures = [pool.submit(_timed_chunk, args, a, b) for a, b in todo]
                 try:
                     for future in as_completed(futures):
@@ -398,19 +401,31 @@ def run_sweep(settings, store_path, *, workers=None, scheduler=None, progress=Tr
                         store.add(start, rows, seconds)
                         bar.update(len(rows))
                 except BaseException:  # interrupted: keep what is stored, stop the workers now
-                    pool.shutdown(wait=False, cancel_futures=True)
-                    for process in list((getattr(pool, "_processes", None) or {}).values()):
-                        process.terminate()
+                    _stop_workers(pool)
                     raise
     finally:
         bar.close()
     return store
 
 
+def _stop_workers(pool):
+    """Cancel what has not started and end the running chunks at once (their results would be lost
+    anyway: the store keeps only finished chunks), rather than wait for them."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())  # before shutdown clears it
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(timeout=5)
+
+
 def _worker_start(parent):
-    """In each sweep worker: leave Ctrl-C to the parent (which stops the pool and keeps the store),
-    and end when the parent is gone, however it ended (SIGKILL included), instead of running on."""
+    """In each sweep worker: leave the stop signals to the parent (which stops the pool and keeps the
+    store; a signal to the whole process group must not raise in every worker), and end when the
+    parent is gone, however it ended (SIGKILL included), instead of running on."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for signum in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, signal.SIG_DFL)
 
     def watch():
         while os.getppid() == parent:

@@ -47,8 +47,8 @@ def _leaf_problem(value):
     strings or dates are taken for numbers, however they would convert."""
     if isinstance(value, (bool, np.bool_)):
         return f"a boolean ({value!r})"
-    if isinstance(value, numbers.Integral):
-        return None if abs(int(value)) <= MAX_ENTRY else f"an integer of {len(str(abs(int(value))))} digits"
+    if isinstance(value, numbers.Integral):  # digits from the bit length: str() of a huge int is refused by Python
+        return None if abs(int(value)) <= MAX_ENTRY else f"an integer of about {int(int(value).bit_length() * 0.30103) + 1} digits"
     if isinstance(value, numbers.Real):
         return None
     if isinstance(value, numbers.Complex):
@@ -58,9 +58,23 @@ def _leaf_problem(value):
     return f"a {type(value).__name__}"
 
 
+def _kind_problem(array):
+    """Why an array is not one of real numbers (None when it is)."""
+    kind = array.dtype.kind
+    return None if kind not in _KINDS else f"an array of {_KINDS[kind]} (dtype {array.dtype})"
+
+
 def _first_problem(value, index=()):
-    """(index, reason) of the first entry of a nested list that is not a real number, or None."""
-    if isinstance(value, (list, tuple)):
+    """(index, reason) of the first entry of a nested list that is not a real number, or None.
+    Entries may be lists, tuples, numpy arrays (rows of a matrix) or numbers."""
+    if hasattr(value, "__array__") and not isinstance(value, (np.ndarray, np.generic)):
+        value = np.asarray(value)  # array-likes (a DataFrame, a tensor): judged by their dtype
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind == "O":
+            return _first_problem(value.tolist(), index)
+        reason = _kind_problem(value)
+        return (index, reason) if reason else None
+    if isinstance(value, (list, tuple, range)):
         for k, item in enumerate(value):
             found = _first_problem(item, index + (k,))
             if found:
@@ -94,19 +108,17 @@ def real_array(value, what):
     Strict at the boundary: booleans, complex numbers (also with a zero imaginary part), strings
     ("1.0"), dates and objects are refused, naming ``what`` and the entry, never converted.
     """
+    if hasattr(value, "__array__") and not isinstance(value, np.ndarray):
+        value = np.asarray(value)
     check_dimensions(value.shape if isinstance(value, np.ndarray) else _list_shape(value), what)
-    if isinstance(value, np.ndarray):
-        if value.dtype.kind in _KINDS:
-            raise InvalidGameError(f"{what} must hold real numbers, not {_KINDS[value.dtype.kind]} "
-                                   f"(an array of dtype {value.dtype})")
-        if value.dtype.kind == "O":
-            value = value.tolist()
-    if not isinstance(value, np.ndarray):
-        found = _first_problem(value)
-        if found:
-            index, reason = found
-            at = "".join(f"[{k}]" for k in index)
-            raise InvalidGameError(f"{what} must hold real numbers; its entry{' ' + at if at else ''} is {reason}")
+    if isinstance(value, np.ndarray) and value.dtype.kind in _KINDS:
+        raise InvalidGameError(f"{what} must hold real numbers, not {_KINDS[value.dtype.kind]} "
+                               f"(an array of dtype {value.dtype})")
+    found = None if isinstance(value, np.ndarray) and value.dtype.kind != "O" else _first_problem(value)
+    if found:
+        index, reason = found
+        at = "".join(f"[{k}]" for k in index)
+        raise InvalidGameError(f"{what} must hold real numbers; its entry{' ' + at if at else ''} is {reason}")
     try:
         M = np.array(value, dtype=float)
     except (TypeError, ValueError, OverflowError):
@@ -123,16 +135,20 @@ def real_array(value, what):
 def check_count(value, what, minimum=0):
     """``value`` as an int if it is a whole number >= ``minimum`` (2.0 is accepted, 1.5, True, NaN,
     infinity and strings are not); an InvalidGameError naming ``what`` otherwise."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
     if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real)
             or not (isinstance(value, numbers.Integral) or math.isfinite(value)) or int(value) != value
             or value < minimum):
-        kind = "positive" if minimum == 1 else "non-negative" if minimum == 0 else f"at least {minimum}, an"
-        raise InvalidGameError(f"{what} must be a {kind} integer, not {value!r}")
+        kind = {0: "a non-negative integer", 1: "a positive integer"}.get(minimum, f"an integer >= {minimum}")
+        raise InvalidGameError(f"{what} must be {kind}, not {value!r}")
     return int(value)
 
 
 def check_tolerance(value, what):
     """``value`` as a float if it is a finite number >= 0; an InvalidGameError naming ``what`` otherwise."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
     if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not math.isfinite(value)
             or value < 0):
         raise InvalidGameError(f"{what} must be a finite non-negative number, not {value!r}")

@@ -22,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import stat
 import tempfile
 import tomllib
 import zipfile
@@ -66,6 +67,8 @@ def load_game(path):
         raise
     except ResourceLimitError as exc:
         raise ResourceLimitError(f"{path}: {exc}") from None
+    except InvalidGameError as exc:
+        raise InvalidGameError(f"{path}: {exc}") from None
     except Exception as exc:  # parse errors of four libraries: one message, no traceback
         raise GameFileError(f"{path}: cannot read {suffix[1:].upper()} file ({exc})") from None
     try:
@@ -110,7 +113,10 @@ def _unique_keys(pairs):
 
 def _read_json(path):
     with open(path, encoding="utf-8") as fh:
-        data = json.load(fh, object_pairs_hook=_unique_keys)
+        try:
+            data = json.load(fh, object_pairs_hook=_unique_keys)
+        except GameFileError as exc:
+            raise GameFileError(f"{path}: {exc}") from None
     if not isinstance(data, dict):
         raise GameFileError(f"{path}: a JSON game file must hold an object of matrices")
     if "game" not in data:
@@ -136,9 +142,16 @@ def _npz_shapes(path):
     return shapes
 
 
+def _check_declared(key, shape):
+    """A file's declared array: a matrix (at most 2 dimensions) within MAX_DIMENSION, before it is read."""
+    if len(shape) > 2:
+        raise InvalidGameError(f"key {key!r} must be a matrix, but the file declares an array of shape {tuple(shape)}")
+    check_dimensions(shape, f"key {key!r}")
+
+
 def _read_npz(path):
     for key, shape in _npz_shapes(path).items():  # refuse a huge declared array before it is allocated
-        check_dimensions(shape, f"key {key!r}")
+        _check_declared(key, shape)
     with np.load(path, allow_pickle=False) as archive:
         return {key: archive[key] for key in archive.files}
 
@@ -147,7 +160,7 @@ def _read_mat(path):
     import scipy.io
 
     for key, shape, _ in scipy.io.whosmat(path):  # declared sizes first, before anything is read
-        check_dimensions(shape, f"key {key!r}")
+        _check_declared(key, shape)
     data = scipy.io.loadmat(path)
     return {key: value for key, value in data.items() if not key.startswith("__")}
 
@@ -371,6 +384,25 @@ def null_nonfinite(data, reason):
     return clean(data, ""), reasons
 
 
+def _umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _umask()  # read once, at import (os.umask can only be read by setting it)
+
+
+def _mode_for(path):
+    """The permissions a rewritten file keeps (its own, if it is a regular file), else those a new
+    file gets under the umask."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return 0o666 & ~_UMASK
+    return stat.S_IMODE(st.st_mode) if stat.S_ISREG(st.st_mode) else 0o666 & ~_UMASK
+
+
 def write_atomically(path, write, *, binary=False):
     """Write a file so that ``path`` is never half-written and nothing else is touched.
 
@@ -387,7 +419,7 @@ def write_atomically(path, write, *, binary=False):
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp's 0600 would make results unreadable to the group
+        os.chmod(tmp, _mode_for(path))  # mkstemp's 0600 would ignore the umask and the file's own mode
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
