@@ -135,10 +135,17 @@ def _interrupt(out, sig):
     return len(_rows(store)), proc.returncode, err
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
-def test_interrupted_sweep_resumes_to_the_same_store(tmp_path, sig):
-    full = tmp_path / "full"
+@pytest.fixture(scope="module")
+def uninterrupted_sweep(tmp_path_factory):
+    """The sweep of _sweep_cmd run to its end once, for both interrupted variants to compare with."""
+    full = tmp_path_factory.mktemp("full")
     assert subprocess.run(_sweep_cmd(full), capture_output=True).returncode == 0
+    return full
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+def test_interrupted_sweep_resumes_to_the_same_store(tmp_path, sig, uninterrupted_sweep):
+    full = uninterrupted_sweep
     for attempt in range(3):  # a run that finishes before the signal lands proves nothing: retry
         cut = tmp_path / f"cut{attempt}"
         partial, code, err = _interrupt(cut, sig)
