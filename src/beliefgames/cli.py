@@ -19,10 +19,11 @@ import numpy as np
 from . import __version__
 from .analysis import analyse_dynamics
 from .dynamics import best_response_dynamics
+from .evaluation import evaluate
 from .errors import BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError, SolverError
 from .examples import EXAMPLES
 from .experiments import SweepStoreError
-from .io import game_to_dict, game_to_toml, load_game, write_json
+from .io import game_to_dict, game_to_toml, load_game, load_result, write_json
 
 __all__ = ["main"]
 
@@ -128,11 +129,29 @@ def _add_study_sources(parser):
                         help="a built-in example (repeatable; default: paper and pursuit-evasion)")
 
 
-def _add_game_source(parser):
-    """GAME_FILE or --example NAME, exactly one."""
+def _add_game_source(parser, saved=False):
+    """GAME_FILE or --example NAME (or, with ``saved``, --from RESULT.json), exactly one."""
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("game_file", nargs="?", metavar="GAME_FILE", help="game file (.toml, .json, .npz or .mat)")
     source.add_argument("--example", choices=list(EXAMPLES), help="use a built-in example instead of a file")
+    if saved:
+        source.add_argument("--from", dest="saved", type=Path, default=None, metavar="RESULT.json",
+                            help="the game and final strategies of a `beliefgames run --out DIR` (DIR/result.json), "
+                                 "instead of running the dynamics again (-k and --information are then ignored)")
+
+
+def _profile(args):
+    """(game, final profile, iterations) of the command: from --from RESULT.json, or by running the dynamics."""
+    if getattr(args, "saved", None) is not None:
+        saved = load_result(args.saved)
+        return saved.game, saved.profile, saved.data.get("information"), len(saved.data.get("steps", [])) // max(
+            len(saved.game.names), 1)
+    if args.iterations is None:
+        raise InvalidGameError("give the iterations of the dynamics (-k K), or --from RESULT.json to use the "
+                               "strategies of an earlier run")
+    game = _game(args)
+    result = best_response_dynamics(game, args.iterations, information=args.information)  # failures: main()
+    return game, result.profile, result.information, args.iterations
 
 
 def _game(args):
@@ -200,8 +219,9 @@ def build_parser():
                     "profile exactly against true best responses in the full game: its exploitability (zero-sum "
                     "game) or NashConv (any other game).",
     )
-    _add_game_source(reduce)
-    reduce.add_argument("--iterations", "-k", type=_positive_int, required=True, metavar="K")
+    _add_game_source(reduce, saved=True)
+    reduce.add_argument("--iterations", "-k", type=_positive_int, default=None, metavar="K",
+                        help="iterations of the dynamics whose final profile is reduced (not with --from)")
     _add_information(reduce)
     reduce.add_argument("--orders", type=_orders, default=[1, 2, 4, 8, 16, 32], metavar="R1,R2,...",
                         help="orders to reduce to (default 1,2,4,8,16,32)")
@@ -218,7 +238,7 @@ def build_parser():
                     "for a relative double-integrator game (pursuit-evasion) the absolute positions, each "
                     "player's estimate of the other and covariance ellipses.",
     )
-    _add_game_source(simulate)
+    _add_game_source(simulate, saved=True)
     simulate.add_argument("--iterations", "-k", type=_positive_int, default=6, metavar="K", help="default 6")
     _add_information(simulate)
     simulate.add_argument("--steps", type=_positive_int, default=1000, metavar="T", help="time steps (default 1000)")
@@ -460,20 +480,20 @@ def _summarise(result):
 def _reduce(args):
     from .reduction import order_study
 
-    game = _game(args)
-    result = best_response_dynamics(game, args.iterations, information=args.information)  # failures: main()
-    profile = result.profile
-    rows = order_study(game, profile, args.orders, information=result.information)
+    game, profile, information, rounds = _profile(args)
+    rows = order_study(game, profile, args.orders, information=information or "predictor")
     full = "/".join(str(s.order) for s in profile.values())
+    costs = evaluate(game, profile).costs
     if game.zero_sum:
-        last = result.last
-        value = last.cost_max
-        print(f"pair of iteration {last.k}: orders {last.order_min} and {last.order_max}, value about {value:.10g}")
+        first, second = game.names
+        value = costs[first]
+        print(f"pair of iteration {rounds}: orders {profile[first].order} and {profile[second].order}, "
+              f"value about {value:.10g}")
         print(f"{'order':>5} {'min':>4} {'max':>4} {'exploitability':>15} {'relative':>10} {'bound min':>10} "
               f"{'bound max':>10}")
     else:
-        value = max(abs(c) for c in result.steps[-1].costs.values()) if result.steps[-1].costs else 1.0
-        print(f"profile after {result.rounds} round(s): orders {full}; relative to the largest |cost| {value:.6g}")
+        value = max((abs(c) for c in costs.values()), default=1.0) if costs is not None else 1.0
+        print(f"profile after {rounds} round(s): orders {full}; relative to the largest |cost| {value:.6g}")
         print(f"{'order':>5} {'orders':>16} {'NashConv':>15} {'relative':>10} {'largest bound':>14}")
     for r in rows:
         nc = r.nash_conv
@@ -492,12 +512,12 @@ def _reduce(args):
         print("unbounded: a best response against the reduced strategies drives its cost to minus infinity "
               "(reason in reduce.json)")
     if args.out is not None:
-        data = {"game": game_to_dict(game), "iterations": args.iterations, "value": value,
+        data = {"game": game_to_dict(game), "iterations": rounds, "value": value,
                 "full_orders": [s.order for s in profile.values()], "orders": [r.to_dict() for r in rows]}
         write_json(args.out / "reduce.json", data)
         from .plotting import figure_reduce
 
-        figure_reduce(rows, value, result, args.out)
+        figure_reduce(rows, value, game, profile, rounds, args.out)
         print(f"wrote {args.out / 'reduce.json'} and {args.out / 'reduce.png'}")
     return 0
 
@@ -506,12 +526,10 @@ def _simulate(args):
     from .plotting import figure_positions, figure_simulation
     from .simulation import beliefs, simulate
 
-    game = _game(args)
+    game, profile, _, rounds = _profile(args)
     positions = args.positions or args.example in ("pursuit-evasion", "spoofing")
     if positions and (game.n != 4 or not game.zero_sum):
         raise InvalidGameError("--positions needs a two-player zero-sum game with state [px, py, vx, vy] (n = 4)")
-    result = best_response_dynamics(game, args.iterations, information=args.information)  # failures: main()
-    profile = result.profile
     x0_mean = game.x0_mean
     if positions and not np.any(x0_mean):
         x0_mean = np.array([args.pursuer_start[0] - args.evader_start[0], args.pursuer_start[1] - args.evader_start[1],
@@ -520,7 +538,7 @@ def _simulate(args):
     believed = {name: beliefs(s, sim.xi[name], game.X0) if s.model is not None else None for name, s in profile.items()}
     labels = ["px", "py", "vx", "vy"] if positions else None
     figure_simulation(sim, believed, args.out, labels)
-    data = {**sim.to_dict(), "seed": args.seed, "iterations": args.iterations,
+    data = {**sim.to_dict(), "seed": args.seed, "iterations": rounds,
             "orders": {name: s.order for name, s in profile.items()}, "x0_mean": list(map(float, x0_mean))}
     if positions:
         first, second = game.names

@@ -430,6 +430,7 @@ class DynamicsResult:
                    information=self.information, tol=self.tol,
                    max_order=self.max_order, status=self.status, stopped_by=self.stopped_by,
                    steps=[s.to_dict() for s in self.steps],
+                   profile={name: s.to_dict() for name, s in self.profile.items()},
                    improvements=None if nc is None else nc.improvements,
                    nash_conv=None if nc is None else nc.total,
                    epsilon=None if nc is None else nc.epsilon)

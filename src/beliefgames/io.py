@@ -26,15 +26,17 @@ import stat
 import tempfile
 import tomllib
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import GameFileError, InvalidGameError, ResourceLimitError
 from .game import Game, LQGame, PlayerSpec, check_dimensions, real_array
+from .strategy import LinearStrategy
 
 __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "write_text",
-           "write_atomically", "null_nonfinite", "FORMATS"]
+           "write_atomically", "null_nonfinite", "load_result", "SavedResult", "FORMATS"]
 
 _REQUIRED = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2")
 _OPTIONAL = ("D12", "D21", "x0_mean", "X0", "Qf", "horizon")
@@ -147,6 +149,60 @@ def _check_declared(key, shape):
     if len(shape) > 2:
         raise InvalidGameError(f"key {key!r} must be a matrix, but the file declares an array of shape {tuple(shape)}")
     check_dimensions(shape, f"key {key!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class SavedResult:
+    """What :func:`load_result` reads: the game, the saved final profile, and the whole file."""
+
+    game: Game
+    profile: dict
+    data: dict
+
+
+def load_result(path):
+    """Read a ``result.json`` written by ``beliefgames run --out`` (or ``DynamicsResult.to_dict``).
+
+    Returns
+    -------
+    SavedResult
+        ``game``, ``profile`` (``{name: LinearStrategy}``, the final profile) and ``data``.
+
+    Raises
+    ------
+    GameFileError
+        If the file cannot be read or holds no strategies.
+    InvalidGameError
+        If the game or a strategy in it is malformed (naming it).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise GameFileError(f"{path}: no such file")
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh, object_pairs_hook=_unique_keys)
+    except GameFileError as exc:
+        raise GameFileError(f"{path}: {exc}") from None
+    except (OSError, ValueError) as exc:
+        raise GameFileError(f"{path}: cannot read JSON file ({exc})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("game"), dict):
+        raise GameFileError(f"{path}: not a result file (no \"game\" object)")
+    if not isinstance(data.get("profile"), dict):
+        raise GameFileError(f"{path}: holds no strategies (no \"profile\"; results written before strategies were "
+                            "saved): rerun `beliefgames run ... --out DIR`")
+    try:
+        game = game_from_mapping(data["game"])
+        profile = {}
+        for name, entry in data["profile"].items():
+            try:
+                profile[name] = LinearStrategy.from_dict(entry)
+            except InvalidGameError as exc:
+                raise InvalidGameError(f"profile.{name}: {exc}") from None
+        if tuple(profile) != game.names:
+            raise InvalidGameError(f"the profile has players {', '.join(profile)}, the game {', '.join(game.names)}")
+    except InvalidGameError as exc:
+        raise InvalidGameError(f"{path}: {exc}") from None
+    return SavedResult(game=game, profile=profile, data=data)
 
 
 def _read_npz(path):

@@ -35,11 +35,11 @@ def save(fig, out, name):
     return paths
 
 
-def figure_reduce(rows, value, result, out):
+def figure_reduce(rows, value, game, profile, rounds, out):
     """Relative exploitability (zero-sum) or NashConv of reduced profiles against the order."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
-    zero_sum = result.game.zero_sum
+    zero_sum = game.zero_sum
     word = "exploitability" if zero_sum else "NashConv"
     ok = [r for r in rows if r.nash_conv is not None and r.nash_conv.total is not None]
     ax.semilogy([r.order for r in ok], [max(r.nash_conv.total / abs(value), 1e-17) for r in ok], "o-",
@@ -49,9 +49,12 @@ def figure_reduce(rows, value, result, out):
         ax.plot(bad, [1.0] * len(bad), "rx", ms=8, label="unbounded or unstable")
     ax.axhline(1e-6, color="0.5", ls="--", lw=1, label="1e-6")
     ax.set_xlabel("order r of every strategy")
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # orders are whole numbers
     ax.set_ylabel(f"relative {word}")
-    full = ", ".join(str(s.order) for s in result.profile.values())
-    ax.set_title(f"Reduced strategies after {result.rounds} round(s) (full orders {full})")
+    full = ", ".join(str(s.order) for s in profile.values())
+    ax.set_title(f"Reduced strategies after {rounds} round(s) (full orders {full})")
     ax.legend(fontsize=8)
     return save(fig, out, "reduce")
 

@@ -181,6 +181,8 @@ class OrderResult:
     failure : str or None
         Why ``nash_conv`` is None.
     game : Game
+    profile : dict
+        ``{name: LinearStrategy}``, the reduced strategies (written to ``reduce.json``).
     """
 
     order: int
@@ -189,6 +191,7 @@ class OrderResult:
     nash_conv: object
     failure: str | None
     game: object
+    profile: dict | None = None
 
     @property
     def order_min(self):
@@ -218,6 +221,8 @@ class OrderResult:
         out = {"order": self.order, "orders": dict(self.orders), "error_bounds": dict(self.error_bounds),
                "nash_conv": None if nc is None else nc.total, "improvements": None if nc is None else nc.improvements,
                "failure": self.failure}
+        if self.profile is not None:
+            out["profile"] = {name: s.to_dict() for name, s in self.profile.items()}
         if self.game.zero_sum:
             ex = self.exploitability
             out.update(order_min=self.order_min, order_max=self.order_max, error_bound_min=self.error_bound_min,
@@ -259,12 +264,13 @@ def order_study(game, profile, orders, *, information="predictor"):
     for r in orders:
         r = check_count(r, "order", 0)
         reduced = {name: bal.reduce(r) for name, bal in balanced.items()}
+        strategies = {name: x.strategy for name, x in reduced.items()}
         try:
-            nc, why = nash_conv(game, {name: x.strategy for name, x in reduced.items()}, information=information), None
+            nc, why = nash_conv(game, strategies, information=information), None
         except SolverError as exc:
             nc, why = None, str(exc)
         out.append(OrderResult(r, {name: x.order for name, x in reduced.items()},
-                               {name: x.error_bound for name, x in reduced.items()}, nc, why, game))
+                               {name: x.error_bound for name, x in reduced.items()}, nc, why, game, strategies))
     return out
 
 

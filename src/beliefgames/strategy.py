@@ -17,7 +17,7 @@ from typing import Mapping
 import numpy as np
 
 from .errors import InvalidGameError
-from .game import frozen_matrix, real_array
+from .game import check_count, frozen_matrix, real_array
 
 __all__ = ["LinearStrategy", "BeliefModel", "profile_of", "initial_state"]
 
@@ -179,6 +179,46 @@ class LinearStrategy:
             raise InvalidGameError(f"strategy player must be a player name or None, not {self.player!r}")
 
     @classmethod
+    def from_dict(cls, data):
+        """The strategy of a :meth:`to_dict` mapping (as in ``result.json``'s ``profile``); the belief
+        model is not saved, so a loaded strategy can be evaluated, simulated and reduced, not analysed.
+
+        Raises
+        ------
+        InvalidGameError
+            On unknown or missing keys, malformed matrices, or an order that disagrees with F.
+        """
+        known = ("player", "order", "inputs", "measurements", "stages", "F", "G", "H", "J", "xi0")
+        if not isinstance(data, Mapping):
+            raise InvalidGameError(f"a saved strategy is a mapping with {', '.join(known)}, not {type(data).__name__}")
+        unknown = sorted(set(data) - set(known))
+        if unknown:
+            raise InvalidGameError(f"a saved strategy has unknown key(s) {', '.join(map(repr, unknown))}")
+        missing = [key for key in ("F", "G", "H") if key not in data]
+        if missing:
+            raise InvalidGameError(f"a saved strategy needs {', '.join(missing)}")
+        sizes = {key: None if data.get(key) is None else check_count(data[key], f"a saved strategy's {key}", 0)
+                 for key in ("order", "inputs", "measurements", "stages")}
+        q, m, p, T = sizes["order"], sizes["inputs"], sizes["measurements"], sizes["stages"]
+
+        def matrix(key, rows, cols):
+            M = real_array(data[key], f"strategy matrix {key}")
+            if M.size == 0 and rows is not None and cols is not None:  # JSON keeps no shape for empty lists
+                shape = ((T,) if T else ()) + (rows, cols)
+                if int(np.prod(shape)) != 0:
+                    raise InvalidGameError(f"strategy matrix {key} is empty, but the saved order, inputs and "
+                                           f"measurements make it {' x '.join(map(str, shape))}")
+                M = M.reshape(shape)
+            return M
+
+        J = None if data.get("J") is None else matrix("J", m, p)
+        strategy = cls(matrix("F", q, q), matrix("G", q, p), matrix("H", m, q), J, player=data.get("player"),
+                       xi0=data.get("xi0"))
+        if q is not None and strategy.order != q:
+            raise InvalidGameError(f"a saved strategy says order {q} but its F is {strategy.order} x {strategy.order}")
+        return strategy
+
+    @classmethod
     def zero(cls, player, game):
         """The order-0 strategy ``u = 0`` of ``player`` in ``game``."""
         m, p = game.inputs(player), game.measurements(player)
@@ -237,9 +277,12 @@ class LinearStrategy:
         return to_statespace(self, dt)
 
     def to_dict(self):
-        """Plain-list form for JSON."""
-        out = {"player": self.player, "order": self.order, "F": self.F.tolist(), "G": self.G.tolist(),
-               "H": self.H.tolist()}
+        """Plain-list form for JSON, read back by :meth:`from_dict` (the sizes are kept, so that empty
+        matrices, e.g. G of an order-0 strategy, keep their shapes)."""
+        out = {"player": self.player, "order": self.order, "inputs": self.n_inputs, "measurements": self.n_outputs}
+        if self.horizon is not None:
+            out["stages"] = self.horizon
+        out.update(F=self.F.tolist(), G=self.G.tolist(), H=self.H.tolist())
         if self.J is not None:
             out["J"] = self.J.tolist()
         if self.xi0 is not None:
