@@ -44,9 +44,29 @@ def test_run_writes_result_json(tmp_path, paper_file, paper_run):
 
 
 def test_run_example_with_tol(tmp_path):
-    proc = run_cli("run", "--example", "pursuit-evasion", "-k", 20, "--tol", "1e-6", "--quiet")
+    """--tol is relative to the largest |cost| (about 36 here) unless --absolute-tol: the gaps of
+    pursuit-evasion are 1e-6 at k = 5 and 2.6e-8 at k = 6 (absolute), so 1e-6 absolute needs 6
+    iterations and 1e-6 relative (3.6e-5 absolute) stops sooner."""
+    proc = run_cli("run", "--example", "pursuit-evasion", "-k", 20, "--tol", "1e-6", "--absolute-tol", "--quiet")
     assert proc.returncode == 0
     assert "status: converged" in proc.stdout and "after 6 iteration(s)" in proc.stdout
+    result = bg.best_response_dynamics(bg.examples.pursuit_evasion(), 20, rtol=1e-6)
+    last = result.last
+    assert last.gap <= 1e-6 * max(abs(last.cost_min), abs(last.cost_max)) < result.iterations[-2].gap
+    proc = run_cli("run", "--example", "pursuit-evasion", "-k", 20, "--tol", "1e-6", "--out", tmp_path, "--quiet")
+    data = json.loads((tmp_path / "result.json").read_text())
+    assert data["rtol"] == 1e-6 and data["tol"] is None and len(data["iterations"]) == len(result.iterations) < 6
+
+
+def test_run_without_iterations_goes_until_converged(tmp_path):
+    proc = run_cli("run", "--example", "paper", "--out", tmp_path, "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "result.json").read_text())
+    assert data["status"] == "converged" and data["stopped_by"] == "tol" and data["rtol"] == 1e-9
+    last, before = data["iterations"][-1], data["iterations"][-2]
+    assert last["gap"] <= 1e-9 * abs(last["cost_max"]) < before["gap"]
+    proc = run_cli("run", "--example", "paper", "--absolute-tol")
+    assert proc.returncode == 2 and "--absolute-tol needs --tol" in proc.stderr
 
 
 def test_nothing_written_without_out(tmp_path, paper_file):

@@ -18,7 +18,7 @@ import numpy as np
 
 from . import __version__
 from .analysis import analyse_dynamics
-from .dynamics import best_response_dynamics
+from .dynamics import MAX_ROUNDS, best_response_dynamics
 from .evaluation import evaluate
 from .errors import BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError, SolverError
 from .examples import EXAMPLES
@@ -28,6 +28,8 @@ from .io import game_to_dict, game_to_toml, load_game, load_result, write_json
 __all__ = ["main"]
 
 EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 1, 2, 130, 141
+#: The relative tolerance of `run` without -k and --tol (the certificate against the largest |cost|).
+DEFAULT_RTOL = 1e-9
 #: The signals that end a command like Ctrl-C does: what finished is written, exit 128 + signal.
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 
@@ -182,8 +184,9 @@ def build_parser():
                f"Built-in examples: {_EXAMPLE_HELP}.",
     )
     _add_game_source(run)
-    run.add_argument("--iterations", "-k", type=_positive_int, required=True, metavar="K",
-                     help="largest number of rounds (iterations); in each every player responds once")
+    run.add_argument("--iterations", "-k", type=_positive_int, default=None, metavar="K",
+                     help="largest number of rounds (iterations); in each every player responds once. Without -k "
+                          f"the run goes until converged (--tol), at most {MAX_ROUNDS} rounds")
     run.add_argument("--first", default=None, metavar="PLAYER",
                      help="who responds first in each round (default: the game's first player; in the zero-sum "
                           "game 'max' needs a stable A)")
@@ -195,8 +198,12 @@ def build_parser():
                           "paper's alternation); simultaneous: all respond to the previous round (default sequential)")
     _add_information(run)
     run.add_argument("--tol", type=_nonnegative_float, default=None, metavar="EPS",
-                     help="stop once the certificate is at most EPS: the gap of a zero-sum game, else every "
-                          "player's gain from deviating alone")
+                     help="stop once the certificate (the gap of a zero-sum game, else every player's gain from "
+                          "deviating alone) is at most EPS times the largest |cost| (relative; see --absolute-tol). "
+                          f"Without -k the run goes on until then, at most {MAX_ROUNDS} rounds, with EPS "
+                          f"{DEFAULT_RTOL:g} by default")
+    run.add_argument("--absolute-tol", action="store_true",
+                     help="read --tol as an absolute bound on the certificate instead of a relative one")
     run.add_argument("--all-iterations", action="store_true",
                      help="run all K iterations even when the certificate has reached round-off (by default the "
                           "run stops there as converged: further iterations only compute noise)")
@@ -389,7 +396,8 @@ def _run(args):
         print(_HEADER if game.zero_sum else _step_header(game), flush=True)
     interrupted = False
     try:
-        result = best_response_dynamics(game, args.iterations, first=args.first, tol=args.tol,
+        tol, rtol = _tolerances(args)
+        result = best_response_dynamics(game, args.iterations, first=args.first, tol=tol, rtol=rtol,
                                         schedule=args.schedule, max_order=args.max_order,
                                         information=args.information, throw=False,
                                         callback=_printer(game, args.quiet), stop_at_roundoff=not args.all_iterations)
@@ -418,6 +426,15 @@ def _run(args):
               file=sys.stderr)
         return _exit_code(interrupted)
     return 0
+
+
+def _tolerances(args):
+    """(tol, rtol) of `run`: --tol is relative unless --absolute-tol; without -k a relative DEFAULT_RTOL."""
+    if args.tol is None:
+        if args.absolute_tol:
+            raise InvalidGameError("--absolute-tol needs --tol EPS")
+        return None, (DEFAULT_RTOL if args.iterations is None else None)
+    return (args.tol, None) if args.absolute_tol else (None, args.tol)
 
 
 def _perfect_information(game, result):
@@ -473,7 +490,7 @@ def _summarise(result):
             print(f"final profile after {result.rounds} round(s): NashConv {total} (gains from deviating alone: "
                   f"{gains})")
     why = {"round-off": " (the certificate reached round-off; --all-iterations runs every iteration)",
-           "tol": " (the certificate met --tol)"}.get(result.stopped_by, "")
+           "tol": " (the certificate met its tolerance)"}.get(result.stopped_by, "")
     print(f"status: {result.status}{why}")
 
 

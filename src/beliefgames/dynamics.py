@@ -336,6 +336,7 @@ class DynamicsResult:
     max_order: int | None = None
     _certified: object = None  # the NashConv computed when the run converged (general games)
     stopped_by: str | None = None  # "tol" or "round-off" when converged
+    rtol: float | None = None
     information: dict | None = None
 
     @property
@@ -427,7 +428,7 @@ class DynamicsResult:
             out["game"] = game_to_dict(self.game)
         nc, reason = self._certificate
         out.update(players=list(self.game.names), order=list(self.order), schedule=self.schedule,
-                   information=self.information, tol=self.tol,
+                   information=self.information, tol=self.tol, rtol=self.rtol,
                    max_order=self.max_order, status=self.status, stopped_by=self.stopped_by,
                    steps=[s.to_dict() for s in self.steps],
                    profile={name: s.to_dict() for name, s in self.profile.items()},
@@ -482,7 +483,7 @@ def _reducer(max_order):
     return reduce
 
 
-def _check_arguments(game, iterations, first, tol, schedule, max_order):
+def _check_arguments(game, iterations, first, tol, schedule, max_order, rtol=None):
     from .game import Game, check_count, check_tolerance
 
     if not isinstance(game, Game):
@@ -492,13 +493,15 @@ def _check_arguments(game, iterations, first, tol, schedule, max_order):
     if schedule not in SCHEDULES:
         raise InvalidGameError(f"schedule must be one of {', '.join(map(repr, SCHEDULES))}, not {schedule!r}")
     if iterations is None:
-        if tol is None:
-            raise InvalidGameError("give iterations, or tol to iterate until converged (at most "
+        if tol is None and rtol is None:
+            raise InvalidGameError("give iterations, or tol (or rtol) to iterate until converged (at most "
                                    f"{MAX_ROUNDS} rounds)")
     else:
         check_count(iterations, "iterations", 1)
     if tol is not None:
         check_tolerance(tol, "tol")
+    if rtol is not None:
+        check_tolerance(rtol, "rtol")
     if max_order is not None:
         check_count(max_order, "max_order", 0)
     if max_order is not None and game.horizon is not None:
@@ -579,10 +582,9 @@ class _Tracker:
         return {name: s.order for name, s in profile.items()}
 
 
-def _roundoff(steps):
-    """The round-off level of a round's certificate (see :data:`ROUNDOFF_RTOL`)."""
-    costs = [abs(c) for s in steps for c in s.costs.values() if c is not None]
-    return ROUNDOFF_RTOL * max(costs, default=1.0)
+def _scale(steps):
+    """The largest |cost| of a round: the scale of relative tolerances and of round-off."""
+    return max((abs(c) for s in steps for c in s.costs.values() if c is not None), default=1.0)
 
 
 def _round_converged(game, steps, tol, profile, information):
@@ -603,7 +605,7 @@ def _round_converged(game, steps, tol, profile, information):
 @with_blas_threads
 def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedule="sequential", max_order=None,
                            information="predictor", throw=True, callback=None, order_limit=ORDER_LIMIT,
-                           stop_at_roundoff=True):
+                           stop_at_roundoff=True, rtol=None):
     """Best-response dynamics from the all-zero profile: in every round each player answers with its
     LQG best response (DESIGN §4, §8).
 
@@ -618,7 +620,7 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     game : Game
     iterations : int or None
         Largest number of rounds (iterations); in each, every player responds once.  None (with
-        ``tol``) iterates until converged, at most :data:`MAX_ROUNDS` rounds.
+        ``tol`` or ``rtol``) iterates until converged, at most :data:`MAX_ROUNDS` rounds.
     first : str, optional
         Who responds first in each round (the order of play is rotated to start with it); default
         the game's first player.  ``first="max"`` in the zero-sum game needs a stable A.
@@ -643,6 +645,9 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
         (the paper's: u_t uses y up to t-1) or ``"filter"`` (u_t uses y_t too; the best responses act
         on the current estimate and get a feedthrough J).  The certificates are then within that
         pattern: a filter-form player's gain is measured against its filter-form best response.
+    rtol : float, optional
+        Like ``tol`` but relative: stop once the certificate is at most ``rtol`` times the largest
+        |cost| of the round (with both, the larger threshold counts).
     stop_at_roundoff : bool
         Stop once the certificate reaches round-off (default), so that a long run never goes on
         computing noise; False runs every round asked for (a study that needs exactly K iterations,
@@ -673,7 +678,7 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     """
     from .game import stack_games
 
-    _check_arguments(game, iterations, first, tol, schedule, max_order)
+    _check_arguments(game, iterations, first, tol, schedule, max_order, rtol)
     names = game.names
     start = names.index(first) if first is not None else 0
     order = names[start:] + names[:start]
@@ -708,14 +713,16 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
                     last = round_steps[-1]
                     round_steps[-1] = replace(last, seconds=last.seconds + time.perf_counter() - begin)
                     report(round_steps)
-                level = _roundoff(round_steps) if stop_at_roundoff else -math.inf  # -inf: no round-off test
-                threshold = level if tol is None else max(tol, level)
+                scale = _scale(round_steps)
+                level = ROUNDOFF_RTOL * scale if stop_at_roundoff else -math.inf  # -inf: no round-off test
+                asked = [t for t in (tol, None if rtol is None else rtol * scale) if t is not None]
+                threshold = max(asked + [level])
                 converged, certified = _round_converged(game, round_steps, threshold, tracker.profile, patterns)
                 if converged:
-                    status, stopped_by = "converged", "tol" if tol is not None and tol >= level else "round-off"
+                    status, stopped_by = "converged", "tol" if asked and max(asked) >= level else "round-off"
                     break
                 if round_steps[0].k >= (MAX_ROUNDS if iterations is None else iterations):
-                    if tol is not None:
+                    if tol is not None or rtol is not None:
                         status = "not_converged"
                     break
                 round_steps = []
@@ -726,12 +733,12 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     except KeyboardInterrupt as interrupt:  # keep what finished: the caller finds it on the exception
         interrupt.result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done),
                                           status="interrupted", failure=None, tol=tol, max_order=max_order,
-                                          information=patterns)
+                                          information=patterns, rtol=rtol)
         raise
     result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done), status=status,
                             failure=failure, tol=tol, max_order=max_order,
                             _certified=certified if status == "converged" else None, information=patterns,
-                            stopped_by=stopped_by)
+                            stopped_by=stopped_by, rtol=rtol)
     if failure is not None and throw:
         failure.result = result
         raise failure
