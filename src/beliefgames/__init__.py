@@ -39,6 +39,7 @@ from .game import PlayerSpec as PlayerSpec
 from .io import game_to_toml as game_to_toml
 from .io import load_game as load_game
 from .io import load_result as load_result
+from .studies import boundedness_threshold as boundedness_threshold
 from .strategy import BeliefModel as BeliefModel
 from .strategy import LinearStrategy as LinearStrategy
 
@@ -50,7 +51,7 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 __all__ = [
     "Game", "PlayerSpec", "LQGame", "LinearStrategy", "BeliefModel", "zero_profile", "best_response", "evaluate",
     "nash_conv", "exploitability", "Evaluation", "NashConv", "Exploitability", "best_response_dynamics",
-    "DynamicsResult", "Step", "Iteration", "load_game", "load_result", "game_to_toml", "examples", "BeliefGamesError",
+    "DynamicsResult", "Step", "Iteration", "load_game", "load_result", "boundedness_threshold", "game_to_toml", "examples", "BeliefGamesError",
     "InvalidGameError", "GameFileError", "ResourceLimitError", "IllPosedLoopError", "SolverError", "RiccatiError",
     "NoStabilisingSolutionError", "LyapunovError", "UnboundedGameError", "__version__",
 ]

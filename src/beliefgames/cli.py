@@ -20,7 +20,8 @@ from . import __version__
 from .analysis import analyse_dynamics
 from .dynamics import MAX_ROUNDS, best_response_dynamics
 from .evaluation import evaluate
-from .errors import BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError, SolverError
+from .errors import (BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError, SolverError,
+                     UnboundedGameError)
 from .examples import EXAMPLES
 from .experiments import SweepStoreError
 from .io import game_to_dict, game_to_toml, load_game, load_result, write_json
@@ -332,6 +333,21 @@ def build_parser():
     hz.add_argument("--out", type=Path, default=None, metavar="DIR", help="write DIR/horizons.json and the figure")
     hz.set_defaults(handler=_horizon_study)
 
+    th = sub.add_parser(
+        "threshold", help="how negative R2 must be for the first K iterations of a zero-sum game to be bounded",
+        description="Finds the least scale s such that R2 -> s R2 keeps every best response of the first K "
+                    "iterations bounded (the paper's condition R2 + B'PB < 0, Section III-B), by bracketing and "
+                    "bisection; both ends of the bracket are checked by running the dynamics. The threshold "
+                    "tightens with K: give the K you intend to run.",
+    )
+    _add_game_source(th)
+    th.add_argument("--iterations", "-k", type=_positive_int, default=10, metavar="K",
+                    help="iterations that must stay bounded (default 10)")
+    th.add_argument("--rtol", type=_nonnegative_float, default=1e-3, metavar="EPS",
+                    help="relative width of the bracket on s (default 1e-3)")
+    th.add_argument("--out", type=Path, default=None, metavar="DIR", help="write DIR/threshold.json")
+    th.set_defaults(handler=_threshold)
+
     example = sub.add_parser(
         "example", help="print a built-in example as a TOML game file",
         description="Print a built-in game as TOML, a template for your own game files. "
@@ -419,7 +435,8 @@ def _run(args):
         write_json(args.out / "result.json", {**result.to_dict(analysis=analysis), **extra})
         print(f"wrote {args.out / 'result.json'}")
     if result.failure is not None:
-        print(f"beliefgames: error: {result.failure}", file=sys.stderr)
+        hint = _threshold_hint(game, result.failure) if isinstance(result.failure, UnboundedGameError) else None
+        print(f"beliefgames: error: {result.failure}" + (f"; {hint}" if hint else ""), file=sys.stderr)
         return EXIT_FAILED
     if interrupted:
         print(f"beliefgames: interrupted ({_signal_name(interrupted)}); the finished iterations are kept",
@@ -715,6 +732,40 @@ def _horizon_study(args):
         figure_horizons(studies, args.out)
         print(f"wrote {args.out / 'horizons.json'} and {args.out / 'horizons.png'}")
     return _study_exit(stopped, studies)
+
+
+def _threshold(args):
+    from .studies import boundedness_threshold
+
+    game = _game(args)
+    found = boundedness_threshold(game, args.iterations, rtol=args.rtol)
+    R2 = np.array2string(found.R2, precision=6, separator=", ")
+    print(f"the first {args.iterations} iteration(s) are bounded for R2 scaled by s >= {found.scale:.6g}: R2 = {R2}")
+    if found.unbounded_scale is not None:
+        f = found.failure
+        print(f"at s = {found.unbounded_scale:.6g} the best response of player {f.player!r} in iteration "
+              f"{f.iteration} is unbounded")
+    if args.out is not None:
+        write_json(args.out / "threshold.json", found.to_dict())
+        print(f"wrote {args.out / 'threshold.json'}")
+    return 0
+
+
+def _threshold_hint(game, failure):
+    """For an unbounded zero-sum run: how far R2 is from bounding the iterations up to the failing one."""
+    from .game import LQGame
+    from .studies import boundedness_threshold
+
+    if not isinstance(game, LQGame) or failure.iteration is None:
+        return None
+    try:
+        first = boundedness_threshold(game, 1, rtol=1e-2)
+        upto = boundedness_threshold(game, failure.iteration, rtol=1e-2)
+    except BeliefGamesError:
+        return None
+    return (f"hint: R2 must be scaled by at least {first.scale:.3g} for the first best responses to be bounded, "
+            f"and by {upto.scale:.3g} for {failure.iteration} iteration(s) (R2 -> s R2); "
+            f"`beliefgames threshold ... -k K` finds it for the K you need")
 
 
 def _summary_line(function):

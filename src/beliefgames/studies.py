@@ -25,7 +25,7 @@ from .dynamics import best_response_dynamics
 from .errors import InvalidGameError
 
 __all__ = ["PATTERNS", "InformationStudy", "information_study", "figure_information", "HorizonStudy",
-           "horizon_study", "figure_horizons"]
+           "horizon_study", "figure_horizons", "BoundednessThreshold", "boundedness_threshold"]
 
 #: label -> (minimiser's pattern, maximiser's pattern)
 PATTERNS = {"pp": ("predictor", "predictor"), "ff": ("filter", "filter"),
@@ -210,3 +210,101 @@ def figure_horizons(studies, out):
         ax.legend(fontsize=7)
     fig.tight_layout()
     return save(fig, out, "horizons")
+
+
+# --- how negative R2 must be ------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class BoundednessThreshold:
+    """The least scale of R2 for which the first K iterations of a zero-sum game are bounded.
+
+    Attributes
+    ----------
+    scale : float
+        ``R2 -> scale * R2`` keeps every best response of the first ``iterations`` bounded
+        (checked: the dynamics at this scale completed).
+    unbounded_scale : float or None
+        A scale a factor ``1 + rtol`` (or less) below ``scale`` at which a best response is
+        unbounded (checked), so the threshold lies in ``(unbounded_scale, scale]``; None when even
+        ``scale`` near 0 is bounded (any negative definite R2 works).
+    failure : UnboundedGameError or None
+        The failure at ``unbounded_scale`` (its player and iteration).
+    R2 : ndarray
+        ``scale * R2``.
+    iterations : int
+    """
+
+    scale: float
+    unbounded_scale: float | None
+    failure: object
+    R2: object
+    iterations: int
+
+    def to_dict(self):
+        return {"scale": self.scale, "unbounded_scale": self.unbounded_scale, "R2": self.R2.tolist(),
+                "iterations": self.iterations,
+                "failure": None if self.failure is None else {"iteration": self.failure.iteration,
+                                                              "player": self.failure.player,
+                                                              "message": str(self.failure)}}
+
+
+def boundedness_threshold(game, iterations, *, rtol=1e-3):
+    """The least scale s of R2 (``R2 -> s R2``) for which the first ``iterations`` best responses of a
+    two-player zero-sum game are bounded (the paper's condition R2 + B'PB < 0 of Section III-B, at
+    every step).
+
+    The search brackets s by doubling and halving from 1, then bisects (in log scale) until the
+    bounded and the unbounded scale differ by a factor at most ``1 + rtol``; both ends are checked
+    by running the dynamics.  It assumes, as observed on every game tried, that a more negative R2
+    keeps bounded what a less negative one does; the returned bracket is verified, not the
+    monotonicity.  For k = 1 the threshold is the squared H-infinity norm of the maximiser's first
+    model (for the paper's example R2 = -4.69, Section III-B), and it tightens with k.
+
+    Raises
+    ------
+    InvalidGameError
+        If the game is not a two-player zero-sum :class:`~beliefgames.game.LQGame`.
+    UnboundedGameError
+        If no scale up to 2**60 bounds the first ``iterations`` (e.g. the maximiser faces an
+        unstable model, which no R2 repairs).
+    """
+    from .errors import UnboundedGameError
+    from .game import LQGame, check_count, check_tolerance
+
+    if not isinstance(game, LQGame):
+        raise InvalidGameError("boundedness_threshold scales R2 of a two-player zero-sum LQGame")
+    iterations = check_count(iterations, "iterations", 1)
+    rtol = check_tolerance(rtol, "rtol")
+    R2 = game.R2
+
+    def failure_at(scale):
+        result = best_response_dynamics(game.replace(R2=scale * R2), iterations, throw=False,
+                                        stop_at_roundoff=False)
+        if result.failure is not None and not isinstance(result.failure, UnboundedGameError):
+            raise result.failure
+        return result.failure
+
+    high, low, low_failure = 1.0, None, None
+    failure = failure_at(high)
+    while failure is not None:  # not bounded at 1: more negative
+        low, low_failure, high = high, failure, 2.0 * high
+        if high > 2.0**60:
+            raise UnboundedGameError(f"no scale of R2 up to 2**60 keeps the first {iterations} best responses "
+                                     f"bounded ({failure})", matrix="R2")
+        failure = failure_at(high)
+    while low is None:  # bounded at `high`: find an unbounded scale below it
+        if high < 2.0**-60:
+            return BoundednessThreshold(high, None, None, high * R2, iterations)
+        failure = failure_at(high / 2.0)
+        if failure is None:
+            high /= 2.0
+        else:
+            low, low_failure = high / 2.0, failure
+    while high / low > 1.0 + rtol:
+        middle = (high * low) ** 0.5
+        failure = failure_at(middle)
+        if failure is None:
+            high = middle
+        else:
+            low, low_failure = middle, failure
+    return BoundednessThreshold(high, low, low_failure, high * R2, iterations)

@@ -1,0 +1,64 @@
+"""How negative R2 must be: bg.boundedness_threshold and `beliefgames threshold` (paper Section III-B)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import beliefgames as bg
+from beliefgames.analysis import squared_gain_on_grid
+from beliefgames.experiments import first_maximiser_models
+
+
+def test_the_first_threshold_is_the_h_infinity_norm_of_the_maximisers_model(paper):
+    """At k = 1 the maximiser's best response is bounded iff -R2 exceeds the squared H-infinity norm of
+    its model (the KYP lemma for its stable model): an independent frequency sweep, against the bisection
+    of the Riccati solver's boundedness."""
+    found = bg.boundedness_threshold(paper, 1, rtol=1e-5)
+    A, B, Q, items = first_maximiser_models([paper])
+    hinf2 = float(squared_gain_on_grid(A[0], B[0], Q[0], 8192))  # a grid: a lower bound, tight to ~1e-6
+    assert -found.R2[0, 0] == pytest.approx(hinf2, rel=1e-4)
+    assert -found.unbounded_scale * paper.R2[0, 0] < hinf2 * (1 + 1e-4)
+    assert found.failure.iteration == 1 and found.failure.player == "max"
+
+
+def test_the_bracket_is_checked_and_tightens_with_k(paper):
+    """The returned scale bounds K iterations and the unbounded one does not (both checked by running the
+    dynamics again here); the threshold grows with K (R2 = -6 fails at k = 7 and -7.5 passes 10, as the
+    README reports)."""
+    values = []
+    for k in (1, 3, 7, 10):
+        found = bg.boundedness_threshold(paper, k)
+        ok = bg.best_response_dynamics(paper.replace(R2=found.R2), k, throw=False, stop_at_roundoff=False)
+        bad = bg.best_response_dynamics(paper.replace(R2=found.unbounded_scale * paper.R2), k, throw=False,
+                                        stop_at_roundoff=False)
+        assert ok.status == "completed" and len(ok.iterations) == k
+        assert isinstance(bad.failure, bg.UnboundedGameError) and found.scale / found.unbounded_scale <= 1 + 1e-3
+        values.append(-found.R2[0, 0])
+    assert values == sorted(values) and values[0] == pytest.approx(4.69, abs=0.01)
+    assert 6.0 < values[2] < 7.5 and values[3] < 7.5
+
+
+def test_threshold_refuses_general_games():
+    with pytest.raises(bg.InvalidGameError, match="zero-sum LQGame"):
+        bg.boundedness_threshold(bg.examples.two_pursuers(), 2)
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "beliefgames.cli", *map(str, args)], capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_threshold_command_and_the_hint_of_an_unbounded_run(tmp_path):
+    proc = _cli("threshold", "--example", "paper", "-k", 7, "--out", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "threshold.json").read_text())
+    assert 6.0 < -data["R2"][0][0] < 6.1 and data["failure"]["iteration"] == 7
+    path = tmp_path / "weak.toml"
+    path.write_text(bg.game_to_toml(bg.examples.paper_game().replace(R2=[[-5.0]])))
+    proc = _cli("run", path, "-k", 5, "-q")
+    assert proc.returncode == 1 and "R2 is not negative enough" in proc.stderr
+    scales = [float(w) for w in proc.stderr.split("hint:")[1].split() if w.replace(".", "", 1).isdigit()]
+    first, upto = scales[0], scales[1]
+    assert first == pytest.approx(4.695 / 5.0, rel=1e-2) and upto > 1.0  # -5 is enough for k = 1, not for 3
