@@ -18,3 +18,14 @@ def test_readme_block_runs(index, capsys):
     """A block that refers to a name it never defines, or to an API that changed, fails here."""
     exec(compile(BLOCKS[index], f"README.md python block {index + 1}", "exec"), {})
     assert capsys.readouterr().out  # every block shows the user something
+
+
+def test_the_citation_file_cites_the_paper_of_the_readme():
+    """CITATION.cff parses and names the paper the README cites (a broken or drifted entry fails)."""
+    import yaml  # installed with dask[distributed], a test dependency: missing must fail, not skip
+    cff = yaml.safe_load((README.parent / "CITATION.cff").read_text(encoding="utf-8"))
+    paper = cff["preferred-citation"]
+    assert cff["cff-version"] == "1.2.0" and paper["type"] == "conference-paper"
+    text = " ".join(README.read_text(encoding="utf-8").split())
+    assert f'"{paper["title"]}"' in text
+    assert [a["family-names"] for a in paper["authors"]] == ["Guan", "Shames", "Summers"]
