@@ -302,6 +302,18 @@ def test_a_game_above_the_dimension_limit_is_refused_at_once(monkeypatch):
         g.replace(A=0.5 * np.eye(60))
 
 
+def test_the_dimension_limit_does_not_bound_a_horizon(monkeypatch):
+    """The limit is on matrix sides: time-varying strategies of T > MAX_DIMENSION stages (a leading
+    axis) are built as before (the first version of the guard refused them)."""
+    import numpy as np
+
+    monkeypatch.setattr(bg.game, "MAX_DIMENSION", 50)
+    result = bg.best_response_dynamics(bg.examples.paper_game().replace(horizon=60), 1)
+    assert result.status == "completed" and result.profile["min"].F.shape[0] == 60
+    with pytest.raises(bg.ResourceLimitError, match="51 x 51"):
+        bg.LinearStrategy(np.zeros((3, 51, 51)), np.zeros((3, 51, 1)), np.zeros((3, 1, 51)))
+
+
 def test_a_simulation_too_large_for_memory_is_refused_at_once(tmp_path, capsys):
     start = time.perf_counter()
     code = cli.main(["simulate", "--example", "paper", "-k", "1", "--steps", "1000000", "--runs", "200",

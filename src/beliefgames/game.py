@@ -94,8 +94,10 @@ def _list_shape(value):
 
 
 def check_dimensions(shape, what):
-    """Refuse, before any allocation, a matrix with a side above :data:`MAX_DIMENSION`."""
-    if any(int(d) > MAX_DIMENSION for d in shape):
+    """Refuse, before any allocation, a matrix with a side above :data:`MAX_DIMENSION`.  Only the
+    matrix sides (the last two axes) count: a leading time axis (T stages of a finite-horizon
+    strategy) is bounded by the memory estimate of the dynamics, not by this limit."""
+    if any(int(d) > MAX_DIMENSION for d in shape[-2:]):
         raise ResourceLimitError(
             f"{what} is {' x '.join(map(str, shape))}, above the limit of {MAX_DIMENSION} per dimension "
             f"(about {8 * MAX_DIMENSION**2 / 2**20:.0f} MiB per matrix and minutes per factorisation); reduce the "
