@@ -63,22 +63,23 @@ def load_game(path):
     readers = {".toml": _read_toml, ".json": _read_json, ".npz": _read_npz, ".mat": _read_mat}
     if suffix not in readers:
         raise GameFileError(f"{path}: unknown game-file format {suffix!r}; use one of {', '.join(FORMATS)}")
-    try:
-        mapping = readers[suffix](path)
-    except GameFileError:
-        raise
-    except ResourceLimitError as exc:
-        raise ResourceLimitError(f"{path}: {exc}") from None
-    except InvalidGameError as exc:
-        raise InvalidGameError(f"{path}: {exc}") from None
-    except Exception as exc:  # parse errors of four libraries: one message, no traceback
-        raise GameFileError(f"{path}: cannot read {suffix[1:].upper()} file ({exc})") from None
-    try:
+    with _naming(path):
+        try:
+            mapping = readers[suffix](path)
+        except (GameFileError, InvalidGameError, ResourceLimitError):
+            raise
+        except Exception as exc:  # parse errors of four libraries: one message, no traceback
+            raise GameFileError(f"{path}: cannot read {suffix[1:].upper()} file ({exc})") from None
         return game_from_mapping(mapping)
-    except InvalidGameError as exc:
-        raise InvalidGameError(f"{path}: {exc}") from None
-    except ResourceLimitError as exc:
-        raise ResourceLimitError(f"{path}: {exc}") from None
+
+
+@contextlib.contextmanager
+def _naming(path):
+    """Errors about a file's content (a malformed entry, a size above a limit) start with its name."""
+    try:
+        yield
+    except (InvalidGameError, ResourceLimitError) as exc:
+        raise type(exc)(f"{path}: {exc}") from None
 
 
 def _read_toml(path):
@@ -113,12 +114,19 @@ def _unique_keys(pairs):
     return seen
 
 
+def _json_object(path):
+    """A JSON file's content, duplicated keys refused; any failure a GameFileError naming the file."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return json.load(fh, object_pairs_hook=_unique_keys)
+    except GameFileError as exc:
+        raise GameFileError(f"{path}: {exc}") from None
+    except (OSError, ValueError) as exc:  # ValueError: JSON syntax, or a file that is not UTF-8
+        raise GameFileError(f"{path}: cannot read JSON file ({exc})") from None
+
+
 def _read_json(path):
-    with open(path, encoding="utf-8") as fh:
-        try:
-            data = json.load(fh, object_pairs_hook=_unique_keys)
-        except GameFileError as exc:
-            raise GameFileError(f"{path}: {exc}") from None
+    data = _json_object(path)
     if not isinstance(data, dict):
         raise GameFileError(f"{path}: a JSON game file must hold an object of matrices")
     if "game" not in data:
@@ -178,30 +186,20 @@ def load_result(path):
     path = Path(path)
     if not path.is_file():
         raise GameFileError(f"{path}: no such file")
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = json.load(fh, object_pairs_hook=_unique_keys)
-    except GameFileError as exc:
-        raise GameFileError(f"{path}: {exc}") from None
-    except (OSError, ValueError) as exc:
-        raise GameFileError(f"{path}: cannot read JSON file ({exc})") from None
+    data = _json_object(path)
     if not isinstance(data, dict) or not isinstance(data.get("game"), dict):
         raise GameFileError(f"{path}: not a result file (no \"game\" object)")
     if not isinstance(data.get("profile"), dict):
         raise GameFileError(f"{path}: holds no strategies (no \"profile\"; results written before strategies were "
                             "saved): rerun `beliefgames run ... --out DIR`")
-    try:
+    with _naming(path):
         game = game_from_mapping(data["game"])
         profile = {}
         for name, entry in data["profile"].items():
-            try:
+            with _naming(f"profile.{name}"):
                 profile[name] = LinearStrategy.from_dict(entry)
-            except InvalidGameError as exc:
-                raise InvalidGameError(f"profile.{name}: {exc}") from None
         if tuple(profile) != game.names:
             raise InvalidGameError(f"the profile has players {', '.join(profile)}, the game {', '.join(game.names)}")
-    except InvalidGameError as exc:
-        raise InvalidGameError(f"{path}: {exc}") from None
     return SavedResult(game=game, profile=profile, data=data)
 
 

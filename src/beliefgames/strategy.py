@@ -17,7 +17,7 @@ from typing import Mapping
 import numpy as np
 
 from .errors import InvalidGameError
-from .game import check_count, frozen_matrix, real_array
+from .game import check_count, real_array
 
 __all__ = ["LinearStrategy", "BeliefModel", "profile_of", "initial_state"]
 
@@ -300,10 +300,11 @@ class LinearStrategy:
 def _frozen_array(value, what):
     """A read-only finite float array of 2 dimensions (stationary) or 3 (a leading time axis)."""
     M = real_array(value, what)  # real, finite numbers only (no booleans, complex numbers, strings)
-    if M.ndim == 3:
-        M.flags.writeable = False
-        return M
-    return frozen_matrix(M, what)
+    if M.ndim not in (2, 3):
+        raise InvalidGameError(f"{what} must be a 2-D matrix (3-D with a leading time axis), got an array with "
+                               f"{M.ndim} dimension(s)")
+    M.flags.writeable = False
+    return M
 
 
 def profile_of(game, profile, rest=(), *, exclude=None):
