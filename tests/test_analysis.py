@@ -119,6 +119,33 @@ def test_generator_elimination_keeps_tiny_pivots():
     assert np.allclose(delta, formula, rtol=1e-8)
 
 
+def test_repeated_eigenvalues_give_zero_pivots_not_nan():
+    """Repeated eigenvalues (symmetric players, a double integrator) make the Cauchy matrix singular:
+    the factorisation must still reconstruct it, with exact zero pivots, and no NaN anywhere (the
+    elimination used to divide 0 by 0 there, and Theorem 1 then 'failed' on NaN)."""
+    lam = np.array([0.5, 0.5, 0.5, 0.3, -0.2 + 0.1j, -0.2 - 0.1j, 0.3])
+    L, delta, order = an.cauchy_ldl(lam)
+    C = an.cauchy_matrix(lam)[np.ix_(order, order)]
+    assert np.all(np.isfinite(L)) and np.all(np.isfinite(delta))
+    assert np.allclose(L @ np.diag(delta) @ L.conj().T, C, rtol=0, atol=1e-13 * np.abs(C).max())
+    assert np.sum(delta == 0) == 3  # rank 4 = number of distinct eigenvalues: two of 0.5, one of 0.3
+    assert np.all(delta[:4] > 0)
+
+
+def test_tiny_generators_do_not_underflow_into_nan():
+    """A cluster of 300 eigenvalues: |g|^2 of the unscaled generator underflows (0/0 and overflow
+    warnings, NaN factors); the rescaled one gives finite factors whose pivots decay to 0."""
+    rng = np.random.default_rng(3)
+    lam = 0.95 * np.exp(1j * rng.uniform(-0.05, 0.05, 150))
+    lam = np.concatenate([lam, lam.conj()])
+    with np.errstate(divide="raise", over="raise", invalid="raise"):  # underflow to 0 is exact enough
+        L, delta, order = an.cauchy_ldl(lam)
+    C = an.cauchy_matrix(lam)[np.ix_(order, order)]
+    assert np.all(np.isfinite(L)) and np.all(np.abs(L) <= 1 + 1e-9)
+    assert np.allclose(L @ np.diag(delta) @ L.conj().T, C, rtol=0, atol=1e-11 * np.abs(C).max())
+    assert delta[-1] == 0.0 and delta[0] > 0
+
+
 def test_bilinear_transform_preserves_the_gramian(models):
     for m in models:
         Ac, Bc = an.bilinear_transform(m.A, m.B)

@@ -204,7 +204,8 @@ def _greedy_generator_elimination(mu):
     triangular factor L (in pivot order) with ``C[order][:, order] = L diag(delta) L*``.
     """
     N = mu.size
-    g = np.ones(N, dtype=complex)
+    g = np.ones(N, dtype=complex)  # the generator is kept scaled to max |g| = 1: true g = g * exp(log_scale)
+    log_scale = 0.0  # (|g|^2 underflows long before the pivots it defines matter; ratios g/g_p are scale-free)
     remaining = np.ones(N, dtype=bool)
     order = np.empty(N, dtype=int)
     delta = np.empty(N)
@@ -212,11 +213,18 @@ def _greedy_generator_elimination(mu):
     for l in range(N):
         diag = np.where(remaining, np.abs(g) ** 2 / (-2.0 * mu.real), -np.inf)
         p = int(np.argmax(diag))
-        order[l], delta[l] = p, diag[p]
+        order[l], delta[l] = p, diag[p] * np.exp(2.0 * log_scale)
+        remaining[p] = False
+        if g[p] == 0:  # the largest pivot is 0: the Schur complement (PSD, zero diagonal) is 0, as with
+            L[p, l] = 1.0  # repeated eigenvalues (a singular Cauchy matrix); its columns are unit vectors
+            continue
         # column l of L: C^(l)_hp / C^(l)_pp = (g_h/g_p) * (-2 Re mu_p) / -(mu_h + conj(mu_p)) ...
         L[:, l] = np.where(remaining, (g / g[p]) * (2.0 * mu[p].real) / (mu + np.conj(mu[p])), 0.0)
-        remaining[p] = False
-        g = g * (mu - mu[p]) / (mu + np.conj(mu[p]))
+        L[p, l] = 1.0
+        g = np.where(remaining, g * (mu - mu[p]) / (mu + np.conj(mu[p])), 0.0)
+        largest = np.abs(g).max()
+        if largest > 0:
+            g, log_scale = g / largest, log_scale + np.log(largest)
     return delta, order, L[order]
 
 
