@@ -1,9 +1,11 @@
+import os
 import sys
 from pathlib import Path
 
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))  # for the reference package, tests/reference/
+os.environ.setdefault("MPLBACKEND", "Agg")  # figures of the tests go to files, also where a display exists
 
 import beliefgames as bg  # noqa: E402
 

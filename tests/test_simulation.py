@@ -102,3 +102,20 @@ def test_unstable_pair_simulates_without_an_analytic_value(pursuit):
     z1, z2 = bg.LinearStrategy.zero("min", pursuit), bg.LinearStrategy.zero("max", pursuit)
     sim = simulate(pursuit, z1, z2, steps=20, runs=3)
     assert sim.analytic_cost is None and np.all(np.isfinite(sim.cost))
+
+
+def test_running_averages_start_after_the_burn_in_and_end_at_the_average():
+    """The running average drawn by `simulate` leaves out the start-up transient: it runs from
+    t = burn_in and its last value (and band) are the reported average (and CI), which an average
+    from t = 0 would miss by the transient."""
+    from beliefgames.simulation import simulate
+
+    game = bg.examples.paper_game()
+    sim = simulate(game, bg.best_response_dynamics(game, 2).profile, steps=300, runs=8, seed=1, burn_in=60)
+    for name in game.names:
+        running, band = sim.running_averages[name], sim.running_ci95s[name]
+        assert running.shape == (240,) and band.shape == (240, 2)
+        assert running[-1] == pytest.approx(sim.average_costs[name], rel=1e-12)
+        assert band[-1] == pytest.approx(sim.ci95s[name], rel=1e-12)
+        by_hand = sim.costs[name][:, 60:61].mean()  # the first point averages one stage: t = burn_in
+        assert running[0] == pytest.approx(by_hand, rel=1e-12)

@@ -1,5 +1,12 @@
-"""Figures shared by the command line: a non-interactive pyplot, saving as PNG and PDF,
-the order study, and the closed-loop simulation (states, beliefs, running cost, positions)."""
+"""Figures of any game: the dynamics (costs, certificate, orders), the spectra of the belief
+models and their Cholesky estimates (paper Figs. 1, 2a, 2b for any game), the order study and the
+closed-loop simulation (states, beliefs, running cost, positions).
+
+Every ``plot_*`` function returns a :class:`matplotlib.figure.Figure` and draws no title unless
+given one (``title=``), so that figures go into papers as they are; :func:`save` writes one as
+PNG and PDF.  The command line calls them for ``run --plot``, ``run --analyse --plot``, ``reduce``
+and ``simulate``.
+"""
 
 from __future__ import annotations
 
@@ -7,22 +14,22 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["pyplot", "save", "figure_reduce", "figure_simulation", "figure_positions"]
+__all__ = ["pyplot", "save", "plot_dynamics", "plot_spectra", "plot_cholesky", "figure_reduce",
+           "figure_simulation", "figure_positions"]
 
 
 def pyplot():
-    """matplotlib.pyplot on the non-interactive Agg backend with the project's style."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+    """matplotlib.pyplot with the project's style.  The backend is the user's (the command line
+    sets ``MPLBACKEND=Agg`` unless one is set), so figures of the Python API can be shown."""
     import matplotlib.pyplot as plt
 
-    plt.rcParams.update({"figure.dpi": 110, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9})
+    plt.rcParams.update({"figure.dpi": 110, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9,
+                         "legend.fontsize": 8, "legend.framealpha": 0.85})
     return plt
 
 
 def save(fig, out, name):
-    """Write ``out/name.png`` and ``out/name.pdf``; returns both paths."""
+    """Write ``out/name.png`` and ``out/name.pdf`` (atomically) and close the figure; returns both paths."""
     from .io import write_atomically
 
     out = Path(out)
@@ -35,15 +42,256 @@ def save(fig, out, name):
     return paths
 
 
-def figure_reduce(rows, value, game, profile, rounds, out):
-    """Relative exploitability (zero-sum) or NashConv of reduced profiles against the order."""
+_COLORS = ("C0", "C3", "C2", "C1", "C4", "C5", "C6")
+
+
+def _result_data(result):
+    """The JSON form (``DynamicsResult.to_dict`` layout) of a run, a saved result or such a dict."""
+    if isinstance(result, dict):
+        return result
+    data = getattr(result, "data", None)  # a SavedResult
+    if isinstance(data, dict):
+        return data
+    return result.to_dict(include_game=False)
+
+
+def _log_if_spread(ax, values):
+    """A log y-axis when positive values span more than a factor of 20 (orders that double, costs)."""
+    values = [v for v in values if v is not None and v > 0]
+    if values and max(values) > 20 * min(values):
+        ax.set_yscale("log")
+
+
+def plot_dynamics(result, *, title=None):
+    """The course of a best-response dynamics run: costs, certificate and orders (paper Fig. 1).
+
+    Parameters
+    ----------
+    result : DynamicsResult, SavedResult or dict
+        A run of :func:`~beliefgames.dynamics.best_response_dynamics`, a result read by
+        :func:`~beliefgames.io.load_result`, or its JSON mapping.
+    title : str, optional
+        A figure title (none by default).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        For a two-player zero-sum game: both best-response values with the value bracket, the gap
+        (log axis) and both orders against the iteration k.  For any other game: every player's
+        cost after each best response, each responder's gain from deviating (log axis; the
+        NashConv of the final profile as a star) and the orders, against the round (step i of a
+        round of N at ``k - 1 + i/N``).
+    """
+    data = _result_data(result)
+    plt = pyplot()
+    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(6, 6.6), sharex=True, height_ratios=[3, 2, 2])
+    if data.get("iterations") is not None:
+        _zero_sum_dynamics(data, ax1, ax2, ax3)
+    else:
+        _general_dynamics(data, ax1, ax2, ax3)
+    from matplotlib.ticker import MaxNLocator
+
+    ax3.xaxis.set_major_locator(MaxNLocator(integer=True))
+    if ax3.get_yscale() == "linear":
+        ax3.yaxis.set_major_locator(MaxNLocator(integer=True))
+    ax3.set_ylabel("order of the strategy")
+    ax3.legend(loc="lower right", ncol=4)  # orders grow: the lower right stays free
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def _zero_sum_dynamics(data, ax1, ax2, ax3):
+    its = data["iterations"]
+    k = [it["k"] for it in its]
+    ax1.plot(k, [it["cost_min"] for it in its], "o-", ms=4, label="minimiser's best-response value $J_k^{1*}$")
+    ax1.plot(k, [it["cost_max"] for it in its], "s-", ms=4, label="maximiser's best-response value $J_k^{2*}$")
+    if data.get("value_bracket") is not None:
+        low, high = data["value_bracket"]
+        ax1.axhspan(low, high, color="0.75", alpha=0.6, label=f"value bracket [{low:.7g}, {high:.7g}]")
+    ax1.set_ylabel("cost J")
+    ax1.legend(loc="best")
+    gaps = [it["gap"] for it in its]
+    shown = [(kk, g) for kk, g in zip(k, gaps) if g is not None and g > 0]
+    if shown:
+        ax2.semilogy(*zip(*shown), "d-", ms=4, color="C3")
+    ax2.set_ylabel("gap $J_k^{2*} - J_k^{1*}$")
+    for key, marker, who in (("order_min", "o-", "minimiser"), ("order_max", "s-", "maximiser")):
+        ax3.plot(k, [it[key] for it in its], marker, ms=4, label=who)
+    _log_if_spread(ax3, [it["order_max"] for it in its] + [it["order_min"] for it in its])
+    ax3.set_xlabel("best-response iteration k")
+
+
+def _general_dynamics(data, ax1, ax2, ax3):
+    players, steps = data["players"], data["steps"]
+    per = len(data.get("order") or players)
+    x = [s["k"] - 1 + (i % per + 1) / per for i, s in enumerate(steps)]
+    for name, color in zip(players, _COLORS):
+        pts = [(xx, s["costs"][name]) for xx, s in zip(x, steps) if s.get("costs") is not None]
+        if pts:
+            ax1.plot(*zip(*pts), ".-", color=color, label=f"$J_{{{name}}}$")
+        gains = [(xx, max(s["improvement"], 1e-300)) for xx, s in zip(x, steps)
+                 if s["player"] == name and s.get("improvement") is not None and s["improvement"] > 0]
+        if gains:
+            ax2.semilogy(*zip(*gains), "o", ms=4, color=color, label=name)
+        ax3.plot(x, [s["orders"][name] for s in steps], ".-", color=color, label=name)
+    if data.get("nash_conv") and data["nash_conv"] > 0 and steps:
+        ax2.semilogy([x[-1]], [data["nash_conv"]], "k*", ms=9, label="NashConv of the final profile")
+    ax1.set_ylabel("cost of each player")
+    ax1.legend(loc="best", ncol=min(len(players), 4))
+    ax2.set_ylabel("responder's gain")
+    if ax2.has_data():
+        ax2.legend(loc="best", ncol=min(len(players) + 1, 4))
+    _log_if_spread(ax3, [v for s in steps for v in s["orders"].values()])
+    ax3.set_xlabel("round k (the i-th best response of a round at k − 1 + i/N)")
+
+
+_SPECTRA = (("wc_eigs", "wc", "eigenvalues of $W_c$"), ("wo_eigs", "wo", "eigenvalues of $W_o$"),
+            ("hsv", "hsv", "Hankel singular values"))
+
+
+def _analysed_players(analysis):
+    names = []
+    for row in analysis:
+        names += [name for name in row if name not in names]
+    return names
+
+
+def _round_colors(plt, analysis, cmap="viridis"):
+    """One colour per round, and a colour bar mapping (the k legend of many rounds is unreadable)."""
+    import matplotlib as mpl
+
+    K = len(analysis)
+    bounds = np.arange(0.5, max(K, 1) + 1.5)  # one band per round: the bar reads whole rounds
+    norm = mpl.colors.BoundaryNorm(bounds, plt.get_cmap(cmap).N)
+    mapper = mpl.cm.ScalarMappable(norm=norm, cmap=plt.get_cmap(cmap))
+    return [mapper.to_rgba(k + 1) for k in range(K)], mapper
+
+
+def _colorbar(fig, mapper, **where):
+    from matplotlib.ticker import MaxNLocator
+
+    bar = fig.colorbar(mapper, label="round k", **where)
+    bar.locator = MaxNLocator(integer=True)
+    bar.update_ticks()
+    return bar
+
+
+#: How far below the round-off floor the spectra are drawn (values there are not resolved).
+_BELOW_FLOOR = 1e-12
+
+
+def plot_spectra(analysis, *, players=None, title=None):
+    """Gramian eigenvalues and Hankel singular values of every player's belief model (paper Fig. 2a).
+
+    Parameters
+    ----------
+    analysis : list of dict
+        :func:`~beliefgames.analysis.analyse_dynamics` of a run: ``[{name: BeliefAnalysis}, ...]``,
+        one dict per round.
+    players : sequence of str, optional
+        Whose models to draw (default: all analysed players), one row each.
+    title : str, optional
+        A figure title (none by default).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One row per player and the columns ``lambda_l(W_c)``, ``lambda_l(W_o)`` and ``sigma_l``
+        against the index l (log axis), one curve per round coloured by k (colour bar), with the
+        round-off floor of the last round's spectrum dotted: values below it are not resolved (the
+        axis ends 12 decades below the lowest floor).
+        Rounds whose model is not Schur stable (no Gramians) are left out.
+    """
+    plt = pyplot()
+    names = list(players) if players is not None else _analysed_players(analysis)
+    fig, axes = plt.subplots(len(names), 3, figsize=(10.5, 2.9 * len(names) + 0.4), sharex=True, squeeze=False,
+                             layout="constrained")
+    colors, mapper = _round_colors(plt, analysis)
+    for row, name in enumerate(names):
+        for col, (key, floor_key, label) in enumerate(_SPECTRA):
+            ax = axes[row, col]
+            last, lowest = None, np.inf
+            for k, part in enumerate(analysis):
+                s = part[name].spectra if name in part else None
+                if s is None:
+                    continue
+                values = getattr(s, key)
+                index = np.flatnonzero(values > 0)  # exact zeros have no place on a log axis
+                ax.semilogy(index + 1, values[index], ".-", color=colors[k], lw=0.8, ms=3)
+                last, lowest = s, min(lowest, s.floor[floor_key])
+            if last is not None:
+                ax.axhline(last.floor[floor_key], color="k", ls=":", lw=1)
+                bottom = max(ax.get_ylim()[0], lowest * _BELOW_FLOOR)  # deeper than this is round-off noise
+                ax.set_ylim(bottom=bottom)
+            else:  # an empty panel with axes would look like data that vanished
+                ax.text(0.5, 0.5, "no Schur-stable belief model:\nthe Gramians are infinite", ha="center",
+                        va="center", transform=ax.transAxes, color="0.35")
+                ax.set_yticks([])
+            ax.set_ylabel(f"{name}: {label}" if col == 0 else label)
+            if row == len(names) - 1:
+                ax.set_xlabel("index l")
+    axes[0, -1].plot([], [], "k:", lw=1, label="round-off floor")
+    axes[0, -1].legend(loc="upper right")
+    _colorbar(fig, mapper, ax=axes, fraction=0.03, pad=0.02)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_cholesky(analysis, player=None, *, title=None):
+    """Cholesky estimates ``delta_l/delta_1`` against the eigenvalue decay ``lambda_l/lambda_1`` of
+    one player's controllability Gramian, one pair of curves per round (paper Fig. 2b).
+
+    Parameters
+    ----------
+    analysis : list of dict
+        :func:`~beliefgames.analysis.analyse_dynamics` of a run.
+    player : str, optional
+        Whose belief models (default: the first analysed player, the minimiser of the zero-sum game).
+    title : str, optional
+        A figure title (none by default).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    plt = pyplot()
+    player = player if player is not None else _analysed_players(analysis)[0]
+    fig, ax = plt.subplots(figsize=(6.2, 4.3), layout="constrained")
+    colors, mapper = _round_colors(plt, analysis, cmap="plasma")
+    for k, part in enumerate(analysis):
+        a = part.get(player)
+        if a is None or a.spectra is None or a.cholesky is None:
+            continue
+        eig = a.spectra.wc_eigs / a.spectra.wc_eigs[0]
+        l = np.arange(1, eig.size + 1)
+        ax.semilogy(l, eig, "-", color=colors[k], lw=1.2)
+        ax.semilogy(l, a.cholesky.ratios, "--", color=colors[k], lw=1.0)
+    ax.plot([], [], "k-", label="eigenvalues $\\lambda_l/\\lambda_1$ of $W_c$")
+    ax.plot([], [], "k--", label="Cholesky estimates $\\delta_l/\\delta_1$")
+    ax.set_xlabel("index l")
+    ax.set_ylabel(f"{player}: ratio to the first")
+    ax.legend(loc="lower left")  # the curves fall from (1, 1) to the right: the lower left stays free
+    _colorbar(fig, mapper, ax=ax, pad=0.02)
+    if title:
+        ax.set_title(title)
+    return fig
+
+
+def figure_reduce(rows, value, game, profile, rounds, out, title=None):
+    """Relative exploitability (zero-sum) or NashConv of reduced profiles against the order
+    (``out/reduce.png`` and ``.pdf``); the full orders and the rounds go into the legend."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     zero_sum = game.zero_sum
     word = "exploitability" if zero_sum else "NashConv"
     ok = [r for r in rows if r.nash_conv is not None and r.nash_conv.total is not None]
+    full = ", ".join(str(s.order) for s in profile.values())
     ax.semilogy([r.order for r in ok], [max(r.nash_conv.total / abs(value), 1e-17) for r in ok], "o-",
-                label=f"{word} / {'value' if zero_sum else 'largest |cost|'} of the reduced profile")
+                label=f"{word} / {'value' if zero_sum else 'largest |cost|'} of the reduced profile "
+                      f"(full orders {full} after {rounds} round(s))")
     bad = [r.order for r in rows if r.nash_conv is None or r.nash_conv.total is None]
     if bad:
         ax.plot(bad, [1.0] * len(bad), "rx", ms=8, label="unbounded or unstable")
@@ -53,61 +301,67 @@ def figure_reduce(rows, value, game, profile, rounds, out):
 
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # orders are whole numbers
     ax.set_ylabel(f"relative {word}")
-    full = ", ".join(str(s.order) for s in profile.values())
-    ax.set_title(f"Reduced strategies after {rounds} round(s) (full orders {full})")
-    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title)
+    ax.legend()
     return save(fig, out, "reduce")
 
 
-_COLORS = ("C0", "C3", "C2", "C1", "C4", "C5", "C6")
-
-
-def figure_simulation(sim, beliefs, out, labels=None):
+def figure_simulation(sim, beliefs, out, labels=None, shown_steps=200):
     """Run 0's states with every best responder's estimate (±1 sigma), and the running average costs.
 
     ``beliefs`` maps player names to :class:`~beliefgames.simulation.Beliefs` (or None for a strategy
-    without a belief model).  For a zero-sum game the cost panel shows J; otherwise every player's cost.
+    without a belief model).  The state panels show the first ``shown_steps`` steps (a long run is
+    unreadable at full length); the cost panel shows, after the burn-in, each player's running
+    average over the runs with its 95 % band, which converges to the analytic cost (dashed).  For a
+    zero-sum game the cost panel shows J; otherwise every player's cost.
     """
     plt = pyplot()
     game = sim.game
     n = sim.x.shape[2]
     labels = labels or [f"x{i + 1}" for i in range(n)]
-    T = np.arange(sim.x.shape[1])
-    fig, axes = plt.subplots(n + 1, 1, figsize=(8, 1.8 * (n + 1)), sharex=True)
+    shown = min(shown_steps, sim.x.shape[1])
+    T = np.arange(shown)
+    fig = plt.figure(figsize=(8, 1.6 * n + 2.8))
+    grid = fig.add_gridspec(n + 1, 1, height_ratios=[1] * n + [1.6])
+    axes = [fig.add_subplot(grid[0])]
+    axes += [fig.add_subplot(grid[i], sharex=axes[0]) for i in range(1, n)]
     role = {game.names[0]: "minimiser", game.names[1]: "maximiser"} if game.zero_sum else {}
-    for i, ax in enumerate(axes[:-1]):
-        ax.plot(T, sim.x[0, :, i], "k-", lw=1, label="true state")
+    for i, ax in enumerate(axes):
+        ax.plot(T, sim.x[0, :shown, i], "k-", lw=1, label="true state (run 0)")
         for (name, b), color in zip(beliefs.items(), _COLORS):
             if b is None:
                 continue
-            mean, sd = b.state[0, :, i], np.sqrt(b.state_cov[:, i, i])
-            ax.plot(T, mean, color=color, lw=0.9, label=f"{role.get(name, name)}'s estimate")
+            mean, sd = b.state[0, :shown, i], np.sqrt(b.state_cov[:shown, i, i])
+            ax.plot(T, mean, color=color, lw=0.9, label=f"{role.get(name, name)}'s estimate ±1σ")
             ax.fill_between(T, mean - sd, mean + sd, color=color, alpha=0.15)
         ax.set_ylabel(labels[i])
-    axes[0].legend(loc="upper right", fontsize=7, ncol=4)
-    axes[0].set_title("One simulated run: true state and each player's belief (±1σ bands)")
-    ax = axes[-1]
-    t = np.arange(1, sim.x.shape[1])
+        if i < n - 1:
+            ax.tick_params(labelbottom=False)
+    axes[-1].set_xlabel("time step t")
+    axes[0].legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=4, frameon=False)  # above: no curve hidden
+    _running_costs(fig.add_subplot(grid[n]), sim)
+    fig.tight_layout()
+    return save(fig, out, "simulation_states")
+
+
+def _running_costs(ax, sim):
+    game = sim.game
     shown = game.names[:1] if game.zero_sum else game.names
+    t = np.arange(sim.burn_in, sim.x.shape[1] - 1)
     averages, bands, ci = sim.running_averages, sim.running_ci95s, sim.ci95s
-    positive = all(np.all(averages[name] > 0) for name in shown)
     for name, color in zip(shown, _COLORS[2:] if game.zero_sum else _COLORS):
         who = "J" if game.zero_sum else f"J_{name}"
-        ax.plot(t, averages[name], color, label=f"running average of {who} over {sim.runs} runs")
+        lo, hi = ci[name]
+        ax.plot(t, averages[name], color, label=f"running average of {who} over {sim.runs} runs: "
+                                                f"{sim.average_costs[name]:.4f}, 95 % CI [{lo:.4f}, {hi:.4f}]")
         ax.fill_between(t, bands[name][:, 0], bands[name][:, 1], color=color, alpha=0.2)
         if sim.analytic_costs is not None:
             ax.axhline(sim.analytic_costs[name], color=color, ls="--", lw=1,
                        label=f"analytic {who} = {sim.analytic_costs[name]:.4f}")
-        lo, hi = ci[name]
-        ax.axhspan(lo, hi, xmin=sim.burn_in / t[-1], color=color, alpha=0.3,
-                   label=f"{who} after t = {sim.burn_in}: {sim.average_costs[name]:.4f}, 95 % CI [{lo:.4f}, {hi:.4f}]")
-    if positive:
-        ax.set_yscale("log")
-    ax.set_ylabel("average cost")
-    ax.set_xlabel("time step t")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    return save(fig, out, "simulation_states")
+    ax.set_ylabel("average cost since the burn-in")
+    ax.set_xlabel(f"time step t (averages from t = {sim.burn_in}, after the burn-in)")
+    ax.legend()
 
 
 def _ellipse(ax, center, cov, color, scale=2.0):
@@ -118,8 +372,9 @@ def _ellipse(ax, center, cov, color, scale=2.0):
 
 
 def figure_positions(positions, belief_min, belief_max, out, zoom_steps=150):
-    """Absolute positions of pursuer and evader (run 0) with each player's estimate of the other:
-    the whole run, and the first ``zoom_steps`` steps with 2-sigma covariance ellipses."""
+    """Absolute positions of pursuer and evader (run 0, dots at the start) with each player's
+    estimate of the other: the whole run, and the first ``zoom_steps`` steps with 2-sigma covariance
+    ellipses (the panels' captions say which)."""
     plt = pyplot()
     p, e = positions["pursuer"][0], positions["evader"][0]
     p_hat_e = p - belief_min.state[0, :, :2]  # the pursuer's estimate of the evader's position
@@ -142,7 +397,6 @@ def figure_positions(positions, belief_min, belief_max, out, zoom_steps=150):
     for t in range(0, zoom, every):
         _ellipse(axes[1], p_hat_e[t], belief_min.state_cov[t, :2, :2], "C0")
         _ellipse(axes[1], e_hat_p[t], belief_max.state_cov[t, :2, :2], "C3")
-    axes[0].legend(fontsize=8, loc="best")
-    fig.suptitle("Pursuit-evasion, one run (dots: start; the evader absorbs the process noise)")
+    axes[0].legend(loc="best")
     fig.tight_layout()
     return save(fig, out, "simulation_positions")

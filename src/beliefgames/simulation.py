@@ -143,17 +143,24 @@ class Simulation:
             out[k] = (mean - 1.96 * se, mean + 1.96 * se)
         return out
 
+    def _running(self, c):
+        """Each run's running time-average of the stage costs over ``burn_in <= s <= t``."""
+        tail = c[:, self.burn_in:]
+        return np.cumsum(tail, axis=1) / np.arange(1, tail.shape[1] + 1)
+
     @property
     def running_averages(self):
-        """``{name: [time]}``: mean over runs of the running time-average of the stage cost."""
-        return {k: (np.cumsum(c, axis=1) / np.arange(1, c.shape[1] + 1)).mean(axis=0) for k, c in self.costs.items()}
+        """``{name: [time - burn_in]}``: mean over runs of the running time-average of the stage cost
+        from ``t = burn_in`` on; its last entry is ``average_costs[name]``."""
+        return {k: self._running(c).mean(axis=0) for k, c in self.costs.items()}
 
     @property
     def running_ci95s(self):
-        """``{name: [time, 2]}``: 95 % confidence band of the running average (across runs)."""
+        """``{name: [time - burn_in, 2]}``: 95 % confidence band of the running average (across runs);
+        its last row is ``ci95s[name]``."""
         out = {}
         for k, c in self.costs.items():
-            running = np.cumsum(c, axis=1) / np.arange(1, c.shape[1] + 1)
+            running = self._running(c)
             mean, half = running.mean(axis=0), 1.96 * running.std(axis=0, ddof=1) / np.sqrt(self.runs)
             out[k] = np.stack([mean - half, mean + half], axis=1)
         return out
