@@ -13,7 +13,8 @@ import pytest
 import beliefgames as bg
 from beliefgames.analysis import batch_spectra
 from beliefgames.batch import batch_dynamics
-from beliefgames.experiments import SweepSettings, SweepStoreError, instance_game, run_sweep, table1
+from beliefgames.experiments import (DEFAULT_R2_MARGIN, SweepSettings, SweepStoreError, instance_game, run_sweep,
+                                     table1)
 
 SMALL = SweepSettings(instances=24, iterations=5, chunk_size=4)
 
@@ -70,16 +71,22 @@ def test_batch_spectra_match_scipy_item_by_item(paper_run):
 
 
 def test_chosen_r2_is_the_least_bounded_grid_value(reference_store):
-    """Checked with the scalar library: R2 bounds every best response up to K, and the next
-    grid value towards zero does not."""
+    """Checked with the scalar library: the threshold bounds every best response up to K, the next
+    grid value towards zero does not, and the recorded run is at R2 = margin x threshold (the default
+    margin, not 1)."""
     s = SMALL
+    assert s.r2_margin == DEFAULT_R2_MARGIN != 1
     records = [json.loads(r) for _, r in _rows(reference_store)]
     for rec in records[:8]:
         assert rec["status"] == "completed"
-        r = -rec["r2"]
-        game = instance_game(s, rec["index"], r)
-        ok = bg.best_response_dynamics(game, s.iterations, stop_at_roundoff=False)
-        assert [it.cost_min for it in ok.iterations] == pytest.approx(rec["cost_min"], rel=1e-12)
+        r = -rec["r2_threshold"]
+        assert -rec["r2"] == pytest.approx(s.r2_margin * r, rel=1e-15) and rec["margin"] == s.r2_margin
+        at_margin = bg.best_response_dynamics(instance_game(s, rec["index"], -rec["r2"]), s.iterations,
+                                              stop_at_roundoff=False)
+        assert [it.cost_min for it in at_margin.iterations] == pytest.approx(rec["cost_min"], rel=1e-12)
+        at_threshold = bg.best_response_dynamics(instance_game(s, rec["index"], r), s.iterations, throw=False,
+                                                 stop_at_roundoff=False)
+        assert at_threshold.failure is None
         weaker = bg.best_response_dynamics(instance_game(s, rec["index"], r / s.r2_grid_ratio), s.iterations,
                                            throw=False, stop_at_roundoff=False)
         assert isinstance(weaker.failure, bg.UnboundedGameError)
@@ -112,8 +119,11 @@ def test_table1_layout_and_counts(reference_store):
 
 
 def _sweep_cmd(out, *extra):
+    # margin 1: one pass per game (resuming at other margins: tests/test_table1_margin.py), so that the
+    # three sweeps of each test below stay quick
     return [sys.executable, "-m", "beliefgames.cli", "sweep", "--instances", "300", "--iterations", "8",
-            "--seed", "3", "--chunk-size", "3", "--workers", "1", "--no-progress", "--out", str(out), *extra]
+            "--seed", "3", "--chunk-size", "3", "--workers", "1", "--no-progress", "--margin", "1",
+            "--out", str(out), *extra]
 
 
 def _interrupt(out, sig):

@@ -9,7 +9,10 @@ Choices the paper leaves open, made explicit (all are :class:`SweepSettings` fie
   (ratio ``10^0.1``) for which every best response of ``iterations`` iterations is
   bounded, times ``r2_margin``.  The scan starts at the grid point below the k = 1
   threshold (the squared H-infinity norm of the maximiser's first model, a lower bound
-  of the answer) and moves up while a best response is unbounded;
+  of the answer) and moves up while a best response is unbounded.  The paper says only
+  that R2 "was chosen sufficiently large to guarantee a bounded upper value"; the margin
+  :data:`DEFAULT_R2_MARGIN` (2.5) is the one whose Table I lies closest to the paper's
+  (see there);
 * an instance whose best response fails numerically (residual, stability of a Riccati
   solution) is recorded as ``"numerical"`` with the iteration and reason, never dropped;
   a belief model that is not stable has no Gramians and is counted as missing.
@@ -40,11 +43,12 @@ import numpy as np
 from .analysis import batch_spectra, squared_gain_on_grid
 from .batch import batch_dynamics, first_maximiser_models
 from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, UnboundedGameError
-from .game import LQGame, check_count
+from .game import LQGame, check_count, check_tolerance
 from .linalg import spectral_radius
 
 __all__ = ["SweepSettings", "SweepStore", "SweepStoreError", "instance_game", "run_chunk", "run_sweep",
-           "table1", "SPECTRA", "THRESHOLDS", "PAPER_TABLE1"]
+           "table1", "SPECTRA", "THRESHOLDS", "PAPER_TABLE1", "GRAMIAN_COLUMNS", "DEFAULT_R2_MARGIN",
+           "paper_deviation"]
 
 #: The six spectra of Table I: (name, player, which).
 SPECTRA = (("Wc_min", "min", "wc"), ("Wo_min", "min", "wo"), ("Wc_max", "max", "wc"),
@@ -56,6 +60,36 @@ RELIABLE_FLOOR = 0.1 * min(THRESHOLDS)
 #: The paper's Table I, percent of values at most 1e-5 and 1e-10.
 PAPER_TABLE1 = {"Wc_min": (73.67, 54.67), "Wo_min": (75.12, 55.79), "Wc_max": (73.99, 55.65),
                 "Wo_max": (76.08, 56.22), "HSV_min": (78.21, 20.43), "HSV_max": (77.93, 36.65)}
+#: The four Gramian columns of Table I, on which the default margin is chosen (the paper's HSV
+#: column at 1e-10 follows its computation's round-off floor, not the belief dynamics).
+GRAMIAN_COLUMNS = ("Wc_min", "Wo_min", "Wc_max", "Wo_max")
+#: Default of :attr:`SweepSettings.r2_margin` and of ``beliefgames sweep --margin``: R2 is 2.5 times
+#: the least bounded grid value.  The paper gives no margin, only that R2 "was chosen sufficiently
+#: large to guarantee a bounded upper value" (Section V-C).  Criterion: the largest absolute
+#: deviation from the paper's Table I over the four Gramian columns at both thresholds
+#: (:func:`paper_deviation`).  Measured on 1000 games, K = 10 (``beliefgames sweep --margin M
+#: --seed S``), seeds 0 / 1 / 2:
+#:
+#: ======  ===================  =======================================================
+#: margin  largest deviation    note
+#: ======  ===================  =======================================================
+#: 1       18.9 / 17.4 / 19.0   observability columns 17-19 points short
+#: 1.5     7.4 / 6.6 / 8.0
+#: 2       2.5 / 2.5 / 3.5      observability columns 1.1-3.3 points short
+#: 2.5     2.4 / 2.4 / 3.4      observability columns within 1.6 points, 1.0 at seed 0
+#: 3       2.9 / 3.5 / 3.3      observability columns up to 3.5 points over
+#: 4       5.5 / 6.2 / 5.1
+#: 10      11.6 (seed 0)
+#: ======  ===================  =======================================================
+#:
+#: From margin 2 on, the controllability columns stay between 3.5 points below and 0.7 above
+#: the paper (the margin hardly moves them) and at 2 to 3 they hold the largest deviation; the
+#: mean deviation over the eight numbers separates these margins: 1.6 / 1.5 / 2.6 at margin 2,
+#: 0.9 / 1.2 / 1.3 at 2.5, 1.5 / 1.7 / 1.8 at 3.  Margin 2.5 is best at every seed on both
+#: measures.  The HSV columns are not used: the paper's HSV column at 1e-10 lies 20-35 points
+#: below its own Gramian columns, which no margin reproduces.  ``beliefgames paper`` measures
+#: Table I against the margin again and reports it ("Table I as a function of the R2 margin").
+DEFAULT_R2_MARGIN = 2.5
 
 
 #: Largest sweep (games), and most iterations per game, accepted; see :class:`SweepSettings`.
@@ -69,7 +103,13 @@ class SweepStoreError(BeliefGamesError):
 
 @dataclass(frozen=True)
 class SweepSettings:
-    """Everything that determines a sweep's results (stored with them)."""
+    """Everything that determines a sweep's results (stored with them).
+
+    ``r2_margin`` multiplies the least bounded R2 of each game; its default,
+    :data:`DEFAULT_R2_MARGIN` = 2.5, is the margin whose Table I is closest to the paper's
+    (largest deviation over the four Gramian columns).  A store remembers its settings, so a
+    store made with another margin (margin 1, the default before) is refused, never mixed in.
+    """
 
     instances: int = 1000
     iterations: int = 10
@@ -81,7 +121,7 @@ class SweepSettings:
     p2: int = 1
     spectral_radius: float = 0.95
     r2_grid_ratio: float = 10 ** 0.1
-    r2_margin: float = 1.0
+    r2_margin: float = DEFAULT_R2_MARGIN
     convergence_tol: float = 1e-6
     chunk_size: int = 50
 
@@ -89,6 +129,9 @@ class SweepSettings:
         for f in ("instances", "iterations", "n", "m1", "m2", "p1", "p2", "chunk_size"):
             object.__setattr__(self, f, check_count(getattr(self, f), f"sweep setting {f}", 1))  # 4.0 -> 4
         object.__setattr__(self, "seed", check_count(self.seed, "sweep setting seed", 0))
+        for f in ("spectral_radius", "r2_grid_ratio", "r2_margin", "convergence_tol"):
+            # floats, so that equal settings are stored alike (margin 2 and 2.0 are one sweep)
+            object.__setattr__(self, f, check_tolerance(getattr(self, f), f"sweep setting {f}"))
         if self.instances > MAX_INSTANCES:
             raise ResourceLimitError(
                 f"a sweep of {self.instances} games is above the limit of {MAX_INSTANCES} (its store and task "
@@ -222,12 +265,15 @@ def _completed(s, cmin, cmax, counts, naive, missing):
             "spectra": counts, "spectra_naive": naive, "spectra_missing": missing}
 
 
-def _run_at(s, indices, r_values):
+def _run_at(s, indices, r_values, spectra=True):
     """Batched dynamics and spectra for the given instances at R2 = -r; per position the
-    completed record part, or (iteration, exception)."""
+    completed record part, or (iteration, exception).  With ``spectra=False`` (a grid-search
+    step whose records are recomputed at the margin) a completed position is only marked so."""
     games = [instance_game(s, i, r) for i, r in zip(indices, r_values)]
-    result = batch_dynamics(games, s.iterations, keep_models=True)
+    result = batch_dynamics(games, s.iterations, keep_models=spectra)
     done = [j for j in range(len(games)) if j not in result.failures]
+    if not spectra:
+        return [result.failures.get(j, {"status": "completed"}) for j in range(len(games))]
     counts, naive, missing = _spectra_counts(result.models, done)
     return [result.failures[j] if j in result.failures else
             _completed(s, result.cost_min[j], result.cost_max[j], counts[j], naive[j], missing[j])
@@ -248,8 +294,10 @@ def run_chunk(settings_dict, start, stop):
     log_ratio = math.log(s.r2_grid_ratio)
     level = [max(_R2_EXPONENTS[0], math.ceil(math.log(max(b, 1e-300)) / log_ratio)) for b in lower]
     found, pending = {}, list(range(len(indices)))
+    final = s.r2_margin == 1.0  # at another margin the grid search only needs boundedness
     while pending:
-        outcome = _run_at(s, [indices[p] for p in pending], [s.r2_grid_ratio ** level[p] for p in pending])
+        outcome = _run_at(s, [indices[p] for p in pending], [s.r2_grid_ratio ** level[p] for p in pending],
+                          spectra=final)
         retry = []
         for pos, out in zip(pending, outcome):
             if isinstance(out, tuple) and isinstance(out[1], UnboundedGameError):
@@ -261,7 +309,7 @@ def run_chunk(settings_dict, start, stop):
             found[pos] = _failure(out[1], out[0]) if isinstance(out, tuple) else out
         pending = retry
     threshold = [s.r2_grid_ratio ** level[p] for p in range(len(indices))]
-    if s.r2_margin != 1.0:
+    if not final:
         redo = [p for p in range(len(indices)) if found[p]["status"] == "completed"]
         outcome = _run_at(s, [indices[p] for p in redo], [s.r2_margin * threshold[p] for p in redo])
         for pos, out in zip(redo, outcome):
@@ -455,6 +503,17 @@ def _run_dask(scheduler, args, todo, store, bar):
 
 
 # --- Table I --------------------------------------------------------------------------------
+
+def paper_deviation(table, columns=GRAMIAN_COLUMNS):
+    """The largest absolute difference, in percentage points, between ``table`` (the layout of
+    :func:`table1`) and the paper's Table I over ``columns`` at both thresholds; None when a
+    column has no value (no completed game)."""
+    diffs = [table[name][j] - PAPER_TABLE1[name][j] for name in columns for j in range(len(THRESHOLDS))
+             if table[name][j] is not None]
+    if len(diffs) < len(columns) * len(THRESHOLDS):
+        return None
+    return max(abs(d) for d in diffs)
+
 
 def table1(records, settings):
     """Table I from a sweep's records (the layout of ``table1.json``).

@@ -16,88 +16,33 @@ from .analysis import analyse_dynamics
 from .dynamics import best_response_dynamics
 from .examples import paper_game
 from .io import write_json, write_text
-from .experiments import PAPER_TABLE1, SPECTRA, THRESHOLDS, SweepSettings, run_sweep, table1
+from .experiments import (DEFAULT_R2_MARGIN, GRAMIAN_COLUMNS, PAPER_TABLE1, SPECTRA, THRESHOLDS, SweepSettings,
+                          paper_deviation, run_sweep, table1)
+from .plotting import plot_cholesky, plot_dynamics, plot_spectra
 from .plotting import pyplot as _plt
 from .plotting import save as _save
 
 __all__ = ["run_paper_study", "MARGINS"]
 
-MARGINS = (1.0, 1.5, 2.0, 4.0, 10.0)
+#: The R2 margins of Fig. 3 and of "Table I as a function of the R2 margin"; the default margin
+#: (:data:`~beliefgames.experiments.DEFAULT_R2_MARGIN`) is one of them, and its sweep is the main
+#: Table I sweep (``sweeps/table1``), computed once.
+MARGINS = (1.0, 1.5, 2.0, 2.5, 4.0, 10.0)
 
 
 def figure_costs(result, out):
-    """Fig. 1: both players' best-response values and the gap (log axis) against k."""
-    plt = _plt()
-    k = [it.k for it in result.iterations]
-    lo = [it.cost_min for it in result.iterations]
-    hi = [it.cost_max for it in result.iterations]
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6, 5.2), sharex=True, height_ratios=[3, 2])
-    ax1.plot(k, lo, "o-", label="minimiser $J_k^{1*}$ = cost_min")
-    ax1.plot(k, hi, "s-", label="maximiser $J_k^{2*}$ = cost_max")
-    low, high = result.value_bracket
-    ax1.axhspan(low, high, color="0.8", alpha=0.6, label=f"value bracket [{low:.7f}, {high:.7f}]")
-    ax1.set_ylabel("optimal cost")
-    ax1.legend(loc="lower right")
-    ax1.set_title("Best-response dynamics on the paper's example")
-    ax2.semilogy(k, [it.gap for it in result.iterations], "d-", color="C3")
-    ax2.set_xlabel("best-response iteration k")
-    ax2.set_ylabel("gap = cost_max − cost_min")
-    return _save(fig, out, "fig1_costs")
+    """Fig. 1: both players' best-response values with the value bracket, the gap and the orders."""
+    return _save(plot_dynamics(result), out, "fig1_costs")
 
 
 def figure_gramians(analysis, out):
-    """Fig. 2a: Gramian eigenvalues and HSV of both players, one series per iteration."""
-    plt = _plt()
-    fig, axes = plt.subplots(2, 3, figsize=(11, 6.2), sharex=True)
-    K = len(analysis)
-    colors = plt.cm.viridis(np.linspace(0, 0.9, K))
-    for row, player in enumerate(("min", "max")):
-        for col, (key, label) in enumerate((("wc_eigs", "controllability Gramian eigenvalues $\\lambda_l(W_c)$"),
-                                            ("wo_eigs", "observability Gramian eigenvalues $\\lambda_l(W_o)$"),
-                                            ("hsv", "Hankel singular values $\\sigma_l$"))):
-            ax = axes[row, col]
-            floor_key = {"wc_eigs": "wc", "wo_eigs": "wo", "hsv": "hsv"}[key]
-            for k, it in enumerate(analysis):
-                s = it[player].spectra
-                if s is None:  # not Schur stable: no Gramians to draw
-                    continue
-                values = getattr(s, key)
-                ax.semilogy(np.arange(1, values.size + 1), values, ".-", color=colors[k], lw=0.8, ms=3,
-                            label=f"k = {k + 1}" if (row, col) == (0, 0) else None)
-            if analysis[-1][player].spectra is not None:
-                ax.axhline(analysis[-1][player].spectra.floor[floor_key], color="k", ls=":", lw=1,
-                           label="round-off floor (k = K)" if col == 2 else None)
-            ax.set_title(f"{'minimiser' if player == 'min' else 'maximiser'}: {label}", fontsize=8)
-            if row == 1:
-                ax.set_xlabel("index l")
-            if col == 2:
-                ax.legend(loc="upper right", fontsize=7)
-    axes[0, 0].legend(loc="upper right", fontsize=6, ncol=2)
-    fig.suptitle("Belief dynamics become hard to control and observe: spectra decay exponentially")
-    fig.tight_layout()
-    return _save(fig, out, "fig2a_gramians")
+    """Fig. 2a: Gramian eigenvalues and HSV of both players, one curve per iteration."""
+    return _save(plot_spectra(analysis), out, "fig2a_gramians")
 
 
 def figure_cholesky(analysis, out):
     """Fig. 2b: Cholesky ratios delta_l/delta_1 against Gramian eigenvalue ratios (minimiser)."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    K = len(analysis)
-    colors = plt.cm.plasma(np.linspace(0, 0.85, K))
-    for k, it in enumerate(analysis):
-        a = it["min"]
-        if a.spectra is None:
-            continue
-        eig = a.spectra.wc_eigs / a.spectra.wc_eigs[0]
-        l = np.arange(1, eig.size + 1)
-        ax.semilogy(l, eig, "-", color=colors[k], lw=1.2, label=f"$\\lambda_l/\\lambda_1$, k = {k + 1}")
-        ax.semilogy(l, a.cholesky.ratios, "--", color=colors[k], lw=1.0)
-    ax.plot([], [], "k--", label="Cholesky estimate $\\delta_l/\\delta_1$ (dashed)")
-    ax.set_xlabel("index l")
-    ax.set_ylabel("ratio to the first")
-    ax.set_title("Minimiser: Cholesky estimates vs Gramian eigenvalue decay")
-    ax.legend(fontsize=6, ncol=2)
-    return _save(fig, out, "fig2b_cholesky")
+    return _save(plot_cholesky(analysis, "min"), out, "fig2b_cholesky")
 
 
 def figure_margin(margin_tables, margin_records, out):
@@ -113,8 +58,7 @@ def figure_margin(margin_tables, margin_records, out):
     ax1.boxplot(data, tick_labels=labels, whis=(5, 95), showfliers=True, flierprops={"ms": 2})
     ax1.set_yscale("log")
     ax1.set_xlabel("R2 = margin × (least bounded grid value)")
-    ax1.set_ylabel("relative gap after K iterations")
-    ax1.set_title("Final gap (boxes: quartiles, whiskers 5-95 %; gaps ≤ 1e-17 drawn at 1e-17)")
+    ax1.set_ylabel("relative gap after K iterations\n(boxes: quartiles, whiskers 5–95 %; ≤ 1e-17 at 1e-17)")
     conv = [100 * margin_tables[m]["converged"] / max(margin_tables[m]["instances"], 1) for m in MARGINS]
     ax2.plot(MARGINS, conv, "o-")
     ax2.set_xscale("log")
@@ -122,7 +66,6 @@ def figure_margin(margin_tables, margin_records, out):
     ax2.set_ylim(0, 105)
     ax2.set_xlabel("margin")
     ax2.set_ylabel(f"% of games with relative gap ≤ {tol:g} within K")
-    ax2.set_title("Convergence needs a margin on R2")
     fig.tight_layout()
     return _save(fig, out, "fig3_margin")
 
@@ -151,8 +94,8 @@ def run_paper_study(out, *, instances=1000, iterations=10, workers=None, progres
     figure_gramians(analysis, out)
     figure_cholesky(analysis, out)
     write_json(out / "paper_example.json", result.to_dict(analysis=analysis))
-    log("Table I sweep")
-    base = SweepSettings(instances=instances, iterations=iterations)
+    base = SweepSettings(instances=instances, iterations=iterations)  # the default margin
+    log(f"Table I sweep (R2 margin {base.r2_margin:g})")
     main = _sweep(base, out, "table1", workers, progress, log)
     main_table = main[0]
     log("sensitivity to K and to the sampling")
@@ -168,13 +111,40 @@ def run_paper_study(out, *, instances=1000, iterations=10, workers=None, progres
     margin_tables, margin_records = {}, {}
     for m in MARGINS:
         s = SweepSettings(instances=instances, iterations=iterations, r2_margin=m)
-        # the main sweep is the margin-1 sweep: reuse it rather than compute it twice
+        # the main sweep is the default-margin sweep: reuse it rather than compute it twice
         margin_tables[m], margin_records[m] = main if s == base else _sweep(s, out, f"margin{m:g}", workers,
                                                                            progress, log)
+    runner, paired = _runner_up(margin_tables, base.r2_margin), {}
+    if runner is not None:  # is the default closer than the next margin at every seed, or is it noise?
+        log(f"the next closest margin, {runner:g}, at the other seeds")
+        for seed in (1, 2):
+            s = SweepSettings(instances=instances, iterations=iterations, r2_margin=runner, seed=seed)
+            paired[seed], _ = _sweep(s, out, f"margin{runner:g}_seed{seed}", workers, progress, log)
     figure_margin(margin_tables, margin_records, out)
     path = out / "report.md"
-    write_text(path, _report(result, analysis, main_table, sensitivity, margin_tables, margin_records, base))
+    write_text(path, _report(result, analysis, main_table, sensitivity, margin_tables, margin_records, base,
+                             (runner, paired)))
     return path
+
+
+def _runner_up(margin_tables, default):
+    """The margin other than ``default`` whose Table I is closest to the paper's (None if none is)."""
+    ranked = sorted((d, m) for m, d in ((m, paper_deviation(t)) for m, t in margin_tables.items())
+                    if d is not None and m != default)
+    return ranked[0][1] if ranked else None
+
+
+def _worst_column(table):
+    """The Gramian column and threshold where ``table`` is farthest from the paper, e.g. "Wc_max <= 1e-05"."""
+    d, name, j = max((abs(table[n][j] - PAPER_TABLE1[n][j]), n, j) for n in GRAMIAN_COLUMNS for j in (0, 1)
+                     if table[n][j] is not None)
+    return f"{name} <= {THRESHOLDS[j]:g}"
+
+
+def _mean_deviation(table):
+    """The mean |ours - paper| over the Gramian columns at both thresholds (None without values)."""
+    d = [abs(table[n][j] - PAPER_TABLE1[n][j]) for n in GRAMIAN_COLUMNS for j in (0, 1) if table[n][j] is not None]
+    return sum(d) / len(d) if len(d) == 2 * len(GRAMIAN_COLUMNS) else None
 
 
 def _quantile(values, q):
@@ -206,11 +176,115 @@ def _comparison(table):
                          ("observability-Gramian", ("Wo_min", "Wo_max")), ("HSV", ("HSV_min", "HSV_max"))):
         d = diff(names)
         parts.append(f"{label} columns by {min(d):+.1f} to {max(d):+.1f} points")
-    return ("Against the paper, our " + "; ".join(parts).replace(" columns by", " columns differ by", 1) + ". The paper does not state how it scaled B and C or "
-            "whether W, V, Q and R1 were random; we have not identified which of its choices explains the differences.")
+    margin = table["settings"]["r2_margin"]
+    return ("Against the paper, our " + "; ".join(parts).replace(" columns by", " columns differ by", 1)
+            + f" (R2 margin {margin:g}). The paper does not state its margin on R2 (only that R2 \"was chosen "
+            "sufficiently large to guarantee a bounded upper value\"), how it scaled B and C, or whether W, V, Q and "
+            "R1 were random. Of these, the margin moves the observability-Gramian columns most, and the default "
+            "margin is chosen on it (next subsection); the HSV column at 1e-10 is a separate matter (above).")
 
 
-def _report(result, analysis, table, sensitivity, margin_tables, margin_records, settings):
+def _cell(table, name):
+    """``% <= 1e-5 / % <= 1e-10`` of one Table I column."""
+    return " / ".join(_fmt(x) for x in table[name])
+
+
+def _points(x):
+    return "n/a" if x is None else f"{x:.2f}"
+
+
+def _margin_section(margin_tables, sensitivity, settings, paired=(None, {})):
+    """Lines of "Table I as a function of the R2 margin": one row per margin beside the paper's, the
+    largest deviation per margin, and why the default margin is the default; ``paired`` is the next
+    closest margin and its tables at seeds 1, 2, compared with the default's (``sensitivity``)."""
+    names = [name for name, _, _ in SPECTRA]
+    hsv = [n for n in names if n not in GRAMIAN_COLUMNS]
+    default = settings.r2_margin
+    lines = [
+        "### Table I as a function of the R2 margin",
+        "",
+        "R2 = -margin × r, with r the least bounded grid value of each game (above); the paper gives no margin.",
+        "",
+        "| margin | " + " | ".join(names) + " | largest deviation, Gramian columns | mean deviation, Gramian columns "
+        "| largest deviation, HSV columns | naive HSV_min / HSV_max <= 1e-10 |",
+        "|---" * (len(names) + 5) + "|",
+        "| paper | " + " | ".join(" / ".join(f"{x:.2f}" for x in PAPER_TABLE1[n]) for n in names)
+        + f" | - | - | - | {_fmt(PAPER_TABLE1['HSV_min'][1])} / {_fmt(PAPER_TABLE1['HSV_max'][1])} |",
+    ]
+    dev = {m: paper_deviation(t) for m, t in margin_tables.items()}
+    for m, t in margin_tables.items():
+        label = f"{m:g} (default)" if m == default else f"{m:g}"
+        naive = t["naive_method"]
+        lines.append(f"| {label} | " + " | ".join(_cell(t, n) for n in names)
+                     + f" | {_points(dev[m])} | {_points(_mean_deviation(t))} | {_points(paper_deviation(t, hsv))} | "
+                     f"{_fmt(naive['HSV_min'][1])} / {_fmt(naive['HSV_max'][1])} |")
+    ranked = sorted((d, m) for m, d in dev.items() if d is not None)
+    lines += ["", "Each cell is `% <= 1e-5 / % <= 1e-10`; a deviation is the largest (or mean) |ours - paper|, in",
+              "points, over the columns named and both thresholds."]
+    if not ranked:
+        return lines + ["No margin completed a game, so no margin can be compared with the paper.", ""]
+    best_dev, best = ranked[0]
+    text = (f"The default margin is {default:g} (`beliefgames.experiments.DEFAULT_R2_MARGIN`, the default of "
+            "`SweepSettings` and of `beliefgames sweep --margin`), chosen by the largest deviation from the "
+            "paper's Table I over the four Gramian columns. In this run that deviation is smallest at margin "
+            f"{best:g} ({best_dev:.2f} points)")
+    if best == default:
+        text += (", the default" + (f"; the next best is margin {ranked[1][1]:g} ({ranked[1][0]:.2f} points)."
+                                    if len(ranked) > 1 else "."))
+    else:
+        text += (f", not at the default ({_points(dev.get(default))} points): the default rests on 1000 games, "
+                 f"K = 10; this run has {settings.instances} games, K = {settings.iterations}.")
+    runner, runner_tables = paired
+    ours = {seed: t for (k, seed), t in sorted(sensitivity.items()) if k == settings.iterations}
+    theirs = {0: margin_tables.get(runner), **runner_tables}
+    seeds = [seed for seed in sorted(theirs) if seed in ours and theirs[seed] is not None]
+    pairs = {seed: (paper_deviation(ours[seed]), paper_deviation(theirs[seed])) for seed in seeds}
+    seed_rows = []
+    if runner is not None and len(seeds) > 1 and all(None not in d for d in pairs.values()):
+        seed_rows = [f"| seed | margin {default:g}: largest / mean deviation | margin {runner:g}: largest / mean deviation |",
+                     "|---|---|---|"]
+        seed_rows += [f"| {seed} | {_points(pairs[seed][0])} / {_points(_mean_deviation(ours[seed]))} | "
+                      f"{_points(pairs[seed][1])} / {_points(_mean_deviation(theirs[seed]))} |" for seed in seeds]
+        closer = [seed for seed in seeds if pairs[seed][0] < pairs[seed][1]]
+        text += (f" The same games at the default and at the next closest margin, {runner:g}, for seeds "
+                 + ", ".join(str(seed) for seed in seeds) + " (table below; the default's other seeds are the "
+                 "sensitivity sweeps): ")
+        if len(closer) == len(seeds):
+            text += "the default is closer to the paper at every seed, so the choice is not sampling noise."
+            where = {_worst_column(ours[seeds[0]]), _worst_column(theirs[seeds[0]])}
+            if len(where) == 1:
+                text += (f" At seed {seeds[0]} both largest deviations are in {where.pop()}, which the margin hardly "
+                         "moves, so they differ little; the mean deviation separates the two margins more.")
+        elif not closer:
+            text += f"margin {runner:g} is closer to the paper at every seed of this run."
+        else:
+            text += (f"the default is closer at {len(closer)} of {len(seeds)} seeds, so at this size the two margins "
+                     "are within sampling noise of each other.")
+    move = {label: max(abs(t[n][j] - u[n][j]) for t in margin_tables.values() for u in margin_tables.values()
+                       for n in cols for j in (0, 1) if t[n][j] is not None and u[n][j] is not None)
+            for label, cols in (("controllability", ("Wc_min", "Wc_max")), ("observability", ("Wo_min", "Wo_max")))
+            if all(t[n][0] is not None for t in margin_tables.values() for n in cols)}
+    if len(move) == 2:
+        text += (f" Over these margins the controllability columns move by at most {move['controllability']:.1f} "
+                 f"points and the observability columns by up to {move['observability']:.1f}: the margin acts mainly "
+                 "on the observability Gramians.")
+    hsv_text = ("The HSV columns are left out of the criterion. At 1e-10 the paper's HSV values (20.43 %, 36.65 %) "
+                "lie 20 to 35 points below its own Gramian columns (54.67 % to 56.22 %)")
+    t = margin_tables.get(default)
+    if t is not None and all(t[n][1] is not None for n in names):
+        gram = [t[n][1] for n in GRAMIAN_COLUMNS]
+        hsv_text += (f"; ours at the default margin are {_fmt(t['HSV_min'][1])} % and {_fmt(t['HSV_max'][1])} % "
+                     f"beside Gramian columns of {min(gram):.2f} % to {max(gram):.2f} %")
+    hsv_text += (". The naive `sqrt(|eig(Wc Wo)|)` count (last column) is set by where that formula's round-off "
+                 "floor (about 1e-8 of the largest HSV) falls, not by the belief dynamics, so no margin is chosen on it.")
+    lines += ["", text, ""]
+    if seed_rows:
+        lines += seed_rows + [""]
+    lines += [hsv_text, ""]
+    return lines
+
+
+def _report(result, analysis, table, sensitivity, margin_tables, margin_records, settings, paired=(None, {})):
     it = result.iterations
     low, high = result.value_bracket
     lines = [
@@ -270,7 +344,7 @@ def _report(result, analysis, table, sensitivity, margin_tables, margin_records,
         "The bound holds at every l but is loose by orders of magnitude, mainly through",
         "`kappa_inf(X)^2` and the factor `(m n)(n - l)`.",
         "",
-        f"## 4. Table I: {settings.instances} random scalar games, K = {settings.iterations}",
+        f"## 4. Table I: {settings.instances} random scalar games, K = {settings.iterations}, R2 margin {settings.r2_margin:g}",
         "",
         "| | ours <= 1e-5 | ours <= 1e-10 | paper <= 1e-5 | paper <= 1e-10 | naive sqrt(eig) <= 1e-5 | naive <= 1e-10 |",
         "|---|---|---|---|---|---|---|",
@@ -294,9 +368,10 @@ def _report(result, analysis, table, sensitivity, margin_tables, margin_records,
         "**Choices the paper leaves open** (all are `SweepSettings` fields, stored with the results):",
         "instance i of seed s draws A, B1, B2, C1, C2 from `default_rng([s, i])` (standard normal); A is",
         f"rescaled to spectral radius {settings.spectral_radius} when larger; W, V1, V2, Q, R1 are 1;",
-        "R2 = -r with r the least value on the grid `10^(j/10)` for which every best response of all K",
+        "R2 = -margin × r with r the least value on the grid `10^(j/10)` for which every best response of all K",
         "iterations is bounded (found by scanning up from the k = 1 threshold, the squared H-infinity norm",
-        "of the maximiser's first model).",
+        f"of the maximiser's first model) and margin {settings.r2_margin:g}, the default (see \"Table I as a function",
+        "of the R2 margin\" below).",
         "",
         "**Round-off.** Percentages count magnitudes as in the paper. Ours use the square-root method",
         "(Gramian eigenvalues are squared singular values of directly computed factors, HSV are",
@@ -311,12 +386,14 @@ def _report(result, analysis, table, sensitivity, margin_tables, margin_records,
         "floor is about 1e-8 of the largest value, above 1e-10: the naive HSV fractions below 1e-10",
         f"({_fmt(table['naive_method']['HSV_min'][1])} %, {_fmt(table['naive_method']['HSV_max'][1])} %) undercount against ours "
         f"({_fmt(table['HSV_min'][1])} %, {_fmt(table['HSV_max'][1])} %). The paper's HSV",
-        "column at 1e-10 (20.43 %, 36.65 %) lies far below its own Gramian columns in the same way, which",
-        "suggests it was computed by the naive formula.",
+        "column at 1e-10 (20.43 %, 36.65 %) lies far below its own Gramian columns in the same direction, which",
+        "suggests a computation with such a floor, although our naive count reproduces its values at no",
+        "margin (see \"Table I as a function of the R2 margin\").",
         "",
         _comparison(table),
         "",
-        "### Sensitivity to K and to the sampling",
+        *_margin_section(margin_tables, sensitivity, settings, paired),
+        f"### Sensitivity to K and to the sampling (R2 margin {settings.r2_margin:g})",
         "",
         "| K | seed | Wc_min | Wo_min | Wc_max | Wo_max | HSV_min | HSV_max | completed | converged |",
         "|---|---|---|---|---|---|---|---|---|---|",
