@@ -342,3 +342,19 @@ def test_run_information_flag():
     assert (low, high) == pytest.approx(ref, rel=1e-11) and high - low < 1e-9  # filter form: 7e-11 at k = 8
     bad = run_cli("run", "--example", "paper", "-k", 2, "--information", "min=psychic")
     assert bad.returncode == 2 and "expected predictor, filter or NAME=" in bad.stderr
+
+
+def test_reduce_and_simulate_run_until_converged_like_run(tmp_path):
+    """`reduce` and `simulate` take -k, --tol and --absolute-tol as `run` does: without -k the dynamics
+    go until the relative --tol; the rounds they report are those of the library's own stop."""
+    game = bg.examples.paper_game()
+    rounds = bg.best_response_dynamics(game, None, rtol=1e-4).rounds
+    assert 2 < rounds < 12  # a tolerance that was ignored would give 100 rounds or the old default 6
+    proc = run_cli("reduce", "--example", "paper", "--tol", "1e-4", "--orders", "2")
+    assert proc.returncode == 0, proc.stderr
+    assert f"pair of iteration {rounds}:" in proc.stdout
+    proc = run_cli("simulate", "--example", "paper", "--tol", "1e-4", "--steps", 50, "--runs", 4, "--out", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "simulation.json").read_text())["iterations"] == rounds
+    proc = run_cli("reduce", "--example", "paper", "-k", 2, "--tol", "1e-12", "--orders", "2")
+    assert proc.returncode == 0 and "not converged within 2 round(s)" in proc.stdout

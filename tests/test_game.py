@@ -74,7 +74,7 @@ def test_invalid_game_error_is_value_error():
 
 def test_zero_strategy_shapes(spoofing):
     z = bg.LinearStrategy.zero("max", spoofing)
-    assert (z.order, z.n_inputs, z.n_outputs) == (0, 4, 2)
+    assert (z.order, z.n_controls, z.n_measurements) == (0, 4, 2)
 
 
 def test_strategy_shape_errors(paper):

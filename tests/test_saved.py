@@ -101,3 +101,108 @@ def test_reduce_from_a_saved_result_writes_reduced_strategies(tmp_path):
         assert ex.total == pytest.approx(row["exploitability"], rel=1e-9)
         bounded += 1
     assert bounded >= 1
+
+
+def test_saved_belief_models_give_the_in_process_analysis(tmp_path):
+    """`run --analyse --from` analyses the saved models: the same spectra and Cholesky ratios as
+    analysing the run itself (JSON keeps every float, so to 1e-12 relative and usually exactly);
+    a saved model that was transposed, or of the wrong step, would differ."""
+    from beliefgames.analysis import analyse_dynamics
+
+    result = bg.best_response_dynamics(bg.examples.paper_game(), iterations=4)
+    direct = analyse_dynamics(result)
+    assert _cli("run", "--from", _saved(tmp_path, result), "--analyse", "--plot", "--out", tmp_path / "a"
+                ).returncode == 0
+    rows = json.loads((tmp_path / "a" / "result.json").read_text())["iterations"]
+    assert len(rows) == len(direct) == 4
+    for row, expected in zip(rows, direct):
+        for player in ("min", "max"):
+            got, want = row["analysis"][player], expected[player]
+            assert got["order"] == want.order
+            for key in ("wc_eigs", "wo_eigs", "hsv"):
+                assert np.allclose(got[key], getattr(want.spectra, key), rtol=1e-12, atol=0)
+            assert np.allclose(got["cholesky_ratios"], want.cholesky.ratios, rtol=1e-12, atol=0)
+    for name in ("dynamics", "spectra", "cholesky"):
+        assert (tmp_path / "a" / f"{name}.png").stat().st_size > 10_000
+
+
+def test_run_from_refuses_what_it_cannot_do(tmp_path):
+    """--from with settings of a new run, without --analyse/--plot, or from a file without models:
+    one line, exit 2, nothing written."""
+    result = bg.best_response_dynamics(bg.examples.paper_game(), iterations=2)
+    path = _saved(tmp_path, result)
+    for extra, words in ((["-k", 3, "--analyse"], "-k: not with --from"),
+                         (["--schedule", "simultaneous", "--plot"], "--schedule: not with --from"),
+                         ([], "analyses (--analyse) or plots (--plot)")):
+        proc = _cli("run", "--from", path, "--out", tmp_path / "x", *extra)
+        assert proc.returncode == 2 and words in proc.stderr and "Traceback" not in proc.stderr
+    data = json.loads(path.read_text())
+    del data["steps"][1]["model"]
+    path.write_text(json.dumps(data))
+    proc = _cli("run", "--from", path, "--analyse", "--out", tmp_path / "x")
+    assert proc.returncode == 2 and "steps[1]" in proc.stderr and "no belief model" in proc.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_plot_dynamics_draws_the_saved_numbers(tmp_path):
+    """The dynamics figure of a run, of its saved file and of its mapping shows the run's own values
+    (cost_min, cost_max, gap, orders; for a general game each player's costs)."""
+    from beliefgames.plotting import plot_dynamics
+
+    result = bg.best_response_dynamics(bg.examples.paper_game(), iterations=3)
+    its = result.iterations
+    for source in (result, bg.load_result(_saved(tmp_path, result)), result.to_dict()):
+        costs, gap, orders = plot_dynamics(source).axes
+        assert list(costs.lines[0].get_ydata()) == [it.cost_min for it in its]
+        assert list(costs.lines[1].get_ydata()) == [it.cost_max for it in its]
+        assert list(gap.lines[0].get_ydata()) == [it.gap for it in its]
+        assert list(orders.lines[1].get_ydata()) == [it.order_max for it in its]
+    general = bg.best_response_dynamics(bg.examples.EXAMPLES["general-sum"](), iterations=2)
+    costs = plot_dynamics(general).axes[0]
+    for line, name in zip(costs.lines, general.players):
+        assert list(line.get_ydata()) == [s.costs[name] for s in general.steps]
+
+
+def test_strategy_dimensions_are_named_as_in_python_control():
+    """A strategy maps measurements (python-control: the controller's *inputs*) to controls (its
+    *outputs*); the old names n_inputs/n_outputs meant the opposite and now warn, and files written
+    with the old key "inputs" still load."""
+    game = bg.examples.EXAMPLES["spoofing"]()  # 4 controls, 2 measurements: a swap shows
+    s = bg.best_response_dynamics(game, 1).profile["min"]
+    assert (s.n_controls, s.n_measurements) == (game.inputs("min"), game.measurements("min")) == (4, 2)
+    with pytest.warns(DeprecationWarning, match="n_controls"):
+        assert s.n_inputs == 4
+    with pytest.warns(DeprecationWarning, match="n_measurements"):
+        assert s.n_outputs == 2
+    d = s.to_dict()
+    assert (d["controls"], d["measurements"]) == (4, 2) and "inputs" not in d
+    old = {("inputs" if key == "controls" else key): value for key, value in d.items()}
+    assert np.array_equal(bg.LinearStrategy.from_dict(old).H, s.H)
+    with pytest.raises(bg.InvalidGameError, match="both"):
+        bg.LinearStrategy.from_dict({**d, "inputs": 4})
+    ss = s.to_statespace()  # python-control is a test dependency: missing fails here, it is not skipped
+    assert (ss.ninputs, ss.noutputs) == (s.n_measurements, s.n_controls)
+
+
+def test_simulate_a_reduced_profile_from_reduce_json(tmp_path):
+    """`simulate --from reduce.json --order R` simulates the reduced pair of order R (its analytic
+    cost is the exact cost of that pair, not of the full one), and simulation.json can be used again."""
+    assert _cli("run", "--example", "paper", "-k", 4, "--out", tmp_path / "run", "-q").returncode == 0
+    assert _cli("reduce", "--from", tmp_path / "run" / "result.json", "--orders", "1,3", "--out", tmp_path / "red"
+                ).returncode == 0
+    rows = {row["order"]: row for row in json.loads((tmp_path / "red" / "reduce.json").read_text())["orders"]}
+    game = bg.examples.paper_game()
+    reduced = {name: bg.LinearStrategy.from_dict(d) for name, d in rows[1]["profile"].items()}
+    exact = bg.evaluate(game, reduced).costs
+    full = bg.evaluate(game, bg.load_result(tmp_path / "red" / "reduce.json").profile).costs
+    assert abs(exact["min"] - full["min"]) > 1e-4  # order 1 is visibly not the full pair: the test can tell
+    proc = _cli("simulate", "--from", tmp_path / "red" / "reduce.json", "--order", 1, "--steps", 100, "--runs", 5,
+                "--out", tmp_path / "sim")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "sim" / "simulation.json").read_text())
+    assert data["analytic_costs"]["min"] == pytest.approx(exact["min"], rel=1e-12)
+    assert data["orders"] == {"min": reduced["min"].order, "max": reduced["max"].order}
+    again = bg.load_result(tmp_path / "sim" / "simulation.json")
+    assert bg.evaluate(again.game, again.profile).costs["min"] == pytest.approx(exact["min"], rel=1e-12)
+    proc = _cli("simulate", "--from", tmp_path / "red" / "reduce.json", "--order", 2, "--out", tmp_path / "x")
+    assert proc.returncode == 2 and "it has orders 1, 3" in proc.stderr and not (tmp_path / "x").exists()

@@ -28,6 +28,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .errors import InvalidGameError, LyapunovError
+from .game import real_array
 from .linalg import (batched_gramian_factors, gramian_factor, is_schur_stable, spectral_radius_bound, transpose,
                      with_blas_threads)
 
@@ -424,6 +425,14 @@ def analyse_dynamics(result, *, cholesky=True):
     """Analysis of every player's open-loop belief model (Abar, Bbar, Cbar) in every round (the
     models of the full-order best responses, also in bounded-order runs).
 
+    Parameters
+    ----------
+    result : DynamicsResult or SavedResult
+        A run of :func:`~beliefgames.dynamics.best_response_dynamics`, or one read back by
+        :func:`~beliefgames.io.load_result` (its steps carry the models).
+    cholesky : bool
+        Also the Cholesky estimates and the check of Theorem 1.
+
     Returns
     -------
     list of dict
@@ -435,9 +444,35 @@ def analyse_dynamics(result, *, cholesky=True):
                                "stationary belief models; this game has a finite horizon of "
                                f"{result.game.horizon} stages, whose models vary in time")
     out = []
-    for step in result.steps:
-        if step.k > len(out):
+    for k, player, (A, B, C) in _belief_models(result):
+        if k == len(out) + 1:
             out.append({})
-        m = step.best_response.model
-        out[step.k - 1][step.player] = analyse_system(m.A, m.B, m.C, cholesky=cholesky)
+        elif k != len(out):
+            raise InvalidGameError(f"the steps' rounds must run 1, 2, ... in order; round {k} follows round {len(out)}")
+        out[k - 1][player] = analyse_system(A, B, C, cholesky=cholesky)
     return out
+
+
+def _belief_models(result):
+    """``(k, player, (A, B, C))`` of every step of a run or of a saved run."""
+    data = getattr(result, "data", None)
+    if data is None:
+        for step in result.steps:
+            m = step.best_response.model
+            yield step.k, step.player, (m.A, m.B, m.C)
+        return
+    for i, row in enumerate(data.get("steps") or []):
+        model = row.get("model") if isinstance(row, dict) else None
+        if not isinstance(model, dict) or set(model) != {"A", "B", "C"}:
+            raise InvalidGameError(f"steps[{i}] of the saved result holds no belief model (\"model\" with A, B, C; "
+                                   "results written before models were saved): rerun `beliefgames run ... --out DIR`")
+        A, B, C = (real_array(model[key], f"steps[{i}].model.{key}") for key in ("A", "B", "C"))
+        N = A.shape[0] if A.ndim == 2 else -1
+        if A.shape != (N, N) or B.ndim != 2 or B.shape[0] != N or C.ndim != 2 or C.shape[1] != N:
+            raise InvalidGameError(f"steps[{i}].model: A must be square and B, C conform to it; got A "
+                                   f"{A.shape}, B {B.shape}, C {C.shape}")
+        k, player = row.get("k"), row.get("player")
+        if player not in result.game.names or not isinstance(k, int) or isinstance(k, bool) or k < 1:
+            raise InvalidGameError(f"steps[{i}] of the saved result needs \"k\" (a round from 1) and \"player\" "
+                                   f"(one of {', '.join(result.game.names)}); got {k!r} and {player!r}")
+        yield k, player, (A, B, C)

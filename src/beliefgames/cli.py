@@ -18,12 +18,12 @@ import numpy as np
 
 from . import __version__
 from .analysis import analyse_dynamics
-from .dynamics import MAX_ROUNDS, best_response_dynamics
+from .dynamics import MAX_ROUNDS, attach_analysis, best_response_dynamics
 from .evaluation import evaluate
 from .errors import (BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError, SolverError,
                      UnboundedGameError)
 from .examples import EXAMPLES
-from .experiments import SweepStoreError
+from .experiments import DEFAULT_R2_MARGIN, SweepStoreError
 from .io import game_to_dict, game_to_toml, load_game, load_result, write_json
 
 __all__ = ["main"]
@@ -132,29 +132,58 @@ def _add_study_sources(parser):
                         help="a built-in example (repeatable; default: paper and pursuit-evasion)")
 
 
-def _add_game_source(parser, saved=False):
-    """GAME_FILE or --example NAME (or, with ``saved``, --from RESULT.json), exactly one."""
+def _add_game_source(parser, saved=None):
+    """GAME_FILE or --example NAME (or, with ``saved`` = its help, --from RESULT.json), exactly one."""
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("game_file", nargs="?", metavar="GAME_FILE", help="game file (.toml, .json, .npz or .mat)")
     source.add_argument("--example", choices=list(EXAMPLES), help="use a built-in example instead of a file")
     if saved:
-        source.add_argument("--from", dest="saved", type=Path, default=None, metavar="RESULT.json",
-                            help="the game and final strategies of a `beliefgames run --out DIR` (DIR/result.json), "
-                                 "instead of running the dynamics again (-k and --information are then ignored)")
+        source.add_argument("--from", dest="saved", type=Path, default=None, metavar="RESULT.json", help=saved)
+
+
+_FROM_PROFILE = ("the game and strategies saved by `beliefgames run --out DIR` (DIR/result.json: the final "
+                 "profile), `reduce --out DIR` (DIR/reduce.json: the full profile{order}) or `simulate --out DIR`, "
+                 "instead of running the dynamics again (so without -k, --tol and --information)")
+_FROM_RUN = ("a `beliefgames run --out DIR` (DIR/result.json) to analyse (--analyse) or plot (--plot) again, "
+             "without running the dynamics again")
+
+
+def _add_dynamics_options(parser, whose=None):
+    """-k, --tol and --absolute-tol: the same meaning in `run`, `reduce` and `simulate`."""
+    scope = "" if whose is None else f" of {whose} (not with --from)"
+    parser.add_argument("--iterations", "-k", type=_positive_int, default=None, metavar="K",
+                        help=f"largest number of rounds (iterations){scope}; in each every player responds once. "
+                             f"Without -k the dynamics go until converged (--tol), at most {MAX_ROUNDS} rounds")
+    parser.add_argument("--tol", type=_nonnegative_float, default=None, metavar="EPS",
+                        help="stop once the certificate (the gap of a zero-sum game, else every player's gain from "
+                             "deviating alone) is at most EPS times the largest |cost| (relative; see "
+                             f"--absolute-tol). Without -k the dynamics go on until then, at most {MAX_ROUNDS} "
+                             f"rounds, with EPS {DEFAULT_RTOL:g} by default")
+    parser.add_argument("--absolute-tol", action="store_true",
+                        help="read --tol as an absolute bound on the certificate instead of a relative one")
 
 
 def _profile(args):
     """(game, final profile, iterations) of the command: from --from RESULT.json, or by running the dynamics."""
     if getattr(args, "saved", None) is not None:
-        saved = load_result(args.saved)
-        return saved.game, saved.profile, saved.data.get("information"), len(saved.data.get("steps", [])) // max(
-            len(saved.game.names), 1)
-    if args.iterations is None:
-        raise InvalidGameError("give the iterations of the dynamics (-k K), or --from RESULT.json to use the "
-                               "strategies of an earlier run")
+        given = [flag for key, flag in (("iterations", "-k"), ("tol", "--tol"), ("absolute_tol", "--absolute-tol"))
+                 if getattr(args, key) not in (None, False)] + (["--information"] if args.information != "predictor"
+                                                                else [])
+        if given:
+            raise InvalidGameError(f"{', '.join(given)}: not with --from (the saved strategies are used as they are)")
+        saved = load_result(args.saved, order=getattr(args, "order", None))
+        rounds = saved.data.get("iterations")  # reduce.json and simulation.json say it; result.json has steps
+        if not isinstance(rounds, int):
+            rounds = len(saved.data.get("steps") or []) // len(saved.game.names)
+        return saved.game, saved.profile, saved.data.get("information"), rounds
+    if getattr(args, "order", None) is not None:
+        raise InvalidGameError("--order picks a reduced profile of a saved reduce.json: use it with --from")
     game = _game(args)
-    result = best_response_dynamics(game, args.iterations, information=args.information)  # failures: main()
-    return game, result.profile, result.information, args.iterations
+    tol, rtol = _tolerances(args)
+    result = best_response_dynamics(game, args.iterations, tol=tol, rtol=rtol, information=args.information)
+    if result.status == "not_converged":
+        print(f"dynamics: not converged within {result.rounds} round(s) (--tol); using the final profile")
+    return game, result.profile, result.information, result.rounds
 
 
 def _game(args):
@@ -184,10 +213,8 @@ def build_parser():
                f".mat; templates: 'beliefgames example paper', 'beliefgames example two-pursuers'. "
                f"Built-in examples: {_EXAMPLE_HELP}.",
     )
-    _add_game_source(run)
-    run.add_argument("--iterations", "-k", type=_positive_int, default=None, metavar="K",
-                     help="largest number of rounds (iterations); in each every player responds once. Without -k "
-                          f"the run goes until converged (--tol), at most {MAX_ROUNDS} rounds")
+    _add_game_source(run, saved=_FROM_RUN)
+    _add_dynamics_options(run)
     run.add_argument("--first", default=None, metavar="PLAYER",
                      help="who responds first in each round (default: the game's first player; in the zero-sum "
                           "game 'max' needs a stable A)")
@@ -198,13 +225,6 @@ def build_parser():
                      help="sequential: players respond in turn, each to the newest strategies of all others (the "
                           "paper's alternation); simultaneous: all respond to the previous round (default sequential)")
     _add_information(run)
-    run.add_argument("--tol", type=_nonnegative_float, default=None, metavar="EPS",
-                     help="stop once the certificate (the gap of a zero-sum game, else every player's gain from "
-                          "deviating alone) is at most EPS times the largest |cost| (relative; see --absolute-tol). "
-                          f"Without -k the run goes on until then, at most {MAX_ROUNDS} rounds, with EPS "
-                          f"{DEFAULT_RTOL:g} by default")
-    run.add_argument("--absolute-tol", action="store_true",
-                     help="read --tol as an absolute bound on the certificate instead of a relative one")
     run.add_argument("--all-iterations", action="store_true",
                      help="run all K iterations even when the certificate has reached round-off (by default the "
                           "run stops there as converged: further iterations only compute noise)")
@@ -217,19 +237,23 @@ def build_parser():
                      help="add to each iteration (zero-sum game) or step (other games) of result.json the Gramian "
                           "eigenvalues, Hankel singular values, Cholesky estimates and Theorem 1 check of the "
                           "players' belief models")
+    run.add_argument("--plot", action="store_true",
+                     help="also draw DIR/dynamics.png/.pdf (costs, certificate and orders against the round) and, "
+                          "with --analyse, DIR/spectra (Gramian eigenvalues and Hankel singular values of every "
+                          "player's belief models) and DIR/cholesky (Cholesky estimates of the first player's)")
     run.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
     run.set_defaults(handler=_run)
 
     reduce = sub.add_parser(
         "reduce", help="exploitability of reduced-order strategies against the order",
-        description="Runs K rounds, reduces every strategy of the final profile to each order by balanced "
+        description="Runs the dynamics (K rounds, or until converged) or reads saved strategies (--from), "
+                    "reduces every strategy of the final profile to each order by balanced "
                     "truncation of its stable part (unstable modes are kept) and certifies each reduced "
                     "profile exactly against true best responses in the full game: its exploitability (zero-sum "
                     "game) or NashConv (any other game).",
     )
-    _add_game_source(reduce, saved=True)
-    reduce.add_argument("--iterations", "-k", type=_positive_int, default=None, metavar="K",
-                        help="iterations of the dynamics whose final profile is reduced (not with --from)")
+    _add_game_source(reduce, saved=_FROM_PROFILE.format(order=""))
+    _add_dynamics_options(reduce, whose="the dynamics whose final profile is reduced")
     _add_information(reduce)
     reduce.add_argument("--orders", type=_orders, default=[1, 2, 4, 8, 16, 32], metavar="R1,R2,...",
                         help="orders to reduce to (default 1,2,4,8,16,32)")
@@ -239,15 +263,18 @@ def build_parser():
 
     simulate = sub.add_parser(
         "simulate", help="Monte Carlo simulation of the final profile, with beliefs and plots",
-        description="Runs K rounds of best-response dynamics, simulates the final profile on the real "
+        description="Runs best-response dynamics (K rounds, or until converged) or reads saved strategies "
+                    "(--from), simulates the final profile on the real "
                     "game (state, every player's filter, all noises) and writes DIR/simulation.json "
                     "(average_costs, ci95, analytic_costs per player; for the zero-sum game also average_cost, "
                     "analytic_cost of J), a time plot of states and beliefs with the running average costs, and "
                     "for a relative double-integrator game (pursuit-evasion) the absolute positions, each "
                     "player's estimate of the other and covariance ellipses.",
     )
-    _add_game_source(simulate, saved=True)
-    simulate.add_argument("--iterations", "-k", type=_positive_int, default=6, metavar="K", help="default 6")
+    _add_game_source(simulate, saved=_FROM_PROFILE.format(order=", or with --order R a reduced one"))
+    _add_dynamics_options(simulate, whose="the dynamics whose final profile is simulated")
+    simulate.add_argument("--order", type=_nonnegative_int, default=None, metavar="R",
+                          help="with --from DIR/reduce.json: simulate the profile reduced to order R")
     _add_information(simulate)
     simulate.add_argument("--steps", type=_positive_int, default=1000, metavar="T", help="time steps (default 1000)")
     simulate.add_argument("--runs", type=_positive_int, default=200, metavar="R", help="independent runs (default 200)")
@@ -275,8 +302,11 @@ def build_parser():
     sweep.add_argument("--out", type=Path, required=True, metavar="DIR", help="directory for store.sqlite and table1.json")
     for dim in ("n", "m1", "m2", "p1", "p2"):
         sweep.add_argument(f"--{dim}", type=_positive_int, default=1, help=f"dimension {dim} (default 1)")
-    sweep.add_argument("--margin", type=float, default=1.0,
-                       help="multiply the least bounded R2 by this (default 1: no grid search beyond it)")
+    sweep.add_argument("--margin", type=float, default=DEFAULT_R2_MARGIN,
+                       help=f"multiply the least bounded R2 by this (default {DEFAULT_R2_MARGIN:g}: of the margins "
+                            "1 to 10 it gives the Table I closest to the paper's Table I on the four Gramian "
+                            "columns, within 2.4 points on 1000 games, against 18.9 at margin 1, the least "
+                            "bounded R2 itself; `beliefgames paper` reports Table I against the margin)")
     sweep.add_argument("--chunk-size", type=_positive_int, default=50, help="games per task (default 50)")
     sweep.add_argument("--workers", type=_positive_int, default=None, metavar="W",
                        help="local worker processes (default: all CPUs)")
@@ -400,6 +430,10 @@ def _printer(game, quiet):
 
 
 def _run(args):
+    if args.plot and args.out is None:
+        raise InvalidGameError("--plot draws into the output directory: give --out DIR")
+    if args.saved is not None:
+        return _run_saved(args)
     game = _game(args)
     if args.horizon is not None:
         game = game.replace(horizon=args.horizon)
@@ -432,8 +466,11 @@ def _run(args):
     if args.out is not None:
         if args.analyse and analysis is None:
             extra.update(analysis=None, analysis_skipped="interrupted before the belief analysis finished")
-        write_json(args.out / "result.json", {**result.to_dict(analysis=analysis), **extra})
+        data = {**result.to_dict(analysis=analysis), **extra}
+        write_json(args.out / "result.json", data)
         print(f"wrote {args.out / 'result.json'}")
+        if args.plot:
+            _plot_run(data, analysis, args.out)
     if result.failure is not None:
         hint = _threshold_hint(game, result.failure) if isinstance(result.failure, UnboundedGameError) else None
         print(f"beliefgames: error: {result.failure}" + (f"; {hint}" if hint else ""), file=sys.stderr)
@@ -443,6 +480,44 @@ def _run(args):
               file=sys.stderr)
         return _exit_code(interrupted)
     return 0
+
+
+#: `run` options that set up a new run, and so have no meaning with --from RESULT.json.
+_RUN_ONLY = {"iterations": "-k", "first": "--first", "horizon": "--horizon", "tol": "--tol",
+             "max_order": "--max-order", "information": "--information", "absolute_tol": "--absolute-tol",
+             "all_iterations": "--all-iterations", "schedule": "--schedule"}
+
+
+def _run_saved(args):
+    """`run --from RESULT.json --analyse/--plot --out DIR`: analyse or plot a saved run again."""
+    defaults = {"information": "predictor", "schedule": "sequential"}
+    given = [flag for key, flag in _RUN_ONLY.items() if getattr(args, key) not in (None, False, defaults.get(key))]
+    if given:
+        raise InvalidGameError(f"{', '.join(given)}: not with --from (the saved run's settings are kept; "
+                               "run the game itself to change them)")
+    if not (args.analyse or args.plot) or args.out is None:
+        raise InvalidGameError("run --from RESULT.json analyses (--analyse) or plots (--plot) a saved run again: "
+                               "give one or both, and --out DIR")
+    saved = load_result(args.saved)
+    data, analysis = saved.data, None
+    if args.analyse:
+        analysis = analyse_dynamics(saved)
+        attach_analysis(data, analysis)
+        write_json(args.out / "result.json", data)
+        print(f"wrote {args.out / 'result.json'} (the saved run with the belief analysis)")
+    if args.plot:
+        _plot_run(data, analysis, args.out)
+    return 0
+
+
+def _plot_run(data, analysis, out):
+    from .plotting import plot_cholesky, plot_dynamics, plot_spectra, save
+
+    paths = save(plot_dynamics(data), out, "dynamics")
+    if analysis:
+        paths += save(plot_spectra(analysis), out, "spectra")
+        paths += save(plot_cholesky(analysis), out, "cholesky")
+    print("wrote " + ", ".join(str(p) for p in paths if p.suffix == ".png") + " (and .pdf)")
 
 
 def _tolerances(args):
@@ -547,7 +622,8 @@ def _reduce(args):
               "(reason in reduce.json)")
     if args.out is not None:
         data = {"game": game_to_dict(game), "iterations": rounds, "value": value,
-                "full_orders": [s.order for s in profile.values()], "orders": [r.to_dict() for r in rows]}
+                "full_orders": [s.order for s in profile.values()],
+                "profile": {name: s.to_dict() for name, s in profile.items()}, "orders": [r.to_dict() for r in rows]}
         write_json(args.out / "reduce.json", data)
         from .plotting import figure_reduce
 
@@ -572,8 +648,9 @@ def _simulate(args):
     believed = {name: beliefs(s, sim.xi[name], game.X0) if s.model is not None else None for name, s in profile.items()}
     labels = ["px", "py", "vx", "vy"] if positions else None
     figure_simulation(sim, believed, args.out, labels)
-    data = {**sim.to_dict(), "seed": args.seed, "iterations": rounds,
-            "orders": {name: s.order for name, s in profile.items()}, "x0_mean": list(map(float, x0_mean))}
+    data = {"game": game_to_dict(game), **sim.to_dict(), "seed": args.seed, "iterations": rounds,
+            "orders": {name: s.order for name, s in profile.items()}, "x0_mean": list(map(float, x0_mean)),
+            "profile": {name: s.to_dict() for name, s in profile.items()}}
     if positions:
         first, second = game.names
         abs_pos = _absolute_positions(game, sim, args.pursuer_start)
@@ -787,6 +864,7 @@ def main(argv=None):
     """Entry point of the ``beliefgames`` command; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files: no window, no display needed
     previous = {}
     try:
         for signum in STOP_SIGNALS:

@@ -31,7 +31,7 @@ __all__ = ["Step", "Iteration", "DynamicsResult", "best_response_dynamics", "mov
 SCHEDULES = ("sequential", "simultaneous")
 #: Rounds of an until-converged run (``iterations=None``) at the most.
 MAX_ROUNDS = 100
-#: A round whose certificate is at most this times the largest |cost| has reached round-off: the
+#: A round whose certificate is at most this times the largest ``|cost|`` has reached round-off: the
 #: run stops there as converged (with or without ``tol``), since further rounds change nothing.
 ROUNDOFF_RTOL = 1e-13
 #: Largest best-response order a full-order step may have (about 6 GB of work arrays and
@@ -229,10 +229,16 @@ class Step:
     error_bound: float | None = None
 
     def to_dict(self):
+        """The step's row of ``result.json``; for a stationary game with ``"model"``: the open-loop belief
+        model ``{"A", "B", "C"}`` (paper Abar, Bbar, Cbar) of the full-order best response, which is
+        what the belief analysis needs (``beliefgames run --analyse --from RESULT.json``)."""
         out = {"k": self.k, "player": self.player, "orders": dict(self.orders), "costs": self.costs,
                "value": self.value, "improvement": self.improvement, "seconds": self.seconds}
         if self.error_bound is not None:
             out.update(error_bound=self.error_bound, best_response_order=self.best_response.order)
+        m = self.best_response.model
+        if m is not None and m.A.ndim == 2:  # time-varying models (finite horizon) are not analysed
+            out["model"] = {"A": m.A.tolist(), "B": m.B.tolist(), "C": m.C.tolist()}
         return out
 
 
@@ -444,12 +450,7 @@ class DynamicsResult:
         else:
             rows = None
         if analysis is not None:
-            if rows is None:  # general games: one analysis per step
-                for row, step in zip(out["steps"], self.steps):
-                    row["analysis"] = analysis[step.k - 1][step.player].to_dict()
-            else:
-                for row, extra in zip(rows, analysis):
-                    row["analysis"] = {player: part.to_dict() for player, part in extra.items()}
+            attach_analysis(out, analysis)
         if self.game.zero_sum:
             out["value_bracket"] = None if self.value_bracket is None else list(self.value_bracket)
         out["failure"] = None if self.failure is None else {
@@ -458,6 +459,18 @@ class DynamicsResult:
             "matrix": getattr(self.failure, "matrix", None),
         }
         return out
+
+
+def attach_analysis(data, analysis):
+    """Add :func:`~beliefgames.analysis.analyse_dynamics` to a result's JSON mapping ``data``, in place:
+    ``"analysis"`` = ``{name: {...}}`` on each iteration of a zero-sum game, else on each step."""
+    if data.get("iterations") is not None:
+        for row, extra in zip(data["iterations"], analysis):
+            row["analysis"] = {player: part.to_dict() for player, part in extra.items()}
+    else:
+        for row in data["steps"]:
+            row["analysis"] = analysis[row["k"] - 1][row["player"]].to_dict()
+    return data
 
 
 def _iterations(result):
@@ -630,7 +643,7 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
         games every step of the round improved its responder by at most ``tol`` *and* the final
         profile's exact NashConv has every improvement at most ``tol`` (an epsilon-Nash equilibrium,
         ``result.nash_conv``).  With or without ``tol``, a run also stops as converged once the
-        certificate is at round-off level (:data:`ROUNDOFF_RTOL` times the largest |cost|), unless
+        certificate is at round-off level (:data:`ROUNDOFF_RTOL` times the largest ``|cost|``), unless
         ``stop_at_roundoff=False``.
     schedule : {"sequential", "simultaneous"}
         Players respond in turn, each against the newest strategies of all others, or all against
@@ -647,7 +660,7 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
         pattern: a filter-form player's gain is measured against its filter-form best response.
     rtol : float, optional
         Like ``tol`` but relative: stop once the certificate is at most ``rtol`` times the largest
-        |cost| of the round (with both, the larger threshold counts).
+        ``|cost|`` of the round (with both, the larger threshold counts).
     stop_at_roundoff : bool
         Stop once the certificate reaches round-off (default), so that a long run never goes on
         computing noise; False runs every round asked for (a study that needs exactly K iterations,

@@ -35,7 +35,7 @@ def _control():
 def to_statespace(strategy, dt=True):
     """The strategy as a discrete-time ``control.StateSpace`` from y to u (``dt=True``: unspecified step)."""
     control = _control()
-    D = strategy.J if strategy.J is not None else np.zeros((strategy.n_inputs, strategy.n_outputs))
+    D = strategy.J if strategy.J is not None else np.zeros((strategy.n_controls, strategy.n_measurements))
     return control.ss(strategy.F, strategy.G, strategy.H, D, dt)
 
 

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import GameFileError, InvalidGameError, ResourceLimitError
-from .game import Game, LQGame, PlayerSpec, check_dimensions, real_array
+from .game import Game, LQGame, PlayerSpec, check_count, check_dimensions, real_array
 from .strategy import LinearStrategy
 
 __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "write_text",
@@ -168,18 +168,27 @@ class SavedResult:
     data: dict
 
 
-def load_result(path):
-    """Read a ``result.json`` written by ``beliefgames run --out`` (or ``DynamicsResult.to_dict``).
+def load_result(path, order=None):
+    """Read the strategies saved by the command line: ``result.json`` of ``beliefgames run --out``
+    (or ``DynamicsResult.to_dict``), ``reduce.json`` of ``reduce --out`` or ``simulation.json`` of
+    ``simulate --out``.
+
+    Parameters
+    ----------
+    path : str or Path
+    order : int, optional
+        For a ``reduce.json``: the reduced profile of this order (one of its ``orders``) instead of
+        the full profile that was reduced.
 
     Returns
     -------
     SavedResult
-        ``game``, ``profile`` (``{name: LinearStrategy}``, the final profile) and ``data``.
+        ``game``, ``profile`` (``{name: LinearStrategy}``) and ``data`` (the whole file).
 
     Raises
     ------
     GameFileError
-        If the file cannot be read or holds no strategies.
+        If the file cannot be read or holds no strategies (or no reduced profile of ``order``).
     InvalidGameError
         If the game or a strategy in it is malformed (naming it).
     """
@@ -189,18 +198,38 @@ def load_result(path):
     data = _json_object(path)
     if not isinstance(data, dict) or not isinstance(data.get("game"), dict):
         raise GameFileError(f"{path}: not a result file (no \"game\" object)")
-    if not isinstance(data.get("profile"), dict):
-        raise GameFileError(f"{path}: holds no strategies (no \"profile\"; results written before strategies were "
-                            "saved): rerun `beliefgames run ... --out DIR`")
+    entries, where = _saved_profile(path, data, order)
     with _naming(path):
         game = game_from_mapping(data["game"])
         profile = {}
-        for name, entry in data["profile"].items():
-            with _naming(f"profile.{name}"):
+        for name, entry in entries.items():
+            with _naming(f"{where}.{name}"):
                 profile[name] = LinearStrategy.from_dict(entry)
         if tuple(profile) != game.names:
             raise InvalidGameError(f"the profile has players {', '.join(profile)}, the game {', '.join(game.names)}")
     return SavedResult(game=game, profile=profile, data=data)
+
+
+def _saved_profile(path, data, order):
+    """(the saved profile's mapping, its place in the file) of a result, reduce or simulation file."""
+    if order is None:
+        if not isinstance(data.get("profile"), dict):
+            raise GameFileError(f"{path}: holds no strategies (no \"profile\"; results written before strategies "
+                                "were saved): rerun `beliefgames run ... --out DIR`")
+        return data["profile"], "profile"
+    rows = data.get("orders")
+    if not isinstance(rows, list):
+        raise GameFileError(f"{path}: has no reduced profiles (an order is for the reduce.json of "
+                            "`beliefgames reduce --out DIR`)")
+    check_count(order, "order", 0)
+    for i, row in enumerate(rows):
+        if isinstance(row, dict) and row.get("order") == order:
+            if not isinstance(row.get("profile"), dict):
+                raise GameFileError(f"{path}: the reduced profile of order {order} was not saved "
+                                    f"({row.get('failure') or 'no profile'})")
+            return row["profile"], f"orders[{i}].profile"
+    have = ", ".join(str(row.get("order")) for row in rows if isinstance(row, dict))
+    raise GameFileError(f"{path}: no reduced profile of order {order}; it has orders {have or 'none'}")
 
 
 def _read_npz(path):

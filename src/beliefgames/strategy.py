@@ -128,6 +128,8 @@ class LinearStrategy:
     model : BeliefModel, optional
         The belief model the strategy was built from, for best responses.
 
+    Notes
+    -----
     A finite-horizon strategy is time-varying: F, G, H (and J) then carry a leading time axis of
     length T, ``F[t]`` acting at stage t (all stages share the order q).
 
@@ -188,7 +190,7 @@ class LinearStrategy:
         InvalidGameError
             On unknown or missing keys, malformed matrices, or an order that disagrees with F.
         """
-        known = ("player", "order", "inputs", "measurements", "stages", "F", "G", "H", "J", "xi0")
+        known = ("player", "order", "controls", "inputs", "measurements", "stages", "F", "G", "H", "J", "xi0")
         if not isinstance(data, Mapping):
             raise InvalidGameError(f"a saved strategy is a mapping with {', '.join(known)}, not {type(data).__name__}")
         unknown = sorted(set(data) - set(known))
@@ -197,16 +199,20 @@ class LinearStrategy:
         missing = [key for key in ("F", "G", "H") if key not in data]
         if missing:
             raise InvalidGameError(f"a saved strategy needs {', '.join(missing)}")
+        if "inputs" in data:  # files of version 0.1: "inputs" was the control dimension
+            if "controls" in data:
+                raise InvalidGameError("a saved strategy has both \"controls\" and its old name \"inputs\"")
+            data = {("controls" if key == "inputs" else key): value for key, value in data.items()}
         sizes = {key: None if data.get(key) is None else check_count(data[key], f"a saved strategy's {key}", 0)
-                 for key in ("order", "inputs", "measurements", "stages")}
-        q, m, p, T = sizes["order"], sizes["inputs"], sizes["measurements"], sizes["stages"]
+                 for key in ("order", "controls", "measurements", "stages")}
+        q, m, p, T = sizes["order"], sizes["controls"], sizes["measurements"], sizes["stages"]
 
         def matrix(key, rows, cols):
             M = real_array(data[key], f"strategy matrix {key}")
             if M.size == 0 and rows is not None and cols is not None:  # JSON keeps no shape for empty lists
                 shape = ((T,) if T else ()) + (rows, cols)
                 if int(np.prod(shape)) != 0:
-                    raise InvalidGameError(f"strategy matrix {key} is empty, but the saved order, inputs and "
+                    raise InvalidGameError(f"strategy matrix {key} is empty, but the saved order, controls and "
                                            f"measurements make it {' x '.join(map(str, shape))}")
                 M = M.reshape(shape)
             return M
@@ -246,24 +252,38 @@ class LinearStrategy:
         return self.F, self.G, self.H, (self.J if self.feedthrough else None)
 
     @property
-    def n_inputs(self):
-        """Dimension of the player's input u (rows of H)."""
+    def n_controls(self):
+        """Dimension of the player's control u = the strategy's output (rows of H)."""
         return self.H.shape[-2]
 
     @property
-    def n_outputs(self):
-        """Dimension of the measurement y the strategy reads (columns of G)."""
+    def n_measurements(self):
+        """Dimension of the measurement y = the strategy's input (columns of G)."""
         return self.G.shape[-1]
+
+    @property
+    def n_inputs(self):
+        """Deprecated: the *control* dimension (:attr:`n_controls`), which python-control calls the
+        controller's outputs; use :attr:`n_controls` or :attr:`n_measurements`."""
+        _renamed("n_inputs", "n_controls")
+        return self.n_controls
+
+    @property
+    def n_outputs(self):
+        """Deprecated: the *measurement* dimension (:attr:`n_measurements`), which python-control calls
+        the controller's inputs; use :attr:`n_measurements` or :attr:`n_controls`."""
+        _renamed("n_outputs", "n_measurements")
+        return self.n_measurements
 
     def check_for(self, game, player):
         """Raise :class:`InvalidGameError` unless this can be ``player``'s strategy in ``game``."""
         if self.player is not None and self.player != player:
             raise InvalidGameError(f"a strategy of player {self.player!r} was given as player {player!r}'s strategy")
         m, p = game.inputs(player), game.measurements(player)
-        if self.n_inputs != m or self.n_outputs != p:
+        if self.n_controls != m or self.n_measurements != p:
             raise InvalidGameError(
-                f"player {player!r}'s strategy must map {p} measurement(s) to {m} input(s); "
-                f"this one maps {self.n_outputs} to {self.n_inputs}"
+                f"player {player!r}'s strategy must map {p} measurement(s) to {m} control(s); "
+                f"this one maps {self.n_measurements} to {self.n_controls}"
             )
         if self.horizon is not None and self.horizon != game.horizon:
             raise InvalidGameError(
@@ -279,7 +299,8 @@ class LinearStrategy:
     def to_dict(self):
         """Plain-list form for JSON, read back by :meth:`from_dict` (the sizes are kept, so that empty
         matrices, e.g. G of an order-0 strategy, keep their shapes)."""
-        out = {"player": self.player, "order": self.order, "inputs": self.n_inputs, "measurements": self.n_outputs}
+        out = {"player": self.player, "order": self.order, "controls": self.n_controls,
+               "measurements": self.n_measurements}
         if self.horizon is not None:
             out["stages"] = self.horizon
         out.update(F=self.F.tolist(), G=self.G.tolist(), H=self.H.tolist())
@@ -293,8 +314,15 @@ class LinearStrategy:
         who = f", player={self.player!r}" if self.player else ""
         form = ", feedthrough" if self.feedthrough else ""
         stages = "" if self.horizon is None else f", stages={self.horizon}"
-        return (f"LinearStrategy(order={self.order}, inputs={self.n_inputs}, measurements={self.n_outputs}"
+        return (f"LinearStrategy(order={self.order}, controls={self.n_controls}, measurements={self.n_measurements}"
                 f"{form}{stages}{who})")
+
+
+def _renamed(old, new):
+    import warnings
+
+    warnings.warn(f"LinearStrategy.{old} is deprecated (python-control names a controller's inputs and outputs the "
+                  f"other way round); use {new}", DeprecationWarning, stacklevel=3)
 
 
 def _frozen_array(value, what):
