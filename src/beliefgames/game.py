@@ -236,6 +236,8 @@ class PlayerSpec:
     Qf : (n, n) array_like, optional
         Terminal weight ``x_T' Qf x_T`` of a finite-horizon game (default 0; symmetric).
 
+    Notes
+    -----
     Inside a game the arrays are validated and read-only, and ``R`` and ``D`` hold exactly the
     entries given (use :meth:`Game.weight` and :meth:`Game.feedthrough` for the zero defaults).
     """

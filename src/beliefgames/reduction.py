@@ -23,7 +23,8 @@ from .game import check_count, check_tolerance
 from .linalg import STABILITY_MARGIN, psd_factor, with_blas_threads
 from .strategy import LinearStrategy
 
-__all__ = ["ReducedStrategy", "balanced_truncation", "stable_unstable_split"]
+__all__ = ["ReducedStrategy", "balanced_truncation", "stable_unstable_split", "OrderResult", "order_study",
+           "reduced_model_response"]
 
 _EPS = np.finfo(float).eps
 
@@ -247,6 +248,8 @@ def order_study(game, profile, orders, *, information="predictor"):
     information : {"predictor", "filter"} or dict
         The class the certifying best responses range over (as in :func:`~beliefgames.nash_conv`).
 
+    Notes
+    -----
     An order at which a best response against the reduced profile fails (it is unbounded: a reduced
     strategy is infinitely exploitable, or the responder cannot stabilise what the reduced strategies
     leave unstable) is reported with ``nash_conv=None`` and the reason.

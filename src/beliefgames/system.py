@@ -268,9 +268,10 @@ def faced_system(data, fixed, responder=None):
     ----------
     data : GameData
         A game's :attr:`~beliefgames.Game.data`, or a stack of games.
-    fixed : sequence of (name, F, G, H) or (name, F, G, H, J)
-        The fixed players and their strategy matrices (stacked like ``data``), in the order
-        their internal states are stacked after ``x``; ``J`` (or None) is a strategy's feedthrough.
+    fixed : sequence of tuple
+        ``(name, F, G, H)`` or ``(name, F, G, H, J)``: the fixed players and their strategy
+        matrices (stacked like ``data``), in the order their internal states are stacked after
+        ``x``; ``J`` (or None) is a strategy's feedthrough.
     responder : str, optional
         The best-responding player; None builds the closed loop of ``fixed`` alone.
 
