@@ -1,6 +1,7 @@
 """Every Python block of the README runs as written (documentation is part of the product)."""
 
 import re
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -16,7 +17,8 @@ def test_the_readme_has_python_blocks():
 @pytest.mark.parametrize("index", range(len(BLOCKS)))
 def test_readme_block_runs(index, capsys):
     """A block that refers to a name it never defines, or to an API that changed, fails here."""
-    exec(compile(BLOCKS[index], f"README.md python block {index + 1}", "exec"), {})
+    code = textwrap.dedent(BLOCKS[index])  # a block inside a list item is indented with it
+    exec(compile(code, f"README.md python block {index + 1}", "exec"), {})
     assert capsys.readouterr().out  # every block shows the user something
 
 
@@ -29,3 +31,17 @@ def test_the_citation_file_cites_the_paper_of_the_readme():
     text = " ".join(README.read_text(encoding="utf-8").split())
     assert f'"{paper["title"]}"' in text
     assert [a["family-names"] for a in paper["authors"]] == ["Guan", "Shames", "Summers"]
+
+
+def test_one_license_everywhere():
+    """LICENSE, the package metadata and CITATION.cff name the same license (a file added or changed
+    in one place only fails here)."""
+    import tomllib
+
+    import yaml
+
+    root = README.parent
+    declared = tomllib.loads((root / "pyproject.toml").read_text(encoding="utf-8"))["project"]["license"]["text"]
+    assert (root / "LICENSE").read_text(encoding="utf-8").splitlines()[0] == f"{declared} License"
+    assert yaml.safe_load((root / "CITATION.cff").read_text(encoding="utf-8"))["license"] == declared
+    assert f"{declared} license (`LICENSE`)" in README.read_text(encoding="utf-8")
