@@ -60,7 +60,7 @@ def work(games):
 import tempfile, pathlib
 from beliefgames.experiments import SweepSettings, run_sweep
 def setup():
-    return SweepSettings(instances=1000, iterations=10)
+    return SweepSettings(instances=1000, iterations=10, r2_margin=1.0)  # explicit: the default changed (2.5)
 def work(s):
     with tempfile.TemporaryDirectory() as d:
         run_sweep(s, pathlib.Path(d) / "store.sqlite", workers=1, progress=False).close()

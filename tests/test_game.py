@@ -89,3 +89,23 @@ def test_random_game_is_seeded():
     a, b = bg.examples.random_game(seed=3, n=3), bg.examples.random_game(seed=3, n=3)
     assert np.array_equal(a.A, b.A) and np.array_equal(a.R2, b.R2)
     assert abs(bg.linalg.spectral_radius(a.A) - 0.9) < 1e-12
+
+
+def test_every_submodule_is_an_attribute_without_importing_it():
+    """`bg.interop.to_statespace` and the like work right after `import beliefgames` (a fresh
+    interpreter: in this one the tests have imported the submodules already), and every name in
+    SUBMODULES is a real module of the package."""
+    import pkgutil
+    import subprocess
+    import sys
+
+    modules = {m.name for m in pkgutil.iter_modules(bg.__path__)} - {"__main__"}
+    assert set(bg.SUBMODULES) == modules
+    code = ("import beliefgames as bg; import sys; assert 'beliefgames.interop' not in sys.modules; "
+            "print(bg.interop.to_statespace.__name__, bg.plotting.plot_dynamics.__name__, "
+            "bg.reduction.order_study.__name__, bg.studies.boundedness_threshold.__name__)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["to_statespace", "plot_dynamics", "order_study", "boundedness_threshold"]
+    with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
+        bg.nonexistent

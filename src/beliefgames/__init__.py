@@ -43,6 +43,25 @@ from .studies import boundedness_threshold as boundedness_threshold
 from .strategy import BeliefModel as BeliefModel
 from .strategy import LinearStrategy as LinearStrategy
 
+#: Submodules reachable as attributes (``bg.interop.to_statespace``) without importing them first;
+#: each is imported on first use, so ``import beliefgames`` stays light.
+SUBMODULES = ("analysis", "batch", "best_response", "cli", "dynamics", "errors", "evaluation", "examples",
+              "experiments", "game", "interop", "io", "linalg", "lqg", "perfect_information", "plotting",
+              "reduction", "report", "simulation", "strategy", "studies", "system")
+
+
+def __getattr__(name):
+    if name in SUBMODULES:
+        import importlib
+
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(SUBMODULES))
+
+
 try:
     __version__ = version("beliefgames")
 except PackageNotFoundError:  # running from a source tree that is not installed
