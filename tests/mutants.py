@@ -101,6 +101,18 @@ MUTANTS = (
            "        cost = cost - gain\n",
            "        cost = cost + gain\n",
            "the filter form's value gains the newest measurement's worth with the wrong sign"),
+    Mutant("saved-model-transposed", "dynamics.py",
+           'out["model"] = {"A": m.A.tolist(), "B": m.B.tolist(), "C": m.C.tolist()}',
+           'out["model"] = {"A": m.A.T.tolist(), "B": m.B.tolist(), "C": m.C.tolist()}',
+           "result.json saves each belief model's A transposed (run --analyse --from analyses the wrong model)"),
+    Mutant("cholesky-zero-pivot", "analysis.py",
+           "        if g[p] == 0:",
+           "        if False:",
+           "the Cholesky elimination divides by a zero pivot (repeated eigenvalues give NaN)"),
+    Mutant("running-average-from-zero", "simulation.py",
+           "        tail = c[:, self.burn_in:]\n",
+           "        tail = c\n",
+           "the simulation's running averages include the start-up transient"),
 )
 
 
