@@ -206,3 +206,16 @@ def test_gramians_of_a_slowly_decaying_stable_system():
     s = an.spectra(A, B, B.T)
     Wc = s.Sc @ s.Sc.T
     assert np.linalg.norm(A @ Wc @ A.T + B @ B.T - Wc) <= 1e-10 * np.linalg.norm(Wc)
+
+
+def test_theorem1_is_not_claimed_for_a_defective_matrix():
+    """A Jordan block makes the eigenvector matrix singular to working accuracy: the full sum of
+    Theorem 1 misses Wc, and the check (whose round-off allowance grows with kappa^2) is reported as
+    not applicable instead of 'holds'; a diagonalisable matrix of the same spectrum is checked."""
+    A = np.array([[0.9, 1.0, 0.0], [0.0, 0.9, 0.0], [0.0, 0.0, 0.5]])
+    B = np.array([[0.0], [1.0], [1.0]])
+    c = an.cholesky_analysis(A, B)
+    assert c.reconstruction_error > an.DEFECTIVE_TOL and c.holds is None
+    assert c.to_dict()["theorem1_holds"] is None
+    d = an.cholesky_analysis(np.diag([0.9, 0.8, 0.5]), B + 0.5)
+    assert d.reconstruction_error < 1e-12 and d.holds is True

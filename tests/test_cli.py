@@ -358,3 +358,16 @@ def test_reduce_and_simulate_run_until_converged_like_run(tmp_path):
     assert json.loads((tmp_path / "simulation.json").read_text())["iterations"] == rounds
     proc = run_cli("reduce", "--example", "paper", "-k", 2, "--tol", "1e-12", "--orders", "2")
     assert proc.returncode == 0 and "not converged within 2 round(s)" in proc.stdout
+
+
+def test_reduce_and_simulate_report_failed_dynamics_like_run(tmp_path):
+    """Dynamics that fail inside `reduce` or `simulate` exit 1 with the located error (as `run`
+    does), not 2 (bad input); `simulate` without -k or --tol is a quick look of 6 rounds."""
+    game_file = tmp_path / "g.toml"
+    game_file.write_text(bg.game_to_toml(bg.examples.paper_game().replace(R2=[[-1.0]])))
+    for command in (["reduce", game_file, "--orders", "1"],
+                    ["simulate", game_file, "--steps", 20, "--runs", 2, "--out", tmp_path / "s"]):
+        proc = run_cli(*command)
+        assert proc.returncode == 1 and "the dynamics failed: iteration 1, player 'max'" in proc.stderr
+    proc = run_cli("simulate", "--example", "paper", "--steps", 20, "--runs", 2, "--out", tmp_path / "q")
+    assert proc.returncode == 0 and json.loads((tmp_path / "q" / "simulation.json").read_text())["iterations"] == 6

@@ -206,3 +206,100 @@ def test_simulate_a_reduced_profile_from_reduce_json(tmp_path):
     assert bg.evaluate(again.game, again.profile).costs["min"] == pytest.approx(exact["min"], rel=1e-12)
     proc = _cli("simulate", "--from", tmp_path / "red" / "reduce.json", "--order", 2, "--out", tmp_path / "x")
     assert proc.returncode == 2 and "it has orders 1, 3" in proc.stderr and not (tmp_path / "x").exists()
+
+
+@pytest.fixture(scope="module")
+def saved_files(tmp_path_factory):
+    """result.json of a paper run, and the reduce.json and simulation.json made from it."""
+    d = tmp_path_factory.mktemp("saved")
+    assert _cli("run", "--example", "paper", "-k", 3, "--out", d / "run", "-q").returncode == 0
+    assert _cli("reduce", "--from", d / "run" / "result.json", "--orders", "2", "--out", d / "red").returncode == 0
+    assert _cli("simulate", "--from", d / "run" / "result.json", "--steps", 50, "--runs", 3, "--out", d / "sim"
+                ).returncode == 0
+    return d
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda d: d["steps"][1].pop("k"), "steps[1].k must be a whole number"),
+    (lambda d: d["steps"][0]["orders"].pop("max"), "steps[0].orders must map every player"),
+    (lambda d: d["steps"][2]["costs"].update(min="abc"), "steps[2].costs.min must be a finite number"),
+    (lambda d: d["steps"].insert(1, dict(d["steps"][0])), "repeated or out of order"),
+    (lambda d: d["iterations"][0].pop("k"), "iterations[0] must be the object of iteration k = 1"),
+    (lambda d: d.update(value_bracket=[1.0]), "value_bracket must be [low, high]"),
+    (lambda d: d.update(nash_conv="x"), "nash_conv must be a finite number or null"),
+    (lambda d: d.update(players=5), "\"players\" must be the game's players"),
+    (lambda d: d["steps"][0].update(model={"A": [[1.0]], "B": [[1.0]], "C": [[1.0]], "D": 0}),
+     "must be an object with exactly A, B and C"),
+    (lambda d: d["steps"][0].update(model={"A": [[2.0]], "B": [[1.0]], "C": [[1.0]]}), "needs A N x N (N >= n"),
+])
+def test_a_malformed_saved_run_is_refused_before_anything_is_written(tmp_path, saved_files, edit, words):
+    """`run --from` reads what the figures and the analysis rely on, and refuses a defect with its
+    place, exit 2 and no output (these used to end in tracebacks, or half-written directories)."""
+    data = json.loads((saved_files / "run" / "result.json").read_text())
+    edit(data)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    proc = _cli("run", "--from", path, "--analyse", "--plot", "--out", tmp_path / "o")
+    assert proc.returncode == 2 and words in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("which, words", [
+    ("red/reduce.json", "is the output of `beliefgames reduce`"),
+    ("sim/simulation.json", "is the output of `beliefgames simulate`"),
+    ("run", "is a directory, not a result file (did you mean DIR/result.json?)"),
+])
+def test_run_from_needs_a_run(tmp_path, saved_files, which, words):
+    proc = _cli("run", "--from", saved_files / which, "--plot", "--out", tmp_path / "o")
+    assert proc.returncode == 2 and words in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_no_models_keeps_the_file_small_and_says_why_it_cannot_be_analysed(tmp_path):
+    game = bg.examples.paper_game()
+    result = bg.best_response_dynamics(game, 6)
+    small, full = result.to_dict(models=False), result.to_dict()
+    assert all("model" not in s for s in small["steps"]) and all("model" in s for s in full["steps"])
+    assert len(json.dumps(small)) < 0.5 * len(json.dumps(full))  # the models are most of the file already at k = 6
+    assert _cli("run", "--example", "paper", "-k", 3, "--no-models", "--out", tmp_path / "r", "-q").returncode == 0
+    proc = _cli("run", "--from", tmp_path / "r" / "result.json", "--analyse", "--out", tmp_path / "a")
+    assert proc.returncode == 2 and "--no-models" in proc.stderr
+    proc = _cli("run", "--from", tmp_path / "r" / "result.json", "--plot", "--out", tmp_path / "p")
+    assert proc.returncode == 0 and "--analyse adds the spectra" in proc.stdout
+    finite = bg.best_response_dynamics(game.replace(horizon=5), 2).to_dict()
+    assert all("model" not in s for s in finite["steps"])  # time-varying strategies: nothing to analyse
+
+
+def test_a_failed_run_is_still_drawn_and_analysed(tmp_path):
+    """The paper's game with R2 = -1 fails in round 1 after the minimiser's step: its figure shows
+    that step, its analysis is written on the step (not lost with the missing iteration), and
+    reusing it says that it failed."""
+    from beliefgames.analysis import analyse_dynamics
+    from beliefgames.plotting import plot_dynamics
+
+    game = bg.examples.paper_game().replace(R2=[[-1.0]])
+    result = bg.best_response_dynamics(game, 3, throw=False)
+    assert result.status == "failed" and len(result.steps) == 1 and not result.iterations
+    costs = plot_dynamics(result).axes[0]
+    assert list(costs.lines[0].get_ydata()) == [result.steps[0].costs["min"]]
+    data = result.to_dict(analysis=analyse_dynamics(result))
+    assert data["steps"][0]["analysis"]["order"] == result.steps[0].best_response.order
+    path = _saved(tmp_path, result)
+    proc = _cli("run", "--from", path, "--analyse", "--plot", "--out", tmp_path / "o")
+    assert proc.returncode == 0 and "note: the saved run failed" in proc.stdout, proc.stderr
+
+
+def test_figures_refuse_players_that_were_not_analysed_and_explain_empty_panels():
+    from beliefgames.analysis import analyse_dynamics
+    from beliefgames.plotting import plot_cholesky, plot_spectra
+
+    analysis = analyse_dynamics(bg.best_response_dynamics(bg.examples.pursuit_evasion(), 2))
+    with pytest.raises(bg.InvalidGameError, match="no analysed player 'mni'"):
+        plot_spectra(analysis, players=["mni"])
+    with pytest.raises(bg.InvalidGameError, match="no analysed player 'mni'"):
+        plot_cholesky(analysis, "mni")
+    with pytest.raises(bg.InvalidGameError, match="no rounds"):
+        plot_spectra([])
+    # every minimiser model of pursuit-evasion is unstable: the panel says so instead of staying blank
+    texts = [t.get_text() for t in plot_cholesky(analysis, "min").axes[0].texts]
+    assert texts and "no Schur-stable belief model" in texts[0]
+    assert not plot_cholesky(analysis, "max").axes[0].texts

@@ -284,8 +284,11 @@ class CholeskyAnalysis:
         ``||Wc - Wc_hat_l||_inf`` for l = 1..N (rank-l approximations of Theorem 1).
     bounds : ndarray
         The Theorem 1 right-hand side for each l, with ``eps = delta_l/delta_1``.
-    holds : bool
-        Whether ``errors <= bounds`` for every l (up to round-off of Wc).
+    holds : bool or None
+        Whether ``errors <= bounds`` for every l (up to round-off of Wc); None when Theorem 1 does
+        not apply: A is numerically defective (its eigenvector matrix so ill-conditioned that the
+        full sum misses Wc by more than :data:`DEFECTIVE_TOL`), where the round-off allowance,
+        which grows with ``kappa**2``, would make any check pass.
     roundoff : float
         Round-off level of the errors (``10 N eps ||Wc||_inf kappa^2``).
     looseness : ndarray
@@ -302,7 +305,7 @@ class CholeskyAnalysis:
     ldl_diagonal_error: float
     errors: np.ndarray
     bounds: np.ndarray
-    holds: bool
+    holds: bool | None
     roundoff: float
     looseness: np.ndarray
     kappa: float
@@ -330,6 +333,11 @@ def _delta_by_formula(lam, order):
                         / ((np.conj(lam[l]) * lam[j] - 1.0) * (lam[l] + 1.0))) ** 2
         out[l] = first * prod
     return out
+
+
+#: The full rank-N sum of Theorem 1 must reproduce Wc to this relative accuracy, else A is taken
+#: as numerically defective (not diagonalisable to working accuracy) and Theorem 1 is not checked.
+DEFECTIVE_TOL = 1e-6
 
 
 def cholesky_analysis(A, B, Wc=None):
@@ -368,7 +376,8 @@ def cholesky_analysis(A, B, Wc=None):
     ls = np.arange(1, N + 1)
     bounds = delta * (m * N) * (N - ls) * (kappa * b1) ** 2  # eps delta_1 = delta_l
     roundoff = 10 * N * _EPS * np.linalg.norm(Wc, np.inf) * max(kappa, 1.0) ** 2
-    holds = bool(np.all(errors <= bounds + roundoff))
+    applies = errors[-1] <= DEFECTIVE_TOL * np.linalg.norm(Wc, np.inf)
+    holds = bool(np.all(errors <= bounds + roundoff)) if applies else None
     return CholeskyAnalysis(
         delta=delta, ratios=delta / delta[0], ldl_diagonal_error=diag_error, errors=errors,
         bounds=bounds, holds=holds, roundoff=float(roundoff),
@@ -461,18 +470,19 @@ def _belief_models(result):
             m = step.best_response.model
             yield step.k, step.player, (m.A, m.B, m.C)
         return
-    for i, row in enumerate(data.get("steps") or []):
-        model = row.get("model") if isinstance(row, dict) else None
+    result.require_run("analyse")  # a saved result.json: its steps' layout was checked on loading
+    game = result.game
+    for i, row in enumerate(data["steps"]):
+        model, where = row.get("model"), f"steps[{i}].model"
+        if model is None:
+            raise InvalidGameError(f"steps[{i}] of the saved result holds no belief model (results written with "
+                                   "--no-models, or before models were saved): rerun `beliefgames run ... --out DIR`")
         if not isinstance(model, dict) or set(model) != {"A", "B", "C"}:
-            raise InvalidGameError(f"steps[{i}] of the saved result holds no belief model (\"model\" with A, B, C; "
-                                   "results written before models were saved): rerun `beliefgames run ... --out DIR`")
-        A, B, C = (real_array(model[key], f"steps[{i}].model.{key}") for key in ("A", "B", "C"))
-        N = A.shape[0] if A.ndim == 2 else -1
-        if A.shape != (N, N) or B.ndim != 2 or B.shape[0] != N or C.ndim != 2 or C.shape[1] != N:
-            raise InvalidGameError(f"steps[{i}].model: A must be square and B, C conform to it; got A "
-                                   f"{A.shape}, B {B.shape}, C {C.shape}")
-        k, player = row.get("k"), row.get("player")
-        if player not in result.game.names or not isinstance(k, int) or isinstance(k, bool) or k < 1:
-            raise InvalidGameError(f"steps[{i}] of the saved result needs \"k\" (a round from 1) and \"player\" "
-                                   f"(one of {', '.join(result.game.names)}); got {k!r} and {player!r}")
-        yield k, player, (A, B, C)
+            raise InvalidGameError(f"{where} must be an object with exactly A, B and C")
+        A, B, C = (real_array(model[key], f"{where}.{key}") for key in ("A", "B", "C"))
+        N, player = (A.shape[0] if A.ndim == 2 else -1), row["player"]
+        m, p = game.inputs(player), game.measurements(player)
+        if N < game.n or A.shape != (N, N) or B.shape != (N, m) or C.shape != (p, N):
+            raise InvalidGameError(f"{where}: player {player!r} needs A N x N (N >= n = {game.n}), B N x {m} and "
+                                   f"C {p} x N; got A {A.shape}, B {B.shape}, C {C.shape}")
+        yield row["k"], player, (A, B, C)

@@ -132,55 +132,88 @@ def _add_study_sources(parser):
                         help="a built-in example (repeatable; default: paper and pursuit-evasion)")
 
 
-def _add_game_source(parser, saved=None):
-    """GAME_FILE or --example NAME (or, with ``saved`` = its help, --from RESULT.json), exactly one."""
+def _add_game_source(parser, saved=None, metavar="RESULT.json"):
+    """GAME_FILE or --example NAME (or, with ``saved`` = its help, --from FILE), exactly one."""
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("game_file", nargs="?", metavar="GAME_FILE", help="game file (.toml, .json, .npz or .mat)")
     source.add_argument("--example", choices=list(EXAMPLES), help="use a built-in example instead of a file")
     if saved:
-        source.add_argument("--from", dest="saved", type=Path, default=None, metavar="RESULT.json", help=saved)
+        source.add_argument("--from", dest="saved", type=Path, default=None, metavar=metavar, help=saved)
 
 
 _FROM_PROFILE = ("the game and strategies saved by `beliefgames run --out DIR` (DIR/result.json: the final "
-                 "profile), `reduce --out DIR` (DIR/reduce.json: the full profile{order}) or `simulate --out DIR`, "
-                 "instead of running the dynamics again (so without -k, --tol and --information)")
+                 "profile), `reduce --out DIR` (DIR/reduce.json: the full profile{order}) or `simulate --out DIR` "
+                 "(DIR/simulation.json), instead of running the dynamics again (so without -k, --tol, "
+                 "--absolute-tol, --max-order and --information)")
 _FROM_RUN = ("a `beliefgames run --out DIR` (DIR/result.json) to analyse (--analyse) or plot (--plot) again, "
              "without running the dynamics again")
 
 
-def _add_dynamics_options(parser, whose=None):
-    """-k, --tol and --absolute-tol: the same meaning in `run`, `reduce` and `simulate`."""
+def _add_dynamics_options(parser, whose=None, default_rounds=None):
+    """-k, --tol, --absolute-tol and --max-order: the same meaning in `run`, `reduce` and `simulate`."""
     scope = "" if whose is None else f" of {whose} (not with --from)"
+    without = (f"Without -k the dynamics go until converged (--tol), at most {MAX_ROUNDS} rounds" if default_rounds
+               is None else f"Without -k: {default_rounds} rounds, or with --tol until converged (at most "
+                            f"{MAX_ROUNDS})")
     parser.add_argument("--iterations", "-k", type=_positive_int, default=None, metavar="K",
                         help=f"largest number of rounds (iterations){scope}; in each every player responds once. "
-                             f"Without -k the dynamics go until converged (--tol), at most {MAX_ROUNDS} rounds")
+                             f"{without}")
     parser.add_argument("--tol", type=_nonnegative_float, default=None, metavar="EPS",
                         help="stop once the certificate (the gap of a zero-sum game, else every player's gain from "
                              "deviating alone) is at most EPS times the largest |cost| (relative; see "
-                             f"--absolute-tol). Without -k the dynamics go on until then, at most {MAX_ROUNDS} "
-                             f"rounds, with EPS {DEFAULT_RTOL:g} by default")
+                             "--absolute-tol). Without -k the dynamics go on until then" +
+                             (f", at most {MAX_ROUNDS} rounds, with EPS {DEFAULT_RTOL:g} by default"
+                              if default_rounds is None else f", at most {MAX_ROUNDS} rounds"))
     parser.add_argument("--absolute-tol", action="store_true",
                         help="read --tol as an absolute bound on the certificate instead of a relative one")
+    parser.add_argument("--max-order", type=_nonnegative_int, default=None, metavar="R",
+                        help="bounded-order dynamics: reduce every new strategy to order <= R by balanced "
+                             "truncation before the others answer (the certificates stay exact)")
+    parser.set_defaults(default_rounds=default_rounds)
+
+
+class _DynamicsFailed(BeliefGamesError):
+    """The dynamics that `reduce` or `simulate` ran failed: exit 1, like a failed `run`."""
+
+
+def _saved_profile(args):
+    """(game, profile, information, rounds) of --from FILE: the strategies as they were saved."""
+    given = [flag for key, flag in (("iterations", "-k"), ("tol", "--tol"), ("absolute_tol", "--absolute-tol"),
+                                    ("max_order", "--max-order")) if getattr(args, key) not in (None, False)]
+    if args.information != "predictor":
+        given.append("--information")
+    if given:
+        raise InvalidGameError(f"{', '.join(given)}: not with --from (the saved strategies are used as they are)")
+    saved = load_result(args.saved, order=getattr(args, "order", None))
+    rounds = saved.data.get("iterations")  # reduce.json and simulation.json say it; result.json has steps
+    if type(rounds) is not int:
+        rounds = len(saved.data.get("steps") or []) // len(saved.game.names)
+    _note_failed(saved)
+    return saved.game, saved.profile, saved.data.get("information"), rounds
+
+
+def _note_failed(saved):
+    failure = saved.data.get("failure") if saved.kind == "run" else None
+    if isinstance(failure, dict):
+        print(f"note: the saved run failed ({failure.get('message')}); its strategies are those of the steps "
+              "before the failure")
 
 
 def _profile(args):
-    """(game, final profile, iterations) of the command: from --from RESULT.json, or by running the dynamics."""
+    """(game, final profile, information, rounds) of the command: from --from FILE, or by running the dynamics."""
     if getattr(args, "saved", None) is not None:
-        given = [flag for key, flag in (("iterations", "-k"), ("tol", "--tol"), ("absolute_tol", "--absolute-tol"))
-                 if getattr(args, key) not in (None, False)] + (["--information"] if args.information != "predictor"
-                                                                else [])
-        if given:
-            raise InvalidGameError(f"{', '.join(given)}: not with --from (the saved strategies are used as they are)")
-        saved = load_result(args.saved, order=getattr(args, "order", None))
-        rounds = saved.data.get("iterations")  # reduce.json and simulation.json say it; result.json has steps
-        if not isinstance(rounds, int):
-            rounds = len(saved.data.get("steps") or []) // len(saved.game.names)
-        return saved.game, saved.profile, saved.data.get("information"), rounds
+        return _saved_profile(args)
     if getattr(args, "order", None) is not None:
         raise InvalidGameError("--order picks a reduced profile of a saved reduce.json: use it with --from")
     game = _game(args)
     tol, rtol = _tolerances(args)
-    result = best_response_dynamics(game, args.iterations, tol=tol, rtol=rtol, information=args.information)
+    rounds = args.iterations
+    if rounds is None and args.tol is None and args.default_rounds is not None:  # simulate: a quick look
+        rounds, tol, rtol = args.default_rounds, None, None
+    result = best_response_dynamics(game, rounds, tol=tol, rtol=rtol, information=args.information,
+                                    max_order=args.max_order, throw=False)
+    if result.failure is not None:
+        raise _DynamicsFailed(f"the dynamics failed: {result.failure}")
     if result.status == "not_converged":
         print(f"dynamics: not converged within {result.rounds} round(s) (--tol); using the final profile")
     return game, result.profile, result.information, result.rounds
@@ -230,13 +263,14 @@ def build_parser():
                           "run stops there as converged: further iterations only compute noise)")
     run.add_argument("--out", type=Path, default=None, metavar="DIR",
                      help="write DIR/result.json (nothing is written without --out)")
-    run.add_argument("--max-order", type=_nonnegative_int, default=None, metavar="R",
-                     help="bounded-order dynamics: reduce every new strategy to order <= R by balanced "
-                          "truncation before the others answer (the certificates stay exact)")
     run.add_argument("--analyse", action="store_true",
                      help="add to each iteration (zero-sum game) or step (other games) of result.json the Gramian "
                           "eigenvalues, Hankel singular values, Cholesky estimates and Theorem 1 check of the "
                           "players' belief models")
+    run.add_argument("--no-models", action="store_true",
+                     help="leave the belief models of the steps out of result.json (they let `run --from` analyse "
+                          "the run later, but grow as the cube of the rounds in full-order runs: 2.3 MB after 20 "
+                          "rounds of the paper's example, 250 MB after 100)")
     run.add_argument("--plot", action="store_true",
                      help="also draw DIR/dynamics.png/.pdf (costs, certificate and orders against the round) and, "
                           "with --analyse, DIR/spectra (Gramian eigenvalues and Hankel singular values of every "
@@ -252,7 +286,7 @@ def build_parser():
                     "profile exactly against true best responses in the full game: its exploitability (zero-sum "
                     "game) or NashConv (any other game).",
     )
-    _add_game_source(reduce, saved=_FROM_PROFILE.format(order=""))
+    _add_game_source(reduce, saved=_FROM_PROFILE.format(order=""), metavar="FILE.json")
     _add_dynamics_options(reduce, whose="the dynamics whose final profile is reduced")
     _add_information(reduce)
     reduce.add_argument("--orders", type=_orders, default=[1, 2, 4, 8, 16, 32], metavar="R1,R2,...",
@@ -271,8 +305,9 @@ def build_parser():
                     "for a relative double-integrator game (pursuit-evasion) the absolute positions, each "
                     "player's estimate of the other and covariance ellipses.",
     )
-    _add_game_source(simulate, saved=_FROM_PROFILE.format(order=", or with --order R a reduced one"))
-    _add_dynamics_options(simulate, whose="the dynamics whose final profile is simulated")
+    _add_game_source(simulate, saved=_FROM_PROFILE.format(order=", or with --order R a reduced one"),
+                     metavar="FILE.json")
+    _add_dynamics_options(simulate, whose="the dynamics whose final profile is simulated", default_rounds=6)
     simulate.add_argument("--order", type=_nonnegative_int, default=None, metavar="R",
                           help="with --from DIR/reduce.json: simulate the profile reduced to order R")
     _add_information(simulate)
@@ -305,8 +340,8 @@ def build_parser():
     sweep.add_argument("--margin", type=float, default=DEFAULT_R2_MARGIN,
                        help=f"multiply the least bounded R2 by this (default {DEFAULT_R2_MARGIN:g}: of the margins "
                             "1 to 10 it gives the Table I closest to the paper's Table I on the four Gramian "
-                            "columns, within 2.4 points on 1000 games, against 18.9 at margin 1, the least "
-                            "bounded R2 itself; `beliefgames paper` reports Table I against the margin)")
+                            "columns: within 2.4-3.4 points on 1000 games at seeds 0-2, against 17-19 at margin 1, "
+                            "the least bounded R2 itself; `beliefgames paper` reports Table I against the margin)")
     sweep.add_argument("--chunk-size", type=_positive_int, default=50, help="games per task (default 50)")
     sweep.add_argument("--workers", type=_positive_int, default=None, metavar="W",
                        help="local worker processes (default: all CPUs)")
@@ -466,7 +501,7 @@ def _run(args):
     if args.out is not None:
         if args.analyse and analysis is None:
             extra.update(analysis=None, analysis_skipped="interrupted before the belief analysis finished")
-        data = {**result.to_dict(analysis=analysis), **extra}
+        data = {**result.to_dict(analysis=analysis, models=not args.no_models), **extra}
         write_json(args.out / "result.json", data)
         print(f"wrote {args.out / 'result.json'}")
         if args.plot:
@@ -485,7 +520,7 @@ def _run(args):
 #: `run` options that set up a new run, and so have no meaning with --from RESULT.json.
 _RUN_ONLY = {"iterations": "-k", "first": "--first", "horizon": "--horizon", "tol": "--tol",
              "max_order": "--max-order", "information": "--information", "absolute_tol": "--absolute-tol",
-             "all_iterations": "--all-iterations", "schedule": "--schedule"}
+             "all_iterations": "--all-iterations", "schedule": "--schedule", "no_models": "--no-models"}
 
 
 def _run_saved(args):
@@ -499,6 +534,10 @@ def _run_saved(args):
         raise InvalidGameError("run --from RESULT.json analyses (--analyse) or plots (--plot) a saved run again: "
                                "give one or both, and --out DIR")
     saved = load_result(args.saved)
+    saved.require_run("analyse or plot")
+    if not saved.data["steps"]:
+        raise InvalidGameError(f"{args.saved}: the saved run has no completed step to analyse or plot")
+    _note_failed(saved)
     data, analysis = saved.data, None
     if args.analyse:
         analysis = analyse_dynamics(saved)
@@ -513,11 +552,18 @@ def _run_saved(args):
 def _plot_run(data, analysis, out):
     from .plotting import plot_cholesky, plot_dynamics, plot_spectra, save
 
-    paths = save(plot_dynamics(data), out, "dynamics")
+    paths, skipped = save(plot_dynamics(data), out, "dynamics"), ""
     if analysis:
         paths += save(plot_spectra(analysis), out, "spectra")
-        paths += save(plot_cholesky(analysis), out, "cholesky")
-    print("wrote " + ", ".join(str(p) for p in paths if p.suffix == ".png") + " (and .pdf)")
+        stable = [name for name in data["players"] if any(
+            name in part and part[name].cholesky is not None for part in analysis)]
+        if stable:  # the first player with a Schur-stable model (pursuit-evasion: the evader)
+            paths += save(plot_cholesky(analysis, stable[0]), out, "cholesky")
+        else:
+            skipped = "; no cholesky figure: no player has a Schur-stable belief model"
+    else:
+        skipped = " (--analyse adds the spectra and Cholesky figures)"
+    print("wrote " + ", ".join(str(p) for p in paths if p.suffix == ".png") + " (and .pdf)" + skipped)
 
 
 def _tolerances(args):

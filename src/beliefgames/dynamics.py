@@ -228,16 +228,17 @@ class Step:
     best_response: LinearStrategy
     error_bound: float | None = None
 
-    def to_dict(self):
-        """The step's row of ``result.json``; for a stationary game with ``"model"``: the open-loop belief
-        model ``{"A", "B", "C"}`` (paper Abar, Bbar, Cbar) of the full-order best response, which is
-        what the belief analysis needs (``beliefgames run --analyse --from RESULT.json``)."""
+    def to_dict(self, models=True):
+        """The step's row of ``result.json``; for a stationary game and ``models`` with ``"model"``: the
+        open-loop belief model ``{"A", "B", "C"}`` (paper Abar, Bbar, Cbar) of the full-order best
+        response, which is what the belief analysis needs (``beliefgames run --analyse --from
+        RESULT.json``)."""
         out = {"k": self.k, "player": self.player, "orders": dict(self.orders), "costs": self.costs,
                "value": self.value, "improvement": self.improvement, "seconds": self.seconds}
         if self.error_bound is not None:
             out.update(error_bound=self.error_bound, best_response_order=self.best_response.order)
         m = self.best_response.model
-        if m is not None and m.A.ndim == 2:  # time-varying models (finite horizon) are not analysed
+        if models and m is not None and self.best_response.horizon is None:  # finite horizons are not analysed
             out["model"] = {"A": m.A.tolist(), "B": m.B.tolist(), "C": m.C.tolist()}
         return out
 
@@ -418,14 +419,16 @@ class DynamicsResult:
         nc = self.nash_conv
         return None if nc is None else nc.improvements
 
-    def to_dict(self, include_game=True, analysis=None):
+    def to_dict(self, include_game=True, analysis=None, models=True):
         """The JSON layout of DESIGN §9: ``players``, ``steps``, ``improvements``, ``nash_conv``,
         ``status`` for every game, and for a two-player zero-sum game also ``first``,
         ``iterations`` and ``value_bracket``.
 
         ``analysis``, from :func:`beliefgames.analysis.analyse_dynamics`, adds to each round a
         key ``"analysis"`` = ``{name: {...}}`` (on the iterations of a zero-sum game, else on the steps).
-        The final profile's certificate is computed here if it was not yet.
+        ``models=False`` leaves out the steps' belief models, which make the file grow as the cube of
+        the rounds for full-order runs (2.3 MB after 20 rounds of the paper's example, 250 MB after
+        100).  The final profile's certificate is computed here if it was not yet.
         """
         from .io import game_to_dict
 
@@ -436,7 +439,7 @@ class DynamicsResult:
         out.update(players=list(self.game.names), order=list(self.order), schedule=self.schedule,
                    information=self.information, tol=self.tol, rtol=self.rtol,
                    max_order=self.max_order, status=self.status, stopped_by=self.stopped_by,
-                   steps=[s.to_dict() for s in self.steps],
+                   steps=[s.to_dict(models) for s in self.steps],
                    profile={name: s.to_dict() for name, s in self.profile.items()},
                    improvements=None if nc is None else nc.improvements,
                    nash_conv=None if nc is None else nc.total,
@@ -446,9 +449,6 @@ class DynamicsResult:
         if self.game.zero_sum:
             out["first"] = self.first
             out["iterations"] = [it.to_dict() for it in self.iterations]
-            rows = out["iterations"]
-        else:
-            rows = None
         if analysis is not None:
             attach_analysis(out, analysis)
         if self.game.zero_sum:
@@ -463,12 +463,13 @@ class DynamicsResult:
 
 def attach_analysis(data, analysis):
     """Add :func:`~beliefgames.analysis.analyse_dynamics` to a result's JSON mapping ``data``, in place:
-    ``"analysis"`` = ``{name: {...}}`` on each iteration of a zero-sum game, else on each step."""
-    if data.get("iterations") is not None:
-        for row, extra in zip(data["iterations"], analysis):
-            row["analysis"] = {player: part.to_dict() for player, part in extra.items()}
-    else:
-        for row in data["steps"]:
+    ``"analysis"`` = ``{name: {...}}`` on each iteration of a zero-sum game, else on each step (and on
+    the steps of a zero-sum round that was cut short by a failure)."""
+    complete = len(data["iterations"]) if isinstance(data.get("iterations"), list) else 0
+    for row, extra in zip(data.get("iterations") or [], analysis):
+        row["analysis"] = {player: part.to_dict() for player, part in extra.items()}
+    for row in data["steps"]:  # general games; and the steps of a zero-sum round that did not complete
+        if row["k"] > complete:
             row["analysis"] = analysis[row["k"] - 1][row["player"]].to_dict()
     return data
 

@@ -48,7 +48,7 @@ from .linalg import spectral_radius
 
 __all__ = ["SweepSettings", "SweepStore", "SweepStoreError", "instance_game", "run_chunk", "run_sweep",
            "table1", "SPECTRA", "THRESHOLDS", "PAPER_TABLE1", "GRAMIAN_COLUMNS", "DEFAULT_R2_MARGIN",
-           "paper_deviation"]
+           "paper_deviation", "deviations_from_paper"]
 
 #: The six spectra of Table I: (name, player, which).
 SPECTRA = (("Wc_min", "min", "wc"), ("Wo_min", "min", "wo"), ("Wc_max", "max", "wc"),
@@ -504,15 +504,19 @@ def _run_dask(scheduler, args, todo, store, bar):
 
 # --- Table I --------------------------------------------------------------------------------
 
+def deviations_from_paper(table, columns=GRAMIAN_COLUMNS):
+    """``{(column, threshold index): |ours - paper|}`` in percentage points between ``table`` (the
+    layout of :func:`table1`) and the paper's Table I over ``columns`` at both thresholds; None when
+    a column has no value (no completed game)."""
+    out = {(name, j): abs(table[name][j] - PAPER_TABLE1[name][j]) for name in columns
+           for j in range(len(THRESHOLDS)) if table[name][j] is not None}
+    return out if len(out) == len(columns) * len(THRESHOLDS) else None
+
+
 def paper_deviation(table, columns=GRAMIAN_COLUMNS):
-    """The largest absolute difference, in percentage points, between ``table`` (the layout of
-    :func:`table1`) and the paper's Table I over ``columns`` at both thresholds; None when a
-    column has no value (no completed game)."""
-    diffs = [table[name][j] - PAPER_TABLE1[name][j] for name in columns for j in range(len(THRESHOLDS))
-             if table[name][j] is not None]
-    if len(diffs) < len(columns) * len(THRESHOLDS):
-        return None
-    return max(abs(d) for d in diffs)
+    """The largest of :func:`deviations_from_paper` (None when a column has no value)."""
+    d = deviations_from_paper(table, columns)
+    return None if d is None else max(d.values())
 
 
 def table1(records, settings):

@@ -36,7 +36,7 @@ from .game import Game, LQGame, PlayerSpec, check_count, check_dimensions, real_
 from .strategy import LinearStrategy
 
 __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "write_text",
-           "write_atomically", "null_nonfinite", "load_result", "SavedResult", "FORMATS"]
+           "write_atomically", "null_nonfinite", "load_result", "SavedResult", "check_run_layout", "FORMATS"]
 
 _REQUIRED = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2")
 _OPTIONAL = ("D12", "D21", "x0_mean", "X0", "Qf", "horizon")
@@ -161,11 +161,28 @@ def _check_declared(key, shape):
 
 @dataclass(frozen=True, eq=False)
 class SavedResult:
-    """What :func:`load_result` reads: the game, the saved final profile, and the whole file."""
+    """What :func:`load_result` reads: the game, the saved profile, and the whole file.
+
+    ``kind`` says which command wrote it: ``"run"`` (``result.json``: the dynamics, checked on
+    loading so that analysis and figures can rely on its layout), ``"reduce"`` or ``"simulate"``.
+    """
 
     game: Game
     profile: dict
     data: dict
+    path: Path | None = None
+
+    @property
+    def kind(self):
+        if isinstance(self.data.get("steps"), list):
+            return "run"
+        return "reduce" if "full_orders" in self.data else "simulate"
+
+    def require_run(self, what):
+        """Raise unless this is a run's ``result.json`` (``what`` needs its steps)."""
+        if self.kind != "run":
+            raise InvalidGameError(f"{self.path or 'this file'} is the output of `beliefgames {self.kind}`, which has "
+                                   f"no dynamics to {what}: give the result.json of `beliefgames run --out DIR`")
 
 
 def load_result(path, order=None):
@@ -193,6 +210,9 @@ def load_result(path, order=None):
         If the game or a strategy in it is malformed (naming it).
     """
     path = Path(path)
+    if path.is_dir():
+        hint = " (did you mean DIR/result.json?)" if (path / "result.json").is_file() else ""
+        raise GameFileError(f"{path}: is a directory, not a result file{hint}")
     if not path.is_file():
         raise GameFileError(f"{path}: no such file")
     data = _json_object(path)
@@ -207,7 +227,79 @@ def load_result(path, order=None):
                 profile[name] = LinearStrategy.from_dict(entry)
         if tuple(profile) != game.names:
             raise InvalidGameError(f"the profile has players {', '.join(profile)}, the game {', '.join(game.names)}")
-    return SavedResult(game=game, profile=profile, data=data)
+        saved = SavedResult(game=game, profile=profile, data=data, path=path)
+        if saved.kind == "run":
+            check_run_layout(data, game)
+    return saved
+
+
+def _real(value, where, none=False):
+    if value is None and none:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise InvalidGameError(f"{where} must be a finite number{' or null' if none else ''}, not {value!r}")
+
+
+def _whole(value, where, least=0):
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise InvalidGameError(f"{where} must be a whole number >= {least}, not {value!r}")
+
+
+def _by_player(value, where, names, check):
+    if not isinstance(value, dict) or set(value) != set(names):
+        raise InvalidGameError(f"{where} must map every player ({', '.join(names)}) to a value, not {value!r}")
+    for name in names:
+        check(value[name], f"{where}.{name}")
+
+
+def check_run_layout(data, game):
+    """Check the dynamics part of a saved ``result.json`` (the layout of ``DynamicsResult.to_dict``)
+    that the analysis and the figures read; the first defect is raised, naming its place.
+
+    Raises
+    ------
+    InvalidGameError
+    """
+    names = game.names
+    if data.get("players") != list(names):
+        raise InvalidGameError(f"\"players\" must be the game's players {list(names)}, not {data.get('players')!r}")
+    steps, seen = data["steps"], set()
+    for i, row in enumerate(steps):
+        where = f"steps[{i}]"
+        if not isinstance(row, dict):
+            raise InvalidGameError(f"{where} must be an object, not {type(row).__name__}")
+        _whole(row.get("k"), f"{where}.k", 1)
+        if row.get("player") not in names:
+            raise InvalidGameError(f"{where}.player must be one of {', '.join(names)}, not {row.get('player')!r}")
+        previous = steps[i - 1]["k"] if i else 1
+        if (row["k"], row["player"]) in seen or row["k"] not in (previous, previous + 1):
+            raise InvalidGameError(f"{where}: round {row['k']} of {row['player']!r} is repeated or out of order")
+        seen.add((row["k"], row["player"]))
+        _by_player(row.get("orders"), f"{where}.orders", names, _whole)
+        if row.get("costs") is not None:
+            _by_player(row["costs"], f"{where}.costs", names, _real)
+        _real(row.get("value"), f"{where}.value")
+        _real(row.get("improvement"), f"{where}.improvement", none=True)
+    _real(data.get("nash_conv"), "nash_conv", none=True)
+    if not game.zero_sum:
+        return
+    iterations = data.get("iterations")
+    if not isinstance(iterations, list) or len(iterations) > len(steps) // 2:
+        raise InvalidGameError("\"iterations\" must be a list of at most one row per completed round")
+    for i, row in enumerate(iterations):
+        where = f"iterations[{i}]"
+        if not isinstance(row, dict) or row.get("k") != i + 1:
+            raise InvalidGameError(f"{where} must be the object of iteration k = {i + 1}")
+        for key in ("order_min", "order_max"):
+            _whole(row.get(key), f"{where}.{key}")
+        for key in ("cost_min", "cost_max", "gap"):
+            _real(row.get(key), f"{where}.{key}")
+    bracket = data.get("value_bracket")
+    if bracket is not None:
+        if not isinstance(bracket, list) or len(bracket) != 2:
+            raise InvalidGameError(f"value_bracket must be [low, high] or null, not {bracket!r}")
+        for j, value in enumerate(bracket):
+            _real(value, f"value_bracket[{j}]")
 
 
 def _saved_profile(path, data, order):

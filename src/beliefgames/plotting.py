@@ -51,15 +51,34 @@ def _result_data(result):
         return result
     data = getattr(result, "data", None)  # a SavedResult
     if isinstance(data, dict):
+        result.require_run("plot")
         return data
-    return result.to_dict(include_game=False)
+    return result.to_dict(include_game=False, models=False)
 
 
-def _log_if_spread(ax, values):
-    """A log y-axis when positive values span more than a factor of 20 (orders that double, costs)."""
-    values = [v for v in values if v is not None and v > 0]
-    if values and max(values) > 20 * min(values):
+def _legend(ax, **kwargs):
+    """A legend if the axes have labelled artists (a failed run may have drawn nothing)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**kwargs)
+
+
+def _orders(ax, x, orders, **style):
+    """One player's orders; on a log axis an order 0 (a player not yet moved) leaves a gap."""
+    ax.plot(x, [np.nan if (o == 0 and ax.get_yscale() == "log") else o for o in orders], **style)
+
+
+def _orders_axis(ax, all_orders):
+    """Log axis with plain whole-number labels when the orders span more than a factor of 20
+    (three or more players: they grow geometrically), else a linear one with whole numbers."""
+    from matplotlib.ticker import MaxNLocator, NullFormatter, ScalarFormatter
+
+    positive = [o for o in all_orders if o > 0]
+    if positive and max(positive) > 20 * min(positive):
         ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(ScalarFormatter())
+        ax.yaxis.set_minor_formatter(NullFormatter())
+    else:
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
 
 
 def plot_dynamics(result, *, title=None):
@@ -85,17 +104,15 @@ def plot_dynamics(result, *, title=None):
     data = _result_data(result)
     plt = pyplot()
     fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(6, 6.6), sharex=True, height_ratios=[3, 2, 2])
-    if data.get("iterations") is not None:
+    if data.get("iterations"):
         _zero_sum_dynamics(data, ax1, ax2, ax3)
-    else:
+    else:  # any other game, and a zero-sum run that failed before its first iteration completed
         _general_dynamics(data, ax1, ax2, ax3)
     from matplotlib.ticker import MaxNLocator
 
     ax3.xaxis.set_major_locator(MaxNLocator(integer=True))
-    if ax3.get_yscale() == "linear":
-        ax3.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax3.set_ylabel("order of the strategy")
-    ax3.legend(loc="lower right", ncol=4)  # orders grow: the lower right stays free
+    _legend(ax3, loc="lower right", ncol=4)  # orders grow: the lower right stays free
     if title:
         fig.suptitle(title)
     fig.tight_layout()
@@ -111,15 +128,15 @@ def _zero_sum_dynamics(data, ax1, ax2, ax3):
         low, high = data["value_bracket"]
         ax1.axhspan(low, high, color="0.75", alpha=0.6, label=f"value bracket [{low:.7g}, {high:.7g}]")
     ax1.set_ylabel("cost J")
-    ax1.legend(loc="best")
+    _legend(ax1, loc="best")
     gaps = [it["gap"] for it in its]
     shown = [(kk, g) for kk, g in zip(k, gaps) if g is not None and g > 0]
     if shown:
         ax2.semilogy(*zip(*shown), "d-", ms=4, color="C3")
     ax2.set_ylabel("gap $J_k^{2*} - J_k^{1*}$")
+    _orders_axis(ax3, [it["order_max"] for it in its] + [it["order_min"] for it in its])
     for key, marker, who in (("order_min", "o-", "minimiser"), ("order_max", "s-", "maximiser")):
-        ax3.plot(k, [it[key] for it in its], marker, ms=4, label=who)
-    _log_if_spread(ax3, [it["order_max"] for it in its] + [it["order_min"] for it in its])
+        _orders(ax3, k, [it[key] for it in its], marker=marker[0], ls="-", ms=4, label=who)
     ax3.set_xlabel("best-response iteration k")
 
 
@@ -127,23 +144,22 @@ def _general_dynamics(data, ax1, ax2, ax3):
     players, steps = data["players"], data["steps"]
     per = len(data.get("order") or players)
     x = [s["k"] - 1 + (i % per + 1) / per for i, s in enumerate(steps)]
+    _orders_axis(ax3, [v for s in steps for v in s["orders"].values()])
     for name, color in zip(players, _COLORS):
         pts = [(xx, s["costs"][name]) for xx, s in zip(x, steps) if s.get("costs") is not None]
         if pts:
             ax1.plot(*zip(*pts), ".-", color=color, label=f"$J_{{{name}}}$")
-        gains = [(xx, max(s["improvement"], 1e-300)) for xx, s in zip(x, steps)
+        gains = [(xx, s["improvement"]) for xx, s in zip(x, steps)
                  if s["player"] == name and s.get("improvement") is not None and s["improvement"] > 0]
         if gains:
             ax2.semilogy(*zip(*gains), "o", ms=4, color=color, label=name)
-        ax3.plot(x, [s["orders"][name] for s in steps], ".-", color=color, label=name)
+        _orders(ax3, x, [s["orders"][name] for s in steps], marker=".", ls="-", color=color, label=name)
     if data.get("nash_conv") and data["nash_conv"] > 0 and steps:
         ax2.semilogy([x[-1]], [data["nash_conv"]], "k*", ms=9, label="NashConv of the final profile")
     ax1.set_ylabel("cost of each player")
-    ax1.legend(loc="best", ncol=min(len(players), 4))
+    _legend(ax1, loc="best", ncol=min(len(players), 4))
     ax2.set_ylabel("responder's gain")
-    if ax2.has_data():
-        ax2.legend(loc="best", ncol=min(len(players) + 1, 4))
-    _log_if_spread(ax3, [v for s in steps for v in s["orders"].values()])
+    _legend(ax2, loc="best", ncol=min(len(players) + 1, 4))
     ax3.set_xlabel("round k (the i-th best response of a round at k − 1 + i/N)")
 
 
@@ -151,11 +167,22 @@ _SPECTRA = (("wc_eigs", "wc", "eigenvalues of $W_c$"), ("wo_eigs", "wo", "eigenv
             ("hsv", "hsv", "Hankel singular values"))
 
 
-def _analysed_players(analysis):
+def _analysed_players(analysis, players=None):
+    """The analysed players (in order of appearance), or ``players`` checked against them."""
+    from .errors import InvalidGameError
+
+    if not analysis:
+        raise InvalidGameError("the analysis has no rounds to draw (a run with no completed step)")
     names = []
     for row in analysis:
         names += [name for name in row if name not in names]
-    return names
+    if players is None:
+        return names
+    unknown = [name for name in players if name not in names]
+    if unknown:
+        raise InvalidGameError(f"no analysed player {', '.join(map(repr, unknown))}; the analysis has "
+                               f"{', '.join(map(repr, names))}")
+    return list(players)
 
 
 def _round_colors(plt, analysis, cmap="viridis"):
@@ -163,23 +190,45 @@ def _round_colors(plt, analysis, cmap="viridis"):
     import matplotlib as mpl
 
     K = len(analysis)
-    bounds = np.arange(0.5, max(K, 1) + 1.5)  # one band per round: the bar reads whole rounds
-    norm = mpl.colors.BoundaryNorm(bounds, plt.get_cmap(cmap).N)
+    bounds = np.arange(0.5, K + 1.0)  # one band per round: the bar reads whole rounds
+    norm = mpl.colors.BoundaryNorm(bounds, plt.get_cmap(cmap).N) if K > 1 else mpl.colors.Normalize(0.5, 1.5)
     mapper = mpl.cm.ScalarMappable(norm=norm, cmap=plt.get_cmap(cmap))
     return [mapper.to_rgba(k + 1) for k in range(K)], mapper
 
 
-def _colorbar(fig, mapper, **where):
+def _colorbar(fig, mapper, rounds, **where):
     from matplotlib.ticker import MaxNLocator
 
     bar = fig.colorbar(mapper, label="round k", **where)
-    bar.locator = MaxNLocator(integer=True)
-    bar.update_ticks()
+    if rounds <= 12:
+        bar.set_ticks(range(1, rounds + 1))
+    else:
+        bar.locator = MaxNLocator(integer=True)
+        bar.update_ticks()
     return bar
+
+
+def _no_model_note(ax):
+    """An empty panel with axes would look like data that vanished: say why it is empty."""
+    ax.text(0.5, 0.5, "no Schur-stable belief model:\nthe Gramians are infinite", ha="center", va="center",
+            transform=ax.transAxes, color="0.35")
+    ax.set_yticks([])
+
+
+def _index_axis(ax):
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # l indexes eigenvalues: whole numbers
 
 
 #: How far below the round-off floor the spectra are drawn (values there are not resolved).
 _BELOW_FLOOR = 1e-12
+
+
+def _semilogy_positive(ax, values, **style):
+    """``values[l-1]`` against l, leaving out exact zeros (they have no place on a log axis)."""
+    index = np.flatnonzero(values > 0)
+    ax.semilogy(index + 1, values[index], **style)
 
 
 def plot_spectra(analysis, *, players=None, title=None):
@@ -200,12 +249,17 @@ def plot_spectra(analysis, *, players=None, title=None):
     matplotlib.figure.Figure
         One row per player and the columns ``lambda_l(W_c)``, ``lambda_l(W_o)`` and ``sigma_l``
         against the index l (log axis), one curve per round coloured by k (colour bar), with the
-        round-off floor of the last round's spectrum dotted: values below it are not resolved (the
-        axis ends 12 decades below the lowest floor).
-        Rounds whose model is not Schur stable (no Gramians) are left out.
+        round-off floor of the last round with a Schur-stable model dotted: values below it are not
+        resolved (the axis ends 12 decades below the lowest floor).  Rounds whose model is not Schur
+        stable (no Gramians) are left out; a player without any says so in its panels.
+
+    Raises
+    ------
+    InvalidGameError
+        For an empty analysis, or a player that was not analysed.
     """
     plt = pyplot()
-    names = list(players) if players is not None else _analysed_players(analysis)
+    names = _analysed_players(analysis, players)
     fig, axes = plt.subplots(len(names), 3, figsize=(10.5, 2.9 * len(names) + 0.4), sharex=True, squeeze=False,
                              layout="constrained")
     colors, mapper = _round_colors(plt, analysis)
@@ -217,24 +271,23 @@ def plot_spectra(analysis, *, players=None, title=None):
                 s = part[name].spectra if name in part else None
                 if s is None:
                     continue
-                values = getattr(s, key)
-                index = np.flatnonzero(values > 0)  # exact zeros have no place on a log axis
-                ax.semilogy(index + 1, values[index], ".-", color=colors[k], lw=0.8, ms=3)
+                _semilogy_positive(ax, getattr(s, key), marker=".", ls="-", color=colors[k], lw=0.8, ms=3)
                 last, lowest = s, min(lowest, s.floor[floor_key])
             if last is not None:
                 ax.axhline(last.floor[floor_key], color="k", ls=":", lw=1)
-                bottom = max(ax.get_ylim()[0], lowest * _BELOW_FLOOR)  # deeper than this is round-off noise
-                ax.set_ylim(bottom=bottom)
-            else:  # an empty panel with axes would look like data that vanished
-                ax.text(0.5, 0.5, "no Schur-stable belief model:\nthe Gramians are infinite", ha="center",
-                        va="center", transform=ax.transAxes, color="0.35")
-                ax.set_yticks([])
+                ax.set_ylim(bottom=max(ax.get_ylim()[0], lowest * _BELOW_FLOOR))  # deeper: round-off noise
+            else:
+                _no_model_note(ax)
             ax.set_ylabel(f"{name}: {label}" if col == 0 else label)
             if row == len(names) - 1:
                 ax.set_xlabel("index l")
-    axes[0, -1].plot([], [], "k:", lw=1, label="round-off floor")
-    axes[0, -1].legend(loc="upper right")
-    _colorbar(fig, mapper, ax=axes, fraction=0.03, pad=0.02)
+                _index_axis(ax)
+    from matplotlib.lines import Line2D
+
+    fig.legend(handles=[Line2D([], [], color="k", ls=":", lw=1, label="round-off floor (values below it are "
+                                                                         "not resolved)")],
+               loc="outside upper right", frameon=False)
+    _colorbar(fig, mapper, len(analysis), ax=axes, fraction=0.03, pad=0.02)
     if title:
         fig.suptitle(title)
     return fig
@@ -256,25 +309,39 @@ def plot_cholesky(analysis, player=None, *, title=None):
     Returns
     -------
     matplotlib.figure.Figure
+        Ratios below the round-off floor of the Gramian's eigenvalues (dotted) are not resolved;
+        the axis ends 12 decades below it.  A player without a Schur-stable model says so.
+
+    Raises
+    ------
+    InvalidGameError
+        For an empty analysis, or a player that was not analysed.
     """
     plt = pyplot()
-    player = player if player is not None else _analysed_players(analysis)[0]
+    player = _analysed_players(analysis, None if player is None else [player])[0]
     fig, ax = plt.subplots(figsize=(6.2, 4.3), layout="constrained")
     colors, mapper = _round_colors(plt, analysis, cmap="plasma")
+    floors = []
     for k, part in enumerate(analysis):
         a = part.get(player)
         if a is None or a.spectra is None or a.cholesky is None:
             continue
-        eig = a.spectra.wc_eigs / a.spectra.wc_eigs[0]
-        l = np.arange(1, eig.size + 1)
-        ax.semilogy(l, eig, "-", color=colors[k], lw=1.2)
-        ax.semilogy(l, a.cholesky.ratios, "--", color=colors[k], lw=1.0)
-    ax.plot([], [], "k-", label="eigenvalues $\\lambda_l/\\lambda_1$ of $W_c$")
-    ax.plot([], [], "k--", label="Cholesky estimates $\\delta_l/\\delta_1$")
+        first = a.spectra.wc_eigs[0]
+        _semilogy_positive(ax, a.spectra.wc_eigs / first, ls="-", color=colors[k], lw=1.2)
+        _semilogy_positive(ax, np.asarray(a.cholesky.ratios), ls="--", color=colors[k], lw=1.0)
+        floors.append(a.spectra.floor["wc"] / first)
+    if floors:
+        ax.axhline(floors[-1], color="k", ls=":", lw=1, label="round-off floor of $\\lambda_l/\\lambda_1$")
+        ax.set_ylim(bottom=max(ax.get_ylim()[0], min(floors) * _BELOW_FLOOR), top=3.0)  # ratios <= 1 (descending)
+        ax.plot([], [], "k-", label="eigenvalues $\\lambda_l/\\lambda_1$ of $W_c$")
+        ax.plot([], [], "k--", label="Cholesky estimates $\\delta_l/\\delta_1$")
+        ax.legend(loc="lower left")  # the curves fall from (1, 1) to the right: the lower left stays free
+    else:
+        _no_model_note(ax)
     ax.set_xlabel("index l")
+    _index_axis(ax)
     ax.set_ylabel(f"{player}: ratio to the first")
-    ax.legend(loc="lower left")  # the curves fall from (1, 1) to the right: the lower left stays free
-    _colorbar(fig, mapper, ax=ax, pad=0.02)
+    _colorbar(fig, mapper, len(analysis), ax=ax, pad=0.02)
     if title:
         ax.set_title(title)
     return fig
@@ -353,15 +420,15 @@ def _running_costs(ax, sim):
     for name, color in zip(shown, _COLORS[2:] if game.zero_sum else _COLORS):
         who = "J" if game.zero_sum else f"J_{name}"
         lo, hi = ci[name]
-        ax.plot(t, averages[name], color, label=f"running average of {who} over {sim.runs} runs: "
-                                                f"{sim.average_costs[name]:.4f}, 95 % CI [{lo:.4f}, {hi:.4f}]")
+        ax.plot(t, averages[name], color, label=f"{who}, running mean of {sim.runs} runs: "
+                                                f"{sim.average_costs[name]:.4f} [{lo:.4f}, {hi:.4f}]")
         ax.fill_between(t, bands[name][:, 0], bands[name][:, 1], color=color, alpha=0.2)
         if sim.analytic_costs is not None:
             ax.axhline(sim.analytic_costs[name], color=color, ls="--", lw=1,
-                       label=f"analytic {who} = {sim.analytic_costs[name]:.4f}")
-    ax.set_ylabel("average cost since the burn-in")
+                       label=f"{who}, exact: {sim.analytic_costs[name]:.4f}")
+    ax.set_ylabel("average cost since the burn-in\n(band and [ ]: 95 % confidence)")
     ax.set_xlabel(f"time step t (averages from t = {sim.burn_in}, after the burn-in)")
-    ax.legend()
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=2, frameon=False)  # below: hides no curve
 
 
 def _ellipse(ax, center, cov, color, scale=2.0):

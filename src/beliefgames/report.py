@@ -17,7 +17,7 @@ from .dynamics import best_response_dynamics
 from .examples import paper_game
 from .io import write_json, write_text
 from .experiments import (DEFAULT_R2_MARGIN, GRAMIAN_COLUMNS, PAPER_TABLE1, SPECTRA, THRESHOLDS, SweepSettings,
-                          paper_deviation, run_sweep, table1)
+                          deviations_from_paper, paper_deviation, run_sweep, table1)
 from .plotting import plot_cholesky, plot_dynamics, plot_spectra
 from .plotting import pyplot as _plt
 from .plotting import save as _save
@@ -136,15 +136,15 @@ def _runner_up(margin_tables, default):
 
 def _worst_column(table):
     """The Gramian column and threshold where ``table`` is farthest from the paper, e.g. "Wc_max <= 1e-05"."""
-    d, name, j = max((abs(table[n][j] - PAPER_TABLE1[n][j]), n, j) for n in GRAMIAN_COLUMNS for j in (0, 1)
-                     if table[n][j] is not None)
+    d = deviations_from_paper(table)
+    name, j = max(d, key=d.get)
     return f"{name} <= {THRESHOLDS[j]:g}"
 
 
 def _mean_deviation(table):
-    """The mean |ours - paper| over the Gramian columns at both thresholds (None without values)."""
-    d = [abs(table[n][j] - PAPER_TABLE1[n][j]) for n in GRAMIAN_COLUMNS for j in (0, 1) if table[n][j] is not None]
-    return sum(d) / len(d) if len(d) == 2 * len(GRAMIAN_COLUMNS) else None
+    """The mean of :func:`~beliefgames.experiments.deviations_from_paper` (None without values)."""
+    d = deviations_from_paper(table)
+    return None if d is None else sum(d.values()) / len(d)
 
 
 def _quantile(values, q):
@@ -337,7 +337,7 @@ def _report(result, analysis, table, sensitivity, margin_tables, margin_records,
                 lines.append(f"| {k} | {player} | {a[player].order} | - | {a[player].reason} | - | - |")
                 continue
             loose = (f"{c.looseness.min():.1e}, {np.median(c.looseness):.1e}" if c.looseness.size else "all errors at round-off")
-            lines.append(f"| {k} | {player} | {a[player].order} | {c.kappa:.1e} | {'yes' if c.holds else 'NO'} | "
+            lines.append(f"| {k} | {player} | {a[player].order} | {c.kappa:.1e} | { {True: 'yes', False: 'NO', None: 'n/a (A defective)'}[c.holds] } | "
                          f"{loose} | {c.ldl_diagonal_error:.1e} |")
     lines += [
         "",
