@@ -62,3 +62,18 @@ def test_threshold_command_and_the_hint_of_an_unbounded_run(tmp_path):
     scales = [float(w) for w in proc.stderr.split("hint:")[1].split() if w.replace(".", "", 1).isdigit()]
     first, upto = scales[0], scales[1]
     assert first == pytest.approx(4.695 / 5.0, rel=1e-2) and upto > 1.0  # -5 is enough for k = 1, not for 3
+
+
+def test_the_threshold_is_that_of_the_dynamics_asked_for():
+    """Who answers first and the horizon change which models must stay bounded: pursuit-evasion over
+    200 stages with the maximiser first needs R2 about 70 times more negative, while with the
+    minimiser first the given R2 already suffices (the CLI's hint used to ignore --first and so
+    suggested a scale below 1 for a run that was unbounded at 1)."""
+    game = bg.examples.pursuit_evasion()
+    max_first = bg.boundedness_threshold(game, 1, first="max", horizon=200, rtol=1e-2)
+    min_first = bg.boundedness_threshold(game, 1, horizon=200, rtol=1e-2)
+    assert 60 < max_first.scale < 80 and min_first.scale < 1
+    finite = game.replace(horizon=200)
+    assert bg.best_response_dynamics(finite.replace(R2=max_first.R2), 1, first="max").status == "completed"
+    low = finite.replace(R2=max_first.unbounded_scale * game.R2)
+    assert bg.best_response_dynamics(low, 1, first="max", throw=False).status == "failed"

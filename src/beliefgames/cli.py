@@ -410,6 +410,11 @@ def build_parser():
                     help="iterations that must stay bounded (default 10)")
     th.add_argument("--rtol", type=_nonnegative_float, default=1e-3, metavar="EPS",
                     help="relative width of the bracket on s (default 1e-3)")
+    th.add_argument("--first", default=None, metavar="PLAYER",
+                    help="who responds first in each round, as in `run --first` (default: the game's first player)")
+    th.add_argument("--horizon", type=_positive_int, default=None, metavar="T",
+                    help="a finite horizon of T stages, as in `run --horizon`")
+    _add_information(th)
     th.add_argument("--out", type=Path, default=None, metavar="DIR", help="write DIR/threshold.json")
     th.set_defaults(handler=_threshold)
 
@@ -507,7 +512,7 @@ def _run(args):
         if args.plot:
             _plot_run(data, analysis, args.out)
     if result.failure is not None:
-        hint = _threshold_hint(game, result.failure) if isinstance(result.failure, UnboundedGameError) else None
+        hint = _threshold_hint(game, result.failure, args) if isinstance(result.failure, UnboundedGameError) else None
         print(f"beliefgames: error: {result.failure}" + (f"; {hint}" if hint else ""), file=sys.stderr)
         return EXIT_FAILED
     if interrupted:
@@ -861,7 +866,8 @@ def _threshold(args):
     from .studies import boundedness_threshold
 
     game = _game(args)
-    found = boundedness_threshold(game, args.iterations, rtol=args.rtol)
+    found = boundedness_threshold(game, args.iterations, rtol=args.rtol, first=args.first, information=args.information,
+                                  horizon=args.horizon)
     R2 = np.array2string(found.R2, precision=6, separator=", ")
     print(f"the first {args.iterations} iteration(s) are bounded for R2 scaled by s >= {found.scale:.6g}: R2 = {R2}")
     if found.unbounded_scale is not None:
@@ -874,21 +880,27 @@ def _threshold(args):
     return 0
 
 
-def _threshold_hint(game, failure):
-    """For an unbounded zero-sum run: how far R2 is from bounding the iterations up to the failing one."""
+def _threshold_hint(game, failure, args):
+    """For an unbounded zero-sum run: how far R2 is from bounding the iterations up to the failing one
+    (with the run's own first player and information pattern; the game carries its horizon)."""
     from .game import LQGame
     from .studies import boundedness_threshold
 
     if not isinstance(game, LQGame) or failure.iteration is None:
         return None
+    same = {"rtol": 1e-2, "first": args.first, "information": args.information}
     try:
-        first = boundedness_threshold(game, 1, rtol=1e-2)
-        upto = boundedness_threshold(game, failure.iteration, rtol=1e-2)
+        first = boundedness_threshold(game, 1, **same)
+        upto = first if failure.iteration == 1 else boundedness_threshold(game, failure.iteration, **same)
     except BeliefGamesError:
         return None
-    return (f"hint: R2 must be scaled by at least {first.scale:.3g} for the first best responses to be bounded, "
-            f"and by {upto.scale:.3g} for {failure.iteration} iteration(s) (R2 -> s R2); "
-            f"`beliefgames threshold ... -k K` finds it for the K you need")
+    if failure.iteration == 1:
+        what = f"by at least {first.scale:.3g} for the first iteration to be bounded"
+    else:
+        what = (f"by at least {first.scale:.3g} for the first iteration to be bounded and by {upto.scale:.3g} for "
+                f"{failure.iteration} iterations")
+    return (f"hint: R2 must be scaled (R2 -> s R2) {what}; `beliefgames threshold ... -k K` finds it for the K "
+            "you need")
 
 
 def _summary_line(function):

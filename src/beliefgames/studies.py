@@ -248,7 +248,7 @@ class BoundednessThreshold:
                                                               "message": str(self.failure)}}
 
 
-def boundedness_threshold(game, iterations, *, rtol=1e-3):
+def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, information="predictor", horizon=None):
     """The least scale s of R2 (``R2 -> s R2``) for which the first ``iterations`` best responses of a
     two-player zero-sum game are bounded (the paper's condition R2 + B'PB < 0 of Section III-B, at
     every step).
@@ -259,6 +259,10 @@ def boundedness_threshold(game, iterations, *, rtol=1e-3):
     keeps bounded what a less negative one does; the returned bracket is verified, not the
     monotonicity.  For k = 1 the threshold is the squared H-infinity norm of the maximiser's first
     model (for the paper's example R2 = -4.69, Section III-B), and it tightens with k.
+
+    ``first``, ``information`` and ``horizon`` are those of the dynamics to be bounded (see
+    :func:`~beliefgames.dynamics.best_response_dynamics`): who answers first changes which model
+    must stay bounded, and a finite horizon bounds each stage.
 
     Raises
     ------
@@ -276,10 +280,12 @@ def boundedness_threshold(game, iterations, *, rtol=1e-3):
     iterations = check_count(iterations, "iterations", 1)
     rtol = check_tolerance(rtol, "rtol")
     R2 = game.R2
+    if horizon is not None:
+        game = game.replace(horizon=horizon)
 
     def failure_at(scale):
-        result = best_response_dynamics(game.replace(R2=scale * R2), iterations, throw=False,
-                                        stop_at_roundoff=False)
+        result = best_response_dynamics(game.replace(R2=scale * R2), iterations, throw=False, first=first,
+                                        information=information, stop_at_roundoff=False)
         if result.failure is not None and not isinstance(result.failure, UnboundedGameError):
             raise result.failure
         return result.failure
