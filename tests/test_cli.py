@@ -84,7 +84,7 @@ def test_unbounded_game_is_one_line_error_and_keeps_partial_result(tmp_path):
     assert "Traceback" not in proc.stderr
     assert proc.stderr.count("\n") == 1
     assert proc.stderr.startswith("beliefgames: error: iteration 3, player 'max'")
-    assert "hint: R2 must be scaled by at least" in proc.stderr  # how far from bounded (beliefgames threshold)
+    assert "hint: R2 must be scaled (R2 -> s R2) by at least" in proc.stderr  # how far from bounded
     data = json.loads((tmp_path / "out" / "result.json").read_text())
     assert data["status"] == "failed" and len(data["iterations"]) == 2
     assert data["failure"]["type"] == "UnboundedGameError"
