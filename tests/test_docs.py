@@ -122,3 +122,33 @@ def test_every_design_citation_names_a_section():
     assert not unparsed, f"design citations in a form this test cannot read: {unparsed}"
     assert not missing, "citations of design sections that docs/design.md does not have:\n" + "\n".join(missing)
     assert citations >= 20, f"only {citations} design citations found: is the pattern still right?"
+
+
+def _python_blocks(page):
+    return re.findall(r"```python\n(.*?)```", (DOCS / page).read_text(encoding="utf-8"), re.S)
+
+
+def test_the_index_example_runs(capsys):
+    """The front page's example runs as written (the README's blocks are run by test_readme.py)."""
+    blocks = _python_blocks("index.md")
+    assert len(blocks) == 1
+    namespace = {}
+    exec(compile(blocks[0], "docs/index.md python block", "exec"), namespace)
+    low, high = namespace["low"], namespace["high"]
+    assert 3.2587 < low <= high < 3.2588  # the paper example's value bracket after 12 iterations
+
+
+def test_every_public_name_of_the_design_exists():
+    """The signatures listed in the design's §9 name the real API: a renamed or removed function,
+    class or attribute of `bg.` fails here."""
+    import beliefgames as bg
+
+    names = set()
+    for block in _python_blocks("design.md"):
+        names |= set(re.findall(r"\bbg\.([A-Za-z_][\w.]*)", block))
+    assert len(names) >= 12
+    for dotted in sorted(names):
+        obj = bg
+        for part in dotted.rstrip(".").split("."):
+            assert hasattr(obj, part), f"docs/design.md names bg.{dotted}, which does not exist"
+            obj = getattr(obj, part)
