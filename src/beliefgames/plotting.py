@@ -370,7 +370,7 @@ def figure_reduce(rows, value, game, profile, rounds, out, title=None):
     ax.set_ylabel(f"relative {word}")
     if title:
         ax.set_title(title)
-    ax.legend()
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), frameon=False)  # below the axes: hides no point
     return save(fig, out, "reduce")
 
 
