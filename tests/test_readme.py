@@ -1,7 +1,6 @@
 """Every Python block of the README runs as written (documentation is part of the product)."""
 
 import re
-import textwrap
 from pathlib import Path
 
 import pytest
@@ -12,13 +11,14 @@ BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), 
 
 def test_the_readme_has_python_blocks():
     assert len(BLOCKS) >= 4  # a regex that stopped matching would make the test below vacuous
+    # a user pastes the blocks one after another: a block indented inside a list item breaks that
+    assert not [i + 1 for i, block in enumerate(BLOCKS) if block[:1].isspace()]
 
 
 @pytest.mark.parametrize("index", range(len(BLOCKS)))
 def test_readme_block_runs(index, capsys):
     """A block that refers to a name it never defines, or to an API that changed, fails here."""
-    code = textwrap.dedent(BLOCKS[index])  # a block inside a list item is indented with it
-    exec(compile(code, f"README.md python block {index + 1}", "exec"), {})
+    exec(compile(BLOCKS[index], f"README.md python block {index + 1}", "exec"), {})
     assert capsys.readouterr().out  # every block shows the user something
 
 
