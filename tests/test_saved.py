@@ -224,6 +224,7 @@ def saved_files(tmp_path_factory):
     (lambda d: d["steps"][0]["orders"].pop("max"), "steps[0].orders must map every player"),
     (lambda d: d["steps"][2]["costs"].update(min="abc"), "steps[2].costs.min must be a finite number"),
     (lambda d: d["steps"].insert(1, dict(d["steps"][0])), "repeated or out of order"),
+    (lambda d: [row.update(k=row["k"] + 1) for row in d["steps"]], "steps[0]: round 2 of 'min' is repeated or out"),
     (lambda d: d["iterations"][0].pop("k"), "iterations[0] must be the object of iteration k = 1"),
     (lambda d: d.update(value_bracket=[1.0]), "value_bracket must be [low, high]"),
     (lambda d: d.update(nash_conv="x"), "nash_conv must be a finite number or null"),

@@ -453,11 +453,9 @@ def analyse_dynamics(result, *, cholesky=True):
                                "stationary belief models; this game has a finite horizon of "
                                f"{result.game.horizon} stages, whose models vary in time")
     out = []
-    for k, player, (A, B, C) in _belief_models(result):
-        if k == len(out) + 1:
+    for k, player, (A, B, C) in _belief_models(result):  # rounds run 1, 2, ... (checked for saved runs)
+        if k > len(out):
             out.append({})
-        elif k != len(out):
-            raise InvalidGameError(f"the steps' rounds must run 1, 2, ... in order; round {k} follows round {len(out)}")
         out[k - 1][player] = analyse_system(A, B, C, cholesky=cholesky)
     return out
 

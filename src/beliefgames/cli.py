@@ -176,14 +176,27 @@ class _DynamicsFailed(BeliefGamesError):
     """The dynamics that `reduce` or `simulate` ran failed: exit 1, like a failed `run`."""
 
 
-def _saved_profile(args):
-    """(game, profile, information, rounds) of --from FILE: the strategies as they were saved."""
-    given = [flag for key, flag in (("iterations", "-k"), ("tol", "--tol"), ("absolute_tol", "--absolute-tol"),
-                                    ("max_order", "--max-order")) if getattr(args, key) not in (None, False)]
-    if args.information != "predictor":
-        given.append("--information")
+#: Options that set up the dynamics, so have no meaning with --from FILE (by their argparse dest).
+_DYNAMICS_ONLY = {"iterations": "-k", "tol": "--tol", "absolute_tol": "--absolute-tol", "max_order": "--max-order",
+                  "information": "--information"}
+#: `run`'s, a superset.
+_RUN_ONLY = {**_DYNAMICS_ONLY, "first": "--first", "horizon": "--horizon", "all_iterations": "--all-iterations",
+             "schedule": "--schedule", "no_models": "--no-models"}
+#: Defaults that are not None or False (an option left at them counts as not given).
+_OPTION_DEFAULTS = {"information": "predictor", "schedule": "sequential"}
+
+
+def _refuse_with_from(args, options, why):
+    """InvalidGameError naming every option of ``options`` given beside --from."""
+    given = [flag for key, flag in options.items()
+             if getattr(args, key) not in (None, False, _OPTION_DEFAULTS.get(key))]
     if given:
-        raise InvalidGameError(f"{', '.join(given)}: not with --from (the saved strategies are used as they are)")
+        raise InvalidGameError(f"{', '.join(given)}: not with --from ({why})")
+
+
+def _profile_from_file(args):
+    """(game, profile, information, rounds) of --from FILE: the strategies as they were saved."""
+    _refuse_with_from(args, _DYNAMICS_ONLY, "the saved strategies are used as they are")
     saved = load_result(args.saved, order=getattr(args, "order", None))
     rounds = saved.data.get("iterations")  # reduce.json and simulation.json say it; result.json has steps
     if type(rounds) is not int:
@@ -202,7 +215,7 @@ def _note_failed(saved):
 def _profile(args):
     """(game, final profile, information, rounds) of the command: from --from FILE, or by running the dynamics."""
     if getattr(args, "saved", None) is not None:
-        return _saved_profile(args)
+        return _profile_from_file(args)
     if getattr(args, "order", None) is not None:
         raise InvalidGameError("--order picks a reduced profile of a saved reduce.json: use it with --from")
     game = _game(args)
@@ -522,19 +535,9 @@ def _run(args):
     return 0
 
 
-#: `run` options that set up a new run, and so have no meaning with --from RESULT.json.
-_RUN_ONLY = {"iterations": "-k", "first": "--first", "horizon": "--horizon", "tol": "--tol",
-             "max_order": "--max-order", "information": "--information", "absolute_tol": "--absolute-tol",
-             "all_iterations": "--all-iterations", "schedule": "--schedule", "no_models": "--no-models"}
-
-
 def _run_saved(args):
     """`run --from RESULT.json --analyse/--plot --out DIR`: analyse or plot a saved run again."""
-    defaults = {"information": "predictor", "schedule": "sequential"}
-    given = [flag for key, flag in _RUN_ONLY.items() if getattr(args, key) not in (None, False, defaults.get(key))]
-    if given:
-        raise InvalidGameError(f"{', '.join(given)}: not with --from (the saved run's settings are kept; "
-                               "run the game itself to change them)")
+    _refuse_with_from(args, _RUN_ONLY, "the saved run's settings are kept; run the game itself to change them")
     if not (args.analyse or args.plot) or args.out is None:
         raise InvalidGameError("run --from RESULT.json analyses (--analyse) or plots (--plot) a saved run again: "
                                "give one or both, and --out DIR")

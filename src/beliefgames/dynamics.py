@@ -465,11 +465,11 @@ def attach_analysis(data, analysis):
     """Add :func:`~beliefgames.analysis.analyse_dynamics` to a result's JSON mapping ``data``, in place:
     ``"analysis"`` = ``{name: {...}}`` on each iteration of a zero-sum game, else on each step (and on
     the steps of a zero-sum round that was cut short by a failure)."""
-    complete = len(data["iterations"]) if isinstance(data.get("iterations"), list) else 0
-    for row, extra in zip(data.get("iterations") or [], analysis):
+    iterations = data.get("iterations") or []  # zero-sum games only
+    for row, extra in zip(iterations, analysis):
         row["analysis"] = {player: part.to_dict() for player, part in extra.items()}
     for row in data["steps"]:  # general games; and the steps of a zero-sum round that did not complete
-        if row["k"] > complete:
+        if row["k"] > len(iterations):
             row["analysis"] = analysis[row["k"] - 1][row["player"]].to_dict()
     return data
 

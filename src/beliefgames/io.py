@@ -271,8 +271,8 @@ def check_run_layout(data, game):
         _whole(row.get("k"), f"{where}.k", 1)
         if row.get("player") not in names:
             raise InvalidGameError(f"{where}.player must be one of {', '.join(names)}, not {row.get('player')!r}")
-        previous = steps[i - 1]["k"] if i else 1
-        if (row["k"], row["player"]) in seen or row["k"] not in (previous, previous + 1):
+        allowed = (steps[i - 1]["k"], steps[i - 1]["k"] + 1) if i else (1,)
+        if (row["k"], row["player"]) in seen or row["k"] not in allowed:
             raise InvalidGameError(f"{where}: round {row['k']} of {row['player']!r} is repeated or out of order")
         seen.add((row["k"], row["player"]))
         _by_player(row.get("orders"), f"{where}.orders", names, _whole)

@@ -127,11 +127,14 @@ def run_paper_study(out, *, instances=1000, iterations=10, workers=None, progres
     return path
 
 
+def _ranked_margins(margin_tables):
+    """``[(largest Gramian-column deviation, margin), ...]``, closest to the paper first."""
+    return sorted((d, m) for m, d in ((m, paper_deviation(t)) for m, t in margin_tables.items()) if d is not None)
+
+
 def _runner_up(margin_tables, default):
     """The margin other than ``default`` whose Table I is closest to the paper's (None if none is)."""
-    ranked = sorted((d, m) for m, d in ((m, paper_deviation(t)) for m, t in margin_tables.items())
-                    if d is not None and m != default)
-    return ranked[0][1] if ranked else None
+    return next((m for _, m in _ranked_margins(margin_tables) if m != default), None)
 
 
 def _worst_column(table):
@@ -218,7 +221,7 @@ def _margin_section(margin_tables, sensitivity, settings, paired=(None, {})):
         lines.append(f"| {label} | " + " | ".join(_cell(t, n) for n in names)
                      + f" | {_points(dev[m])} | {_points(_mean_deviation(t))} | {_points(paper_deviation(t, hsv))} | "
                      f"{_fmt(naive['HSV_min'][1])} / {_fmt(naive['HSV_max'][1])} |")
-    ranked = sorted((d, m) for m, d in dev.items() if d is not None)
+    ranked = _ranked_margins(margin_tables)
     lines += ["", "Each cell is `% <= 1e-5 / % <= 1e-10`; a deviation is the largest (or mean) |ours - paper|, in",
               "points, over the columns named and both thresholds."]
     if not ranked:
