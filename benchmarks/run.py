@@ -5,8 +5,10 @@
     python benchmarks/run.py --out DIR       # also write DIR/benchmarks.json
 
 Both implementations run in the same process, alternating, ``--repeats`` times; the table
-shows medians and the ratio transcription / beliefgames, and the largest relative difference
-of the costs (must be below 1e-10).  The flop table compares each iteration's time with the
+shows medians and the ratios transcription / beliefgames, for beliefgames' default (belief states
+kept to round-off, DESIGN §10) and for its full order (``compression="none"``, the paper's
+algorithm, which the transcription computes), and the largest relative difference of the costs
+of either against the transcription (must be below 1e-10).  The flop table compares each iteration's time with the
 flop count of its solves (``beliefgames.linalg.flops``) at the single-thread matrix-multiply
 rate measured in the same run.  Both sides run with one BLAS thread (beliefgames' default; the
 transcription is given the same so the ratio measures algorithms, not threading).
@@ -54,16 +56,21 @@ def _table1_games():
     while len(games) < TABLE1_GAMES:
         g = bg.examples.random_game(seed=seed, n=1)
         seed += 1
-        if bg.best_response_dynamics(g, TABLE1_K, throw=False).status == "completed":
+        if bg.best_response_dynamics(g, TABLE1_K, throw=False, compression="none").status == "completed":
             games.append(g)
     return games
 
 
-def _ours(games, k):
-    if len(games) > 1:  # many equal-sized games: the batched engine the sweeps use
+def _ours(games, k, compression="roundoff"):
+    if len(games) > 1:  # many equal-sized games: the batched engine the sweeps use (full order, Table I)
         result = batch_dynamics(games, k)
         return [list(zip(a, b)) for a, b in zip(result.cost_min, result.cost_max)]
-    return [[(it.cost_min, it.cost_max) for it in bg.best_response_dynamics(g, k).iterations] for g in games]
+    return [[(it.cost_min, it.cost_max) for it in bg.best_response_dynamics(
+        g, k, compression=compression, stop_at_roundoff=False).iterations] for g in games]
+
+
+def _full(games, k):
+    return _ours(games, k, "none")
 
 
 def _theirs(games, k):
@@ -77,17 +84,25 @@ def _timed(function, *args):
 
 
 def compare(name, games, k, repeats):
-    ours, theirs, diff = [], [], 0.0
-    for _ in range(repeats):  # alternate, so drifts of a shared machine hit both sides
+    ours, full, theirs, diff = [], [], [], 0.0
+    for _ in range(repeats):  # alternate, so drifts of a shared machine hit every side
         t, a = _timed(_ours, games, k)
         ours.append(t)
+        if len(games) == 1:
+            t, c = _timed(_full, games, k)
+            full.append(t)
+        else:
+            c = a
         t, b = _timed(_theirs, games, k)
         theirs.append(t)
-        for x, y in zip(a, b):
-            diff = max(diff, float(np.max(np.abs(np.subtract(x, y)) / np.abs(y))))
+        for x, z, y in zip(a, c, b):
+            diff = max(diff, float(np.max(np.abs(np.subtract(x, y)) / np.abs(y))),
+                       float(np.max(np.abs(np.subtract(z, y)) / np.abs(y))))
     row = {"case": name, "beliefgames_s": statistics.median(ours), "transcription_s": statistics.median(theirs),
-           "max_relative_difference": diff, "repeats": repeats}
+           "full_order_s": statistics.median(full) if full else None, "max_relative_difference": diff,
+           "repeats": repeats}
     row["speedup"] = row["transcription_s"] / row["beliefgames_s"]
+    row["full_order_speedup"] = None if not full else row["transcription_s"] / row["full_order_s"]
     return row
 
 
@@ -114,7 +129,7 @@ def flop_profile(game, k):
                      "flops": bg.linalg.flops.total - mark[0]})
         mark[:] = [bg.linalg.flops.total, now]
 
-    bg.best_response_dynamics(game, k, callback=record)
+    bg.best_response_dynamics(game, k, callback=record, compression="none")  # the solves' sizes grow with k
     return rows
 
 
@@ -127,12 +142,15 @@ def main(argv=None):
     repeats = 1 if args.quick else args.repeats
     results = {"comparisons": [], "flops": None}
     with threadpool_limits(1):
-        print(f"{'case':42} {'beliefgames':>12} {'transcription':>14} {'speedup':>8} {'max rel diff':>13}")
+        print(f"{'case':42} {'default':>9} {'full order':>11} {'transcription':>14} {'speedup':>8} "
+              f"{'full order':>10} {'max rel diff':>13}")
         for name, games, k in _cases(args.quick):
             row = compare(name, games, k, repeats)
             results["comparisons"].append(row)
-            print(f"{name:42} {row['beliefgames_s']:>11.3f}s {row['transcription_s']:>13.3f}s "
-                  f"{row['speedup']:>7.1f}x {row['max_relative_difference']:>13.1e}", flush=True)
+            full = "" if row["full_order_s"] is None else f"{row['full_order_s']:.3f}s"
+            full_speedup = "" if row["full_order_speedup"] is None else f"{row['full_order_speedup']:.1f}x"
+            print(f"{name:42} {row['beliefgames_s']:>8.3f}s {full:>11} {row['transcription_s']:>13.3f}s "
+                  f"{row['speedup']:>7.1f}x {full_speedup:>10} {row['max_relative_difference']:>13.1e}", flush=True)
         random10 = bg.examples.random_game(seed=0, n=10, m1=2, m2=2, p1=2, p2=2, spectral_radius_A=0.9, r2=-200)
         profile = flop_profile(random10, 20)
         rate = gemm_rate(400)

@@ -115,8 +115,10 @@ assert np.isclose(evaluation.cost, result.iterations[-1].cost_max, rtol=1e-9)
 # -------------------------------
 # :func:`beliefgames.plotting.plot_dynamics` draws any run (or a saved one, ``saved`` here): the
 # minimiser's best-response value ``cost_min`` rises and the maximiser's ``cost_max`` falls towards
-# the value; their gap (log scale) certifies how close each pair is to a Nash equilibrium; the
-# orders of both strategies grow by the opponent's order with every iteration.
+# the value; their gap (log scale) certifies how close each pair is to a Nash equilibrium.  The
+# orders stop growing after a few iterations: by default every best response is replaced by its
+# realization minimal to round-off before the other answers it (DESIGN §10), and the costs above
+# are exact for the strategies played.
 
 from beliefgames.plotting import plot_dynamics, plot_spectra  # noqa: E402
 
@@ -126,12 +128,16 @@ plot_dynamics(saved)
 # Why the dynamics converge: the belief models' spectra
 # -----------------------------------------------------
 # :func:`beliefgames.analysis.analyse_dynamics` computes the Gramians and Hankel singular values of
-# every best response's belief model (from the run, or from the models saved in ``result.json``):
+# every best response's belief model (from a run, or from the models saved in ``result.json``):
 # they decay exponentially, so the growing belief states add less and less (paper Section IV).
+# That is why the default may keep the belief states to round-off; to see it, the analysis counts
+# the eigenvalues of the *full* belief models, so it needs the paper's full-order algorithm,
+# ``compression="none"`` (``beliefgames run --analyse`` runs it).
 
 from beliefgames.analysis import analyse_dynamics  # noqa: E402
 
-plot_spectra(analyse_dynamics(saved))
+full = bg.best_response_dynamics(game, iterations=8, compression="none")
+plot_spectra(analyse_dynamics(full))
 
 shutil.rmtree(workdir)  # the temporary files
 plt.show()

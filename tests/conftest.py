@@ -27,4 +27,4 @@ def spoofing():
 
 @pytest.fixture(scope="session")
 def paper_run(paper):
-    return bg.best_response_dynamics(paper, iterations=12)
+    return bg.best_response_dynamics(paper, iterations=12, compression="none")  # the paper's algorithm

@@ -113,6 +113,68 @@ MUTANTS = (
            "        tail = c[:, self.burn_in:]\n",
            "        tail = c\n",
            "the simulation's running averages include the start-up transient"),
+    # issue 22: behaviours no test guarded (tests/test_guards*.py)
+    Mutant("finite-kalman-cross-cov", "lqg.py",
+           "        L[t] = np.linalg.solve(Vbar, C[t] @ Sigma[t] @ A[t].T + Se[t].T).T\n",
+           "        L[t] = np.linalg.solve(Vbar, C[t] @ Sigma[t] @ A[t].T).T\n",
+           "a finite horizon's forward Kalman recursion drops the process/measurement cross-covariance "
+           "(opponents in filter form with feedthrough)"),
+    Mutant("zero-sum-ignores-Qf", "game.py",
+           "return (negatives(d.Q[a], d.Q[b]) and negatives(d.Qf[a], d.Qf[b])\n",
+           "return (negatives(d.Q[a], d.Q[b])\n",
+           "a game whose terminal weights are not exact negatives is taken for zero-sum"),
+    Mutant("terminal-stage-early", "simulation.py",
+           'terminal = {i: np.einsum("ri,ij,rj->r", x[:, steps], d.Qf[i], x[:, steps]) for i in game.names}',
+           'terminal = {i: np.einsum("ri,ij,rj->r", x[:, steps - 1], d.Qf[i], x[:, steps - 1]) '
+           'for i in game.names}',
+           "a finite-horizon simulation charges x'Qf x at stage T-1 instead of T"),
+    Mutant("file-prior-dropped", "io.py",
+           '    return Game(_shape_to("A", A, n, n), _shape_to("W", _array("W", mapping["W"]), n, n), specs, '
+           '**optional)',
+           '    return Game(_shape_to("A", A, n, n), _shape_to("W", _array("W", mapping["W"]), n, n), specs, '
+           'horizon=optional["horizon"])',
+           "a [players] game file's x0_mean and X0 are dropped (the defaults are used)"),
+    Mutant("scale-smallest-cost", "dynamics.py",
+           "    return max((abs(c) for s in steps for c in (s.costs or {}).values() if c is not None), default=1.0)",
+           "    return min((abs(c) for s in steps for c in (s.costs or {}).values() if c is not None), default=1.0)",
+           "rtol and the round-off stop are relative to the smallest |cost| of the round, not the largest"),
+    Mutant("cli-threshold-information", "cli.py",
+           "found = boundedness_threshold(game, args.iterations, rtol=args.rtol, first=args.first, "
+           "information=args.information,",
+           "found = boundedness_threshold(game, args.iterations, rtol=args.rtol, first=args.first, "
+           'information="predictor",',
+           "`threshold --information` is not forwarded (the predictor form is always used)"),
+    Mutant("cli-dynamics-information", "cli.py",
+           "result = best_response_dynamics(game, rounds, tol=tol, rtol=rtol, information=args.information,",
+           'result = best_response_dynamics(game, rounds, tol=tol, rtol=rtol, information="predictor",',
+           "`reduce`/`simulate --information` (without --from) is not forwarded to the dynamics"),
+    Mutant("compress-beyond-roundoff", "reduction.py",
+           "    tol = None if rtol is None else rtol * balancing.norm_lower_bound",
+           "    tol = None if rtol is None else 1e6 * rtol * balancing.norm_lower_bound",
+           "round-off compression discards a million times more than round-off (what is played changes)"),
+    Mutant("compress-drops-unstable", "reduction.py",
+           "        reduced = LinearStrategy(sla.block_diag(Ti @ Fs @ T, Fu), np.vstack([Ti @ Gs, Gu]),\n"
+           "                                 np.hstack([Hs @ T, Hu]), self.strategy.J, player=self.strategy.player)\n"
+           "        return ReducedStrategy(reduced, keep + nu, q, nu, self.hsv, bound, limited)",
+           "        reduced = LinearStrategy(Ti @ Fs @ T, Ti @ Gs, Hs @ T, self.strategy.J, player=self.strategy.player)\n"
+           "        return ReducedStrategy(reduced, keep, q, nu, self.hsv, bound, limited)",
+           "balanced truncation drops the unstable and marginal modes instead of keeping them"),
+    Mutant("tv-projection-shifted", "reduction.py",
+           "    Fr[:-1] = Ti[1:] @ F[:-1] @ Tr[:-1]",
+           "    Fr[:-1] = Ti[:-1] @ F[:-1] @ Tr[:-1]",
+           "time-varying truncation projects stage t+1's state with stage t's left projection"),
+    Mutant("tv-bound-squared", "reduction.py",
+           "        total += float(np.vdot(E, E))\n",
+           "        total += float(np.vdot(E, E)) ** 2\n",
+           "the finite-horizon a-posteriori bound squares the squared errors (far too small: not a bound)"),
+    Mutant("full-order-default", "dynamics.py",
+           '                           stop_at_roundoff=True, rtol=None, compression="roundoff"):',
+           '                           stop_at_roundoff=True, rtol=None, compression="none"):',
+           "the dynamics default to the paper's full order instead of belief states kept to round-off"),
+    Mutant("table1-last-iteration", "experiments.py",
+           '    for model in models:\n        items = list(model["items"])',
+           '    for model in models[-1:]:\n        items = list(model["items"])',
+           "a sweep record counts the spectra of the last iteration only, not of all K (Table I)"),
 )
 
 

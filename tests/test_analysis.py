@@ -175,7 +175,7 @@ def test_theorem1_on_the_paper_example(models):
 
 
 def test_analyse_dynamics_layout(paper_run):
-    out = an.analyse_dynamics(bg.best_response_dynamics(paper_run.game, iterations=2))
+    out = an.analyse_dynamics(bg.best_response_dynamics(paper_run.game, iterations=2, compression="none"))
     d = out[1]["max"].to_dict()
     for key in ("wc_eigs", "wo_eigs", "hsv", "cholesky_ratios", "eig_ratios", "floor"):
         assert key in d
@@ -186,7 +186,7 @@ def test_analyse_dynamics_layout(paper_run):
 def test_unstable_belief_models_are_reported_not_raised(pursuit):
     """The pursuer's belief model contains the evader's closed loop with u1 = 0, which never holds the
     double integrator (rho = 1 at k = 1, unstable later); the evader's model is stable."""
-    result = bg.best_response_dynamics(pursuit, iterations=2)
+    result = bg.best_response_dynamics(pursuit, iterations=2, compression="none")
     out = an.analyse_dynamics(result)
     first = out[0]["min"].to_dict()
     assert first["stable"] is False and "not Schur stable" in first["reason"] and first["hsv"] is None

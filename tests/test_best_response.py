@@ -48,7 +48,7 @@ def test_first_max_matches_paper_transcription(paper):
     """first="max": the maximiser answers the zero minimiser, then each answers the other's newest
     strategy; an independent transcription of that order (also with feedthrough)."""
     for g in (paper, _feedthrough_paper()):
-        result = bg.best_response_dynamics(g, iterations=6, first="max")
+        result = bg.best_response_dynamics(g, iterations=6, first="max", compression="none")
         for it, r in zip(result.iterations, paper_transcription(g, 6, first="max")):
             assert it.cost_max == pytest.approx(r["J2"][0], rel=1e-10)
             assert it.cost_min == pytest.approx(r["J1"][0], rel=1e-10)

@@ -10,10 +10,12 @@ import beliefgames as bg
 from beliefgames.cli import main
 
 
-def run_cli(*args):
-    """Run the real console entry point in a subprocess (what a user sees)."""
+def run_cli(*args, timeout=900):
+    """Run the real console entry point in a subprocess (what a user sees).  The time limit only stops a
+    hung command: it lies far above the need (a few seconds each, measured), so a busy machine cannot
+    fail a test."""
     return subprocess.run([sys.executable, "-m", "beliefgames.cli", *map(str, args)],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.fixture
@@ -25,7 +27,7 @@ def paper_file(tmp_path):
 
 def test_run_writes_result_json(tmp_path, paper_file, paper_run):
     out = tmp_path / "out"
-    proc = run_cli("run", paper_file, "--iterations", 12, "--out", out)
+    proc = run_cli("run", paper_file, "--iterations", 12, "--full-order", "--out", out)
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""
     lines = proc.stdout.splitlines()
@@ -154,8 +156,11 @@ def test_run_analyse_adds_spectra(tmp_path, paper_file):
 
 
 def test_paper_command_writes_figures_and_report(tmp_path):
+    """The whole study, twice (about 15 s each on an idle machine; it used to fail at a 120 s limit when the
+    machine was busy): the limit only catches a hang."""
     out = tmp_path / "study"
-    proc = run_cli("paper", "--out", out, "--instances", 8, "--iterations", 3, "--workers", 1, "--no-progress")
+    proc = run_cli("paper", "--out", out, "--instances", 8, "--iterations", 3, "--workers", 1, "--no-progress",
+                   timeout=3600)
     assert proc.returncode == 0, proc.stderr
     for name in ("fig1_costs", "fig2a_gramians", "fig2b_cholesky", "fig3_margin"):
         for ext in ("png", "pdf"):
@@ -168,7 +173,8 @@ def test_paper_command_writes_figures_and_report(tmp_path):
     assert table["instances"] == 8 and set(table) >= {"Wc_min", "Wo_min", "Wc_max", "Wo_max", "HSV_min", "HSV_max"}
     example = json.loads((out / "paper_example.json").read_text())
     assert example["iterations"][0]["cost_min"] == pytest.approx(3.254775934607684, rel=1e-12)
-    rerun = run_cli("paper", "--out", out, "--instances", 8, "--iterations", 3, "--workers", 1, "--no-progress")
+    rerun = run_cli("paper", "--out", out, "--instances", 8, "--iterations", 3, "--workers", 1, "--no-progress",
+                    timeout=3600)
     assert rerun.returncode == 0  # stores are reused, not refused
 
 
@@ -236,13 +242,13 @@ def test_general_game_file_run_and_result_json(tmp_path, capsys):
     path.write_text(capsys.readouterr().out)
     game = bg.load_game(path)
     assert game.names == ("p1", "p2", "e") and not game.zero_sum
-    proc = run_cli("run", path, "-k", 3, "--out", tmp_path / "out")
+    proc = run_cli("run", path, "-k", 3, "--full-order", "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines()[0].split() == ["k", "player", "orders", "J_p1", "J_p2", "J_e", "improvement",
                                                    "seconds"]
     assert "NashConv" in proc.stdout and "status: completed" in proc.stdout
     data = json.loads((tmp_path / "out" / "result.json").read_text())
-    ref = bg.best_response_dynamics(bg.examples.two_pursuers(), 3)
+    ref = bg.best_response_dynamics(bg.examples.two_pursuers(), 3, compression="none")
     assert data["players"] == ["p1", "p2", "e"] and data["status"] == "completed"
     assert [s["orders"] for s in data["steps"]][-1] == {"p1": 66, "p2": 108, "e": 176}
     for row, step in zip(data["steps"], ref.steps):
@@ -296,11 +302,12 @@ def test_bad_general_game_files_name_player_and_key(tmp_path, edit, words):
 
 
 def test_reduce_and_simulate_general_game(tmp_path):
-    proc = run_cli("reduce", "--example", "two-pursuers", "-k", 3, "--orders", "2,6,1000", "--out", tmp_path)
+    proc = run_cli("reduce", "--example", "two-pursuers", "-k", 3, "--full-order", "--orders", "2,6,1000", "--out",
+                   tmp_path)
     assert proc.returncode == 0, proc.stderr
     data = json.loads((tmp_path / "reduce.json").read_text())
     rows = {r["order"]: r for r in data["orders"]}
-    full = bg.best_response_dynamics(bg.examples.two_pursuers(), 3).nash_conv
+    full = bg.best_response_dynamics(bg.examples.two_pursuers(), 3, compression="none").nash_conv
     assert rows[1000]["orders"] == {"p1": 66, "p2": 108, "e": 176}
     assert rows[1000]["nash_conv"] == pytest.approx(full.total, rel=1e-6)
     assert all(rows[r]["nash_conv"] >= -1e-12 for r in (2, 6))  # certificates, not monotone in the order

@@ -51,7 +51,7 @@ def test_batch_spectra_match_scipy_item_by_item(paper_run):
     import scipy.linalg as sla
 
     m1 = paper_run.iterations[2].strategy_max.model
-    m2 = bg.best_response_dynamics(paper_run.game.replace(R2=[[-10.0]]), 3).iterations[2].strategy_max.model
+    m2 = bg.best_response_dynamics(paper_run.game.replace(R2=[[-10.0]]), 3, compression="none").iterations[2].strategy_max.model
     assert m1.A.shape == m2.A.shape
     unstable = (1.01 * np.eye(m1.A.shape[0]), m1.B, m1.C)
     items = [(m1.A, m1.B, m1.C), (m2.A, m2.B, m2.C), unstable]

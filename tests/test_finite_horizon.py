@@ -131,7 +131,7 @@ def test_pursuit_evasion_needs_no_stability_over_a_finite_horizon():
 
 def test_stationary_only_tools_refuse_a_finite_horizon():
     g = bg.examples.paper_game().replace(horizon=10)
-    result = bg.best_response_dynamics(g, 2)
+    result = bg.best_response_dynamics(g, 2, compression="none")
     from beliefgames.analysis import analyse_dynamics
     from beliefgames.reduction import balanced_truncation
 
@@ -139,8 +139,6 @@ def test_stationary_only_tools_refuse_a_finite_horizon():
         analyse_dynamics(result)
     with pytest.raises(bg.InvalidGameError, match="time-varying"):
         balanced_truncation(result.last.strategy_max, 2)
-    with pytest.raises(bg.InvalidGameError, match="max_order"):
-        bg.best_response_dynamics(g, 2, max_order=3)
     with pytest.raises(bg.InvalidGameError, match="time-varying over 10 stages"):
         bg.evaluate(bg.examples.paper_game(), result.last.strategy_min, result.last.strategy_max)
 

@@ -98,10 +98,10 @@ def one_blas_thread():
 def runs():
     """Library dynamics runs shared by several tests (full order)."""
     return {
-        ("two_pursuers", "sequential"): bg.best_response_dynamics(bg.examples.two_pursuers(), 3),
-        ("general_sum", "sequential"): bg.best_response_dynamics(bg.examples.general_sum(), 4),
+        ("two_pursuers", "sequential"): bg.best_response_dynamics(bg.examples.two_pursuers(), 3, compression="none"),
+        ("general_sum", "sequential"): bg.best_response_dynamics(bg.examples.general_sum(), 4, compression="none"),
         ("general_sum", "simultaneous"): bg.best_response_dynamics(bg.examples.general_sum(), 4,
-                                                                   schedule="simultaneous"),
+                                                                   schedule="simultaneous", compression="none"),
     }
 
 
@@ -175,7 +175,7 @@ def test_first_rotates_the_order_of_play():
     general_sum with first="b", 3 rounds, equals the oracle run on the players reordered (b, a):
     players, orders, values and costs per step (rel 1e-9)."""
     A, W, players = general_sum_game()
-    result = bg.best_response_dynamics(bg.examples.general_sum(), 3, first="b")
+    result = bg.best_response_dynamics(bg.examples.general_sum(), 3, first="b", compression="none")
     assert result.order == ("b", "a")
     ref = reference_dynamics(A, W, {"b": players["b"], "a": players["a"]}, 3)
     assert len(result.steps) == len(ref) == 6
@@ -353,7 +353,7 @@ def test_perturbed_best_response_never_beats_it(runs):
 
 @pytest.fixture(scope="module")
 def round_two_profile():
-    result = bg.best_response_dynamics(bg.examples.two_pursuers(), 2)
+    result = bg.best_response_dynamics(bg.examples.two_pursuers(), 2, compression="none")
     assert result.steps[-1].orders == {"p1": 14, "p2": 24, "e": 40}
     return result.game, result.profile
 
@@ -428,8 +428,8 @@ def test_dummy_player_reproduces_two_player_game():
                                      R={"dummy": [[1.0]]})
     g3 = bg.Game(A=paper.A, W=paper.W, players=players)
     assert not g3.zero_sum and g3.names == ("min", "max", "dummy")
-    two = bg.best_response_dynamics(paper, 3)
-    three = bg.best_response_dynamics(g3, 3)
+    two = bg.best_response_dynamics(paper, 3, compression="none")
+    three = bg.best_response_dynamics(g3, 3, compression="none")
     real = [s for s in three.steps if s.player != "dummy"]
     dummy = [s for s in three.steps if s.player == "dummy"]
     assert len(real) == len(two.steps) == 6 and len(dummy) == 3
@@ -506,7 +506,8 @@ def test_general_sum_game_file_roundtrip(runs, tmp_path, schedule):
             assert np.array_equal(game.weight(i, j), loaded.weight(i, j))
             if i != j:
                 assert np.array_equal(game.feedthrough(i, j), loaded.feedthrough(i, j))
-    _same_dynamics(runs[("general_sum", schedule)], bg.best_response_dynamics(loaded, 4, schedule=schedule), 1e-12)
+    _same_dynamics(runs[("general_sum", schedule)], bg.best_response_dynamics(loaded, 4, schedule=schedule,
+                                                                               compression="none"), 1e-12)
 
 
 def test_zero_sum_game_as_general_game(tmp_path):
@@ -571,3 +572,21 @@ def test_bounded_order_three_player_dynamics():
         assert rel_close(s.value, ref["value"], 1e-8), (idx, s.value, ref["value"])
         ref_costs = reference_costs(A, W, players, triples({**prof, s.player: s.strategy}))
         assert all(rel_close(s.costs[j], ref_costs[j], 1e-9) for j in game.names), idx
+
+
+def test_an_unstable_simultaneous_round_is_a_result_not_a_traceback():
+    """Before: when the profile after a simultaneous round was unstable (costs None), the stopping
+    scale read ``None.values()`` and the run ended in an AttributeError even with throw=False.  Two
+    players who both act fully on an unstable scalar plant overshoot together: every round's profile
+    is unstable, and the run completes with its costs None (not a number)."""
+    g = bg.Game(A=[[1.5]], W=[[1.0]], players={
+        name: bg.PlayerSpec(B=[[1.0]], C=[[1.0]], V=[[0.01]], Q=[[1.0]], R={name: [[0.01]]}) for name in ("a", "b")})
+    result = bg.best_response_dynamics(g, 3, schedule="simultaneous", throw=False, rtol=1e-9)
+    assert result.failure is None and len(result.steps) == 6
+    assert all(s.costs is None for s in result.steps)
+    a, b = result.profile["a"], result.profile["b"]  # predictor form: u = H xi, xi+ = F xi + G y, y = x + v
+    qa, qb = a.order, b.order
+    loop = np.block([[np.array([[1.5]]), a.H, b.H],
+                     [a.G, a.F, np.zeros((qa, qb))],
+                     [b.G, np.zeros((qb, qa)), b.F]])
+    assert np.abs(np.linalg.eigvals(loop)).max() > 1.0  # unstable indeed: None is the truth, not a lost number

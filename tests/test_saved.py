@@ -109,7 +109,7 @@ def test_saved_belief_models_give_the_in_process_analysis(tmp_path):
     a saved model that was transposed, or of the wrong step, would differ."""
     from beliefgames.analysis import analyse_dynamics
 
-    result = bg.best_response_dynamics(bg.examples.paper_game(), iterations=4)
+    result = bg.best_response_dynamics(bg.examples.paper_game(), iterations=4, compression="none")
     direct = analyse_dynamics(result)
     assert _cli("run", "--from", _saved(tmp_path, result), "--analyse", "--plot", "--out", tmp_path / "a"
                 ).returncode == 0
@@ -129,7 +129,7 @@ def test_saved_belief_models_give_the_in_process_analysis(tmp_path):
 def test_run_from_refuses_what_it_cannot_do(tmp_path):
     """--from with settings of a new run, without --analyse/--plot, or from a file without models:
     one line, exit 2, nothing written."""
-    result = bg.best_response_dynamics(bg.examples.paper_game(), iterations=2)
+    result = bg.best_response_dynamics(bg.examples.paper_game(), iterations=2, compression="none")
     path = _saved(tmp_path, result)
     for extra, words in ((["-k", 3, "--analyse"], "-k: not with --from"),
                          (["--schedule", "simultaneous", "--plot"], "--schedule: not with --from"),
@@ -212,7 +212,7 @@ def test_simulate_a_reduced_profile_from_reduce_json(tmp_path):
 def saved_files(tmp_path_factory):
     """result.json of a paper run, and the reduce.json and simulation.json made from it."""
     d = tmp_path_factory.mktemp("saved")
-    assert _cli("run", "--example", "paper", "-k", 3, "--out", d / "run", "-q").returncode == 0
+    assert _cli("run", "--example", "paper", "-k", 3, "--full-order", "--out", d / "run", "-q").returncode == 0
     assert _cli("reduce", "--from", d / "run" / "result.json", "--orders", "2", "--out", d / "red").returncode == 0
     assert _cli("simulate", "--from", d / "run" / "result.json", "--steps", 50, "--runs", 3, "--out", d / "sim"
                 ).returncode == 0
@@ -257,11 +257,12 @@ def test_run_from_needs_a_run(tmp_path, saved_files, which, words):
 
 def test_no_models_keeps_the_file_small_and_says_why_it_cannot_be_analysed(tmp_path):
     game = bg.examples.paper_game()
-    result = bg.best_response_dynamics(game, 6)
+    result = bg.best_response_dynamics(game, 6, compression="none")
     small, full = result.to_dict(models=False), result.to_dict()
     assert all("model" not in s for s in small["steps"]) and all("model" in s for s in full["steps"])
     assert len(json.dumps(small)) < 0.5 * len(json.dumps(full))  # the models are most of the file already at k = 6
-    assert _cli("run", "--example", "paper", "-k", 3, "--no-models", "--out", tmp_path / "r", "-q").returncode == 0
+    assert _cli("run", "--example", "paper", "-k", 3, "--full-order", "--no-models", "--out", tmp_path / "r",
+                "-q").returncode == 0
     proc = _cli("run", "--from", tmp_path / "r" / "result.json", "--analyse", "--out", tmp_path / "a")
     assert proc.returncode == 2 and "--no-models" in proc.stderr
     proc = _cli("run", "--from", tmp_path / "r" / "result.json", "--plot", "--out", tmp_path / "p")
@@ -278,7 +279,7 @@ def test_a_failed_run_is_still_drawn_and_analysed(tmp_path):
     from beliefgames.plotting import plot_dynamics
 
     game = bg.examples.paper_game().replace(R2=[[-1.0]])
-    result = bg.best_response_dynamics(game, 3, throw=False)
+    result = bg.best_response_dynamics(game, 3, throw=False, compression="none")
     assert result.status == "failed" and len(result.steps) == 1 and not result.iterations
     costs = plot_dynamics(result).axes[0]
     assert list(costs.lines[0].get_ydata()) == [result.steps[0].costs["min"]]
@@ -293,7 +294,7 @@ def test_figures_refuse_players_that_were_not_analysed_and_explain_empty_panels(
     from beliefgames.analysis import analyse_dynamics
     from beliefgames.plotting import plot_cholesky, plot_spectra
 
-    analysis = analyse_dynamics(bg.best_response_dynamics(bg.examples.pursuit_evasion(), 2))
+    analysis = analyse_dynamics(bg.best_response_dynamics(bg.examples.pursuit_evasion(), 2, compression="none"))
     with pytest.raises(bg.InvalidGameError, match="no analysed player 'mni'"):
         plot_spectra(analysis, players=["mni"])
     with pytest.raises(bg.InvalidGameError, match="no analysed player 'mni'"):

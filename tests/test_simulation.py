@@ -119,3 +119,45 @@ def test_running_averages_start_after_the_burn_in_and_end_at_the_average():
         assert band[-1] == pytest.approx(sim.ci95s[name], rel=1e-12)
         by_hand = sim.costs[name][:, 60:61].mean()  # the first point averages one stage: t = burn_in
         assert running[0] == pytest.approx(by_hand, rel=1e-12)
+
+
+def test_the_exact_total_is_that_of_the_simulated_prior():
+    """Before: a finite-horizon simulation with its own ``x0_mean`` reported ``analytic_costs`` of the
+    game's prior (14.4 here) beside a simulated total of the given prior (38.9).  The exact total of
+    the given prior is recomputed here by a forward second-moment recursion of the raw equations."""
+    import scipy.linalg as sla
+
+    game = bg.examples.paper_game().replace(horizon=5)
+    profile = bg.best_response_dynamics(game, 1, compression="none").profile
+    s1, s2 = profile["min"], profile["max"]
+    sim = simulate(game, profile, runs=20000, seed=3, x0_mean=[3.0, -2.0])
+    A, B1, B2, C1, C2 = (np.asarray(getattr(game, k)) for k in ("A", "B1", "B2", "C1", "C2"))
+    q1, q2, n = s1.order, s2.order, 2
+    mean = np.concatenate([[3.0, -2.0], s1.xi0, s2.xi0])  # z = [x; xi1; xi2]
+    cov = np.zeros((n + q1 + q2, n + q1 + q2))
+    cov[:n, :n] = game.X0
+    total = 0.0
+    for t in range(5):
+        M = np.zeros((n + 2, n + q1 + q2))  # [x; u1; u2] = M z
+        M[:n, :n] = np.eye(n)
+        M[n:n + 1, n:n + q1] = s1.H[t]
+        M[n + 1:, n + q1:] = s2.H[t]
+        weight = sla.block_diag(game.Q, game.R1, game.R2)
+        second = cov + np.outer(mean, mean)
+        total += float(np.trace(M.T @ weight @ M @ second))
+        Phi = np.zeros_like(cov)
+        Phi[:n, :n] = A
+        Phi[:n, n:n + q1] = B1 @ s1.H[t]
+        Phi[:n, n + q1:] = B2 @ s2.H[t]
+        Phi[n:n + q1, :n], Phi[n:n + q1, n:n + q1] = s1.G[t] @ C1, s1.F[t]
+        Phi[n + q1:, :n], Phi[n + q1:, n + q1:] = s2.G[t] @ C2, s2.F[t]
+        noise = np.zeros_like(cov)  # w, and the measurement noises through G
+        noise[:n, :n] = game.W
+        noise[n:n + q1, n:n + q1] = s1.G[t] @ game.V1 @ s1.G[t].T
+        noise[n + q1:, n + q1:] = s2.G[t] @ game.V2 @ s2.G[t].T
+        mean, cov = Phi @ mean, Phi @ cov @ Phi.T + noise
+    total += 0.0  # Qf = 0 in this game
+    assert sim.analytic_costs["min"] == pytest.approx(total, rel=1e-10)
+    lo, hi = sim.total_ci95s["min"]
+    se = (hi - lo) / (2 * 1.96)
+    assert abs(sim.total_costs["min"] - total) < 4 * se < 0.05 * total  # the simulation agrees, with teeth

@@ -432,7 +432,8 @@ def analyse_system(A, B, C, *, cholesky=True):
 
 def analyse_dynamics(result, *, cholesky=True):
     """Analysis of every player's open-loop belief model (Abar, Bbar, Cbar) in every round (the
-    models of the full-order best responses, also in bounded-order runs).
+    models of the full-order best responses, also in bounded-order runs), for runs of the paper's
+    algorithm (``compression="none"``, DESIGN §10).
 
     Parameters
     ----------
@@ -447,7 +448,18 @@ def analyse_dynamics(result, *, cholesky=True):
     list of dict
         ``[{name: BeliefAnalysis, ...}, ...]``, one per round (for the zero-sum game
         ``{"min": ..., "max": ...}`` per iteration).
+
+    Raises
+    ------
+    InvalidGameError
+        For a finite horizon, or a run whose belief states were kept to round-off.
     """
+    compression = _compression_of(result)
+    if compression != "none":
+        raise InvalidGameError("the belief analysis counts the eigenvalues of the full belief models, and this run "
+                               f"kept its belief states to round-off (compression={compression!r}): run the dynamics "
+                               "with compression='none' (the paper's algorithm; on the command line --full-order, "
+                               "which `run --analyse` implies)")
     if result.game.horizon is not None:
         raise InvalidGameError("the belief analysis (Gramians, Hankel singular values, Cholesky estimates) is for "
                                "stationary belief models; this game has a finite horizon of "
@@ -458,6 +470,12 @@ def analyse_dynamics(result, *, cholesky=True):
             out.append({})
         out[k - 1][player] = analyse_system(A, B, C, cholesky=cholesky)
     return out
+
+
+def _compression_of(result):
+    """The compression a run or a saved run used (files written before it existed are full order)."""
+    data = getattr(result, "data", None)
+    return getattr(result, "compression", "none") if data is None else data.get("compression", "none")
 
 
 def _belief_models(result):

@@ -12,13 +12,15 @@ import argparse
 import os
 import signal
 import sys
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from . import __version__
 from .analysis import analyse_dynamics
-from .dynamics import MAX_ROUNDS, attach_analysis, best_response_dynamics
+from .dynamics import MAX_ROUNDS, attach_analysis, best_response_dynamics, full_order_plan, interrupted_result
 from .evaluation import evaluate
 from .errors import (BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError, SolverError,
                      UnboundedGameError)
@@ -32,7 +34,7 @@ EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 1, 2, 130, 141
 #: The relative tolerance of `run` without -k and --tol (the certificate against the largest |cost|).
 DEFAULT_RTOL = 1e-9
 #: The signals that end a command like Ctrl-C does: what finished is written, exit 128 + signal.
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 class Stopped(KeyboardInterrupt):
@@ -44,6 +46,9 @@ class Stopped(KeyboardInterrupt):
 
 
 def _stop(signum, frame):
+    if _DEFERRED["active"]:  # inside a final write: finish it first
+        _DEFERRED["pending"] = signum
+        return
     raise Stopped(signum)
 
 
@@ -168,8 +173,24 @@ def _add_dynamics_options(parser, whose=None, default_rounds=None):
                         help="read --tol as an absolute bound on the certificate instead of a relative one")
     parser.add_argument("--max-order", type=_nonnegative_int, default=None, metavar="R",
                         help="bounded-order dynamics: reduce every new strategy to order <= R by balanced "
-                             "truncation before the others answer (the certificates stay exact)")
+                             "truncation before the others answer (the certificates stay exact); finite horizons "
+                             "too")
+    _add_full_order(parser)
     parser.set_defaults(default_rounds=default_rounds)
+
+
+def _add_full_order(parser):
+    parser.add_argument("--full-order", action="store_true",
+                        help="the paper's algorithm: keep every best response at its full order. By default each "
+                             "best response is replaced by its realization minimal to round-off (balanced "
+                             "truncation where the discarded part is below 1e-12 of the strategy's norm, unstable "
+                             "modes kept) before the others answer it, so the belief states stay at a few tens of "
+                             "dimensions; the costs and certificates are exact for the strategies played either way")
+
+
+def _compression(args):
+    """``compression=`` of the library from --full-order (and --analyse, which needs full belief models)."""
+    return "none" if getattr(args, "full_order", False) or getattr(args, "analyse", False) else "roundoff"
 
 
 class _DynamicsFailed(BeliefGamesError):
@@ -178,7 +199,7 @@ class _DynamicsFailed(BeliefGamesError):
 
 #: Options that set up the dynamics, so have no meaning with --from FILE (by their argparse dest).
 _DYNAMICS_ONLY = {"iterations": "-k", "tol": "--tol", "absolute_tol": "--absolute-tol", "max_order": "--max-order",
-                  "information": "--information"}
+                  "information": "--information", "full_order": "--full-order"}
 #: `run`'s, a superset.
 _RUN_ONLY = {**_DYNAMICS_ONLY, "first": "--first", "horizon": "--horizon", "all_iterations": "--all-iterations",
              "schedule": "--schedule", "no_models": "--no-models"}
@@ -224,7 +245,7 @@ def _profile(args):
     if rounds is None and args.tol is None and args.default_rounds is not None:  # simulate: a quick look
         rounds, tol, rtol = args.default_rounds, None, None
     result = best_response_dynamics(game, rounds, tol=tol, rtol=rtol, information=args.information,
-                                    max_order=args.max_order, throw=False)
+                                    max_order=args.max_order, throw=False, compression=_compression(args))
     if result.failure is not None:
         raise _DynamicsFailed(f"the dynamics failed: {result.failure}")
     if result.status == "not_converged":
@@ -387,6 +408,7 @@ def build_parser():
                     "from acting on its newest measurement. Default games: paper and pursuit-evasion.",
     )
     _add_study_sources(info)
+    _add_full_order(info)
     info.add_argument("--iterations", "-k", type=_positive_int, default=40, metavar="K",
                       help="largest number of iterations per pattern (default 40)")
     info.add_argument("--tol", type=_nonnegative_float, default=1e-9, metavar="EPS",
@@ -402,6 +424,7 @@ def build_parser():
                     "per stage with the stationary game's average cost. Default games: paper and pursuit-evasion.",
     )
     _add_study_sources(hz)
+    _add_full_order(hz)
     hz.add_argument("--horizons", type=_orders, default=[1, 2, 5, 10, 20, 50, 100, 200, 500], metavar="T1,T2,...",
                     help="horizons to bracket (default 1,2,5,10,20,50,100,200,500)")
     hz.add_argument("--iterations", "-k", type=_positive_int, default=20, metavar="K",
@@ -428,6 +451,7 @@ def build_parser():
     th.add_argument("--horizon", type=_positive_int, default=None, metavar="T",
                     help="a finite horizon of T stages, as in `run --horizon`")
     _add_information(th)
+    _add_full_order(th)
     th.add_argument("--out", type=Path, default=None, metavar="DIR", help="write DIR/threshold.json")
     th.set_defaults(handler=_threshold)
 
@@ -490,39 +514,57 @@ def _run(args):
     game = _game(args)
     if args.horizon is not None:
         game = game.replace(horizon=args.horizon)
-    if game.horizon is not None and (args.analyse or args.max_order is not None):
-        raise InvalidGameError("--analyse and --max-order are for stationary games (Gramians and balanced "
-                               f"truncation of time-invariant models); this game has a horizon of {game.horizon} stages")
+    if game.horizon is not None and args.analyse:
+        raise InvalidGameError("--analyse is for stationary games (Gramians of time-invariant belief models); "
+                               f"this game has a horizon of {game.horizon} stages")
     if args.first is not None:
         game.check_player(args.first)
+    tol, rtol = _tolerances(args)
+    settings = dict(first=args.first, tol=tol, rtol=rtol, schedule=args.schedule, max_order=args.max_order,
+                    information=args.information, compression=_compression(args))
+    if args.analyse and not args.full_order:
+        print("note: --analyse counts the eigenvalues of the full belief models, so the dynamics run at full order "
+              "(the paper's algorithm, as with --full-order)")
+    if settings["compression"] == "none" and args.max_order is None:
+        _say_full_order_cost(game, args)
     if not args.quiet:
         print(_HEADER if game.zero_sum else _step_header(game), flush=True)
-    interrupted = False
+    done, stopping = [], threading.Event()
+    show = _printer(game, args.quiet)
+
+    def record(step):  # in the worker thread
+        if stopping.is_set():  # the main thread has stopped: end the worker quietly
+            raise KeyboardInterrupt
+        done.append(step)
+        show(step)
+
+    interrupted, certificate = False, True
     try:
-        tol, rtol = _tolerances(args)
-        result = best_response_dynamics(game, args.iterations, first=args.first, tol=tol, rtol=rtol,
-                                        schedule=args.schedule, max_order=args.max_order,
-                                        information=args.information, throw=False,
-                                        callback=_printer(game, args.quiet), stop_at_roundoff=not args.all_iterations)
-    except KeyboardInterrupt as exc:
-        result, interrupted = getattr(exc, "result", None), exc
-        if result is None:  # stopped before the first step began: nothing to keep
-            raise
-    _summarise(result)
-    extra, analysis = {}, None
+        result = _in_worker(lambda: best_response_dynamics(game, args.iterations, throw=False, callback=record,
+                                                           stop_at_roundoff=not args.all_iterations, **settings))
+    except KeyboardInterrupt as exc:  # at once, also during a long step: keep the steps that finished
+        stopping.set()
+        interrupted = exc
+        result = interrupted_result(game, tuple(done), **settings)
     try:
-        extra = _perfect_information(game, result)
+        _summarise(result)
+        extra, analysis = _perfect_information(game, result), None
         if args.analyse and args.out is not None and not interrupted:
             analysis = analyse_dynamics(result)
     except KeyboardInterrupt as exc:  # the iterations are finished: write them without what was cut short
-        interrupted = interrupted or exc
+        interrupted, certificate, extra = interrupted or exc, False, {}
     if args.out is not None:
         if args.analyse and analysis is None:
             extra.update(analysis=None, analysis_skipped="interrupted before the belief analysis finished")
-        data = {**result.to_dict(analysis=analysis, models=not args.no_models), **extra}
-        write_json(args.out / "result.json", data)
+        try:
+            data = {**result.to_dict(analysis=analysis, models=not args.no_models, certificate=certificate), **extra}
+        except KeyboardInterrupt as exc:  # a second signal during the certificate: the steps without it
+            interrupted = interrupted or exc
+            data = {**result.to_dict(analysis=analysis, models=not args.no_models, certificate=False), **extra}
+        with _signals_deferred():  # a signal now waits until the file is complete
+            write_json(args.out / "result.json", data)
         print(f"wrote {args.out / 'result.json'}")
-        if args.plot:
+        if args.plot and not interrupted:
             _plot_run(data, analysis, args.out)
     if result.failure is not None:
         hint = _threshold_hint(game, result.failure, args) if isinstance(result.failure, UnboundedGameError) else None
@@ -533,6 +575,72 @@ def _run(args):
               file=sys.stderr)
         return _exit_code(interrupted)
     return 0
+
+
+def _say_full_order_cost(game, args):
+    """Before a full-order run: say when it would be refused (ORDER_LIMIT, memory) or take long."""
+    rounds = MAX_ROUNDS if args.iterations is None else args.iterations
+    plan = full_order_plan(game, rounds, first=args.first, schedule=args.schedule)
+    avoid = "the default (belief states kept to round-off) or --max-order R keeps the orders small"
+    upto = "" if args.iterations is not None else f" (if it has not converged earlier; at most {MAX_ROUNDS} rounds)"
+    if plan.refused is not None:
+        k, player, why = plan.refused
+        print(f"note: at full order the run stops in round {k}{upto}: the best response of {_quoted(player)} would "
+              f"have {why}; {avoid}")
+    elif plan.seconds > _LONG_RUN_SECONDS:
+        largest = max(size for _, _, size in plan.orders)
+        print(f"note: at full order this run takes roughly {plan.seconds / 60:.0f} min{upto} (orders up to "
+              f"{largest}); {avoid}")
+
+
+#: A full-order run estimated to take longer than this is announced (seconds).
+_LONG_RUN_SECONDS = 60.0
+
+
+def _quoted(name):
+    return repr(str(name))
+
+
+def _in_worker(work):
+    """``work()`` in a daemon thread while this (the main) thread waits, so that a stop signal is handled
+    at once, even during a long Riccati solve (numpy releases the interpreter while it computes).  A
+    stop leaves the worker to end with the process; its result is then not waited for."""
+    box = {}
+
+    def target():
+        try:
+            box["value"] = work()
+        except BaseException as exc:  # noqa: BLE001 - handed to the main thread as it is
+            box["error"] = exc
+
+    thread = threading.Thread(target=target, name="beliefgames-worker", daemon=True)
+    _WORKERS.append(thread)
+    thread.start()
+    while thread.is_alive():
+        thread.join(0.05)
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
+#: Worker threads of this process (see _in_worker); one still computing when the command ends was
+#: stopped by a signal, and the process then ends at once (_end).
+_WORKERS = []
+
+_DEFERRED = {"active": False, "pending": None}
+
+
+@contextmanager
+def _signals_deferred():
+    """Stop signals that arrive inside wait until the block has finished (a short, final write)."""
+    _DEFERRED["active"], _DEFERRED["pending"] = True, None
+    try:
+        yield
+    finally:
+        _DEFERRED["active"] = False
+    pending, _DEFERRED["pending"] = _DEFERRED["pending"], None
+    if pending is not None:
+        raise Stopped(pending)
 
 
 def _run_saved(args):
@@ -832,7 +940,7 @@ def _information_study(args):
             print(f"  gain of the newest measurement, {what}: {lo:.6g} to {hi:.6g}")
 
     studies, stopped = _each_study(_study_sources(args), lambda name, game: information_study(
-        game, name, iterations=args.iterations, tol=args.tol), show)
+        game, name, iterations=args.iterations, tol=args.tol, compression=_compression(args)), show)
     if args.out is not None and studies:
         write_json(args.out / "information.json", {"studies": [s.to_dict() for s in studies]})
         figure_information(studies, args.out)
@@ -857,7 +965,7 @@ def _horizon_study(args):
             print(f"  {T:>6} [{a:>17.10g}, {b:>17.10g}] {mid:>14.9f} {mid - 0.5 * (lo + hi):>17.3e} {k:>3} {sec:>8.2f}")
 
     studies, stopped = _each_study(sources, lambda name, game: horizon_study(
-        game, name, args.horizons, iterations=args.iterations, tol=args.tol), show)
+        game, name, args.horizons, iterations=args.iterations, tol=args.tol, compression=_compression(args)), show)
     if args.out is not None and studies:
         write_json(args.out / "horizons.json", {"studies": [s.to_dict() for s in studies]})
         figure_horizons(studies, args.out)
@@ -870,7 +978,7 @@ def _threshold(args):
 
     game = _game(args)
     found = boundedness_threshold(game, args.iterations, rtol=args.rtol, first=args.first, information=args.information,
-                                  horizon=args.horizon)
+                                  horizon=args.horizon, compression=_compression(args))
     R2 = np.array2string(found.R2, precision=6, separator=", ")
     print(f"the first {args.iterations} iteration(s) are bounded for R2 scaled by s >= {found.scale:.6g}: R2 = {R2}")
     if found.unbounded_scale is not None:
@@ -891,7 +999,7 @@ def _threshold_hint(game, failure, args):
 
     if not isinstance(game, LQGame) or failure.iteration is None:
         return None
-    same = {"rtol": 1e-2, "first": args.first, "information": args.information}
+    same = {"rtol": 1e-2, "first": args.first, "information": args.information, "compression": _compression(args)}
     try:
         first = boundedness_threshold(game, 1, **same)
         upto = first if failure.iteration == 1 else boundedness_threshold(game, failure.iteration, **same)
@@ -922,7 +1030,20 @@ def _example(args):
 
 
 def main(argv=None):
-    """Entry point of the ``beliefgames`` command; returns the exit code."""
+    """Entry point of the ``beliefgames`` command; returns the exit code.
+
+    A command stopped by a signal while a worker thread is inside a long solve ends the process at
+    once after its output is written and flushed (``os._exit``): a thread left inside LAPACK while the
+    interpreter shuts down can crash it."""
+    code = _main(argv)
+    if any(thread.is_alive() for thread in _WORKERS):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+def _main(argv):
     parser = build_parser()
     args = parser.parse_args(argv)
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files: no window, no display needed

@@ -22,11 +22,13 @@ from .best_response import response_at, role_of
 from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, SolverError
 from .linalg import with_blas_threads
 from .lqg import solve_lqg, solve_lqg_finite
+from .reduction import COMPRESSIONS, ROUNDOFF_ORDER_RTOL, compress
 from .strategy import LinearStrategy
 from .system import faced_prior, faced_system
 
 __all__ = ["Step", "Iteration", "DynamicsResult", "best_response_dynamics", "moves", "Move", "ROUNDOFF_RTOL",
-           "ORDER_LIMIT", "SCHEDULES", "MAX_ROUNDS"]
+           "ORDER_LIMIT", "SCHEDULES", "MAX_ROUNDS", "COMPRESSIONS", "ROUNDOFF_ORDER_RTOL", "interrupted_result",
+           "CHEAP_CERTIFICATE_ORDER", "full_order_plan", "FullOrderPlan"]
 
 SCHEDULES = ("sequential", "simultaneous")
 #: Rounds of an until-converged run (``iterations=None``) at the most.
@@ -37,6 +39,9 @@ ROUNDOFF_RTOL = 1e-13
 #: Largest best-response order a full-order step may have (about 6 GB of work arrays and
 #: minutes per Riccati solve above it); bounded-order dynamics (``max_order``) is the way on.
 ORDER_LIMIT = 2000
+#: An interrupted run computes its final certificate only when its best responses are at most of this
+#: order (milliseconds); above, the certificate is marked as not computed, so that a stop stays prompt.
+CHEAP_CERTIFICATE_ORDER = 200
 
 
 # -- the driver ------------------------------------------------------------------------------
@@ -213,8 +218,9 @@ class Step:
     best_response : LinearStrategy
         The full-order best response (with its belief model) whose value is ``value``.
     error_bound : float or None
-        A-priori balanced-truncation bound of the reduction: None without ``max_order``, 0.0 when the
-        best response already fitted.
+        Bound on the distance (H-infinity norm of y -> u; over a finite horizon the 2-norm of the lifted
+        operator) between the strategy played and the best response: None when nothing is compressed
+        (``compression="none"`` without ``max_order``), 0.0 when nothing was truncated.
     """
 
     k: int
@@ -234,7 +240,8 @@ class Step:
         response, which is what the belief analysis needs (``beliefgames run --analyse --from
         RESULT.json``)."""
         out = {"k": self.k, "player": self.player, "orders": dict(self.orders), "costs": self.costs,
-               "value": self.value, "improvement": self.improvement, "seconds": self.seconds}
+               "value": self.value, "improvement": self.improvement, "seconds": self.seconds,
+               "order": self.strategy.order, "full_order": self.best_response.order}
         if self.error_bound is not None:
             out.update(error_bound=self.error_bound, best_response_order=self.best_response.order)
         m = self.best_response.model
@@ -331,6 +338,9 @@ class DynamicsResult:
     stopped_by : {"tol", "round-off"} or None
         Why a converged run stopped: its certificate met ``tol``, or reached round-off first
         (:data:`ROUNDOFF_RTOL`).
+    compression : {"roundoff", "none"}
+        Whether each best response was replaced by its realization minimal to round-off before the
+        others answered it (DESIGN §10), or the paper's full-order algorithm ran.
     """
 
     game: object
@@ -345,6 +355,7 @@ class DynamicsResult:
     stopped_by: str | None = None  # "tol" or "round-off" when converged
     rtol: float | None = None
     information: dict | None = None
+    compression: str = "roundoff"
 
     @property
     def players(self):
@@ -400,6 +411,11 @@ class DynamicsResult:
             return self._certified, None
         if self.status == "failed":
             return None, f"the run failed: {self.failure}"
+        if self.status == "interrupted":
+            size = self.game.n + sum(s.order for s in self.profile.values())
+            if size > CHEAP_CERTIFICATE_ORDER:
+                return None, (f"not computed: the run was interrupted, and the final certificate needs best "
+                              f"responses of order up to {size}")
         from .evaluation import nash_conv
 
         try:
@@ -419,7 +435,7 @@ class DynamicsResult:
         nc = self.nash_conv
         return None if nc is None else nc.improvements
 
-    def to_dict(self, include_game=True, analysis=None, models=True):
+    def to_dict(self, include_game=True, analysis=None, models=True, certificate=True):
         """The JSON layout of DESIGN §9: ``players``, ``steps``, ``improvements``, ``nash_conv``,
         ``status`` for every game, and for a two-player zero-sum game also ``first``,
         ``iterations`` and ``value_bracket``.
@@ -428,17 +444,18 @@ class DynamicsResult:
         key ``"analysis"`` = ``{name: {...}}`` (on the iterations of a zero-sum game, else on the steps).
         ``models=False`` leaves out the steps' belief models, which make the file grow as the cube of
         the rounds for full-order runs (2.3 MB after 20 rounds of the paper's example, 250 MB after
-        100).  The final profile's certificate is computed here if it was not yet.
+        100).  The final profile's certificate is computed here if it was not yet, unless
+        ``certificate=False`` (then it is written as not computed).
         """
         from .io import game_to_dict
 
         out = {}
         if include_game:
             out["game"] = game_to_dict(self.game)
-        nc, reason = self._certificate
+        nc, reason = self._certificate if certificate else (None, "not computed: the command was stopped")
         out.update(players=list(self.game.names), order=list(self.order), schedule=self.schedule,
                    information=self.information, tol=self.tol, rtol=self.rtol,
-                   max_order=self.max_order, status=self.status, stopped_by=self.stopped_by,
+                   max_order=self.max_order, compression=self.compression, status=self.status, stopped_by=self.stopped_by,
                    steps=[s.to_dict(models) for s in self.steps],
                    profile={name: s.to_dict() for name, s in self.profile.items()},
                    improvements=None if nc is None else nc.improvements,
@@ -482,22 +499,21 @@ def _iterations(result):
 
 # -- one game --------------------------------------------------------------------------------
 
-def _reducer(max_order):
-    """strategy -> (strategy played, error bound or None)."""
-    if max_order is None:
+def _reducer(max_order, compression):
+    """strategy -> (strategy played, error bound or None): the best response compressed to round-off
+    (``compression="roundoff"``) and to at most ``max_order``, by one balancing (DESIGN §7, §10)."""
+    rtol = ROUNDOFF_ORDER_RTOL if compression == "roundoff" else None
+    if max_order is None and rtol is None:
         return lambda s: (s, None)
-    from .reduction import balanced_truncation
 
     def reduce(strategy):
-        if strategy.order <= max_order:
-            return strategy, 0.0
-        r = balanced_truncation(strategy, max_order)
+        r = compress(strategy, max_order=max_order, rtol=rtol)
         return r.strategy, r.error_bound
 
     return reduce
 
 
-def _check_arguments(game, iterations, first, tol, schedule, max_order, rtol=None):
+def _check_arguments(game, iterations, first, tol, schedule, max_order, rtol=None, compression="roundoff"):
     from .game import Game, check_count, check_tolerance
 
     if not isinstance(game, Game):
@@ -518,20 +534,19 @@ def _check_arguments(game, iterations, first, tol, schedule, max_order, rtol=Non
         check_tolerance(rtol, "rtol")
     if max_order is not None:
         check_count(max_order, "max_order", 0)
-    if max_order is not None and game.horizon is not None:
-        raise InvalidGameError("bounded-order dynamics (max_order) reduce stationary strategies by balanced truncation; "
-                               "a finite-horizon game has time-varying strategies: run it at full order")
+    if compression not in COMPRESSIONS:
+        raise InvalidGameError(f"compression must be one of {', '.join(map(repr, COMPRESSIONS))}, not {compression!r}")
 
 
 class _Tracker:
     """Builds the steps of one game: strategy objects, reduction and every player's costs."""
 
-    def __init__(self, game, schedule, max_order, information):
+    def __init__(self, game, schedule, max_order, information, compression):
         from .evaluation import evaluate
 
         self.game, self.schedule, self.information = game, schedule, information
         self.evaluate = evaluate
-        self.reduce = _reducer(max_order)
+        self.reduce = _reducer(max_order, compression)
         self.profile = {name: LinearStrategy.zero(name, game) for name in game.names}
         self.costs = evaluate(game, self.profile).costs  # the profile the first step answers
         self.pending = {}  # simultaneous: this round's new strategies
@@ -598,7 +613,7 @@ class _Tracker:
 
 def _scale(steps):
     """The largest |cost| of a round: the scale of relative tolerances and of round-off."""
-    return max((abs(c) for s in steps for c in s.costs.values() if c is not None), default=1.0)
+    return max((abs(c) for s in steps for c in (s.costs or {}).values() if c is not None), default=1.0)
 
 
 def _round_converged(game, steps, tol, profile, information):
@@ -619,7 +634,7 @@ def _round_converged(game, steps, tol, profile, information):
 @with_blas_threads
 def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedule="sequential", max_order=None,
                            information="predictor", throw=True, callback=None, order_limit=ORDER_LIMIT,
-                           stop_at_roundoff=True, rtol=None):
+                           stop_at_roundoff=True, rtol=None, compression="roundoff"):
     """Best-response dynamics from the all-zero profile: in every round each player answers with its
     LQG best response (DESIGN §4, §8).
 
@@ -653,7 +668,18 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
         Bounded-order dynamics: every new best response is reduced by balanced truncation to order
         at most ``max_order`` (unstable modes are kept) before the others answer it, so the orders
         stop growing.  The best-response values stay exact against the reduced strategies, so the
-        certificates (gap, improvements, value bracket) stay valid.
+        certificates (gap, improvements, value bracket) stay valid.  Finite horizons too
+        (time-varying balanced truncation, one order for every stage).
+    compression : {"roundoff", "none"}
+        ``"roundoff"`` (default, DESIGN §10): every best response is replaced by its realization
+        minimal to round-off before the others answer it: its stable part is balanced and truncated
+        where the a-priori bound ``2 * sum of the discarded Hankel singular values`` is at most
+        :data:`ROUNDOFF_ORDER_RTOL` times the strategy's norm, unstable and marginal modes kept (finite
+        horizons: :func:`~beliefgames.reduction.compress`, with an a-posteriori bound).  The belief
+        states then stay at a few tens of dimensions instead of growing every round, and the costs,
+        the gap, the value bracket and NashConv are still exact for the strategies played.
+        ``"none"`` is the paper's algorithm at full order, whose belief models the analysis of
+        Section IV (:func:`~beliefgames.analysis.analyse_dynamics`) needs.
     information : {"predictor", "filter"} or dict
         Each player's information pattern, for all or per player ``{name: pattern}``: ``"predictor"``
         (the paper's: u_t uses y up to t-1) or ``"filter"`` (u_t uses y_t too; the best responses act
@@ -683,7 +709,7 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     Examples
     --------
     >>> import beliefgames as bg
-    >>> result = bg.best_response_dynamics(bg.examples.paper_game(), iterations=4)
+    >>> result = bg.best_response_dynamics(bg.examples.paper_game(), iterations=4, compression="none")
     >>> [it.order_min for it in result.iterations]
     [2, 6, 10, 14]
     >>> low, high = result.value_bracket
@@ -692,14 +718,10 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     """
     from .game import stack_games
 
-    _check_arguments(game, iterations, first, tol, schedule, max_order, rtol)
+    _check_arguments(game, iterations, first, tol, schedule, max_order, rtol, compression)
+    order, patterns = _play_order(game, first), _patterns(game, information)
     names = game.names
-    start = names.index(first) if first is not None else 0
-    order = names[start:] + names[:start]
-    from .best_response import information_of
-
-    patterns = information_of(game, information)
-    tracker = _Tracker(game, schedule, max_order, patterns)
+    tracker = _Tracker(game, schedule, max_order, patterns, compression)
     done, status, failure, certified, stopped_by = [], "completed", None, None, None
     roles = {name: role_of(game, name) for name in names}
     round_steps = []
@@ -747,13 +769,88 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     except KeyboardInterrupt as interrupt:  # keep what finished: the caller finds it on the exception
         interrupt.result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done),
                                           status="interrupted", failure=None, tol=tol, max_order=max_order,
-                                          information=patterns, rtol=rtol)
+                                          information=patterns, rtol=rtol, compression=compression)
         raise
     result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done), status=status,
                             failure=failure, tol=tol, max_order=max_order,
                             _certified=certified if status == "converged" else None, information=patterns,
-                            stopped_by=stopped_by, rtol=rtol)
+                            stopped_by=stopped_by, rtol=rtol, compression=compression)
     if failure is not None and throw:
         failure.result = result
         raise failure
     return result
+
+
+def _play_order(game, first):
+    """The players in the order they respond within a round, starting with ``first``."""
+    names = game.names
+    start = names.index(first) if first is not None else 0
+    return names[start:] + names[:start]
+
+
+def _patterns(game, information):
+    from .best_response import information_of
+
+    return information_of(game, information)
+
+
+def interrupted_result(game, steps, *, first=None, schedule="sequential", tol=None, rtol=None, max_order=None,
+                       information="predictor", compression="roundoff"):
+    """The :class:`DynamicsResult` (``status="interrupted"``) of the steps a run of
+    :func:`best_response_dynamics` with these settings finished before it was stopped: what a caller
+    that collected the steps with ``callback`` (e.g. while the run goes on in another thread) keeps."""
+    return DynamicsResult(game=game, order=tuple(_play_order(game, first)), schedule=schedule, steps=tuple(steps),
+                          status="interrupted", failure=None, tol=tol, max_order=max_order,
+                          information=_patterns(game, information), rtol=rtol, compression=compression)
+
+
+#: Seconds per (order)^3 of one full-order best response (two Riccati solves and their checks), measured
+#: on a 2-core machine at orders of several hundred; a rough guide for :func:`full_order_plan`.
+SECONDS_PER_CUBED_ORDER = 6e-9
+_STEP_OVERHEAD = 0.02  # seconds of a small step (checks, evaluation)
+
+
+@dataclass(frozen=True)
+class FullOrderPlan:
+    """What a run at full order (``compression="none"``, no ``max_order``) would need, known before it
+    starts, since full orders do not depend on the numbers (DESIGN §4, §8).
+
+    Attributes
+    ----------
+    orders : tuple of (int, str, int)
+        ``(round, player, order of its best response)`` of every step up to the first refused one.
+    refused : tuple of (int, str, str) or None
+        ``(round, player, why)`` of the first step that :data:`ORDER_LIMIT` or the finite-horizon
+        memory limit would refuse.
+    seconds : float
+        Rough time of the steps in ``orders`` (:data:`SECONDS_PER_CUBED_ORDER`).
+    """
+
+    orders: tuple
+    refused: tuple | None
+    seconds: float
+
+
+def full_order_plan(game, rounds, *, first=None, schedule="sequential", order_limit=ORDER_LIMIT):
+    """The orders, the first refused step and the rough time of ``rounds`` rounds at full order."""
+    order = _play_order(game, first)
+    n = game.n
+    orders = {name: 0 for name in game.names}
+    plan, refused, seconds = [], None, 0.0
+    for k in range(1, rounds + 1):
+        base = dict(orders)
+        for player in order:
+            against = base if schedule == "simultaneous" else orders
+            size = n + sum(q for j, q in against.items() if j != player)
+            T = game.horizon
+            if size > order_limit:
+                refused = (k, player, f"order {size}, above the limit of {order_limit}")
+            elif T is not None and _FINITE_ARRAYS * T * size**2 * 8.0 > FINITE_MEMORY_LIMIT:
+                refused = (k, player, f"order {size}, which over {T} stages needs about "
+                                      f"{_FINITE_ARRAYS * T * size**2 * 8.0 / 2**30:.0f} GiB")
+            if refused is not None:
+                return FullOrderPlan(tuple(plan), refused, seconds)
+            plan.append((k, player, size))
+            seconds += _STEP_OVERHEAD + SECONDS_PER_CUBED_ORDER * size**3 * (1 if T is None else T / 10)
+            orders[player] = size
+    return FullOrderPlan(tuple(plan), None, seconds)

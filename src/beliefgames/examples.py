@@ -14,8 +14,8 @@ from .game import Game, LQGame, PlayerSpec
 from .analysis import squared_gain_on_grid
 from .linalg import spectral_radius
 
-__all__ = ["paper_game", "pursuit_evasion", "pursuit_evasion_spoofing", "two_pursuers", "general_sum", "random_game",
-           "EXAMPLES"]
+__all__ = ["paper_game", "pursuit_evasion", "pursuit_evasion_spoofing", "two_pursuers", "defenders", "general_sum",
+           "random_game", "EXAMPLES"]
 
 
 def paper_game(R2=-7.5):
@@ -104,6 +104,39 @@ def two_pursuers(evader_weight=4.0):
     )
 
 
+def defenders(intruder_weight=4.0, jamming_weight=40.0):
+    """Two defenders and an intruder on a 5-state plant (three players, general-sum, with jamming).
+
+    ``x = [o1, o2, b]``: ``o1, o2`` are the intruder's planar offsets from defender 1 and defender 2
+    (two states each), relaxing by 0.95 per step; ``b`` is a bias on defender 2's sensor (0.9 per
+    step).  Defender i pushes its own offset (``0.5 I``) and measures it (defender 2 through the
+    bias, ``y_d2 = o2 + b [1; 1] + v``); the intruder pushes both offsets the other way (``-0.5 I``)
+    and drives the bias with a third input (jamming), and measures all four offsets (noise ``2 I``).
+    Defender i pays ``|o_i|^2 + 0.2 |o_j|^2 + |u_i|^2``; the intruder is rewarded for distance,
+    ``-0.1 (|o1|^2 + |o2|^2) + intruder_weight |u_move|^2 + jamming_weight u_jam^2``.  ``W =
+    diag(1, 1, 1, 1, 0.1)``, unit measurement noise for the defenders.
+
+    At full order the belief states grow as 5, 10, 20, 35, 65, 120, ... and a round takes minutes
+    from the fifth on; with the belief states kept to round-off (the default) the dynamics converge
+    in a few rounds at orders of a few tens.
+    """
+    I2, Z2, z = np.eye(2), np.zeros((2, 2)), np.zeros((2, 1))
+    row = np.zeros((1, 2))
+    return Game(
+        A=np.diag([0.95, 0.95, 0.95, 0.95, 0.9]), W=np.diag([1.0, 1.0, 1.0, 1.0, 0.1]),
+        players={
+            "d1": PlayerSpec(B=np.vstack([0.5 * I2, Z2, row]), C=np.hstack([I2, Z2, z]), V=I2,
+                             Q=np.diag([1.0, 1.0, 0.2, 0.2, 0.0]), R={"d1": I2}),
+            "d2": PlayerSpec(B=np.vstack([Z2, 0.5 * I2, row]), C=np.hstack([Z2, I2, np.ones((2, 1))]), V=I2,
+                             Q=np.diag([0.2, 0.2, 1.0, 1.0, 0.0]), R={"d2": I2}),
+            "i": PlayerSpec(B=np.vstack([np.hstack([-0.5 * I2, z]), np.hstack([-0.5 * I2, z]), [[0.0, 0.0, 1.0]]]),
+                            C=np.hstack([np.eye(4), np.zeros((4, 1))]), V=2 * np.eye(4),
+                            Q=-0.1 * np.diag([1.0, 1.0, 1.0, 1.0, 0.0]),
+                            R={"i": np.diag([float(intruder_weight), float(intruder_weight), float(jamming_weight)])}),
+        },
+    )
+
+
 def general_sum():
     """A general-sum two-player game: two players with their own targets on one stable plant.
 
@@ -169,6 +202,7 @@ EXAMPLES = {
     "pursuit-evasion": pursuit_evasion,
     "spoofing": pursuit_evasion_spoofing,
     "two-pursuers": two_pursuers,
+    "defenders": defenders,
     "general-sum": general_sum,
     "random": random_game,
 }

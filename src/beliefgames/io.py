@@ -33,6 +33,7 @@ import numpy as np
 
 from .errors import GameFileError, InvalidGameError, ResourceLimitError
 from .game import Game, LQGame, PlayerSpec, check_count, check_dimensions, real_array
+from .reduction import COMPRESSIONS
 from .strategy import LinearStrategy
 
 __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "write_text",
@@ -263,6 +264,9 @@ def check_run_layout(data, game):
     names = game.names
     if data.get("players") != list(names):
         raise InvalidGameError(f"\"players\" must be the game's players {list(names)}, not {data.get('players')!r}")
+    if data.get("compression", "none") not in COMPRESSIONS:  # runs saved before compression existed: full order
+        raise InvalidGameError(f"\"compression\" must be one of {', '.join(map(repr, COMPRESSIONS))}, not "
+                               f"{data.get('compression')!r}")
     steps, seen = data["steps"], set()
     for i, row in enumerate(steps):
         where = f"steps[{i}]"

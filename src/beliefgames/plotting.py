@@ -441,29 +441,37 @@ def _ellipse(ax, center, cov, color, scale=2.0):
 def figure_positions(positions, belief_min, belief_max, out, zoom_steps=150):
     """Absolute positions of pursuer and evader (run 0, dots at the start) with each player's
     estimate of the other: the whole run, and the first ``zoom_steps`` steps with 2-sigma covariance
-    ellipses (the panels' captions say which)."""
+    ellipses (the panels' captions say which).  A player whose strategy has no belief model (a
+    compressed or reduced strategy, whose state is not an estimate of x: ``belief_*`` None) has no
+    estimate drawn, and the caption says so."""
     plt = pyplot()
     p, e = positions["pursuer"][0], positions["evader"][0]
-    p_hat_e = p - belief_min.state[0, :, :2]  # the pursuer's estimate of the evader's position
-    e_hat_p = e + belief_max.state[0, :, :2]  # the evader's estimate of the pursuer's position
+    estimates = []
+    if belief_min is not None:  # the pursuer's estimate of the evader's position
+        estimates.append((p - belief_min.state[0, :, :2], belief_min.state_cov, "C0", "pursuer's estimate of the evader"))
+    if belief_max is not None:  # the evader's estimate of the pursuer's position
+        estimates.append((e + belief_max.state[0, :, :2], belief_max.state_cov, "C3", "evader's estimate of the pursuer"))
     fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
     zoom = min(zoom_steps, p.shape[0])
     every = max(1, zoom // 10)
+    missing = "" if len(estimates) == 2 else (
+        "\nestimates of strategies without a belief model (compressed or reduced) are not drawn")
     for ax, stop, title in ((axes[0], p.shape[0], f"whole run ({p.shape[0] - 1} steps)"),
-                            (axes[1], zoom, f"first {zoom - 1} steps, 2σ ellipses every {every} steps")):
+                            (axes[1], zoom, f"first {zoom - 1} steps" + (f", 2σ ellipses every {every} steps"
+                                                                          if estimates else ""))):
         ax.plot(p[:stop, 0], p[:stop, 1], "C0-", lw=1.5, label="pursuer")
         ax.plot(e[:stop, 0], e[:stop, 1], "C3-", lw=1.5, label="evader")
-        ax.plot(p_hat_e[:stop, 0], p_hat_e[:stop, 1], "C0:", lw=1, label="pursuer's estimate of the evader")
-        ax.plot(e_hat_p[:stop, 0], e_hat_p[:stop, 1], "C3:", lw=1, label="evader's estimate of the pursuer")
+        for estimate, _, color, label in estimates:
+            ax.plot(estimate[:stop, 0], estimate[:stop, 1], f"{color}:", lw=1, label=label)
         ax.plot(*p[0], "C0o", ms=7)
         ax.plot(*e[0], "C3o", ms=7)
         ax.set_xlabel("position x")
         ax.set_ylabel("position y")
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(title)
+        ax.set_title(title + (missing if ax is axes[0] else ""))
     for t in range(0, zoom, every):
-        _ellipse(axes[1], p_hat_e[t], belief_min.state_cov[t, :2, :2], "C0")
-        _ellipse(axes[1], e_hat_p[t], belief_max.state_cov[t, :2, :2], "C3")
+        for estimate, cov, color, _ in estimates:
+            _ellipse(axes[1], estimate[t], cov[t, :2, :2], color)
     axes[0].legend(loc="best")
     fig.tight_layout()
     return save(fig, out, "simulation_positions")

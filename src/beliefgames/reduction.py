@@ -17,16 +17,22 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .analysis import gramian_factor
-from .errors import InvalidGameError
+from .errors import InvalidGameError, LyapunovError
 from .game import check_count, check_tolerance
-from .linalg import STABILITY_MARGIN, psd_factor, with_blas_threads
+from .linalg import STABILITY_MARGIN, batched_gramian_factors, psd_factor, with_blas_threads
 from .strategy import LinearStrategy
 
 __all__ = ["ReducedStrategy", "balanced_truncation", "stable_unstable_split", "OrderResult", "order_study",
-           "reduced_model_response"]
+           "reduced_model_response", "compress", "COMPRESSIONS", "ROUNDOFF_ORDER_RTOL", "lifted_operator",
+           "lifted_error_bound"]
 
 _EPS = np.finfo(float).eps
+#: Relative size of what round-off compression may discard (DESIGN §10): a best response is
+#: truncated only where the error bound is at most this times the strategy's norm.
+ROUNDOFF_ORDER_RTOL = 1e-12
+#: ``compression=`` of the dynamics: belief states kept to round-off (default), or the full order
+#: of the paper's algorithm.
+COMPRESSIONS = ("roundoff", "none")
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,6 +89,19 @@ def stable_unstable_split(F, G, H):
     return (F11, Gs, H_[:, :ns]), (F22, G_[ns:], Hu)
 
 
+def _gramian_factors(Fs, Gs, Hs):
+    """Square-root factors of the controllability and observability Gramians of the stable part (Schur
+    stable by construction of the split), as one stack of two for the doubling iteration; the inputs
+    are padded with zero columns to one width (which leaves ``S S'`` unchanged)."""
+    width = max(Gs.shape[1], Hs.shape[0])
+    inputs = np.zeros((2, Fs.shape[0], width))
+    inputs[0, :, :Gs.shape[1]], inputs[1, :, :Hs.shape[0]] = Gs, Hs.T
+    S, ok = batched_gramian_factors(np.stack([Fs, Fs.T]), inputs, stable=[True, True])
+    if not ok.all():
+        raise LyapunovError("square-root Smith doubling of the strategy's Gramians did not converge", matrix="W")
+    return S[0], S[1]
+
+
 class _Balancing:
     """The order-independent part of balanced truncation of one strategy: the stable/unstable
     split, the Gramian factors and the Hankel singular values (computed once, truncated often)."""
@@ -97,7 +116,7 @@ class _Balancing:
         Fs, Gs, Hs = self.stable
         self.ns, self.nu = Fs.shape[0], self.unstable[0].shape[0]
         if self.ns:
-            self.Sc, self.So = gramian_factor(Fs, Gs), gramian_factor(Fs.T, Hs.T)
+            self.Sc, self.So = _gramian_factors(Fs, Gs, Hs)
             self.U, self.hsv, self.Vt = np.linalg.svd(self.So.T @ self.Sc)
         else:
             self.hsv = np.zeros(0)
@@ -105,19 +124,31 @@ class _Balancing:
         # tails[r] = 2 sum_{j >= r} hsv_j: the bound when r stable states are kept
         self.tails = 2.0 * np.concatenate([np.cumsum(self.hsv[::-1])[::-1], [0.0]])
 
+    @property
+    def norm_lower_bound(self):
+        """``hsv[0] <= ||strategy||_inf``: the Hankel norm of the stable part is at most the L-infinity
+        norm of the whole strategy (Nehari: the unstable part acts anti-causally on the unit circle
+        and adds nothing to the past-to-future map), so it is a safe scale for a relative bound."""
+        return float(self.hsv[0]) if self.ns else 0.0
+
     def reduce(self, order=None, tol=None):
+        """Truncate to ``order`` states at most, and (with ``tol``) to the fewest stable states whose
+        bound is at most ``tol``: with both, the smaller order."""
         q, nu, ns = self.strategy.order, self.nu, self.ns
         if q == 0 or (order is not None and order >= q) or ns == 0:  # nothing to truncate
             return ReducedStrategy(self.strategy, q, q, nu if ns == 0 else 0, np.zeros(0), 0.0, False)
+        keep = ns
         if tol is not None:
             keep = int(np.argmax(self.tails <= tol))
-        else:
+        if order is not None:
             if order < 0:
                 raise InvalidGameError(f"order must be non-negative, not {order}")
-            keep = min(max(order - nu, 0), ns)
+            keep = min(keep, max(order - nu, 0), ns)
         limited = keep > self.resolvable
         keep = min(keep, self.resolvable)
-        bound = float(self.tails[keep]) if keep < ns else 0.0
+        if keep == ns:  # every stable state is kept: the strategy as it is
+            return ReducedStrategy(self.strategy, q, q, nu, self.hsv, 0.0, False)
+        bound = float(self.tails[keep])
         (Fs, Gs, Hs), (Fu, Gu, Hu) = self.stable, self.unstable
         scale = 1.0 / np.sqrt(self.hsv[:keep])
         T = self.Sc @ self.Vt[:keep].T * scale  # right projection
@@ -161,6 +192,165 @@ def balanced_truncation(strategy, order=None, *, tol=None):
     if order is not None and order >= strategy.order:  # nothing to truncate: the same strategy
         return ReducedStrategy(strategy, strategy.order, strategy.order, 0, np.zeros(0), 0.0, False)
     return _Balancing(strategy).reduce(order, tol)
+
+
+def compress(strategy, *, max_order=None, rtol=ROUNDOFF_ORDER_RTOL):
+    """The strategy's realization minimal to round-off (DESIGN §10), at most of order ``max_order``.
+
+    Stationary strategies: one balancing of the stable part (:func:`balanced_truncation`'s), truncated
+    where the a-priori bound ``2 * sum of the discarded HSV`` is at most ``rtol * hsv[0]``, and
+    ``hsv[0] <= ||strategy||_inf``; unstable and marginal modes are kept.  Time-varying
+    (finite-horizon) strategies: :func:`_compress_time_varying`, with an a-posteriori bound.  The
+    two criteria together give the smaller order.
+
+    Parameters
+    ----------
+    strategy : LinearStrategy
+    max_order : int, optional
+        Truncate further, to at most this order (its bound is then what it is).
+    rtol : float or None
+        Relative size of what may be discarded (default :data:`ROUNDOFF_ORDER_RTOL`); None keeps
+        only ``max_order``.
+
+    Returns
+    -------
+    ReducedStrategy
+        The strategy itself (bound 0) when nothing can be discarded.
+    """
+    if strategy.horizon is not None:
+        return _compress_time_varying(strategy, max_order, rtol)
+    if strategy.order == 0 or (rtol is None and (max_order is None or max_order >= strategy.order)):
+        return ReducedStrategy(strategy, strategy.order, strategy.order, 0, np.zeros(0), 0.0, False)
+    balancing = _Balancing(strategy)
+    tol = None if rtol is None else rtol * balancing.norm_lower_bound
+    return balancing.reduce(max_order, tol)
+
+
+def _factor(M, size):
+    """A ``size x size`` factor S with ``S S' = M M'`` (R factor of a QR of M'; zero columns pad it)."""
+    if M.shape[1] == 0:
+        return np.zeros((size, size))
+    R = np.linalg.qr(M.T, mode="r").T
+    return R if R.shape[1] == size else np.hstack([R, np.zeros((size, size - R.shape[1]))])
+
+
+def _time_varying_factors(F, G, H, xi0):
+    """Square-root factors of the finite-horizon Gramians of ``xi+ = F_t xi + G_t y``, ``u = H_t xi``.
+
+    Reachability ``P_0 = xi0 xi0'``, ``P_{t+1} = F_t P_t F_t' + G_t G_t'`` (xi0 is the response to a
+    unit input before stage 0); observability ``Q_{T-1} = H' H``, ``Q_t = F_t' Q_{t+1} F_t + H_t' H_t``.
+    Returns ``(Rc, Ro)`` with ``P_t = Rc_t Rc_t'``, ``Q_t = Ro_t Ro_t'``; every step is orthogonal.
+    """
+    T, q = F.shape[0], F.shape[-1]
+    Rc, Ro = np.zeros((T, q, q)), np.zeros((T, q, q))
+    Rc[0] = _factor(xi0[:, None], q)
+    for t in range(T - 1):
+        Rc[t + 1] = _factor(np.hstack([F[t] @ Rc[t], G[t]]), q)
+    Ro[T - 1] = _factor(H[T - 1].T, q)
+    for t in range(T - 2, -1, -1):
+        Ro[t] = _factor(np.hstack([F[t].T @ Ro[t + 1], H[t].T]), q)
+    return Rc, Ro
+
+
+def lifted_error_bound(full, reduced):
+    """Frobenius norm of the difference of the lifted operators (:func:`lifted_operator`) of two
+    time-varying strategies, which bounds its 2-norm: from the error system's reachability factor,
+    ``sum_t ||H_e,t R_e,t||_F^2`` with ``H_e = [H_t, -Hr_t]`` applied to the factor before squaring, so
+    the difference of the two responses is formed without cancellation of squares."""
+    F, G, H = full.F, full.G, full.H
+    Fr, Gr, Hr = reduced.F, reduced.G, reduced.H
+    T, q, r = F.shape[0], F.shape[-1], Fr.shape[-1]
+    x0 = np.concatenate([_xi0(full), _xi0(reduced)])
+    R = _factor(x0[:, None], q + r)
+    total = 0.0
+    for t in range(T):
+        E = H[t] @ R[:q] - Hr[t] @ R[q:]
+        total += float(np.vdot(E, E))
+        if t < T - 1:
+            R = _factor(np.vstack([np.hstack([F[t] @ R[:q], G[t]]), np.hstack([Fr[t] @ R[q:], Gr[t]])]), q + r)
+    if full.J is not None or reduced.J is not None:  # different feedthroughs add their own blocks
+        dJ = (0 if full.J is None else full.J) - (0 if reduced.J is None else reduced.J)
+        total += float(np.sum(np.asarray(dJ) ** 2))
+    return float(np.sqrt(total))
+
+
+def _xi0(strategy):
+    return np.zeros(strategy.order) if strategy.xi0 is None else np.asarray(strategy.xi0, dtype=float)
+
+
+def lifted_operator(strategy):
+    """The lifted matrix of a time-varying strategy over its horizon: ``[u_0; ...; u_{T-1}] = M [s; y_0;
+    ...; y_{T-1}]`` for the strategy started at ``s * xi0`` (the first column is the free response).
+    Of size ``T m x (1 + T p)``: for tests and for the norm of short horizons."""
+    F, G, H = strategy.F, strategy.G, strategy.H
+    T, q = F.shape[0], F.shape[-1]
+    m, p = H.shape[-2], G.shape[-1]
+    M = np.zeros((T * m, 1 + T * p))
+    X = np.zeros((q, 1 + T * p))  # the state's response to every input column
+    X[:, 0] = _xi0(strategy)
+    for t in range(T):
+        M[t * m:(t + 1) * m] = H[t] @ X
+        if strategy.J is not None:
+            M[t * m:(t + 1) * m, 1 + t * p:1 + (t + 1) * p] += strategy.J[t]
+        X = F[t] @ X
+        X[:, 1 + t * p:1 + (t + 1) * p] += G[t]
+    return M
+
+
+def _compress_time_varying(strategy, max_order, rtol):
+    """Time-varying balanced truncation of a finite-horizon strategy over its horizon, to one order for
+    every stage.
+
+    At each stage t the Hankel map from the past (the initial state and y_0 .. y_{t-1}) to the future
+    outputs u_t .. u_{T-1} has the singular values ``sigma_j(t)`` of ``Ro_t' Rc_t``
+    (:func:`_time_varying_factors`); they are sub-blocks of the lifted operator, so
+    ``max_t sigma_1(t)`` (and every ``||J_t||``) is a lower bound of its norm.  Stage t keeps the
+    directions with ``sigma_j(t) > rtol * norm / (2 q)``, padded with zeros to the largest count
+    r, and the reduced strategy is the Petrov-Galerkin projection ``Ti_{t+1} F_t T_t``, ``Ti_{t+1}
+    G_t``, ``H_t T_t``, ``Ti_0 xi0``.  The bound is a-posteriori (:func:`lifted_error_bound`, the
+    Frobenius norm of the lifted error); where it exceeds ``rtol * norm`` the order is raised until it
+    does not (in the worst case nothing is truncated).
+    """
+    q, T = strategy.order, strategy.horizon
+    if q == 0:
+        return ReducedStrategy(strategy, 0, 0, 0, np.zeros(0), 0.0, False)
+    F, G, H = (np.asarray(M, dtype=float) for M in (strategy.F, strategy.G, strategy.H))
+    xi0 = _xi0(strategy)
+    Rc, Ro = _time_varying_factors(F, G, H, xi0)
+    U, sigma, Vt = np.linalg.svd(np.swapaxes(Ro, 1, 2) @ Rc)
+    norm = float(sigma[:, 0].max())
+    if strategy.J is not None:
+        norm = max(norm, float(np.linalg.norm(strategy.J, 2, axis=(1, 2)).max()))
+    hsv = sigma.max(axis=0)  # the largest j-th singular value over the stages
+    if rtol is None:
+        r = q
+    else:
+        r = int(np.sum(sigma > rtol * norm / (2 * q), axis=1).max())
+    if max_order is not None:
+        r = min(r, max_order)
+    while True:
+        if r >= q:
+            return ReducedStrategy(strategy, q, q, 0, hsv, 0.0, False)
+        reduced = _project(strategy, U, sigma, Vt, Rc, Ro, r)
+        bound = lifted_error_bound(strategy, reduced)
+        if rtol is None or (max_order is not None and r == max_order) or bound <= rtol * norm:
+            return ReducedStrategy(reduced, r, q, 0, hsv, bound, False)
+        r = min(q, 2 * r + 1)
+
+
+def _project(strategy, U, sigma, Vt, Rc, Ro, r):
+    """The order-r Petrov-Galerkin projection of a time-varying strategy (see _compress_time_varying)."""
+    T, q = strategy.F.shape[0], strategy.order
+    floor = q * _EPS * max(float(sigma[:, 0].max()), np.finfo(float).tiny)
+    keep = sigma[:, :r] > floor  # directions that can be resolved at each stage; the rest are zero-padded
+    scale = np.where(keep, 1.0 / np.sqrt(np.where(keep, sigma[:, :r], 1.0)), 0.0)
+    Tr = Rc @ np.swapaxes(Vt[:, :r], 1, 2) * scale[:, None, :]  # (T, q, r), right projections
+    Ti = scale[:, :, None] * np.swapaxes(U[:, :, :r], 1, 2) @ np.swapaxes(Ro, 1, 2)  # (T, r, q), Ti_t Tr_t = I
+    F, G, H = strategy.F, strategy.G, strategy.H
+    Fr, Gr = np.zeros((T, r, r)), np.zeros((T, r, G.shape[-1]))
+    Fr[:-1] = Ti[1:] @ F[:-1] @ Tr[:-1]  # the state after the last stage is never used
+    Gr[:-1] = Ti[1:] @ G[:-1]
+    return LinearStrategy(Fr, Gr, H @ Tr, strategy.J, player=strategy.player, xi0=Ti[0] @ _xi0(strategy))
 
 
 @dataclass(frozen=True, eq=False)

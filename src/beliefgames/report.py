@@ -86,9 +86,9 @@ def run_paper_study(out, *, instances=1000, iterations=10, workers=None, progres
     """Everything ``beliefgames paper`` writes; returns the path of report.md."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    log("paper example: best-response dynamics and belief analysis")
+    log("paper example: best-response dynamics at full order (the paper's algorithm) and belief analysis")
     game = paper_game()
-    result = best_response_dynamics(game, iterations=iterations)
+    result = best_response_dynamics(game, iterations=iterations, compression="none")  # its figures count full models
     analysis = analyse_dynamics(result)
     figure_costs(result, out)
     figure_gramians(analysis, out)

@@ -255,7 +255,6 @@ def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x
     Simulation
     """
     pairs = profile_of(game, profile, rest)
-    analytic = evaluate(game, dict(pairs)).costs  # also refuses an ill-posed loop of feedthrough strategies
     if game.horizon is not None:
         if steps is not None and steps != game.horizon:
             raise InvalidGameError(f"a finite-horizon game is simulated over its {game.horizon} stages, not {steps}")
@@ -268,6 +267,9 @@ def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x
     # validated like the game's own x0_mean and X0 (shape, finiteness, symmetric PSD)
     prior = game.replace(x0_mean=game.x0_mean if x0_mean is None else x0_mean, X0=game.X0 if x0_cov is None else x0_cov)
     x0_mean, x0_cov = prior.x0_mean, prior.X0
+    # the exact costs of the simulated prior (a finite horizon's total depends on it); evaluate also
+    # refuses an ill-posed loop of feedthrough strategies
+    analytic = evaluate(prior, dict(pairs)).costs
     burn_in = steps // 5 if burn_in is None else check_count(burn_in, "burn_in", 0)
     if not 0 <= burn_in < steps:
         raise InvalidGameError(f"burn_in must lie in [0, steps), not {burn_in}")

@@ -73,7 +73,7 @@ class InformationStudy:
                 "status": self.status, "patterns": {k: list(v) for k, v in PATTERNS.items()}}
 
 
-def information_study(game, name="game", *, iterations=40, tol=1e-9):
+def information_study(game, name="game", *, iterations=40, tol=1e-9, compression="roundoff"):
     """Best-response dynamics of a zero-sum game under the four information patterns.
 
     Parameters
@@ -84,6 +84,9 @@ def information_study(game, name="game", *, iterations=40, tol=1e-9):
         Largest number of iterations per pattern.
     tol : float
         Stop a run once its gap (the exact exploitability of the answered pair) is at most ``tol``.
+    compression : {"roundoff", "none"}
+        As in :func:`~beliefgames.dynamics.best_response_dynamics` (belief states kept to round-off,
+        or the paper's full order).
 
     Raises
     ------
@@ -95,7 +98,8 @@ def information_study(game, name="game", *, iterations=40, tol=1e-9):
     first, second = game.names
     brackets, done, status = {}, {}, {}
     for label, (a, b) in PATTERNS.items():
-        result = best_response_dynamics(game, iterations, tol=tol, information={first: a, second: b}, throw=False)
+        result = best_response_dynamics(game, iterations, tol=tol, information={first: a, second: b}, throw=False,
+                                        compression=compression)
         if result.failure is not None:
             raise type(result.failure)(f"pattern {label} ({first} {a}, {second} {b}): {result.failure.condition}",
                                        matrix=result.failure.matrix, player=result.failure.player,
@@ -162,22 +166,24 @@ class HorizonStudy:
                 "iterations": list(self.iterations), "seconds": list(self.seconds)}
 
 
-def horizon_study(game, name="game", horizons=(1, 2, 5, 10, 20, 50, 100, 200, 500), *, iterations=20, tol=1e-7):
+def horizon_study(game, name="game", horizons=(1, 2, 5, 10, 20, 50, 100, 200, 500), *, iterations=20, tol=1e-7,
+                  compression="roundoff"):
     """Certified value brackets of the T-stage game for each T, and of the stationary game.
 
     ``game`` is stationary (its ``horizon`` is replaced).  Each run stops once its gap is at most
-    ``tol`` times its horizon (``tol`` per stage; the stationary run: ``tol``), within ``iterations``.
+    ``tol`` times its horizon (``tol`` per stage; the stationary run: ``tol``), within ``iterations``;
+    ``compression`` as in :func:`~beliefgames.dynamics.best_response_dynamics`.
     """
     import time
 
     if not game.zero_sum:
         raise InvalidGameError("the horizon study brackets the value of a two-player zero-sum game")
     stationary = game.replace(horizon=None)
-    base = best_response_dynamics(stationary, iterations, tol=tol)
+    base = best_response_dynamics(stationary, iterations, tol=tol, compression=compression)
     brackets, done, seconds = [], [], []
     for T in horizons:
         start = time.perf_counter()
-        result = best_response_dynamics(game.replace(horizon=int(T)), iterations, tol=tol * T)
+        result = best_response_dynamics(game.replace(horizon=int(T)), iterations, tol=tol * T, compression=compression)
         seconds.append(time.perf_counter() - start)
         brackets.append(result.value_bracket)
         done.append(len(result.iterations))
@@ -248,7 +254,8 @@ class BoundednessThreshold:
                                                               "message": str(self.failure)}}
 
 
-def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, information="predictor", horizon=None):
+def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, information="predictor", horizon=None,
+                          compression="roundoff"):
     """The least scale s of R2 (``R2 -> s R2``) for which the first ``iterations`` best responses of a
     two-player zero-sum game are bounded (the paper's condition R2 + B'PB < 0 of Section III-B, at
     every step).
@@ -260,9 +267,9 @@ def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, informatio
     monotonicity.  For k = 1 the threshold is the squared H-infinity norm of the maximiser's first
     model (for the paper's example R2 = -4.69, Section III-B), and it tightens with k.
 
-    ``first``, ``information`` and ``horizon`` are those of the dynamics to be bounded (see
-    :func:`~beliefgames.dynamics.best_response_dynamics`): who answers first changes which model
-    must stay bounded, and a finite horizon bounds each stage.
+    ``first``, ``information``, ``horizon`` and ``compression`` are those of the dynamics to be
+    bounded (see :func:`~beliefgames.dynamics.best_response_dynamics`): who answers first changes
+    which model must stay bounded, and a finite horizon bounds each stage.
 
     Raises
     ------
@@ -285,7 +292,7 @@ def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, informatio
 
     def failure_at(scale):
         result = best_response_dynamics(game.replace(R2=scale * R2), iterations, throw=False, first=first,
-                                        information=information, stop_at_roundoff=False)
+                                        information=information, stop_at_roundoff=False, compression=compression)
         if result.failure is not None and not isinstance(result.failure, UnboundedGameError):
             raise result.failure
         return result.failure
