@@ -86,7 +86,7 @@ def _start(*args, cwd):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
 
 
-def _wait_for_rows(proc, rows, timeout=60):
+def _wait_for_rows(proc, rows, timeout=900):
     """Read the run's table until ``rows`` iteration rows have been printed."""
     seen, deadline = 0, time.monotonic() + timeout
     while seen < rows:
@@ -101,14 +101,26 @@ def _wait_for_rows(proc, rows, timeout=60):
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 def test_a_signal_keeps_the_finished_iterations(tmp_path, signum):
     """Before: SIGTERM or SIGHUP during `run` wrote nothing after 9 finished iterations.  Now every
-    stop signal ends the run like Ctrl-C: result.json holds the finished iterations, exit 128 + signal."""
-    proc = _start("run", "--example", "paper", "-k", "400", "--out", tmp_path / "out", cwd=tmp_path)
-    _wait_for_rows(proc, 6)
-    os.kill(proc.pid, signum)
-    _, err = proc.communicate(timeout=60)
+    stop signal ends the run like Ctrl-C: result.json holds the finished iterations, exit 128 + signal.
+
+    Robust to load: the signal is sent on an event (six rows printed), and the run cannot end before it:
+    a million iterations with --all-iterations (no round-off stop) take hours, at full order or compressed
+    to round-off (before, `-k 400` converged at round-off after 45 iterations in 4 s, and a busy test
+    process could read its sixth row only after that).  The time limits only catch a hang, and the run is
+    killed whatever the outcome."""
+    proc = _start("run", "--example", "paper", "-k", "1000000", "--all-iterations", "--out", tmp_path / "out",
+                  cwd=tmp_path)
+    try:
+        _wait_for_rows(proc, 6)
+        os.kill(proc.pid, signum)
+        _, err = proc.communicate(timeout=900)
+    finally:
+        if proc.poll() is None:  # a failed wait must not leave a run of hours behind
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 128 + signum, err
     data = json.loads((tmp_path / "out" / "result.json").read_text())
-    assert data["status"] == "interrupted" and 6 <= len(data["iterations"]) < 400
+    assert data["status"] == "interrupted" and 6 <= len(data["iterations"]) < 1000000
     assert signal.Signals(signum).name in err and "Traceback" not in err
 
 
