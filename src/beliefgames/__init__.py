@@ -17,6 +17,8 @@ from .dynamics import DynamicsResult as DynamicsResult
 from .dynamics import Iteration as Iteration
 from .dynamics import Step as Step
 from .dynamics import best_response_dynamics as best_response_dynamics
+from .equilibrium_search import Equilibrium as Equilibrium
+from .equilibrium_search import equilibria as equilibria
 from .errors import BeliefGamesError as BeliefGamesError
 from .errors import GameFileError as GameFileError
 from .errors import IllPosedLoopError as IllPosedLoopError
@@ -45,7 +47,7 @@ from .strategy import LinearStrategy as LinearStrategy
 
 #: Submodules reachable as attributes (``bg.interop.to_statespace``) without importing them first;
 #: each is imported on first use, so ``import beliefgames`` stays light.
-SUBMODULES = ("analysis", "batch", "best_response", "cli", "dynamics", "errors", "evaluation", "examples",
+SUBMODULES = ("analysis", "batch", "best_response", "cli", "dynamics", "equilibrium_search", "errors", "evaluation", "examples",
               "experiments", "game", "interop", "io", "linalg", "lqg", "perfect_information", "plotting",
               "reduction", "report", "simulation", "strategy", "studies", "system")
 
@@ -70,7 +72,7 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 __all__ = [
     "Game", "PlayerSpec", "LQGame", "LinearStrategy", "BeliefModel", "zero_profile", "best_response", "evaluate",
     "nash_conv", "exploitability", "Evaluation", "NashConv", "Exploitability", "best_response_dynamics",
-    "DynamicsResult", "Step", "Iteration", "load_game", "load_result", "boundedness_threshold", "game_to_toml", "examples", "BeliefGamesError",
+    "DynamicsResult", "Step", "Iteration", "equilibria", "Equilibrium", "load_game", "load_result", "boundedness_threshold", "game_to_toml", "examples", "BeliefGamesError",
     "InvalidGameError", "GameFileError", "ResourceLimitError", "IllPosedLoopError", "SolverError", "RiccatiError",
     "NoStabilisingSolutionError", "LyapunovError", "UnboundedGameError", "__version__",
 ]

@@ -455,6 +455,29 @@ def build_parser():
     th.add_argument("--out", type=Path, default=None, metavar="DIR", help="write DIR/threshold.json")
     th.set_defaults(handler=_threshold)
 
+    eq = sub.add_parser(
+        "equilibria", help="every Nash equilibrium the starts find, repelling ones included, each certified",
+        description="Solves the equilibrium conditions (every strategy equal to its best response, compared by "
+                    "frequency responses) by a Newton-type method from several starts: plain best-response "
+                    "dynamics from zero in each order of play, the certainty-equivalent profiles of the "
+                    "perfect-information feedback Nash equilibria, random stable profiles and a saved profile "
+                    "(--from). Lists only equilibria whose exact NashConv is at most --tol times the largest "
+                    "|cost|, and says for each which start found it and whether plain best-response dynamics "
+                    "from that start converge to it. Exit 1 when none is found.",
+    )
+    _add_game_source(eq, saved="a result.json (or reduce.json, simulation.json) whose profile is a further start")
+    eq.add_argument("--starts", type=_nonnegative_int, default=8, metavar="N", help="random starts (default 8)")
+    eq.add_argument("--seed", type=_nonnegative_int, default=0, metavar="S", help="seed of the random starts")
+    eq.add_argument("--max-order", type=_nonnegative_int, default=None, metavar="R",
+                    help="bound the strategies' orders (default: kept to round-off)")
+    eq.add_argument("--tol", type=_nonnegative_float, default=1e-10, metavar="EPS",
+                    help="certify an equilibrium when its NashConv is at most EPS times the largest |cost| "
+                         "(default 1e-10)")
+    _add_information(eq)
+    eq.add_argument("--out", type=Path, default=None, metavar="DIR",
+                    help="write DIR/equilibria.json and DIR/equilibria.png/.pdf")
+    eq.set_defaults(handler=_equilibria)
+
     example = sub.add_parser(
         "example", help="print a built-in example as a TOML game file",
         description="Print a built-in game as TOML, a template for your own game files. "
@@ -971,6 +994,50 @@ def _horizon_study(args):
         figure_horizons(studies, args.out)
         print(f"wrote {args.out / 'horizons.json'} and {args.out / 'horizons.png'}")
     return _study_exit(stopped, studies)
+
+
+def _equilibria(args):
+    from .equilibrium_search import equilibria, figure_equilibria
+    from .perfect_information import feedback_nash_equilibria
+
+    game = EXAMPLES[args.example]() if args.example else (load_game(args.game_file) if args.game_file else None)
+    profiles = []
+    if args.saved is not None:
+        saved = load_result(args.saved)
+        game = game or saved.game
+        profiles.append(saved.profile)
+    if game is None:
+        raise InvalidGameError("give a game file, --example NAME, or --from RESULT.json")
+    found = equilibria(game, starts=args.starts, seed=args.seed, max_order=args.max_order,
+                       information=args.information, tol=args.tol, profiles=profiles)
+    try:
+        perfect = feedback_nash_equilibria(game, seed=args.seed) if game.horizon is None else []
+    except SolverError:
+        perfect = []
+    tried = (f"{len(game.names)} dynamics start(s), {len(perfect)} perfect-information start(s), {args.starts} "
+             f"random start(s){', the saved profile' if profiles else ''}")
+    if not found:
+        print(f"beliefgames: error: no equilibrium certified to --tol {args.tol:g} from {tried}", file=sys.stderr)
+        return EXIT_FAILED
+    print(f"{len(found)} equilibri{'um' if len(found) == 1 else 'a'} certified (from {tried}):")
+    for k, e in enumerate(found, 1):
+        costs = ", ".join(f"{_quoted(name)} {c:.10g}" for name, c in e.costs.items())
+        orders = "/".join(str(o) for o in e.orders.values())
+        reach = {True: "attracting", False: "not reached by the dynamics from its start", None: ""}[e.attracting]
+        print(f"  #{k}: costs {costs}; NashConv {e.nash_conv.total:.2e}; orders {orders}; found by {e.start} "
+              f"({e.method}, {e.iterations} refinement(s)){'; ' + reach if reach else ''}")
+    if perfect:
+        print(f"perfect information: {len(perfect)} feedback Nash equilibri{'um' if len(perfect) == 1 else 'a'}: " +
+              "; ".join(", ".join(f"{_quoted(n)} {c:.10g}" for n, c in p.costs.items()) for p in perfect))
+    if args.out is not None:
+        with _signals_deferred():
+            write_json(args.out / "equilibria.json", {
+                "game": game_to_dict(game), "information": args.information, "tol": args.tol, "starts": args.starts,
+                "seed": args.seed, "max_order": args.max_order, "equilibria": [e.to_dict() for e in found],
+                "perfect_information": [p.to_dict() for p in perfect]})
+        figure_equilibria(found, game, args.out, perfect)
+        print(f"wrote {args.out / 'equilibria.json'} and {args.out / 'equilibria.png'}")
+    return 0
 
 
 def _threshold(args):

@@ -23,7 +23,7 @@ from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, Solv
 from .linalg import with_blas_threads
 from .lqg import solve_lqg, solve_lqg_finite
 from .reduction import COMPRESSIONS, ROUNDOFF_ORDER_RTOL, compress
-from .strategy import LinearStrategy
+from .strategy import LinearStrategy, initial_state, profile_of
 from .system import faced_prior, faced_system
 
 __all__ = ["Step", "Iteration", "DynamicsResult", "best_response_dynamics", "moves", "Move", "ROUNDOFF_RTOL",
@@ -112,7 +112,8 @@ def _take(gains, keep):
     return {j: tuple(None if M is None else M[keep] for M in g) for j, g in gains.items()}
 
 
-def moves(data, order, *, schedule="sequential", roles=None, information=None, play=None, order_limit=ORDER_LIMIT):
+def moves(data, order, *, schedule="sequential", roles=None, information=None, play=None, order_limit=ORDER_LIMIT,
+          initial=None):
     """Best-response dynamics on a stack of games, one :class:`Move` per best response (a generator).
 
     Parameters
@@ -133,6 +134,9 @@ def moves(data, order, *, schedule="sequential", roles=None, information=None, p
     order_limit : int
         Largest order of a full-order best response; a larger step fails with
         :class:`~beliefgames.errors.ResourceLimitError` for every remaining item.
+    initial : dict, optional
+        ``{name: (F, G, H, J, xi0)}`` stacked over the items: the profile the first round answers
+        (default: every player's zero strategy).
 
     Yields
     ------
@@ -144,7 +148,7 @@ def moves(data, order, *, schedule="sequential", roles=None, information=None, p
     if data.horizon is not None and data.A.ndim == 3 and b > 1:
         raise InvalidGameError("stacks of finite-horizon games are not supported (the stack axis and the stage "
                                "axis would be confused); run the games one by one")
-    gains = _zero_gains(data, b)
+    gains = _zero_gains(data, b) if initial is None else dict(initial)
     alive = np.arange(b)
     k = 0
     while alive.size:
@@ -541,13 +545,14 @@ def _check_arguments(game, iterations, first, tol, schedule, max_order, rtol=Non
 class _Tracker:
     """Builds the steps of one game: strategy objects, reduction and every player's costs."""
 
-    def __init__(self, game, schedule, max_order, information, compression):
+    def __init__(self, game, schedule, max_order, information, compression, start=None):
         from .evaluation import evaluate
 
         self.game, self.schedule, self.information = game, schedule, information
         self.evaluate = evaluate
         self.reduce = _reducer(max_order, compression)
         self.profile = {name: LinearStrategy.zero(name, game) for name in game.names}
+        self.profile.update(start or {})
         self.costs = evaluate(game, self.profile).costs  # the profile the first step answers
         self.pending = {}  # simultaneous: this round's new strategies
         self.base_costs = self.costs
@@ -634,7 +639,7 @@ def _round_converged(game, steps, tol, profile, information):
 @with_blas_threads
 def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedule="sequential", max_order=None,
                            information="predictor", throw=True, callback=None, order_limit=ORDER_LIMIT,
-                           stop_at_roundoff=True, rtol=None, compression="roundoff"):
+                           stop_at_roundoff=True, rtol=None, compression="roundoff", start=None):
     """Best-response dynamics from the all-zero profile: in every round each player answers with its
     LQG best response (DESIGN §4, §8).
 
@@ -670,6 +675,9 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
         stop growing.  The best-response values stay exact against the reduced strategies, so the
         certificates (gap, improvements, value bracket) stay valid.  Finite horizons too
         (time-varying balanced truncation, one order for every stage).
+    start : dict, optional
+        ``{name: LinearStrategy}`` for every player: the profile the first round answers (default:
+        every player's zero strategy, the paper's start).
     compression : {"roundoff", "none"}
         ``"roundoff"`` (default, DESIGN §10): every best response is replaced by its realization
         minimal to round-off before the others answer it: its stable part is balanced and truncated
@@ -721,7 +729,9 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     _check_arguments(game, iterations, first, tol, schedule, max_order, rtol, compression)
     order, patterns = _play_order(game, first), _patterns(game, information)
     names = game.names
-    tracker = _Tracker(game, schedule, max_order, patterns, compression)
+    initial = None if start is None else _start_gains(game, start)
+    tracker = _Tracker(game, schedule, max_order, patterns, compression,
+                       None if start is None else dict(profile_of(game, start)))
     done, status, failure, certified, stopped_by = [], "completed", None, None, None
     roles = {name: role_of(game, name) for name in names}
     round_steps = []
@@ -735,7 +745,7 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     clock = time.perf_counter()  # each step's seconds: from asking the driver to its record being complete
     try:
         for move in moves(stack_games([game]), order, schedule=schedule, roles=roles, information=patterns,
-                          play=tracker.play, order_limit=order_limit):
+                          play=tracker.play, order_limit=order_limit, initial=initial):
             if move.failures:
                 status, failure = "failed", move.failures[0]
                 break
@@ -854,3 +864,13 @@ def full_order_plan(game, rounds, *, first=None, schedule="sequential", order_li
             seconds += _STEP_OVERHEAD + SECONDS_PER_CUBED_ORDER * size**3 * (1 if T is None else T / 10)
             orders[player] = size
     return FullOrderPlan(tuple(plan), None, seconds)
+
+
+def _start_gains(game, start):
+    """``{name: (F, G, H, J, xi0)}`` stacked as one item, of a start profile (a strategy for every player)."""
+    out = {}
+    for name, s in profile_of(game, start):
+        F, G, H, J = s.matrices
+        xi0 = initial_state(s, game.x0_mean) if game.horizon is not None else np.zeros(s.order)
+        out[name] = (F[None], G[None], H[None], None if J is None else J[None], np.asarray(xi0, dtype=float)[None])
+    return out

@@ -14,8 +14,8 @@ from .game import Game, LQGame, PlayerSpec
 from .analysis import squared_gain_on_grid
 from .linalg import spectral_radius
 
-__all__ = ["paper_game", "pursuit_evasion", "pursuit_evasion_spoofing", "two_pursuers", "defenders", "general_sum",
-           "random_game", "EXAMPLES"]
+__all__ = ["paper_game", "pursuit_evasion", "pursuit_evasion_spoofing", "two_pursuers", "defenders", "scalar_game",
+           "general_sum", "random_game", "EXAMPLES"]
 
 
 def paper_game(R2=-7.5):
@@ -137,6 +137,21 @@ def defenders(intruder_weight=4.0, jamming_weight=40.0):
     )
 
 
+def scalar_game(a=5.0, V=0.01, q=(1.0, 1.0), r=(1.0, 1.0)):
+    """Two players on one unstable scalar plant, each paying for the state and its own effort.
+
+    ``x+ = a x + u1 + u2 + w`` (``W = 1``), ``y_i = x + v_i`` (``V_i = V``), player ``pi`` pays
+    ``q_i x^2 + r_i u_i^2``.  With full information and ``a = 5``, ``q = r = 1`` it has three feedback
+    Nash equilibria: one player does nearly all the work (two of them: best-response iteration
+    reaches one or the other, depending on who moves first), or both share it equally (the middle
+    one, which repels best-response iteration).  With noisy measurements and filter-form strategies
+    the three persist for small V (see :func:`beliefgames.equilibrium_search.equilibria`).
+    """
+    players = {f"p{i + 1}": PlayerSpec(B=[[1.0]], C=[[1.0]], V=[[float(V)]], Q=[[float(q[i])]],
+                                       R={f"p{i + 1}": [[float(r[i])]]}) for i in range(2)}
+    return Game(A=[[float(a)]], W=[[1.0]], players=players)
+
+
 def general_sum():
     """A general-sum two-player game: two players with their own targets on one stable plant.
 
@@ -203,6 +218,7 @@ EXAMPLES = {
     "spoofing": pursuit_evasion_spoofing,
     "two-pursuers": two_pursuers,
     "defenders": defenders,
+    "scalar-game": scalar_game,
     "general-sum": general_sum,
     "random": random_game,
 }

@@ -26,7 +26,8 @@ from .errors import NoStabilisingSolutionError, SolverError, UnboundedGameError
 from .linalg import RESIDUAL_RTOL, solve_control_dare, spectral_radius, with_blas_threads
 from .lqg import solve_regulator
 
-__all__ = ["PerfectInformation", "perfect_information_game", "feedback_nash", "finite_horizon_feedback_nash"]
+__all__ = ["PerfectInformation", "perfect_information_game", "feedback_nash", "finite_horizon_feedback_nash",
+           "FeedbackNashEquilibrium", "feedback_nash_equilibria", "EQUILIBRIUM_RESIDUAL_RTOL", "gain_response"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,6 +136,23 @@ def _coupled_residual(game, P, K):
     return worst, spectral_radius(Acl)
 
 
+def gain_response(game, player, gains):
+    """Player ``player``'s best response with full state information against the others' gains
+    ``{name: K_j}`` (``u_j = K_j x``; its own entry is ignored): the stabilising solution of its Riccati
+    equation on ``A + sum_{j != i} B_j K_j`` with weight ``Q_i + sum_{j != i} K_j' R_ij K_j``
+    (:func:`~beliefgames.lqg.solve_regulator`; its ``.K`` and ``.X``).
+
+    Raises
+    ------
+    SolverError
+        As :func:`~beliefgames.lqg.solve_regulator` (e.g. UnboundedGameError).
+    """
+    d, i = game.data, player
+    A_i = game.A + sum(d.B[j] @ gains[j] for j in game.names if j != i)
+    Q_i = d.Q[i] + sum(gains[j].T @ d.R[(i, j)] @ gains[j] for j in game.names if j != i)
+    return solve_regulator(A_i, d.B[i], Q_i, d.R[(i, i)], name=f"P_{i}")
+
+
 @with_blas_threads
 def feedback_nash(game, *, sweeps=500, tol=1e-12):
     """The feedback Nash equilibrium with full state information, by best-response iteration.
@@ -159,10 +177,8 @@ def feedback_nash(game, *, sweeps=500, tol=1e-12):
     for sweep in range(1, sweeps + 1):
         change = 0.0
         for i in game.names:
-            A_i = game.A + sum(d.B[j] @ K[j] for j in game.names if j != i)
-            Q_i = d.Q[i] + sum(K[j].T @ d.R[(i, j)] @ K[j] for j in game.names if j != i)
             try:
-                sol = solve_regulator(A_i, d.B[i], Q_i, d.R[(i, i)], name=f"P_{i}")
+                sol = gain_response(game, i, K)
             except SolverError as exc:
                 raise type(exc)(f"the coupled Riccati equations of the feedback Nash equilibrium: sweep {sweep}, "
                                 f"with full information against the others' current gains: {exc.condition}",
@@ -232,3 +248,218 @@ def finite_horizon_feedback_nash(game):
 def _stage_weight(d, i, K, names):
     """Player i's stage weight on x under the gains K: ``Q_i + sum_j K_j'R_ij K_j``."""
     return d.Q[i] + sum(K[j].T @ d.R[(i, j)] @ K[j] for j in names)
+
+
+# --- every feedback Nash equilibrium the starts find (DESIGN §11) -------------------------------
+
+@dataclass(frozen=True, eq=False)
+class FeedbackNashEquilibrium:
+    """One solution of the coupled Riccati equations of the feedback Nash equilibrium.
+
+    Attributes
+    ----------
+    gains : dict
+        ``{name: K_i}``, ``u_i = K_i x``.
+    costs : dict
+        ``{name: tr(P_i W)}``.
+    P : dict
+        ``{name: P_i}``, each player's cost-to-go matrix.
+    residual : float
+        Largest relative residual of the players' own Riccati equations at the solution (each
+        player's gain is the stabilising solution's gain of its own DARE against the others).
+    spectral_radius : float
+        Of the closed loop ``A + sum_j B_j K_j``.
+    start : str
+        Which start found it.
+    """
+
+    gains: dict
+    costs: dict
+    P: dict
+    residual: float
+    spectral_radius: float
+    start: str
+
+    def to_dict(self):
+        return {"gains": {k: v.tolist() for k, v in self.gains.items()}, "costs": dict(self.costs),
+                "residual": self.residual, "spectral_radius": self.spectral_radius, "start": self.start}
+
+
+#: A solution's own-Riccati residual must be at most this (relative) to be listed.
+EQUILIBRIUM_RESIDUAL_RTOL = 1e-10
+
+
+def _stationarity(game, K):
+    """The equilibrium conditions ``K_i - BR_i(K_-i)`` of every player, ``BR_i`` the gain of the
+    stabilising solution of player i's own Riccati equation against the others' gains; None where a
+    best response fails (no stabilising solution, unbounded)."""
+    d, names = game.data, game.names
+    out, P = [], {}
+    for i in names:
+        try:
+            sol = gain_response(game, i, K)
+        except SolverError:
+            return None, None
+        P[i] = sol.X
+        out.append((K[i] - sol.K).ravel())
+    return np.concatenate(out), P
+
+
+def _unpack(game, vector):
+    d, out, at = game.data, {}, 0
+    for i in game.names:
+        m = d.B[i].shape[1]
+        out[i] = vector[at:at + m * game.n].reshape(m, game.n)
+        at += m * game.n
+    return out
+
+
+def _newton_gains(game, K, *, steps=60):
+    """Damped Newton on the stationarity conditions from the gains K (finite-difference Jacobian);
+    the gains it ends at, or None when it leaves the stabilising set or does not converge."""
+    names = game.names
+    x = np.concatenate([K[i].ravel() for i in names])
+    g, _ = _stationarity(game, _unpack(game, x))
+    if g is None:
+        return None
+    for _ in range(steps):
+        norm = np.linalg.norm(g)
+        if norm <= 1e-14 * max(1.0, np.linalg.norm(x)):
+            return _unpack(game, x)
+        h = 1e-7 * max(1.0, np.linalg.norm(x))
+        J = np.empty((g.size, x.size))
+        for c in range(x.size):
+            e = np.zeros(x.size)
+            e[c] = h
+            gp, _ = _stationarity(game, _unpack(game, x + e))
+            gm, _ = _stationarity(game, _unpack(game, x - e))
+            if gp is None or gm is None:
+                return None
+            J[:, c] = (gp - gm) / (2 * h)
+        step = np.linalg.lstsq(J, -g, rcond=None)[0]
+        for damping in (1.0, 0.5, 0.25, 0.125, 0.0625):
+            trial = x + damping * step
+            gt, _ = _stationarity(game, _unpack(game, trial))
+            if gt is not None and np.linalg.norm(gt) < norm:
+                x, g = trial, gt
+                break
+        else:
+            return _unpack(game, x) if norm <= 1e-10 * max(1.0, np.linalg.norm(x)) else None
+    return None
+
+
+def _own_riccati_check(game, K):
+    """(residual, P) of each player's own DARE against the others: its stabilising solution's gain
+    must be K_i; residual = the largest relative difference (gain and P) over the players."""
+    d, names = game.data, game.names
+    worst, P = 0.0, {}
+    for i in names:
+        sol = gain_response(game, i, K)
+        P[i] = sol.X
+        worst = max(worst, np.linalg.norm(sol.K - K[i]) / max(np.linalg.norm(sol.K), np.finfo(float).tiny),
+                    sol.residual)
+    return worst, P
+
+
+def _random_stabilising_gains(game, rng):
+    """A stabilising profile with a random split of the control effort: the LQR gain of all inputs
+    together, with player i's input cost divided by a random share."""
+    d, names = game.data, game.names
+    share = rng.dirichlet(np.ones(len(names))) + 1e-3
+    B = np.hstack([d.B[i] for i in names])
+    R = np.zeros((B.shape[1], B.shape[1]))
+    at = 0
+    for i, s in zip(names, share):
+        m = d.B[i].shape[1]
+        R[at:at + m, at:at + m] = np.eye(m) / s
+        at += m
+    Q = np.eye(game.n) * (0.1 + rng.random())
+    K_all = solve_control_dare(game.A, B, Q, R, name="P").K
+    out, at = {}, 0
+    for i in names:
+        m = d.B[i].shape[1]
+        out[i] = K_all[at:at + m]
+        at += m
+    return out
+
+
+@with_blas_threads
+def feedback_nash_equilibria(game, *, starts=16, seed=0):
+    """Every feedback Nash equilibrium of the perfect-information game that the starts find (DESIGN §11).
+
+    Each start (best-response iteration on the gains in each order of play, then ``starts`` random
+    stabilising profiles with a random split of the control effort) is refined by damped Newton on
+    the equilibrium conditions ``K_i = BR_i(K_-i)`` (``BR_i`` the gain of the stabilising solution of
+    player i's own Riccati equation against the others' gains; finite-difference Jacobian), which
+    converges to repelling equilibria as well as attracting ones.  A solution is listed only when it is stabilising and every player's gain
+    is the stabilising solution's gain of its own Riccati equation against the others, to
+    :data:`EQUILIBRIUM_RESIDUAL_RTOL`; solutions whose gains agree to 1e-8 are one.
+
+    Parameters
+    ----------
+    game : Game
+        Stationary.
+    starts : int
+        Random starts (besides the best-response iterations).
+    seed : int
+        Of the random starts.
+
+    Returns
+    -------
+    list of FeedbackNashEquilibrium
+        Sorted by the first player's gain norm (possibly empty: no equilibrium found).
+    """
+    from .errors import InvalidGameError
+
+    if game.horizon is not None:
+        raise InvalidGameError("feedback_nash_equilibria is for stationary games; a finite horizon has one "
+                               "feedback Nash equilibrium, finite_horizon_feedback_nash")
+    from .game import check_count
+
+    starts = check_count(starts, "starts", 0)
+    rng = np.random.default_rng(seed)
+    candidates = []
+    for k in range(len(game.names)):  # best-response iteration in each order of play
+        order = game.names[k:] + game.names[:k]
+        try:
+            candidates.append((f"best-response iteration, {order[0]!r} first",
+                               _best_response_gains(game, order)))
+        except SolverError:
+            pass
+    for s in range(starts):
+        try:
+            candidates.append((f"random start {s}", _random_stabilising_gains(game, rng)))
+        except SolverError:
+            pass
+    found = []
+    for label, K in candidates:
+        K = _newton_gains(game, K)
+        if K is None:
+            continue
+        try:
+            residual, P = _own_riccati_check(game, K)
+        except SolverError:
+            continue
+        if residual > EQUILIBRIUM_RESIDUAL_RTOL:
+            continue
+        if any(all(np.linalg.norm(K[i] - e.gains[i]) <= 1e-8 * max(1.0, np.linalg.norm(K[i])) for i in game.names)
+               for e in found):
+            continue
+        d = game.data
+        radius = spectral_radius(game.A + sum(d.B[j] @ K[j] for j in game.names))
+        costs = {i: float(np.sum(P[i] * game.W)) for i in game.names}
+        found.append(FeedbackNashEquilibrium(gains=K, costs=costs, P=P, residual=residual,
+                                             spectral_radius=float(radius), start=label))
+    first = game.names[0]
+    return sorted(found, key=lambda e: float(np.linalg.norm(e.gains[first])))
+
+
+def _best_response_gains(game, order, sweeps=60):
+    """Gains after best-response iteration on full-state feedback in the given order, from zero (not
+    necessarily converged: a start for Newton)."""
+    d = game.data
+    K = {j: np.zeros((d.B[j].shape[1], game.n)) for j in game.names}
+    for _ in range(sweeps):
+        for i in order:
+            K[i] = gain_response(game, i, K).K
+    return K
