@@ -157,6 +157,9 @@ def squared_gain_on_grid(A, B, Q, grid=512):
     the squared H-infinity norm: for the maximiser's model, of the least penalty -R2 for which
     its best response is bounded.
     """
+    from .game import check_count
+
+    grid = check_count(grid, "grid (frequency points)", 2)
     single = np.ndim(A) == 2
     A, B, Q = (np.asarray(M, dtype=float)[None] if single else np.asarray(M, dtype=float) for M in (A, B, Q))
     b, N, _ = A.shape

@@ -60,6 +60,9 @@ def batch_dynamics(games, iterations, *, keep_models=False):
     Gives the same costs as :func:`~beliefgames.best_response_dynamics` on each game (to
     round-off; checked in the tests) at a fraction of the per-game overhead.
     """
+    from .game import check_count
+
+    iterations = check_count(iterations, "iterations", 1)  # NaN never ends the loop below
     games, data = _zero_sum_stack(games)
     first, second = data.names
     b = len(games)

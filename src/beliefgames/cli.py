@@ -21,12 +21,13 @@ import numpy as np
 from . import __version__
 from .analysis import analyse_dynamics
 from .dynamics import MAX_ROUNDS, attach_analysis, best_response_dynamics, full_order_plan, interrupted_result
-from .evaluation import evaluate
+from .evaluation import check_horizon, evaluate, horizon_seconds
 from .errors import (BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError, SolverError,
                      UnboundedGameError)
 from .examples import EXAMPLES
 from .experiments import DEFAULT_R2_MARGIN, SweepStoreError
 from .io import game_to_dict, game_to_toml, load_game, load_result, write_json
+from .linalg import threads_from_environment
 
 __all__ = ["main"]
 
@@ -107,6 +108,13 @@ def _nonnegative_float(text):
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not value >= 0:
         raise argparse.ArgumentTypeError(f"expected a non-negative number, got {text!r}")
+    return value
+
+
+def _positive_float(text):
+    value = _nonnegative_float(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
     return value
 
 
@@ -219,6 +227,7 @@ def _profile_from_file(args):
     """(game, profile, information, rounds) of --from FILE: the strategies as they were saved."""
     _refuse_with_from(args, _DYNAMICS_ONLY, "the saved strategies are used as they are")
     saved = load_result(args.saved, order=getattr(args, "order", None))
+    check_horizon(saved.game)
     rounds = saved.data.get("iterations")  # reduce.json and simulation.json say it; result.json has steps
     if type(rounds) is not int:
         rounds = len(saved.data.get("steps") or []) // len(saved.game.names)
@@ -229,8 +238,8 @@ def _profile_from_file(args):
 def _note_failed(saved):
     failure = saved.data.get("failure") if saved.kind == "run" else None
     if isinstance(failure, dict):
-        print(f"note: the saved run failed ({failure.get('message')}); its strategies are those of the steps "
-              "before the failure")
+        print(f"note: the saved run failed ({_printable(failure.get('message'))}); its strategies are those of the "
+              "steps before the failure")
 
 
 def _profile(args):
@@ -240,12 +249,14 @@ def _profile(args):
     if getattr(args, "order", None) is not None:
         raise InvalidGameError("--order picks a reduced profile of a saved reduce.json: use it with --from")
     game = _game(args)
+    check_horizon(game)
     tol, rtol = _tolerances(args)
     rounds = args.iterations
     if rounds is None and args.tol is None and args.default_rounds is not None:  # simulate: a quick look
         rounds, tol, rtol = args.default_rounds, None, None
-    result = best_response_dynamics(game, rounds, tol=tol, rtol=rtol, information=args.information,
-                                    max_order=args.max_order, throw=False, compression=_compression(args))
+    result = _in_worker(lambda: best_response_dynamics(game, rounds, tol=tol, rtol=rtol, information=args.information,
+                                                       max_order=args.max_order, throw=False,
+                                                       compression=_compression(args)))
     if result.failure is not None:
         raise _DynamicsFailed(f"the dynamics failed: {result.failure}")
     if result.status == "not_converged":
@@ -444,8 +455,9 @@ def build_parser():
     _add_game_source(th)
     th.add_argument("--iterations", "-k", type=_positive_int, default=10, metavar="K",
                     help="iterations that must stay bounded (default 10)")
-    th.add_argument("--rtol", type=_nonnegative_float, default=1e-3, metavar="EPS",
-                    help="relative width of the bracket on s (default 1e-3)")
+    th.add_argument("--rtol", type=_positive_float, default=1e-3, metavar="EPS",
+                    help="relative width of the bracket on s (default 1e-3; the search also ends when the bracket "
+                         "is two adjacent floating-point numbers)")
     th.add_argument("--first", default=None, metavar="PLAYER",
                     help="who responds first in each round, as in `run --first` (default: the game's first player)")
     th.add_argument("--horizon", type=_positive_int, default=None, metavar="T",
@@ -537,6 +549,7 @@ def _run(args):
     game = _game(args)
     if args.horizon is not None:
         game = game.replace(horizon=args.horizon)
+    check_horizon(game)
     if game.horizon is not None and args.analyse:
         raise InvalidGameError("--analyse is for stationary games (Gramians of time-invariant belief models); "
                                f"this game has a horizon of {game.horizon} stages")
@@ -550,6 +563,7 @@ def _run(args):
               "(the paper's algorithm, as with --full-order)")
     if settings["compression"] == "none" and args.max_order is None:
         _say_full_order_cost(game, args)
+    _say_horizon_cost(game, args.iterations)
     if not args.quiet:
         print(_HEADER if game.zero_sum else _step_header(game), flush=True)
     done, stopping = [], threading.Event()
@@ -620,6 +634,16 @@ def _say_full_order_cost(game, args):
 _LONG_RUN_SECONDS = 60.0
 
 
+def _say_horizon_cost(game, rounds):
+    """Before a finite-horizon run: say when it takes long (a round is one best response per player over
+    the T stages, :func:`~beliefgames.evaluation.horizon_seconds`); the memory was checked already."""
+    per_round = horizon_seconds(game, len(game.names))
+    if per_round * (rounds or 1) > _LONG_RUN_SECONDS:
+        total = "" if rounds is None else f", about {per_round * rounds / 60:.0f} min for {rounds} round(s)"
+        print(f"note: a horizon of {game.horizon} stages takes roughly {per_round:.0f} s per round{total}; a "
+              "shorter horizon, or the stationary game, is faster")
+
+
 def _quoted(name):
     return repr(str(name))
 
@@ -655,15 +679,28 @@ _DEFERRED = {"active": False, "pending": None}
 
 @contextmanager
 def _signals_deferred():
-    """Stop signals that arrive inside wait until the block has finished (a short, final write)."""
-    _DEFERRED["active"], _DEFERRED["pending"] = True, None
+    """Stop signals that arrive inside wait until the block has finished (a short, final write), and
+    are raised (:class:`Stopped`) when it ends.  Blocks may nest: the outermost one raises."""
+    outer = _DEFERRED["active"]
+    if not outer:
+        _DEFERRED["active"], _DEFERRED["pending"] = True, None
     try:
         yield
     finally:
-        _DEFERRED["active"] = False
-    pending, _DEFERRED["pending"] = _DEFERRED["pending"], None
-    if pending is not None:
-        raise Stopped(pending)
+        if not outer:
+            _DEFERRED["active"] = False
+    if not outer:
+        pending, _DEFERRED["pending"] = _DEFERRED["pending"], None
+        if pending is not None:
+            raise Stopped(pending)
+
+
+def _write_final(path, data):
+    """Write a command's result file after its long work, with stop signals deferred until the file is
+    complete (:func:`_signals_deferred`): the write takes a moment, and a signal then ends the command as
+    usual (exit 128 + signal) with the finished work on disk, never "finished but nothing written"."""
+    with _signals_deferred():
+        write_json(path, data)
 
 
 def _run_saved(args):
@@ -681,7 +718,7 @@ def _run_saved(args):
     if args.analyse:
         analysis = analyse_dynamics(saved)
         attach_analysis(data, analysis)
-        write_json(args.out / "result.json", data)
+        _write_final(args.out / "result.json", data)
         print(f"wrote {args.out / 'result.json'} (the saved run with the belief analysis)")
     if args.plot:
         _plot_run(data, analysis, args.out)
@@ -775,7 +812,7 @@ def _reduce(args):
     from .reduction import order_study
 
     game, profile, information, rounds = _profile(args)
-    rows = order_study(game, profile, args.orders, information=information or "predictor")
+    rows = _in_worker(lambda: order_study(game, profile, args.orders, information=information or "predictor"))
     full = "/".join(str(s.order) for s in profile.values())
     costs = evaluate(game, profile).costs
     if game.zero_sum:
@@ -809,7 +846,7 @@ def _reduce(args):
         data = {"game": game_to_dict(game), "iterations": rounds, "value": value,
                 "full_orders": [s.order for s in profile.values()],
                 "profile": {name: s.to_dict() for name, s in profile.items()}, "orders": [r.to_dict() for r in rows]}
-        write_json(args.out / "reduce.json", data)
+        _write_final(args.out / "reduce.json", data)
         from .plotting import figure_reduce
 
         figure_reduce(rows, value, game, profile, rounds, args.out)
@@ -829,20 +866,22 @@ def _simulate(args):
     if positions and not np.any(x0_mean):
         x0_mean = np.array([args.pursuer_start[0] - args.evader_start[0], args.pursuer_start[1] - args.evader_start[1],
                             0.0, 0.0])
-    sim = simulate(game, profile, steps=args.steps, runs=args.runs, seed=args.seed, x0_mean=x0_mean)
+    sim = _in_worker(lambda: simulate(game, profile, steps=args.steps, runs=args.runs, seed=args.seed,
+                                      x0_mean=x0_mean))
     believed = {name: beliefs(s, sim.xi[name], game.X0) if s.model is not None else None for name, s in profile.items()}
     labels = ["px", "py", "vx", "vy"] if positions else None
-    figure_simulation(sim, believed, args.out, labels)
     data = {"game": game_to_dict(game), **sim.to_dict(), "seed": args.seed, "iterations": rounds,
             "orders": {name: s.order for name, s in profile.items()}, "x0_mean": list(map(float, x0_mean)),
             "profile": {name: s.to_dict() for name, s in profile.items()}}
     if positions:
+        data.update(pursuer_start=list(args.pursuer_start), evader_start=list(args.evader_start),
+                    noise_assigned_to="evader")
+    _write_final(args.out / "simulation.json", data)  # before the figures: a figure never costs the simulation
+    figure_simulation(sim, believed, args.out, labels)
+    if positions:
         first, second = game.names
         abs_pos = _absolute_positions(game, sim, args.pursuer_start)
         figure_positions(abs_pos, believed[first], believed[second], args.out)
-        data.update(pursuer_start=list(args.pursuer_start), evader_start=list(args.evader_start),
-                    noise_assigned_to="evader")
-    write_json(args.out / "simulation.json", data)
     for name in (game.names[:1] if game.zero_sum else game.names):
         lo, hi = sim.ci95s[name]
         exact = sim.analytic_costs
@@ -887,7 +926,7 @@ def _sweep(args):
               "run the same command to resume", file=sys.stderr)
         return _exit_code(exc)
     table = table1(store.records(), settings)
-    write_json(args.out / "table1.json", table)
+    _write_final(args.out / "table1.json", table)
     print(f"{'':10} {'<= 1e-5':>9} {'<= 1e-10':>9}   paper: {'<= 1e-5':>8} {'<= 1e-10':>9}")
     for name, _, _ in SPECTRA:
         a, b = table[name]
@@ -907,7 +946,7 @@ def _percent(value):
 def _paper(args):
     from .report import run_paper_study
 
-    out = args.out if args.out is not None else Path("paper-study")
+    out = _output_dir(args)
     print(f"writing the study to {out.resolve()}" + ("" if args.out is not None else " (choose with --out DIR)"))
     try:
         path = run_paper_study(out, instances=args.instances, iterations=args.iterations,
@@ -933,7 +972,7 @@ def _each_study(sources, study_of, show):
     studies = []
     try:
         for name, game in sources:
-            study = study_of(name, game)
+            study = _in_worker(lambda: study_of(name, game))  # a stop is handled at once, also inside a solve
             studies.append(study)
             show(name, game, study)
     except KeyboardInterrupt as exc:
@@ -950,7 +989,7 @@ def _study_exit(stopped, studies):
 
 
 def _information_study(args):
-    from .studies import figure_information, information_study
+    from .studies import check_information_study, figure_information, information_study
 
     def show(name, game, study):
         first, second = game.names
@@ -962,21 +1001,24 @@ def _information_study(args):
         for what, (lo, hi) in study.gains.items():
             print(f"  gain of the newest measurement, {what}: {lo:.6g} to {hi:.6g}")
 
-    studies, stopped = _each_study(_study_sources(args), lambda name, game: information_study(
+    sources = _study_sources(args)
+    for _, game in sources:  # every refusal before the first study runs
+        check_information_study(game)
+    studies, stopped = _each_study(sources, lambda name, game: information_study(
         game, name, iterations=args.iterations, tol=args.tol, compression=_compression(args)), show)
     if args.out is not None and studies:
-        write_json(args.out / "information.json", {"studies": [s.to_dict() for s in studies]})
+        _write_final(args.out / "information.json", {"studies": [s.to_dict() for s in studies]})
         figure_information(studies, args.out)
         print(f"wrote {args.out / 'information.json'} and {args.out / 'information.png'}")
     return _study_exit(stopped, studies)
 
 
 def _horizon_study(args):
-    from .studies import figure_horizons, horizon_study
+    from .studies import check_horizon_study, figure_horizons, horizon_study
 
     sources = _study_sources(args)
-    if min(args.horizons) < 1:
-        raise InvalidGameError("horizons must be positive integers")
+    for _, game in sources:  # every refusal before the first study runs
+        check_horizon_study(game, args.horizons, args.iterations)
 
     def show(name, game, study):
         lo, hi = study.stationary
@@ -990,7 +1032,7 @@ def _horizon_study(args):
     studies, stopped = _each_study(sources, lambda name, game: horizon_study(
         game, name, args.horizons, iterations=args.iterations, tol=args.tol, compression=_compression(args)), show)
     if args.out is not None and studies:
-        write_json(args.out / "horizons.json", {"studies": [s.to_dict() for s in studies]})
+        _write_final(args.out / "horizons.json", {"studies": [s.to_dict() for s in studies]})
         figure_horizons(studies, args.out)
         print(f"wrote {args.out / 'horizons.json'} and {args.out / 'horizons.png'}")
     return _study_exit(stopped, studies)
@@ -1044,8 +1086,9 @@ def _threshold(args):
     from .studies import boundedness_threshold
 
     game = _game(args)
-    found = boundedness_threshold(game, args.iterations, rtol=args.rtol, first=args.first, information=args.information,
-                                  horizon=args.horizon, compression=_compression(args))
+    found = _in_worker(lambda: boundedness_threshold(game, args.iterations, rtol=args.rtol, first=args.first,
+                                                     information=args.information, horizon=args.horizon,
+                                                     compression=_compression(args)))
     R2 = np.array2string(found.R2, precision=6, separator=", ")
     print(f"the first {args.iterations} iteration(s) are bounded for R2 scaled by s >= {found.scale:.6g}: R2 = {R2}")
     if found.unbounded_scale is not None:
@@ -1053,7 +1096,7 @@ def _threshold(args):
         print(f"at s = {found.unbounded_scale:.6g} the best response of player {f.player!r} in iteration "
               f"{f.iteration} is unbounded")
     if args.out is not None:
-        write_json(args.out / "threshold.json", found.to_dict())
+        _write_final(args.out / "threshold.json", found.to_dict())
         print(f"wrote {args.out / 'threshold.json'}")
     return 0
 
@@ -1111,9 +1154,67 @@ def main(argv=None):
 
 
 def _main(argv):
+    """The command, with stdout and stderr that never fail on the terminal's encoding
+    (:func:`_tolerant_streams`)."""
+    changed = _tolerant_streams()
+    try:
+        return _command(argv)
+    finally:
+        for stream in changed:
+            try:
+                stream.reconfigure(errors="strict")
+            except (ValueError, OSError):  # closed meanwhile
+                pass
+
+
+def _tolerant_streams():
+    """Make stdout and stderr write what their encoding cannot show as backslash escapes (a player
+    named "é" on an ASCII terminal prints as "\\xe9") instead of raising UnicodeEncodeError; returns
+    the streams changed, to restore."""
+    changed = []
+    for stream in (sys.stdout, sys.stderr):
+        if getattr(stream, "errors", None) == "strict" and hasattr(stream, "reconfigure"):
+            try:
+                stream.reconfigure(errors="backslashreplace")
+            except (ValueError, OSError):  # a closed or unusual stream: leave it
+                continue
+            changed.append(stream)
+    return changed
+
+
+def _printable(text):
+    """``text`` (a message that may carry data from a file) for the terminal: every character that
+    is not printable (ESC, BEL, a newline, U+202E, ...) as its ``repr`` escape, so one message stays
+    one line and nothing in it reaches the terminal as a control sequence."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+
+
+def _error(exc):
+    print(f"beliefgames: error: {_printable(exc)}", file=sys.stderr)
+
+
+def _draws(args):
+    """Whether the command draws figures (and so needs a usable MPLBACKEND)."""
+    if args.command == "paper" or getattr(args, "plot", False):
+        return True
+    return args.command in ("reduce", "simulate", "information", "horizon", "equilibria") and \
+        getattr(args, "out", None) is not None
+
+
+def _check_environment(args):
+    """The environment, before any work: BELIEFGAMES_BLAS_THREADS, and MPLBACKEND for a command that
+    draws (figures go to files: Agg unless the user set a backend, which must then load)."""
+    threads_from_environment()
+    os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files: no window, no display needed
+    if _draws(args):
+        from .plotting import check_backend
+
+        check_backend()
+
+
+def _command(argv):
     parser = build_parser()
     args = parser.parse_args(argv)
-    os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files: no window, no display needed
     previous = {}
     try:
         for signum in STOP_SIGNALS:
@@ -1121,13 +1222,15 @@ def _main(argv):
     except ValueError:  # not the main thread (an embedding application): leave its signals alone
         pass
     try:
-        _check_output(getattr(args, "out", None))
+        _check_environment(args)
+        outputs = _OUTPUTS.get(args.command, ())
+        _check_output(_output_dir(args), outputs if getattr(args, "plot", True) else outputs[:1])
         return args.handler(args)
     except (InvalidGameError, GameFileError, SweepStoreError, ResourceLimitError) as exc:  # refused before work
-        print(f"beliefgames: error: {exc}", file=sys.stderr)
+        _error(exc)
         return EXIT_USAGE
     except BeliefGamesError as exc:  # SolverError and anything else the library detects
-        print(f"beliefgames: error: {exc}", file=sys.stderr)
+        _error(exc)
         return EXIT_FAILED
     except KeyboardInterrupt as exc:
         print(f"beliefgames: interrupted ({_signal_name(exc)})", file=sys.stderr)
@@ -1136,16 +1239,43 @@ def _main(argv):
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_BROKEN_PIPE
     except OSError as exc:
-        print(f"beliefgames: error: {exc}", file=sys.stderr)
+        _error(exc)
         return EXIT_USAGE
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
 
 
-def _check_output(out):
+#: `paper` writes here without --out (announced before anything is written).
+_PAPER_OUT = Path("paper-study")
+
+#: What each command writes into its output directory (files, and directories ending in "/"), checked
+#: before any computation with the directory itself (_check_output); `run` without --plot writes the first.
+_OUTPUTS = {
+    "run": ("result.json", "dynamics.png", "dynamics.pdf", "spectra.png", "spectra.pdf", "cholesky.png",
+            "cholesky.pdf"),
+    "reduce": ("reduce.json", "reduce.png", "reduce.pdf"),
+    "simulate": ("simulation.json", "simulation_states.png", "simulation_states.pdf", "simulation_positions.png",
+                 "simulation_positions.pdf"),
+    "sweep": ("store.sqlite", "table1.json"),
+    "paper": ("report.md", "paper_example.json", "sweeps/"),
+    "information": ("information.json", "information.png", "information.pdf"),
+    "horizon": ("horizons.json", "horizons.png", "horizons.pdf"),
+    "threshold": ("threshold.json",),
+    "equilibria": ("equilibria.json", "equilibria.png", "equilibria.pdf"),
+}
+
+
+def _output_dir(args):
+    """The command's output directory: --out, or for `paper` its default; None when nothing is written."""
+    out = getattr(args, "out", None)
+    return _PAPER_OUT if out is None and args.command == "paper" else out
+
+
+def _check_output(out, outputs=()):
     """Check an output directory before any computation: it is a directory (created if missing)
-    in which this process may create files."""
+    in which this process may create files, and no name the command writes (``outputs``) is taken by
+    something it cannot replace (a directory where a file goes, a file where a directory goes)."""
     if out is None:
         return
     out = Path(out)
@@ -1158,6 +1288,16 @@ def _check_output(out):
         raise InvalidGameError(f"--out {out}: {existing} is not a directory")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise InvalidGameError(f"--out {out}: {existing} is not writable")
+    for name in outputs:
+        path = out / name
+        if name.endswith("/") and (path.is_symlink() or (path.exists() and not path.is_dir())):
+            raise InvalidGameError(f"--out {out}: {path} must be a directory (the command writes into it), and it "
+                                   "is a file or a symbolic link; remove it or give another directory")
+        if not name.endswith("/") and path.is_dir() and not path.is_symlink():
+            raise InvalidGameError(f"--out {out}: {path} is a directory, where the command writes a file; remove it "
+                                   "or give another directory")
+        if path.exists() and not os.access(path.parent, os.W_OK | os.X_OK):
+            raise InvalidGameError(f"--out {out}: {path.parent} is not writable")
 
 
 if __name__ == "__main__":

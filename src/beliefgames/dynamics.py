@@ -89,6 +89,12 @@ _FINITE_ARRAYS = 30
 FINITE_MEMORY_LIMIT = 8 * 2**30
 
 
+def finite_horizon_bytes(horizon, order):
+    """The memory (bytes) a finite-horizon best response of ``order`` over ``horizon`` stages keeps alive:
+    about 30 arrays of ``horizon x order x order`` doubles; compared with :data:`FINITE_MEMORY_LIMIT`."""
+    return _FINITE_ARRAYS * horizon * order**2 * 8.0
+
+
 def _too_large(data, fixed, k, player, order_limit):
     """A ResourceLimitError when a full-order step would not fit (order, or memory over the horizon)."""
     size = data.n + sum(f[1].shape[-1] for f in fixed)
@@ -99,7 +105,7 @@ def _too_large(data, fixed, k, player, order_limit):
             f"(n = {data.n} plus the others' orders {orders}), above the limit of {order_limit}; use "
             "bounded-order dynamics (max_order=R, --max-order R), whose orders stay at most R")
     if data.horizon is not None:
-        need = _FINITE_ARRAYS * data.horizon * size**2 * 8.0
+        need = finite_horizon_bytes(data.horizon, size)
         if need > FINITE_MEMORY_LIMIT:
             return ResourceLimitError(
                 f"a finite-horizon best response of order {size} over {data.horizon} "
@@ -517,7 +523,8 @@ def _reducer(max_order, compression):
     return reduce
 
 
-def _check_arguments(game, iterations, first, tol, schedule, max_order, rtol=None, compression="roundoff"):
+def _check_arguments(game, iterations, first, tol, schedule, max_order, rtol=None, compression="roundoff",
+                     order_limit=ORDER_LIMIT):
     from .game import Game, check_count, check_tolerance
 
     if not isinstance(game, Game):
@@ -538,6 +545,7 @@ def _check_arguments(game, iterations, first, tol, schedule, max_order, rtol=Non
         check_tolerance(rtol, "rtol")
     if max_order is not None:
         check_count(max_order, "max_order", 0)
+    check_count(order_limit, "order_limit", 1)
     if compression not in COMPRESSIONS:
         raise InvalidGameError(f"compression must be one of {', '.join(map(repr, COMPRESSIONS))}, not {compression!r}")
 
@@ -726,7 +734,7 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     """
     from .game import stack_games
 
-    _check_arguments(game, iterations, first, tol, schedule, max_order, rtol, compression)
+    _check_arguments(game, iterations, first, tol, schedule, max_order, rtol, compression, order_limit)
     order, patterns = _play_order(game, first), _patterns(game, information)
     names = game.names
     initial = None if start is None else _start_gains(game, start)
@@ -855,9 +863,9 @@ def full_order_plan(game, rounds, *, first=None, schedule="sequential", order_li
             T = game.horizon
             if size > order_limit:
                 refused = (k, player, f"order {size}, above the limit of {order_limit}")
-            elif T is not None and _FINITE_ARRAYS * T * size**2 * 8.0 > FINITE_MEMORY_LIMIT:
+            elif T is not None and finite_horizon_bytes(T, size) > FINITE_MEMORY_LIMIT:
                 refused = (k, player, f"order {size}, which over {T} stages needs about "
-                                      f"{_FINITE_ARRAYS * T * size**2 * 8.0 / 2**30:.0f} GiB")
+                                      f"{finite_horizon_bytes(T, size) / 2**30:.0f} GiB")
             if refused is not None:
                 return FullOrderPlan(tuple(plan), refused, seconds)
             plan.append((k, player, size))

@@ -31,7 +31,7 @@ from .best_response import information_of
 from .dynamics import MAX_ROUNDS, best_response_dynamics
 from .errors import InvalidGameError, SolverError
 from .evaluation import nash_conv
-from .game import check_count, check_tolerance
+from .game import check_count, check_tolerance, random_generator
 from .linalg import solve_filter_dare, spectral_radius, with_blas_threads
 from .strategy import LinearStrategy, profile_of
 
@@ -290,7 +290,7 @@ def _starts(game, starts, seed, patterns, profiles):
                             _certainty_equivalent(game, e.gains, patterns), None))
             except SolverError:
                 pass
-    rng = np.random.default_rng(seed)
+    rng = random_generator(seed)
     for j in range(starts):
         out.append((f"random stable profile {j}", _random_profile(game, rng, patterns), None))
     return out
@@ -371,6 +371,7 @@ def equilibria(game, *, starts=8, seed=0, max_order=None, information="predictor
     starts = check_count(starts, "starts", 0)
     refinements = check_count(refinements, "refinements", 0)
     tol = check_tolerance(tol, "tol")
+    random_generator(seed)  # refused here, before any work, not after the dynamics
     if max_order is not None:
         max_order = check_count(max_order, "max_order", 0)
     patterns = information_of(game, information)
@@ -431,7 +432,7 @@ def figure_equilibria(found, game, out=None, perfect=()):
     a scalar state and two players with scalar inputs, the perfect-information best-response curves
     ``k_2 = BR_2(k_1)`` and ``k_1 = BR_1(k_2)`` whose crossings are its feedback Nash equilibria
     (``perfect``, from :func:`~beliefgames.perfect_information.feedback_nash_equilibria`)."""
-    from .plotting import pyplot, save
+    from .plotting import plain_text, pyplot, save
 
     plt = pyplot()
     scalar = game.n == 1 and len(game.names) == 2 and all(game.data.B[i].shape[1] == 1 for i in game.names)
@@ -440,7 +441,7 @@ def figure_equilibria(found, game, out=None, perfect=()):
     width = 0.8 / max(len(game.names), 1)
     for j, name in enumerate(game.names):
         ax.bar(np.arange(len(found)) + j * width, [e.costs[name] for e in found], width,
-               label=_text(name))
+               label=plain_text(name))
     ax.set_xticks(np.arange(len(found)) + 0.4 - width / 2, [f"#{k + 1}" for k in range(len(found))])
     ax.set_xlabel("equilibrium (certified)")
     ax.set_ylabel("cost")
@@ -455,6 +456,7 @@ def _best_response_curves(ax, game, perfect):
     """The perfect-information round map ``k_a -> BR_a(BR_b(k_a))`` of a scalar game against the diagonal:
     its fixed points are the feedback Nash equilibria (slope above 1 there: repelling for the iteration)."""
     from .perfect_information import gain_response
+    from .plotting import plain_text
 
     a, b = game.names
 
@@ -467,18 +469,13 @@ def _best_response_curves(ax, game, perfect):
     gains = [float(e.gains[a][0, 0]) for e in perfect] or [0.0]
     low, high = min(gains) - 1.0, max(gains) + 1.0
     grid = np.linspace(low, high, 300)
-    ax.plot(grid, [br(a, b, br(b, a, k)) for k in grid], "C0", label=f"BR of {_text(a)} to BR of {_text(b)}")
+    ax.plot(grid, [br(a, b, br(b, a, k)) for k in grid], "C0", label=f"BR of {plain_text(a)} to BR of {plain_text(b)}")
     ax.plot(grid, grid, "k:", lw=1, label="diagonal (fixed points)")
     for e in perfect:
         k = float(e.gains[a][0, 0])
         ax.plot(k, k, "ko", ms=6)
-    ax.set_xlabel(f"gain of {_text(a)}")
-    ax.set_ylabel(f"{_text(a)}'s gain after one round")
+    ax.set_xlabel(f"gain of {plain_text(a)}")
+    ax.set_ylabel(f"{plain_text(a)}'s gain after one round")
     ax.set_title("perfect information: the best-response round map and its fixed points (the equilibria)",
                  fontsize=9)
     ax.legend(loc="best")
-
-
-def _text(name):
-    """A player's name as plain text for matplotlib (a ``$`` would start its math parser)."""
-    return str(name).replace("$", r"\$")

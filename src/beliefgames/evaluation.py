@@ -22,7 +22,52 @@ from .strategy import LinearStrategy, initial_state, profile_of
 from .system import faced_system, player_weights
 
 __all__ = ["Evaluation", "NashConv", "Exploitability", "evaluate", "response_costs", "nash_conv", "exploitability",
-           "exploitability_from", "closed_loop"]
+           "exploitability_from", "closed_loop", "check_horizon", "horizon_seconds", "SECONDS_PER_STAGE"]
+
+#: Rough seconds per stage of one finite-horizon best response of a small game with the orders of the
+#: default (belief states kept to round-off): its Riccati and Kalman recursions, the compression and
+#: the evaluation of the new profile; measured on a busy 2-core machine (0.5 ms per stage at orders
+#: 14-16 over 1000 and 4000 stages).  A guide for the estimates of long horizons, not a limit.
+SECONDS_PER_STAGE = 5e-4
+
+
+def check_horizon(game):
+    """Refuse, before anything is allocated, a finite horizon that no best response of ``game`` fits in.
+
+    The finite-horizon step of the dynamics keeps about 30 arrays of ``T x N x N`` numbers (N its
+    order, :func:`~beliefgames.dynamics.finite_horizon_bytes`), refused above :data:`~beliefgames.dynamics.FINITE_MEMORY_LIMIT` (the
+    owner of the limit); the first best response has the smallest order, ``n``, so a horizon above
+    what it fits cannot be computed at all, in any mode.  Evaluation, simulation, the perfect-
+    information recursion and the command line check this first (a horizon of 10^30 stages would
+    otherwise end in numpy's "maximum allowed dimension exceeded", 10^9 in an hours-long loop).
+
+    Raises
+    ------
+    ResourceLimitError
+        Saying how many stages would fit.
+    """
+    from .dynamics import FINITE_MEMORY_LIMIT, finite_horizon_bytes
+    from .errors import ResourceLimitError
+
+    T = getattr(game, "horizon", None)
+    if T is None:
+        return
+    per_stage = finite_horizon_bytes(1, game.n)
+    need = finite_horizon_bytes(T, game.n)
+    if need > FINITE_MEMORY_LIMIT:
+        raise ResourceLimitError(
+            f"a horizon of {T} stages is too long for this game: its first best response (order n = {game.n}) "
+            f"alone would need about {need / 2**30:.3g} GiB over the horizon, above the limit of "
+            f"{FINITE_MEMORY_LIMIT / 2**30:.0f} GiB (beliefgames.dynamics.FINITE_MEMORY_LIMIT); use at most about "
+            f"{int(FINITE_MEMORY_LIMIT // per_stage)} stages (later best responses have larger orders and need "
+            "more), or the stationary game (no horizon)")
+
+
+def horizon_seconds(game, steps):
+    """Rough seconds of ``steps`` finite-horizon best responses of ``game`` (:data:`SECONDS_PER_STAGE`);
+    0 for a stationary game."""
+    T = getattr(game, "horizon", None)
+    return 0.0 if T is None else SECONDS_PER_STAGE * T * steps
 
 
 def _zero_sum_value(game, costs):
@@ -111,6 +156,7 @@ def evaluate(game, profile, *rest):
     >>> e.stable, round(e.cost, 6), round(e.costs["max"], 6)
     (True, 3.293481, -3.293481)
     """
+    check_horizon(game)
     loop, weights = closed_loop(game, profile, *rest)
     if game.horizon is not None:
         return _evaluate_finite(game, profile_of(game, profile, rest), loop, weights)

@@ -194,7 +194,12 @@ def random_game(seed=0, n=2, m1=1, m2=1, p1=1, p2=1, spectral_radius_A=0.9, r2=N
     r2_margin : float
         Multiple of the threshold used when ``r2`` is None.
     """
-    rng = np.random.default_rng(seed)
+    from .game import check_count, check_tolerance, random_generator
+
+    rng = random_generator(seed)
+    n, m1, m2, p1, p2 = (check_count(v, k, 1) for k, v in (("n", n), ("m1", m1), ("m2", m2), ("p1", p1), ("p2", p2)))
+    spectral_radius_A = check_tolerance(spectral_radius_A, "spectral_radius_A", positive=True)
+    r2_margin = check_tolerance(r2_margin, "r2_margin", positive=True)
     A = rng.standard_normal((n, n))
     A *= spectral_radius_A / max(spectral_radius(A), np.finfo(float).tiny)
     B1, B2 = rng.standard_normal((n, m1)), rng.standard_normal((n, m2))

@@ -31,10 +31,12 @@ import multiprocessing as mp
 import os
 import signal
 import sqlite3
+import stat
 import sys
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
@@ -325,12 +327,42 @@ def run_chunk(settings_dict, start, stop):
 
 # --- the store ------------------------------------------------------------------------------
 
+#: The files SQLite keeps beside a store (rollback journal; write-ahead log and its index).
+_SIDECARS = ("-journal", "-wal", "-shm")
+
+
+def _claim_store_file(path):
+    """Refuse a symbolic link (or anything but a regular file) at a store's path or at one of SQLite's
+    files beside it, before SQLite opens them: SQLite follows links, so a link planted there would make
+    the sweep write its tables (or its journal) into the link's target.  The store file itself is
+    opened (created if missing) with ``O_NOFOLLOW``, so a link planted after the check is refused too."""
+    for candidate in [path] + [path.with_name(path.name + suffix) for suffix in _SIDECARS]:
+        if candidate.is_symlink():
+            raise SweepStoreError(f"{candidate}: is a symbolic link, and a sweep store is never written through one "
+                                  "(it would write into the link's target); remove it or use another output directory")
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0),
+                     0o666)
+    except OSError as exc:
+        raise SweepStoreError(f"{path}: cannot open the sweep store ({exc.strerror}); a symbolic link or a special "
+                              "file is not a store: remove it or use another output directory") from None
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise SweepStoreError(f"{path}: is not a regular file, so not a sweep store; remove it or use another "
+                                  "output directory")
+    finally:
+        os.close(fd)
+
+
 class SweepStore:
-    """SQLite store of a sweep: settings, one row per finished instance, chunk timings."""
+    """SQLite store of a sweep: settings, one row per finished instance, chunk timings.
+
+    The store is never opened through a symbolic link (:func:`_claim_store_file`)."""
 
     def __init__(self, path, settings):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        _claim_store_file(self.path)
         try:
             self.db = sqlite3.connect(self.path)
             self.db.executescript(
@@ -424,6 +456,8 @@ def run_sweep(settings, store_path, *, workers=None, scheduler=None, progress=Tr
     scheduler : str or distributed.Client, optional
         A Dask scheduler address (or client): chunks then run on that cluster.
     """
+    if workers is not None:
+        workers = check_count(workers, "workers", 1)
     store = SweepStore(store_path, settings)
     done = store.done()
     todo = [(a, b) for a, b in settings.chunks if not set(range(a, b)) <= done]
@@ -440,38 +474,71 @@ def run_sweep(settings, store_path, *, workers=None, scheduler=None, progress=Tr
         else:
             # spawn on every platform: each worker's parent is this process (under fork-server it would
             # be the server, and the parent watch would end every worker at once)
+            others = set(mp.active_children())  # the processes this one had before the pool
             with ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=mp.get_context("spawn"),
                                      initializer=_worker_start, initargs=(os.getpid(),)) as pool:
-                futures = [pool.submit(_timed_chunk, args, a, b) for a, b in todo]
                 try:
+                    with _interrupts_held():  # the workers start (and inherit the mask) in submit
+                        futures = [pool.submit(_timed_chunk, args, a, b) for a, b in todo]
                     for future in as_completed(futures):
                         start, rows, seconds = future.result()
                         store.add(start, rows, seconds)
                         bar.update(len(rows))
                 except BaseException:  # interrupted: keep what is stored, stop the workers now
-                    _stop_workers(pool)
+                    _stop_workers(pool, others)
                     raise
     finally:
         bar.close()
     return store
 
 
-def _stop_workers(pool):
+def _stop_workers(pool, others=()):
     """Cancel what has not started and end the running chunks at once (their results would be lost
-    anyway: the store keeps only finished chunks), rather than wait for them."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())  # before shutdown clears it
+    anyway: the store keeps only finished chunks), rather than wait for them.
+
+    Every child process started since the pool was made (``others``: the ones before) is ended, also
+    one the pool had not yet registered when the interrupt came; one that does not end on SIGTERM
+    within 5 s is killed."""
+    processes = set((getattr(pool, "_processes", None) or {}).values())  # before shutdown clears it
+    processes |= set(mp.active_children()) - set(others)
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         process.terminate()
     for process in processes:
         process.join(timeout=5)
+        if process.is_alive():
+            process.kill()
+            process.join(timeout=5)
+
+
+@contextmanager
+def _interrupts_held():
+    """SIGINT held back (blocked, not lost) in this thread while the sweep's workers are started.
+
+    A Ctrl-C goes to the terminal's whole process group.  A spawned worker runs its initializer (which
+    leaves SIGINT to the parent) only after its interpreter has started and imported beliefgames, and a
+    Ctrl-C in that first second raised KeyboardInterrupt there, with a traceback.  The signal mask is
+    inherited by the workers, so they start with SIGINT blocked until :func:`_worker_start` ignores it;
+    here it is delivered when the block ends, and the parent stops the pool as for any interrupt."""
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _worker_start(parent):
     """In each sweep worker: leave the stop signals to the parent (which stops the pool and keeps the
     store; a signal to the whole process group must not raise in every worker), and end when the
-    parent is gone, however it ended (SIGKILL included), instead of running on."""
+    parent is gone, however it ended (SIGKILL included), instead of running on.  SIGINT arrives
+    blocked (:func:`_interrupts_held`): it is ignored first, which discards one that is pending, and
+    only then unblocked."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     for signum in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(signum, signal.SIG_DFL)
 

@@ -23,7 +23,8 @@ import numpy as np
 
 from .errors import InvalidGameError, ResourceLimitError
 
-__all__ = ["Game", "PlayerSpec", "LQGame", "GameData", "frozen_matrix", "stack_games"]
+__all__ = ["Game", "PlayerSpec", "LQGame", "GameData", "frozen_matrix", "stack_games", "MAX_PLAYERS",
+           "MAX_NAME_LENGTH", "check_players", "check_player_name", "random_generator"]
 
 #: Relative tolerance of the symmetry checks.
 SYMMETRY_RTOL = 1e-9
@@ -38,6 +39,19 @@ MAX_ENTRY = 1e150
 #: converted or factorised (an n = 12000 game would take hours to validate and GBs to hold).  A module
 #: constant so that a user with the memory can raise it: ``beliefgames.game.MAX_DIMENSION = 5000``.
 MAX_DIMENSION = 2000
+#: Most players a game may have.  The weight table alone has N^2 blocks, every round has N best responses,
+#: and a best response faces the internal states of all N - 1 others: with 100 players, strategies of
+#: order 20 already reach the order limit of a best response (``beliefgames.dynamics.ORDER_LIMIT``, 2000).
+#: Checked before anything of the players is read; a module constant a user may raise.
+MAX_PLAYERS = 100
+#: Longest player name (characters).  Names are data from files: they go to the terminal, into figures
+#: and into saved files, so a name is refused unless it is a string of at most this many printable
+#: characters (``str.isprintable``: no control characters such as ESC, BEL or a newline, no format or
+#: line-separator characters such as U+202E or U+2028; the plain space is allowed).
+MAX_NAME_LENGTH = 64
+#: Deepest nesting of lists a numeric array may have (a matrix is a list of rows; strategies over a
+#: horizon add a stage axis): anything deeper is refused before it is walked.
+MAX_NESTING = 8
 _KINDS = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "byte strings", "M": "dates",
           "m": "time spans", "V": "raw records"}
 
@@ -67,6 +81,8 @@ def _kind_problem(array):
 def _first_problem(value, index=()):
     """(index, reason) of the first entry of a nested list that is not a real number, or None.
     Entries may be lists, tuples, numpy arrays (rows of a matrix) or numbers."""
+    if isinstance(value, np.ma.MaskedArray):  # np.ma.masked included: never drop a mask silently
+        return index, _MASKED
     if hasattr(value, "__array__") and not isinstance(value, (np.ndarray, np.generic)):
         value = np.asarray(value)  # array-likes (a DataFrame, a tensor): judged by their dtype
     if isinstance(value, np.ndarray):
@@ -104,26 +120,42 @@ def check_dimensions(shape, what):
             "model first, or raise beliefgames.game.MAX_DIMENSION if this machine has the memory")
 
 
+_MASKED = "a masked array (its mask would be ignored and the hidden entries used)"
+
+
 def real_array(value, what):
     """``value`` as a float array of real, finite numbers of at most :data:`MAX_ENTRY` in magnitude.
 
     Strict at the boundary: booleans, complex numbers (also with a zero imaginary part), strings
-    ("1.0"), dates and objects are refused, naming ``what`` and the entry, never converted.
+    ("1.0"), dates and objects are refused, naming ``what`` and the entry, never converted.  A numpy
+    masked array is refused too (converting it would drop the mask and use the hidden entries): fill
+    it first (``value.filled(...)``).  Lists nested deeper than :data:`MAX_NESTING` are refused before
+    they are walked.
     """
+    if isinstance(value, np.ma.MaskedArray):
+        raise InvalidGameError(f"{what} is {_MASKED}; give plain numbers, e.g. value.filled(0.0) or the "
+                               "entries without the masked ones")
     if hasattr(value, "__array__") and not isinstance(value, np.ndarray):
         value = np.asarray(value)
-    check_dimensions(value.shape if isinstance(value, np.ndarray) else _list_shape(value), what)
+    shape = value.shape if isinstance(value, np.ndarray) else _list_shape(value)
+    if len(shape) > MAX_NESTING:
+        raise InvalidGameError(f"{what} is nested {len(shape)} levels deep; a matrix is a list of rows (a stage axis "
+                               f"adds one level, at most {MAX_NESTING} are accepted)")
+    check_dimensions(shape, what)
     if isinstance(value, np.ndarray) and value.dtype.kind in _KINDS:
         raise InvalidGameError(f"{what} must hold real numbers, not {_KINDS[value.dtype.kind]} "
                                f"(an array of dtype {value.dtype})")
-    found = None if isinstance(value, np.ndarray) and value.dtype.kind != "O" else _first_problem(value)
+    try:
+        found = None if isinstance(value, np.ndarray) and value.dtype.kind != "O" else _first_problem(value)
+    except RecursionError:  # nested deeply below a shallow first entry: [1, [[[[...]]]]]
+        raise InvalidGameError(f"{what} is nested too deeply to be a matrix (a matrix is a list of rows)") from None
     if found:
         index, reason = found
         at = "".join(f"[{k}]" for k in index)
         raise InvalidGameError(f"{what} must hold real numbers; its entry{' ' + at if at else ''} is {reason}")
     try:
         M = np.array(value, dtype=float)
-    except (TypeError, ValueError, OverflowError):
+    except (TypeError, ValueError, OverflowError, RecursionError):
         raise InvalidGameError(f"{what} must be a real matrix of numbers (a nested list of rows of equal length)") \
             from None
     if not np.all(np.isfinite(M)):
@@ -147,14 +179,60 @@ def check_count(value, what, minimum=0):
     return int(value)
 
 
-def check_tolerance(value, what):
-    """``value`` as a float if it is a finite number >= 0; an InvalidGameError naming ``what`` otherwise."""
+def check_tolerance(value, what, *, positive=False):
+    """``value`` as a float if it is a finite number >= 0 (> 0 with ``positive``); an InvalidGameError
+    naming ``what`` otherwise."""
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value.item()
     if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not math.isfinite(value)
-            or value < 0):
-        raise InvalidGameError(f"{what} must be a finite non-negative number, not {value!r}")
+            or value < 0 or (positive and value == 0)):
+        kind = "positive" if positive else "non-negative"
+        raise InvalidGameError(f"{what} must be a finite {kind} number, not {value!r}")
     return float(value)
+
+
+def random_generator(seed, what="seed"):
+    """``numpy.random.default_rng(seed)`` with the seed checked: anything it takes (an integer >= 0, a
+    sequence of them, a SeedSequence or Generator, None), but no boolean and no negative integer, and
+    every refusal an InvalidGameError naming ``what`` (numpy's own are TypeError or ValueError)."""
+    if isinstance(seed, (bool, np.bool_)) or (isinstance(seed, numbers.Integral) and seed < 0):
+        raise InvalidGameError(f"{what} must be a non-negative integer (or anything numpy.random.default_rng takes), "
+                               f"not {seed!r}")
+    try:
+        return np.random.default_rng(seed)
+    except (TypeError, ValueError) as exc:
+        raise InvalidGameError(f"{what} {seed!r} is not a seed numpy.random.default_rng takes ({exc})") from None
+
+
+def check_players(names):
+    """Refuse, before anything of the players is read, more than :data:`MAX_PLAYERS` players or a name
+    that is not a safe player name (:func:`check_player_name`)."""
+    count = len(names)
+    if count > MAX_PLAYERS:
+        raise ResourceLimitError(
+            f"a game of {count} players is above the limit of {MAX_PLAYERS} (the weights alone are {count}^2 blocks "
+            "and every best response faces the internal states of all the others); model groups of players as one "
+            "player with several inputs, or raise beliefgames.game.MAX_PLAYERS if this machine has the time")
+    for name in names:
+        check_player_name(name)
+
+
+def check_player_name(name):
+    """``name`` if it is a safe player name: a non-empty string of at most :data:`MAX_NAME_LENGTH`
+    printable characters (see there); an InvalidGameError showing it escaped (``repr``) otherwise.
+
+    Names come from files and are printed, drawn and saved: a control character (ESC, BEL, a
+    newline) would reach the terminal, and a format character (U+202E) reorders what is shown."""
+    if not isinstance(name, str) or not name:
+        raise InvalidGameError(f"player names must be non-empty strings, not {name!r}")
+    if len(name) > MAX_NAME_LENGTH:
+        raise InvalidGameError(f"player name {name[:20]!r}... has {len(name)} characters, above the limit of "
+                               f"{MAX_NAME_LENGTH}; use a shorter name")
+    if not name.isprintable():
+        bad = next(c for c in name if not c.isprintable())
+        raise InvalidGameError(f"player name {name!r} has the non-printable character {bad!r} (U+{ord(bad):04X}); "
+                               "names may hold printable characters only (letters, digits, punctuation, spaces)")
+    return name
 
 
 def frozen_matrix(value, what):
@@ -354,9 +432,8 @@ class Game:
         if not isinstance(players, Mapping) or not players:
             raise InvalidGameError("players must be a non-empty mapping of player names to PlayerSpec")
         names = tuple(players)
+        check_players(names)
         for name in names:
-            if not isinstance(name, str) or not name:
-                raise InvalidGameError(f"player names must be non-empty strings, not {name!r}")
             if not isinstance(players[name], PlayerSpec):
                 raise InvalidGameError(f"player {name!r} must be a PlayerSpec, not {type(players[name]).__name__}")
         dims = {}

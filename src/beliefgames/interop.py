@@ -69,8 +69,16 @@ def game_from_statespace(plant, m1, p1, *, W, V1, V2, Q, R1, R2, x0_mean=None, X
     InvalidGameError
         For a continuous-time plant, or a player's input feeding through to its own measurement.
     """
+    from .game import check_count, real_array
+
     _discrete(plant, "the plant")
-    A, B, C, D = (np.asarray(M, dtype=float) for M in (plant.A, plant.B, plant.C, plant.D))
+    A, B, C, D = (real_array(M, f"the plant's {k}") for k, M in (("A", plant.A), ("B", plant.B), ("C", plant.C),
+                                                                  ("D", plant.D)))
+    m1 = check_count(m1, "m1 (the minimiser's inputs)", 1)
+    p1 = check_count(p1, "p1 (the minimiser's measurements)", 1)
+    if m1 >= B.shape[1] or p1 >= C.shape[0]:
+        raise InvalidGameError(f"the plant has {B.shape[1]} inputs and {C.shape[0]} outputs: m1 = {m1} and p1 = {p1} "
+                               "must leave at least one of each to the maximiser")
     if np.any(D[:p1, :m1] != 0) or np.any(D[p1:, m1:] != 0):
         raise InvalidGameError("the plant's D may couple one player's input only into the other's measurement "
                                "(D11 = 0 and D22 = 0)")

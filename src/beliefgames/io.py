@@ -32,7 +32,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import GameFileError, InvalidGameError, ResourceLimitError
-from .game import Game, LQGame, PlayerSpec, check_count, check_dimensions, real_array
+from .game import (Game, LQGame, PlayerSpec, check_count, check_dimensions, check_player_name, check_players,
+                   real_array)
 from .reduction import COMPRESSIONS
 from .strategy import LinearStrategy
 
@@ -115,15 +116,42 @@ def _unique_keys(pairs):
     return seen
 
 
+#: Deepest nesting of objects and lists a JSON file may have.  The files of beliefgames nest about 8
+#: levels (a step's belief model: steps, step, model, matrix, row); deeper content is refused on
+#: reading, before anything walks it (deeply nested input would otherwise end in a RecursionError).
+MAX_JSON_DEPTH = 32
+
+
 def _json_object(path):
-    """A JSON file's content, duplicated keys refused; any failure a GameFileError naming the file."""
+    """A JSON file's content, duplicated keys refused, at most :data:`MAX_JSON_DEPTH` levels deep; any
+    failure a GameFileError naming the file."""
+    too_deep = GameFileError(f"{path}: nested more than {MAX_JSON_DEPTH} levels deep; a game or result file holds "
+                             "matrices as lists of rows (about 8 levels in all): this is not one")
     try:
         with open(path, encoding="utf-8") as fh:
-            return json.load(fh, object_pairs_hook=_unique_keys)
+            data = json.load(fh, object_pairs_hook=_unique_keys)
     except GameFileError as exc:
         raise GameFileError(f"{path}: {exc}") from None
+    except RecursionError:  # deeper than the parser's own limit (about 1000 levels)
+        raise too_deep from None
     except (OSError, ValueError) as exc:  # ValueError: JSON syntax, or a file that is not UTF-8
         raise GameFileError(f"{path}: cannot read JSON file ({exc})") from None
+    if not _within_depth(data, MAX_JSON_DEPTH):
+        raise too_deep
+    return data
+
+
+def _within_depth(data, limit):
+    """Whether no object or list in ``data`` lies more than ``limit`` levels deep (no recursion)."""
+    stack = [(data, 1)] if isinstance(data, (dict, list)) else []
+    while stack:  # only objects and lists are pushed
+        value, depth = stack.pop()
+        if depth > limit:
+            return False
+        for item in value.values() if isinstance(value, dict) else value:
+            if isinstance(item, (dict, list)):
+                stack.append((item, depth + 1))
+    return True
 
 
 def _read_json(path):
@@ -431,6 +459,15 @@ def _general_game(mapping):
     players = mapping["players"]
     if not isinstance(players, dict) or not players:
         raise InvalidGameError("'players' must be a non-empty table of players by name")
+    check_players(list(players))  # the count and the names first: both reach every message below
+    for name, table in players.items():
+        for key in ("R", "D"):
+            if isinstance(table, dict) and isinstance(table.get(key), dict):
+                for j in table[key]:
+                    try:
+                        check_player_name(j)
+                    except InvalidGameError as exc:
+                        raise InvalidGameError(f"players.{name}.{key}: {exc}") from None
     A = _array("A", mapping["A"])
     n = A.shape[0] if A.ndim == 2 else 1
     raw, dims = {}, {}

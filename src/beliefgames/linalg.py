@@ -83,7 +83,11 @@ def blas_threads(limit=None):
     """
     global _controller
     if limit is None:
-        limit = _threads_from_environment()
+        limit = threads_from_environment()
+    else:
+        from .game import check_count
+
+        limit = check_count(limit, "limit (BLAS threads)", 0)
     if limit <= 0:
         yield
         return
@@ -95,10 +99,25 @@ def blas_threads(limit=None):
         yield
 
 
-def _threads_from_environment():
+#: Most BLAS threads :data:`THREADS_ENV` may ask for.
+MAX_BLAS_THREADS = 4096
+
+
+def threads_from_environment():
+    """The BLAS threads that :data:`THREADS_ENV` asks for (1 when it is not set; 0 leaves BLAS alone).
+
+    Only ASCII digits are a number here ("²" and "٣" are digits to ``str.isdigit`` but not to ``int``),
+    at most :data:`MAX_BLAS_THREADS`; the command line checks this before any work.
+
+    Raises
+    ------
+    InvalidGameError
+        Naming the variable and its value.
+    """
     text = os.environ.get(THREADS_ENV, "1").strip()
-    if not text.isdigit():
-        raise InvalidGameError(f"{THREADS_ENV} must be a whole number of threads (0 leaves BLAS alone), not {text!r}")
+    if not (text.isascii() and text.isdigit()) or len(text) > 6 or int(text) > MAX_BLAS_THREADS:
+        raise InvalidGameError(f"{THREADS_ENV} must be a whole number of threads from 0 to {MAX_BLAS_THREADS} (0 "
+                               f"leaves BLAS alone), not {text!r}")
     return int(text)
 
 

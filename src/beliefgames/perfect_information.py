@@ -210,7 +210,12 @@ def finite_horizon_feedback_nash(game):
     ``R_ii + B_i'P_i,t+1 B_i > 0`` must hold at every stage (otherwise it is unbounded with full
     information: UnboundedGameError naming the stage).  Player i's expected total is
     ``x0'P_i,0 x0 + tr(P_i,0 X0) + sum_t tr(P_i,t+1 W)``; ``P`` and ``K`` hold the stage-0 matrices.
+    A horizon too long for any best response of the game is refused first
+    (:func:`~beliefgames.evaluation.check_horizon`).
     """
+    from .evaluation import check_horizon
+
+    check_horizon(game)
     d, names, T = game.data, game.names, game.horizon
     m = {i: d.B[i].shape[1] for i in names}
     off = dict(zip(names, np.cumsum([0] + [m[i] for i in names])[:-1]))
@@ -414,10 +419,10 @@ def feedback_nash_equilibria(game, *, starts=16, seed=0):
     if game.horizon is not None:
         raise InvalidGameError("feedback_nash_equilibria is for stationary games; a finite horizon has one "
                                "feedback Nash equilibrium, finite_horizon_feedback_nash")
-    from .game import check_count
+    from .game import check_count, random_generator
 
     starts = check_count(starts, "starts", 0)
-    rng = np.random.default_rng(seed)
+    rng = random_generator(seed)
     candidates = []
     for k in range(len(game.names)):  # best-response iteration in each order of play
         order = game.names[k:] + game.names[:k]

@@ -15,7 +15,60 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["pyplot", "save", "plot_dynamics", "plot_spectra", "plot_cholesky", "figure_reduce",
-           "figure_simulation", "figure_positions"]
+           "figure_simulation", "figure_positions", "plain_text", "check_backend"]
+
+
+def plain_text(text):
+    """``text`` (a player name, a file name: data) as matplotlib draws it verbatim.
+
+    Matplotlib parses a string with a pair of unescaped ``$`` as mathtext, where ``_``, ``^``, ``{``
+    and ``\\`` are commands (and an unbalanced one is an error when the figure is drawn).  Every
+    ``$`` is escaped as ``\\$``, which matplotlib shows as ``$``, inside a label that also holds
+    mathtext or not; a non-printable character is shown as its ``repr`` escape (``\\n``, ``\\x1b``)."""
+    text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+    return text.replace("$", r"\$")
+
+
+def check_backend():
+    """Refuse, before any work, an ``MPLBACKEND`` that matplotlib cannot use here.
+
+    Matplotlib reads the variable only when it is imported (a bogus value then fails at the first
+    figure, after the computation), so a command that draws calls this first: the name must be one
+    of matplotlib's backends and its module must load (a GUI backend needs its toolkit and a display).
+    Unset or ``Agg`` (what the command line sets when unset) costs nothing.
+
+    Raises
+    ------
+    InvalidGameError
+        Naming the variable and its value.
+    """
+    import os
+
+    from .errors import InvalidGameError
+
+    name = os.environ.get("MPLBACKEND")
+    if name is None or name.strip().lower() == "agg":
+        return
+    fix = "unset it, or set MPLBACKEND=Agg (the figures are written to files)"
+    saved = os.environ.pop("MPLBACKEND")  # matplotlib refuses a bogus value on import, before it can be checked
+    try:
+        import matplotlib
+        from matplotlib import rcsetup
+
+        try:
+            rcsetup.validate_backend(name)
+        except ValueError:
+            raise InvalidGameError(f"MPLBACKEND={name!r} is not a matplotlib backend; {fix}") from None
+        import matplotlib.pyplot as plt
+
+        try:
+            plt.switch_backend(name)
+        except Exception as exc:  # noqa: BLE001 - ImportError, or a toolkit's own error without a display
+            raise InvalidGameError(f"MPLBACKEND={name!r} cannot be used here ({type(exc).__name__}: {exc}); "
+                                   f"{fix}") from None
+        matplotlib.rcParams["backend"] = name
+    finally:
+        os.environ["MPLBACKEND"] = saved
 
 
 def pyplot():
@@ -148,12 +201,12 @@ def _general_dynamics(data, ax1, ax2, ax3):
     for name, color in zip(players, _COLORS):
         pts = [(xx, s["costs"][name]) for xx, s in zip(x, steps) if s.get("costs") is not None]
         if pts:
-            ax1.plot(*zip(*pts), ".-", color=color, label=f"$J_{{{name}}}$")
+            ax1.plot(*zip(*pts), ".-", color=color, label=f"$J$ of {plain_text(name)}")
         gains = [(xx, s["improvement"]) for xx, s in zip(x, steps)
                  if s["player"] == name and s.get("improvement") is not None and s["improvement"] > 0]
         if gains:
-            ax2.semilogy(*zip(*gains), "o", ms=4, color=color, label=name)
-        _orders(ax3, x, [s["orders"][name] for s in steps], marker=".", ls="-", color=color, label=name)
+            ax2.semilogy(*zip(*gains), "o", ms=4, color=color, label=plain_text(name))
+        _orders(ax3, x, [s["orders"][name] for s in steps], marker=".", ls="-", color=color, label=plain_text(name))
     if data.get("nash_conv") and data["nash_conv"] > 0 and steps:
         ax2.semilogy([x[-1]], [data["nash_conv"]], "k*", ms=9, label="NashConv of the final profile")
     ax1.set_ylabel("cost of each player")
@@ -278,7 +331,7 @@ def plot_spectra(analysis, *, players=None, title=None):
                 ax.set_ylim(bottom=max(ax.get_ylim()[0], lowest * _BELOW_FLOOR))  # deeper: round-off noise
             else:
                 _no_model_note(ax)
-            ax.set_ylabel(f"{name}: {label}" if col == 0 else label)
+            ax.set_ylabel(f"{plain_text(name)}: {label}" if col == 0 else label)
             if row == len(names) - 1:
                 ax.set_xlabel("index l")
                 _index_axis(ax)
@@ -340,7 +393,7 @@ def plot_cholesky(analysis, player=None, *, title=None):
         _no_model_note(ax)
     ax.set_xlabel("index l")
     _index_axis(ax)
-    ax.set_ylabel(f"{player}: ratio to the first")
+    ax.set_ylabel(f"{plain_text(player)}: ratio to the first")
     _colorbar(fig, mapper, len(analysis), ax=ax, pad=0.02)
     if title:
         ax.set_title(title)
@@ -400,7 +453,7 @@ def figure_simulation(sim, beliefs, out, labels=None, shown_steps=200):
             if b is None:
                 continue
             mean, sd = b.state[0, :shown, i], np.sqrt(b.state_cov[:shown, i, i])
-            ax.plot(T, mean, color=color, lw=0.9, label=f"{role.get(name, name)}'s estimate ±1σ")
+            ax.plot(T, mean, color=color, lw=0.9, label=f"{plain_text(role.get(name, name))}'s estimate ±1σ")
             ax.fill_between(T, mean - sd, mean + sd, color=color, alpha=0.15)
         ax.set_ylabel(labels[i])
         if i < n - 1:
@@ -418,7 +471,7 @@ def _running_costs(ax, sim):
     t = np.arange(sim.burn_in, sim.x.shape[1] - 1)
     averages, bands, ci = sim.running_averages, sim.running_ci95s, sim.ci95s
     for name, color in zip(shown, _COLORS[2:] if game.zero_sum else _COLORS):
-        who = "J" if game.zero_sum else f"J_{name}"
+        who = "J" if game.zero_sum else f"J of {plain_text(name)}"
         lo, hi = ci[name]
         ax.plot(t, averages[name], color, label=f"{who}, running mean of {sim.runs} runs: "
                                                 f"{sim.average_costs[name]:.4f} [{lo:.4f}, {hi:.4f}]")

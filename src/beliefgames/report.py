@@ -71,7 +71,13 @@ def figure_margin(margin_tables, margin_records, out):
 
 
 def _sweep(settings, out, name, workers, progress, log):
+    from .experiments import SweepStoreError
+
     start = time.perf_counter()
+    for directory in (out / "sweeps", out / "sweeps" / name):  # never write through a planted directory link
+        if directory.is_symlink():
+            raise SweepStoreError(f"{directory}: is a symbolic link, and the study writes its sweeps only into real "
+                                  "directories (a link would make it write into the link's target); remove it")
     store = run_sweep(settings, out / "sweeps" / name / "store.sqlite", workers=workers, progress=progress)
     records = store.records()
     table = table1(records, settings)
@@ -306,12 +312,19 @@ def _report(result, analysis, table, sensitivity, margin_tables, margin_records,
     lines += [f"| {x.k} | {x.order_min} | {x.order_max} | {x.cost_min:.10f} | {x.cost_max:.10f} | {x.gap:.3e} |"
               for x in it]
     rates = [b.gap / a.gap for a, b in zip(it, it[1:]) if a.gap > 0]
+    if rates:
+        rate = [f"answered pair) contracts by a factor of about {np.median(rates):.2f} per iteration, so convergence "
+                "is linear, not finite: every iteration certifies a tighter bracket."]
+    elif it:  # one iteration (or gaps at zero): no ratio of successive gaps, and never "nan"
+        rate = [f"answered pair) is {it[-1].gap:.3e} after {len(it)} iteration(s); its rate of contraction needs two "
+                "iterations with a non-zero gap (run with -k 2 or more)."]
+    else:
+        rate = ["answered pair) is not available."]
     lines += [
         "",
         f"The value of the game lies in [{low:.10f}, {high:.10f}] (width {high - low:.2e}). The paper",
         "shows both costs converging within a few iterations; here the gap (the exploitability of the",
-        f"answered pair) contracts by a factor of about {np.median(rates):.2f} per iteration, so convergence is",
-        "linear, not finite: every iteration certifies a tighter bracket.",
+        *rate,
         "",
         "## 2. Decay of Gramian eigenvalues and Hankel singular values (paper Fig. 2a)",
         "",

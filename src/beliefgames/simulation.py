@@ -9,13 +9,12 @@ paper's predictor class), ``y_j,t = C_j x_t + sum_l D_jl u_l,t + v_j,t``, then
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import InvalidGameError, ResourceLimitError
-from .game import check_count
+from .game import check_count, random_generator
 from .evaluation import evaluate
 from .linalg import _quiet_overflow, psd_factor
 from .strategy import initial_state, profile_of
@@ -261,9 +260,9 @@ def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x
         steps, burn_in = game.horizon, 0 if burn_in is None else burn_in
     steps = check_count(1000 if steps is None else steps, "steps", 1)
     runs = check_count(runs, "runs (two at least, for a confidence interval)", 2)
-    if isinstance(seed, (bool, np.bool_)) or (isinstance(seed, numbers.Integral) and seed < 0):
-        raise InvalidGameError(f"seed must be a non-negative integer (or anything numpy.random.default_rng takes), "
-                               f"not {seed!r}")
+    rng = random_generator(seed)
+    d, n = game.data, game.n  # the trajectories' size first: nothing of the horizon is computed before
+    _check_memory(runs, steps, n + sum(s.order + d.B[j].shape[1] + d.C[j].shape[0] for j, s in pairs))
     # validated like the game's own x0_mean and X0 (shape, finiteness, symmetric PSD)
     prior = game.replace(x0_mean=game.x0_mean if x0_mean is None else x0_mean, X0=game.X0 if x0_cov is None else x0_cov)
     x0_mean, x0_cov = prior.x0_mean, prior.X0
@@ -273,12 +272,6 @@ def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x
     burn_in = steps // 5 if burn_in is None else check_count(burn_in, "burn_in", 0)
     if not 0 <= burn_in < steps:
         raise InvalidGameError(f"burn_in must lie in [0, steps), not {burn_in}")
-    d, n = game.data, game.n
-    _check_memory(runs, steps, n + sum(s.order + d.B[j].shape[1] + d.C[j].shape[0] for j, s in pairs))
-    try:
-        rng = np.random.default_rng(seed)
-    except (TypeError, ValueError) as exc:
-        raise InvalidGameError(f"seed {seed!r} is not a seed numpy.random.default_rng takes ({exc})") from None
     cw, c0 = psd_factor(game.W), psd_factor(x0_cov)
     cv = {j: psd_factor(d.V[j]) for j, _ in pairs}
     x = np.empty((runs, steps + 1, n))

@@ -171,10 +171,12 @@ class LinearStrategy:
             if M is not None and M.shape[:-2] != lead:
                 raise InvalidGameError(f"strategy matrix {name} must have the same time axis as F "
                                        f"({lead[0] if lead else 'none'}), got {M.shape[:-2] or 'none'}")
-        if self.xi0 is not None:
-            xi0 = np.array(self.xi0, dtype=float).reshape(-1)
-            if xi0.shape != (q,) or not np.all(np.isfinite(xi0)):
-                raise InvalidGameError(f"the initial internal state xi0 must hold q = {q} finite numbers")
+        if self.xi0 is not None:  # the strict conversion of F, G, H (a saved xi0 is refused as they are)
+            xi0 = real_array(self.xi0, "the initial internal state xi0")
+            if xi0.size != q:
+                raise InvalidGameError(f"the initial internal state xi0 must be a vector of q = {q} numbers (the order "
+                                       f"of F), got an array of shape {xi0.shape}")
+            xi0 = xi0.reshape(-1)
             xi0.flags.writeable = False
             object.__setattr__(self, "xi0", xi0)
         if self.player is not None and not isinstance(self.player, str):

@@ -25,7 +25,8 @@ from .dynamics import best_response_dynamics
 from .errors import InvalidGameError
 
 __all__ = ["PATTERNS", "InformationStudy", "information_study", "figure_information", "HorizonStudy",
-           "horizon_study", "figure_horizons", "BoundednessThreshold", "boundedness_threshold"]
+           "horizon_study", "figure_horizons", "BoundednessThreshold", "boundedness_threshold", "check_horizon_study",
+           "HORIZON_STUDY_LIMIT", "check_information_study"]
 
 #: label -> (minimiser's pattern, maximiser's pattern)
 PATTERNS = {"pp": ("predictor", "predictor"), "ff": ("filter", "filter"),
@@ -73,6 +74,17 @@ class InformationStudy:
                 "status": self.status, "patterns": {k: list(v) for k, v in PATTERNS.items()}}
 
 
+def check_information_study(game):
+    """Refuse, before any work, a game :func:`information_study` cannot study: one that is not
+    two-player zero-sum, or whose horizon no best response fits in
+    (:func:`~beliefgames.evaluation.check_horizon`); the command line checks every game first."""
+    from .evaluation import check_horizon
+
+    if not game.zero_sum:
+        raise InvalidGameError("the information study brackets the value of a two-player zero-sum game")
+    check_horizon(game)
+
+
 def information_study(game, name="game", *, iterations=40, tol=1e-9, compression="roundoff"):
     """Best-response dynamics of a zero-sum game under the four information patterns.
 
@@ -93,8 +105,7 @@ def information_study(game, name="game", *, iterations=40, tol=1e-9, compression
     SolverError
         If a pattern's dynamics fail (e.g. a best response is unbounded), naming the pattern.
     """
-    if not game.zero_sum:
-        raise InvalidGameError("the information study brackets the value of a two-player zero-sum game")
+    check_information_study(game)
     first, second = game.names
     brackets, done, status = {}, {}, {}
     for label, (a, b) in PATTERNS.items():
@@ -110,7 +121,7 @@ def information_study(game, name="game", *, iterations=40, tol=1e-9, compression
 
 def figure_information(studies, out):
     """Each game's four certified brackets (relative to the both-predictor value) on one axis."""
-    from .plotting import pyplot, save
+    from .plotting import plain_text, pyplot, save
 
     plt = pyplot()
     fig, axes = plt.subplots(1, len(studies), figsize=(5.2 * len(studies), 3.6), squeeze=False)
@@ -125,7 +136,7 @@ def figure_information(studies, out):
         ax.set_yticks(range(len(study.brackets)), ticks, fontsize=8)
         ax.axvline(0.0, color="0.5", lw=0.8)
         ax.set_xlabel("value minus the both-predictor value")
-        ax.set_title(study.name, fontsize=9)
+        ax.set_title(plain_text(study.name), fontsize=9)
         ax.invert_yaxis()
         ax.margins(x=0.1, y=0.15)
     fig.tight_layout()
@@ -166,6 +177,47 @@ class HorizonStudy:
                 "iterations": list(self.iterations), "seconds": list(self.seconds)}
 
 
+#: Most work a horizon study may ask for, in stage-iterations: the sum of its horizons times the
+#: iterations per horizon (each iteration is two best responses over T stages, about
+#: :data:`~beliefgames.evaluation.SECONDS_PER_STAGE` each per stage, so the limit is roughly 20 minutes;
+#: the default study asks for 888 x 20).  A module constant a user may raise.
+HORIZON_STUDY_LIMIT = 10**6
+
+
+def check_horizon_study(game, horizons, iterations):
+    """``(horizons, iterations)`` of a horizon study as whole numbers, or the refusal that
+    :func:`horizon_study` would raise before any work (the command line checks every game first).
+
+    Raises
+    ------
+    InvalidGameError
+        For a game that is not two-player zero-sum, no horizon, or a horizon or iteration count that
+        is not a positive whole number.
+    ResourceLimitError
+        For a study above :data:`HORIZON_STUDY_LIMIT`, or a longest horizon that no best response of
+        the game fits in memory (:func:`~beliefgames.evaluation.check_horizon`).
+    """
+    from .errors import ResourceLimitError
+    from .evaluation import SECONDS_PER_STAGE, check_horizon
+    from .game import check_count
+
+    if not game.zero_sum:
+        raise InvalidGameError("the horizon study brackets the value of a two-player zero-sum game")
+    horizons = [check_count(T, "a horizon of the study", 1) for T in horizons]
+    if not horizons:
+        raise InvalidGameError("the horizon study needs at least one horizon")
+    iterations = check_count(iterations, "iterations", 1)
+    check_horizon(game.replace(horizon=max(horizons)))  # a horizon that cannot be computed at all, first
+    work = sum(horizons) * iterations
+    if work > HORIZON_STUDY_LIMIT:
+        raise ResourceLimitError(
+            f"a horizon study of {len(horizons)} horizon(s) up to T = {max(horizons)} ({sum(horizons)} stages in all) "
+            f"at up to {iterations} iterations each is {work} stage-iterations (roughly "
+            f"{2 * SECONDS_PER_STAGE * work / 3600:.2g} h), above the limit of {HORIZON_STUDY_LIMIT} "
+            "(beliefgames.studies.HORIZON_STUDY_LIMIT); give fewer or shorter horizons, or fewer iterations")
+    return horizons, iterations
+
+
 def horizon_study(game, name="game", horizons=(1, 2, 5, 10, 20, 50, 100, 200, 500), *, iterations=20, tol=1e-7,
                   compression="roundoff"):
     """Certified value brackets of the T-stage game for each T, and of the stationary game.
@@ -173,11 +225,17 @@ def horizon_study(game, name="game", horizons=(1, 2, 5, 10, 20, 50, 100, 200, 50
     ``game`` is stationary (its ``horizon`` is replaced).  Each run stops once its gap is at most
     ``tol`` times its horizon (``tol`` per stage; the stationary run: ``tol``), within ``iterations``;
     ``compression`` as in :func:`~beliefgames.dynamics.best_response_dynamics`.
+
+    Refused before any work: a horizon that is not a positive whole number, a longest horizon that
+    no best response fits in memory (:func:`~beliefgames.evaluation.check_horizon`), and a study
+    above :data:`HORIZON_STUDY_LIMIT` stage-iterations.
     """
     import time
 
-    if not game.zero_sum:
-        raise InvalidGameError("the horizon study brackets the value of a two-player zero-sum game")
+    from .game import check_tolerance
+
+    horizons, iterations = check_horizon_study(game, horizons, iterations)
+    tol = check_tolerance(tol, "tol")
     stationary = game.replace(horizon=None)
     base = best_response_dynamics(stationary, iterations, tol=tol, compression=compression)
     brackets, done, seconds = [], [], []
@@ -193,7 +251,7 @@ def horizon_study(game, name="game", horizons=(1, 2, 5, 10, 20, 50, 100, 200, 50
 
 def figure_horizons(studies, out):
     """Value per stage of the T-stage game against T, with the stationary value (T -> infinity)."""
-    from .plotting import pyplot, save
+    from .plotting import plain_text, pyplot, save
 
     plt = pyplot()
     fig, axes = plt.subplots(2, len(studies), figsize=(5.2 * len(studies), 6.2), squeeze=False, sharex="col")
@@ -206,7 +264,7 @@ def figure_horizons(studies, out):
         ax.semilogx(T, mid, "o-", label="T-stage game: value / T (bracket narrower than the marks)")
         ax.axhline(value, color="k", ls="--", lw=1, label=f"stationary value {value:.6f}")
         ax.set_ylabel("value per stage")
-        ax.set_title(study.name, fontsize=9)
+        ax.set_title(plain_text(study.name), fontsize=9)
         ax.legend(fontsize=7)
         ax = axes[1, col]
         ax.loglog(T, [abs(m - value) for m in mid], "s-", label="|value / T - stationary value|")
@@ -261,11 +319,13 @@ def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, informatio
     every step).
 
     The search brackets s by doubling and halving from 1, then bisects (in log scale) until the
-    bounded and the unbounded scale differ by a factor at most ``1 + rtol``; both ends are checked
-    by running the dynamics.  It assumes, as observed on every game tried, that a more negative R2
-    keeps bounded what a less negative one does; the returned bracket is verified, not the
-    monotonicity.  For k = 1 the threshold is the squared H-infinity norm of the maximiser's first
-    model (for the paper's example R2 = -4.69, Section III-B), and it tightens with k.
+    bounded and the unbounded scale differ by a factor at most ``1 + rtol`` (``rtol > 0``), or are
+    adjacent floating-point numbers (a bracket that cannot shrink is done, so the search always
+    ends); both ends are checked by running the dynamics.  It assumes, as observed on every game
+    tried, that a more negative R2 keeps bounded what a less negative one does; the returned bracket
+    is verified, not the monotonicity.  For k = 1 the threshold is the squared H-infinity norm of the
+    maximiser's first model (for the paper's example R2 = -4.69, Section III-B), and it tightens
+    with k.
 
     ``first``, ``information``, ``horizon`` and ``compression`` are those of the dynamics to be
     bounded (see :func:`~beliefgames.dynamics.best_response_dynamics`): who answers first changes
@@ -278,24 +338,38 @@ def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, informatio
     UnboundedGameError
         If no scale up to 2**60 bounds the first ``iterations`` (e.g. the maximiser faces an
         unstable model, which no R2 repairs).
+    SolverError
+        If a solver fails (other than by unboundedness) at a scale the search tries: the search
+        stops there, since boundedness at that scale is unknown; the message names the scale and
+        the bracket found so far.
     """
     from .errors import UnboundedGameError
+    from .evaluation import check_horizon
     from .game import LQGame, check_count, check_tolerance
 
     if not isinstance(game, LQGame):
         raise InvalidGameError("boundedness_threshold scales R2 of a two-player zero-sum LQGame")
     iterations = check_count(iterations, "iterations", 1)
-    rtol = check_tolerance(rtol, "rtol")
+    rtol = check_tolerance(rtol, "rtol", positive=True)
     R2 = game.R2
     if horizon is not None:
-        game = game.replace(horizon=horizon)
+        game = game.replace(horizon=check_count(horizon, "horizon", 1))
+    check_horizon(game)
+    bracket = {"bounded": None, "unbounded": None}
 
     def failure_at(scale):
         result = best_response_dynamics(game.replace(R2=scale * R2), iterations, throw=False, first=first,
                                         information=information, stop_at_roundoff=False, compression=compression)
-        if result.failure is not None and not isinstance(result.failure, UnboundedGameError):
-            raise result.failure
-        return result.failure
+        failure = result.failure
+        if failure is not None and not isinstance(failure, UnboundedGameError):
+            # neither bounded nor unbounded is known at this scale: say where the search was
+            known = ", ".join(f"{what} at s = {s:.6g}" for what, s in bracket.items() if s is not None)
+            raise type(failure)(f"the threshold search stopped at R2 scale s = {scale:.6g} (R2 -> s R2), where a "
+                                f"solver failed, so boundedness there is unknown ({failure.condition})"
+                                + (f"; so far {known}" if known else ""), matrix=failure.matrix,
+                                player=failure.player, iteration=failure.iteration)
+        bracket["unbounded" if failure is not None else "bounded"] = scale
+        return failure
 
     high, low, low_failure = 1.0, None, None
     failure = failure_at(high)
@@ -315,6 +389,10 @@ def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, informatio
             low, low_failure = high / 2.0, failure
     while high / low > 1.0 + rtol:
         middle = (high * low) ** 0.5
+        if not low < middle < high:  # rounded onto an end: the arithmetic mean, which lies between
+            middle = 0.5 * (low + high)
+        if not low < middle < high:  # adjacent floats: the bracket cannot shrink any further
+            break
         failure = failure_at(middle)
         if failure is None:
             high = middle
