@@ -30,7 +30,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import beliefgames as bg
-from beliefgames.io import write_json
 
 GAME_TOML = """\
 # relative position, pursuer velocity, evader velocity
@@ -94,12 +93,13 @@ print(f"the value of the game lies in [{low:.10f}, {high:.10f}]")
 # %%
 # Save the result and load it back
 # --------------------------------
-# ``result.to_dict()`` is the layout of ``beliefgames run --out DIR`` (``DIR/result.json``): the
-# game, every iteration and step, the certificates and the final strategies.
+# ``result.save(path)`` writes what ``beliefgames run --out DIR`` writes (``DIR/result.json``): the
+# game, every iteration and step, the certificates and the final strategies, with the file's
+# provenance (``beliefgames show DIR/result.json`` summarises it).
 # :func:`beliefgames.load_result` reads back the game and the final profile; evaluating that
 # profile gives the costs that were saved with its last step.
 
-write_json(workdir / "result.json", result.to_dict())
+result.save(workdir / "result.json")
 saved = bg.load_result(workdir / "result.json")
 print("saved profile:", {name: s.order for name, s in saved.profile.items()}, "(orders)")
 

@@ -330,14 +330,42 @@ def test_information_study_command(tmp_path):
     data = json.loads((tmp_path / "information.json").read_text())
     study = data["studies"][0]
     assert study["name"] == "paper" and set(study["brackets"]) == {"pp", "ff", "fp", "pf"}
-    ref = bg.best_response_dynamics(bg.examples.paper_game(), 12, tol=1e-8, information={"min": "filter"})
+    # --tol is relative, as on every sub-command (DESIGN §12)
+    ref = bg.best_response_dynamics(bg.examples.paper_game(), 12, rtol=1e-8, information={"min": "filter"})
     assert study["brackets"]["fp"] == pytest.approx(list(ref.value_bracket), rel=1e-12)
+    assert study["iterations"]["fp"] == len(ref.iterations)
     b = {k: sum(v) / 2 for k, v in study["brackets"].items()}
     assert b["fp"] < b["pp"] < b["pf"] and b["fp"] < b["ff"] < b["pf"]
     assert all(lo > 0 for lo, _ in study["gains"].values())
     assert (tmp_path / "information.png").stat().st_size > 5000
     refused = run_cli("information", "--example", "two-pursuers")
     assert refused.returncode == 2 and "two-player zero-sum" in refused.stderr
+
+
+def test_tol_means_the_same_on_every_sub_command(tmp_path):
+    """Before: --tol was relative in run, reduce and simulate, absolute in information and horizon, and
+    threshold called it --rtol.  Now it is relative everywhere, --absolute-tol reads it as absolute, and
+    each study's runs stop where the library's run with the same tolerance stops."""
+    from beliefgames.studies import horizon_study, information_study
+
+    from beliefgames import cli
+
+    paper, counts = bg.examples.paper_game(), []
+    for flags, keywords in ((["--tol", "1e-4"], {"rtol": 1e-4}), (["--tol", "1e-4", "--absolute-tol"], {"tol": 1e-4})):
+        assert cli.main(["information", "--example", "paper", "-k", "12", *flags, "--out", str(tmp_path)]) == 0
+        saved = json.loads((tmp_path / "information.json").read_text())["studies"][0]["iterations"]
+        want = {"tol": None, "rtol": None, **keywords}
+        assert saved == information_study(paper, "paper", iterations=12, **want).iterations
+        ref = bg.best_response_dynamics(paper, 12, **keywords)
+        assert saved["pp"] == len(ref.iterations)
+        counts.append(saved["pp"])
+        assert cli.main(["horizon", "--example", "paper", "--horizons", "5", "-k", "12", *flags,
+                         "--out", str(tmp_path)]) == 0
+        saved = json.loads((tmp_path / "horizons.json").read_text())["studies"][0]
+        assert saved["iterations"] == list(horizon_study(paper, "paper", [5], iterations=12, **want).iterations)
+    assert counts[0] != counts[1]  # the value is about 3.26: relative and absolute 1e-4 stop apart
+    assert cli.main(["threshold", "--example", "paper", "-k", "1", "--tol", "0.5", "--out", str(tmp_path)]) == 0
+    assert cli.main(["threshold", "--example", "paper", "-k", "1", "--rtol", "0.5", "--out", str(tmp_path)]) == 0
 
 
 def test_run_information_flag():

@@ -71,7 +71,7 @@ def test_docs_build_without_warnings(tmp_path):
         assert f"beliefgames {name}" in cli, f"cli.md lacks the help of {name!r}"
     api = (out / "api.html").read_text(encoding="utf-8")
     for name in ("beliefgames.dynamics.best_response_dynamics", "beliefgames.reduction.order_study",
-                 "beliefgames.studies.boundedness_threshold", "beliefgames.io.load_result"):
+                 "beliefgames.studies.boundedness_threshold", "beliefgames.results.load_result"):
         assert f'id="{name}"' in api, f"the API reference does not document {name}"
 
 

@@ -66,8 +66,11 @@ def test_until_converged_and_not_converged(pursuit):
     short = bg.best_response_dynamics(pursuit, iterations=2, tol=1e-6)
     assert short.status == "not_converged" and len(short.iterations) == 2 and short.last.gap > 1e-6
     assert bg.best_response_dynamics(pursuit, iterations=2).status == "completed"
-    with pytest.raises(bg.InvalidGameError, match="give iterations, or tol"):
-        bg.best_response_dynamics(pursuit, iterations=None)
+    # the default is until converged to a relative 1e-9, as `beliefgames run` without -k (DESIGN §12)
+    default = bg.best_response_dynamics(pursuit)
+    assert default.rtol == 1e-9 and default.tol is None and default.status == "converged"
+    scale = max(abs(default.last.cost_min), abs(default.last.cost_max))
+    assert default.last.gap <= 1e-9 * scale < default.iterations[-2].gap
 
 
 def test_failure_keeps_finished_iterations(paper):

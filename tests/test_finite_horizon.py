@@ -193,7 +193,8 @@ def test_horizon_command(tmp_path):
                            "5,50", "--out", str(tmp_path)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     study = json.loads((tmp_path / "horizons.json").read_text())["studies"][0]
-    ref = bg.best_response_dynamics(bg.examples.paper_game().replace(horizon=50), 20, tol=50e-7).value_bracket
+    # --tol is relative (default 1e-7), as on every sub-command
+    ref = bg.best_response_dynamics(bg.examples.paper_game().replace(horizon=50), 20, rtol=1e-7).value_bracket
     assert study["horizons"] == [5, 50] and study["brackets"][1] == pytest.approx(list(ref), rel=1e-12)
     assert (tmp_path / "horizons.png").stat().st_size > 5000
     run = subprocess.run([sys.executable, "-m", "beliefgames.cli", "run", "--example", "paper", "-k", "3", "--horizon",

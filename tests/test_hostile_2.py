@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import beliefgames as bg
-from beliefgames import cli
+from beliefgames import cli, results
 from beliefgames.io import game_to_dict, write_json
 
 # a refusal "at once" takes milliseconds; this bound only catches a hang (or work done before the check)
@@ -173,15 +173,16 @@ def test_paper_never_writes_its_sweeps_through_a_planted_directory_link(tmp_path
 # --- DATA-LOSS: what finished is written --------------------------------------------------------
 
 def _signal_during(monkeypatch, signum=signal.SIGTERM):
-    """cli.write_json that receives ``signum`` as it starts writing: the handler runs inside the write."""
-    real, calls = cli.write_json, []
+    """The writer of every saved file (results.write_json) receiving ``signum`` as it starts writing: the
+    handler runs inside the write."""
+    real, calls = results.write_json, []
 
     def signalled(path, data):
         calls.append(path.name)
         os.kill(os.getpid(), signum)
         return real(path, data)
 
-    monkeypatch.setattr(cli, "write_json", signalled)
+    monkeypatch.setattr(results, "write_json", signalled)
     return calls
 
 

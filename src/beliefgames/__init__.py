@@ -8,12 +8,11 @@ as a special case), with certified Nash certificates and value brackets.
 (2, 4)
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
 from . import examples as examples
 from .best_response import best_response as best_response
 from .best_response import zero_profile as zero_profile
 from .dynamics import DynamicsResult as DynamicsResult
+from .dynamics import Status as Status
 from .dynamics import Iteration as Iteration
 from .dynamics import Step as Step
 from .dynamics import best_response_dynamics as best_response_dynamics
@@ -40,7 +39,9 @@ from .game import LQGame as LQGame
 from .game import PlayerSpec as PlayerSpec
 from .io import game_to_toml as game_to_toml
 from .io import load_game as load_game
-from .io import load_result as load_result
+from .results import SavedResult as SavedResult
+from .results import library_version as _library_version
+from .results import load_result as load_result
 from .studies import boundedness_threshold as boundedness_threshold
 from .strategy import BeliefModel as BeliefModel
 from .strategy import LinearStrategy as LinearStrategy
@@ -49,7 +50,7 @@ from .strategy import LinearStrategy as LinearStrategy
 #: each is imported on first use, so ``import beliefgames`` stays light.
 SUBMODULES = ("analysis", "batch", "best_response", "cli", "dynamics", "equilibrium_search", "errors", "evaluation", "examples",
               "experiments", "game", "interop", "io", "linalg", "lqg", "perfect_information", "plotting",
-              "reduction", "report", "simulation", "strategy", "studies", "system")
+              "reduction", "report", "results", "simulation", "strategy", "studies", "system")
 
 
 def __getattr__(name):
@@ -64,15 +65,12 @@ def __dir__():
     return sorted(set(globals()) | set(SUBMODULES))
 
 
-try:
-    __version__ = version("beliefgames")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0+unknown"
+__version__ = _library_version()  # "0+unknown" for a source tree that is not installed
 
 __all__ = [
     "Game", "PlayerSpec", "LQGame", "LinearStrategy", "BeliefModel", "zero_profile", "best_response", "evaluate",
     "nash_conv", "exploitability", "Evaluation", "NashConv", "Exploitability", "best_response_dynamics",
-    "DynamicsResult", "Step", "Iteration", "equilibria", "Equilibrium", "load_game", "load_result", "boundedness_threshold", "game_to_toml", "examples", "BeliefGamesError",
+    "DynamicsResult", "Status", "SavedResult", "Step", "Iteration", "equilibria", "Equilibrium", "load_game", "load_result", "boundedness_threshold", "game_to_toml", "examples", "BeliefGamesError",
     "InvalidGameError", "GameFileError", "ResourceLimitError", "IllPosedLoopError", "SolverError", "RiccatiError",
     "NoStabilisingSolutionError", "LyapunovError", "UnboundedGameError", "__version__",
 ]

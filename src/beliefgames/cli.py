@@ -9,7 +9,9 @@ every command ends the same way, and what finished is written; 141 the output pi
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import shlex
 import signal
 import sys
 import threading
@@ -20,20 +22,21 @@ import numpy as np
 
 from . import __version__
 from .analysis import analyse_dynamics
-from .dynamics import MAX_ROUNDS, attach_analysis, best_response_dynamics, full_order_plan, interrupted_result
+from .dynamics import DEFAULT_RTOL, MAX_ROUNDS, best_response_dynamics, full_order_plan, interrupted_result
 from .evaluation import check_horizon, evaluate, horizon_seconds
 from .errors import (BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError, SolverError,
                      UnboundedGameError)
 from .examples import EXAMPLES
 from .experiments import DEFAULT_R2_MARGIN, SweepStoreError
-from .io import game_to_dict, game_to_toml, load_game, load_result, write_json
+from .io import game_to_toml, load_game
+from .results import (FILE_NAMES, attach_analysis, load_result, run_record, save, save_equilibria, save_reduce,
+                      simulation_record, summary)
 from .linalg import threads_from_environment
 
 __all__ = ["main"]
 
 EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 1, 2, 130, 141
 #: The relative tolerance of `run` without -k and --tol (the certificate against the largest |cost|).
-DEFAULT_RTOL = 1e-9
 #: The signals that end a command like Ctrl-C does: what finished is written, exit 128 + signal.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
@@ -185,6 +188,19 @@ def _add_dynamics_options(parser, whose=None, default_rounds=None):
                              "too")
     _add_full_order(parser)
     parser.set_defaults(default_rounds=default_rounds)
+
+
+def _add_tolerance(parser, default, what):
+    """--tol (relative, as on every sub-command) and --absolute-tol of a study."""
+    parser.add_argument("--tol", type=_nonnegative_float, default=default, metavar="EPS",
+                        help=f"{what} (default {default:g}; relative, see --absolute-tol)")
+    parser.add_argument("--absolute-tol", action="store_true",
+                        help="read --tol as an absolute bound on the gap instead of a relative one")
+
+
+def _study_tolerance(args):
+    """The tolerance keywords of a study: --tol relative (rtol) unless --absolute-tol (tol)."""
+    return {"tol": args.tol, "rtol": None} if args.absolute_tol else {"tol": None, "rtol": args.tol}
 
 
 def _add_full_order(parser):
@@ -422,8 +438,7 @@ def build_parser():
     _add_full_order(info)
     info.add_argument("--iterations", "-k", type=_positive_int, default=40, metavar="K",
                       help="largest number of iterations per pattern (default 40)")
-    info.add_argument("--tol", type=_nonnegative_float, default=1e-9, metavar="EPS",
-                      help="stop each run once its gap is at most EPS (default 1e-9)")
+    _add_tolerance(info, 1e-9, "stop each run once its gap is at most EPS times the largest |cost|")
     info.add_argument("--out", type=Path, default=None, metavar="DIR",
                       help="write DIR/information.json and DIR/information.png/.pdf")
     info.set_defaults(handler=_information_study)
@@ -440,8 +455,8 @@ def build_parser():
                     help="horizons to bracket (default 1,2,5,10,20,50,100,200,500)")
     hz.add_argument("--iterations", "-k", type=_positive_int, default=20, metavar="K",
                     help="largest number of iterations per horizon (default 20)")
-    hz.add_argument("--tol", type=_nonnegative_float, default=1e-7, metavar="EPS",
-                    help="stop each run once its gap per stage is at most EPS (default 1e-7)")
+    _add_tolerance(hz, 1e-7, "stop each run once its gap is at most EPS times the largest |cost| (the same "
+                             "relative accuracy per stage; with --absolute-tol: a gap per stage of at most EPS)")
     hz.add_argument("--out", type=Path, default=None, metavar="DIR", help="write DIR/horizons.json and the figure")
     hz.set_defaults(handler=_horizon_study)
 
@@ -455,9 +470,9 @@ def build_parser():
     _add_game_source(th)
     th.add_argument("--iterations", "-k", type=_positive_int, default=10, metavar="K",
                     help="iterations that must stay bounded (default 10)")
-    th.add_argument("--rtol", type=_positive_float, default=1e-3, metavar="EPS",
+    th.add_argument("--tol", "--rtol", dest="rtol", type=_positive_float, default=1e-3, metavar="EPS",
                     help="relative width of the bracket on s (default 1e-3; the search also ends when the bracket "
-                         "is two adjacent floating-point numbers)")
+                         "is two adjacent floating-point numbers); --rtol is the former name")
     th.add_argument("--first", default=None, metavar="PLAYER",
                     help="who responds first in each round, as in `run --first` (default: the game's first player)")
     th.add_argument("--horizon", type=_positive_int, default=None, metavar="T",
@@ -498,6 +513,18 @@ def build_parser():
     example.add_argument("name", nargs="?", choices=list(EXAMPLES), metavar="NAME",
                          help=f"one of: {_EXAMPLE_HELP}")
     example.set_defaults(handler=_example)
+
+    show = sub.add_parser(
+        "show", help="summarise a saved file: game, players, status, final costs, NashConv, orders, provenance",
+        description="Summarise any file beliefgames saves (result.json of run, reduce.json, simulation.json, "
+                    "equilibria.json): which command and version wrote it and when, the game and its players, "
+                    "and the outcome (a run's status, rounds, final costs, NashConv and value bracket; a "
+                    "reduction's NashConv by order; a simulation's average costs; the equilibria's costs). "
+                    "The file is checked as `--from FILE` checks it.",
+    )
+    show.add_argument("file", type=Path, metavar="FILE", help="a saved result file")
+    show.add_argument("--json", action="store_true", help="print the summary as JSON instead of text")
+    show.set_defaults(handler=_show)
     return parser
 
 
@@ -585,6 +612,7 @@ def _run(args):
         result = interrupted_result(game, tuple(done), **settings)
     try:
         _summarise(result)
+        result.nash_conv  # noqa: B018 - the final certificate, kept by the result for result.json
         extra, analysis = _perfect_information(game, result), None
         if args.analyse and args.out is not None and not interrupted:
             analysis = analyse_dynamics(result)
@@ -593,13 +621,10 @@ def _run(args):
     if args.out is not None:
         if args.analyse and analysis is None:
             extra.update(analysis=None, analysis_skipped="interrupted before the belief analysis finished")
-        try:
-            data = {**result.to_dict(analysis=analysis, models=not args.no_models, certificate=certificate), **extra}
-        except KeyboardInterrupt as exc:  # a second signal during the certificate: the steps without it
-            interrupted = interrupted or exc
-            data = {**result.to_dict(analysis=analysis, models=not args.no_models, certificate=False), **extra}
-        with _signals_deferred():  # a signal now waits until the file is complete
-            write_json(args.out / "result.json", data)
+        data = {**run_record(result, analysis=analysis, models=not args.no_models), **extra}
+        if not certificate and data["nash_conv"] is None:
+            data["nash_conv_reason"] = "not computed: the command was stopped"
+        _write_final(args.out / "result.json", "run", data, args)
         print(f"wrote {args.out / 'result.json'}")
         if args.plot and not interrupted:
             _plot_run(data, analysis, args.out)
@@ -695,12 +720,18 @@ def _signals_deferred():
             raise Stopped(pending)
 
 
-def _write_final(path, data):
-    """Write a command's result file after its long work, with stop signals deferred until the file is
-    complete (:func:`_signals_deferred`): the write takes a moment, and a signal then ends the command as
-    usual (exit 128 + signal) with the finished work on disk, never "finished but nothing written"."""
+def _write_final(path, kind, record, args):
+    """Write a command's result file (:func:`beliefgames.results.save`, with its provenance) after its long
+    work, with stop signals deferred until the file is complete (:func:`_signals_deferred`): the write takes
+    a moment, and a signal then ends the command as usual (exit 128 + signal) with the finished work on
+    disk, never "finished but nothing written"."""
     with _signals_deferred():
-        write_json(path, data)
+        save(path, kind, record, command=args.command_line)
+
+
+def _without_header(data):
+    """A saved file's record without its provenance (written anew when the file is rewritten)."""
+    return {k: v for k, v in data.items() if k not in ("kind", "format_version", "version", "created", "command")}
 
 
 def _run_saved(args):
@@ -718,7 +749,7 @@ def _run_saved(args):
     if args.analyse:
         analysis = analyse_dynamics(saved)
         attach_analysis(data, analysis)
-        _write_final(args.out / "result.json", data)
+        _write_final(args.out / "result.json", "run", _without_header(data), args)
         print(f"wrote {args.out / 'result.json'} (the saved run with the belief analysis)")
     if args.plot:
         _plot_run(data, analysis, args.out)
@@ -797,7 +828,7 @@ def _summarise(result):
     elif result.steps and result.status != "failed":
         nc = result.nash_conv
         if nc is None:
-            print(f"final profile: no certificate ({result._certificate[1]})")
+            print(f"final profile: no certificate ({result.known_certificate()[1]})")
         else:
             gains = ", ".join(f"{k} {v:.3e}" for k, v in nc.improvements.items()) if nc.costs else "unstable"
             total = "n/a" if nc.total is None else f"{nc.total:.3e}"
@@ -843,10 +874,8 @@ def _reduce(args):
         print("unbounded: a best response against the reduced strategies drives its cost to minus infinity "
               "(reason in reduce.json)")
     if args.out is not None:
-        data = {"game": game_to_dict(game), "iterations": rounds, "value": value,
-                "full_orders": [s.order for s in profile.values()],
-                "profile": {name: s.to_dict() for name, s in profile.items()}, "orders": [r.to_dict() for r in rows]}
-        _write_final(args.out / "reduce.json", data)
+        with _signals_deferred():
+            save_reduce(args.out / "reduce.json", game, profile, rows, rounds, value, command=args.command_line)
         from .plotting import figure_reduce
 
         figure_reduce(rows, value, game, profile, rounds, args.out)
@@ -870,13 +899,11 @@ def _simulate(args):
                                       x0_mean=x0_mean))
     believed = {name: beliefs(s, sim.xi[name], game.X0) if s.model is not None else None for name, s in profile.items()}
     labels = ["px", "py", "vx", "vy"] if positions else None
-    data = {"game": game_to_dict(game), **sim.to_dict(), "seed": args.seed, "iterations": rounds,
-            "orders": {name: s.order for name, s in profile.items()}, "x0_mean": list(map(float, x0_mean)),
-            "profile": {name: s.to_dict() for name, s in profile.items()}}
+    extra = {"iterations": rounds}
     if positions:
-        data.update(pursuer_start=list(args.pursuer_start), evader_start=list(args.evader_start),
-                    noise_assigned_to="evader")
-    _write_final(args.out / "simulation.json", data)  # before the figures: a figure never costs the simulation
+        extra.update(pursuer_start=list(args.pursuer_start), evader_start=list(args.evader_start),
+                     noise_assigned_to="evader")
+    _write_final(args.out / "simulation.json", "simulate", simulation_record(sim, extra=extra), args)  # before the figures: a figure never costs the simulation
     figure_simulation(sim, believed, args.out, labels)
     if positions:
         first, second = game.names
@@ -926,7 +953,7 @@ def _sweep(args):
               "run the same command to resume", file=sys.stderr)
         return _exit_code(exc)
     table = table1(store.records(), settings)
-    _write_final(args.out / "table1.json", table)
+    _write_final(args.out / "table1.json", "sweep", table, args)
     print(f"{'':10} {'<= 1e-5':>9} {'<= 1e-10':>9}   paper: {'<= 1e-5':>8} {'<= 1e-10':>9}")
     for name, _, _ in SPECTRA:
         a, b = table[name]
@@ -1005,9 +1032,9 @@ def _information_study(args):
     for _, game in sources:  # every refusal before the first study runs
         check_information_study(game)
     studies, stopped = _each_study(sources, lambda name, game: information_study(
-        game, name, iterations=args.iterations, tol=args.tol, compression=_compression(args)), show)
+        game, name, iterations=args.iterations, **_study_tolerance(args), compression=_compression(args)), show)
     if args.out is not None and studies:
-        _write_final(args.out / "information.json", {"studies": [s.to_dict() for s in studies]})
+        _write_final(args.out / "information.json", "information", {"studies": [s.to_dict() for s in studies]}, args)
         figure_information(studies, args.out)
         print(f"wrote {args.out / 'information.json'} and {args.out / 'information.png'}")
     return _study_exit(stopped, studies)
@@ -1030,9 +1057,10 @@ def _horizon_study(args):
             print(f"  {T:>6} [{a:>17.10g}, {b:>17.10g}] {mid:>14.9f} {mid - 0.5 * (lo + hi):>17.3e} {k:>3} {sec:>8.2f}")
 
     studies, stopped = _each_study(sources, lambda name, game: horizon_study(
-        game, name, args.horizons, iterations=args.iterations, tol=args.tol, compression=_compression(args)), show)
+        game, name, args.horizons, iterations=args.iterations, **_study_tolerance(args),
+        compression=_compression(args)), show)
     if args.out is not None and studies:
-        _write_final(args.out / "horizons.json", {"studies": [s.to_dict() for s in studies]})
+        _write_final(args.out / "horizons.json", "horizon", {"studies": [s.to_dict() for s in studies]}, args)
         figure_horizons(studies, args.out)
         print(f"wrote {args.out / 'horizons.json'} and {args.out / 'horizons.png'}")
     return _study_exit(stopped, studies)
@@ -1072,11 +1100,10 @@ def _equilibria(args):
         print(f"perfect information: {len(perfect)} feedback Nash equilibri{'um' if len(perfect) == 1 else 'a'}: " +
               "; ".join(", ".join(f"{_quoted(n)} {c:.10g}" for n, c in p.costs.items()) for p in perfect))
     if args.out is not None:
+        settings = {"information": args.information, "tol": args.tol, "starts": args.starts, "seed": args.seed,
+                    "max_order": args.max_order}
         with _signals_deferred():
-            write_json(args.out / "equilibria.json", {
-                "game": game_to_dict(game), "information": args.information, "tol": args.tol, "starts": args.starts,
-                "seed": args.seed, "max_order": args.max_order, "equilibria": [e.to_dict() for e in found],
-                "perfect_information": [p.to_dict() for p in perfect]})
+            save_equilibria(args.out / "equilibria.json", game, found, perfect, settings, command=args.command_line)
         figure_equilibria(found, game, args.out, perfect)
         print(f"wrote {args.out / 'equilibria.json'} and {args.out / 'equilibria.png'}")
     return 0
@@ -1096,7 +1123,7 @@ def _threshold(args):
         print(f"at s = {found.unbounded_scale:.6g} the best response of player {f.player!r} in iteration "
               f"{f.iteration} is unbounded")
     if args.out is not None:
-        _write_final(args.out / "threshold.json", found.to_dict())
+        _write_final(args.out / "threshold.json", "threshold", found.to_dict(), args)
         print(f"wrote {args.out / 'threshold.json'}")
     return 0
 
@@ -1137,6 +1164,54 @@ def _example(args):
     comment = f"beliefgames example '{args.name}': {_summary_line(EXAMPLES[args.name])}"
     sys.stdout.write(game_to_toml(game, comment=comment))
     return 0
+
+
+def _show(args):
+    info = summary(args.file)
+    if args.json:
+        print(json.dumps(info, indent=2, ensure_ascii=True))  # ASCII escapes: names from the file stay data
+        return 0
+    fmt = info["format_version"]
+    written = (f"format {fmt}, written by beliefgames {_printable(info['version'])} on {_printable(info['created'])}"
+               if fmt else "format 0 (written before saved files carried their provenance)")
+    print(f"{_printable(info['path'])}: {FILE_NAMES[info['kind']]} of `beliefgames {info['kind']}`, {written}")
+    if info.get("command"):
+        print(f"  command: {_printable(info['command'])}")
+    if "keys" in info:  # a study's file
+        print(f"  holds: {', '.join(_printable(key) for key in info['keys'])}")
+        return 0
+    game = info["game"]
+    players = ", ".join(_quoted(name) for name in game["players"])
+    kind = "zero-sum" if game["zero_sum"] else "general-sum"
+    horizon = "stationary" if game["horizon"] is None else f"horizon {game['horizon']} stages"
+    print(f"  game: {game['n']} state(s), {len(game['players'])} players ({players}), {kind}, {horizon}")
+    if info["kind"] == "run":
+        print(f"  status: {_printable(info['status'])} after {info['rounds']} round(s)")
+        if info["costs"]:
+            print(f"  final costs: {_by_player(info['costs'])}")
+        nc = info["nash_conv"]
+        print(f"  NashConv: {nc:.3e}" if nc is not None else
+              f"  NashConv: not known ({_printable(info.get('nash_conv_reason'))})")
+        if info.get("value_bracket"):
+            low, high = info["value_bracket"]
+            print(f"  value bracket: [{low:.12g}, {high:.12g}]")
+    elif info["kind"] == "reduce":
+        rows = ", ".join(f"{order}: {'unbounded' if v is None else f'{v:.2e}'}" for order, v in info["orders"].items())
+        print(f"  NashConv by order: {rows}")
+    elif info["kind"] == "simulate":
+        print(f"  {info['runs']} runs of {info['steps']} steps; average costs {_by_player(info['average_costs'])}")
+    else:
+        print(f"  {info['count']} certified equilibri{'um' if info['count'] == 1 else 'a'}")
+        for k, (costs, nc) in enumerate(zip(info["costs"], info["nash_conv"]), 1):
+            print(f"    #{k}: costs {_by_player(costs)}; NashConv {nc:.2e}")
+    print(f"  saved profile orders: {_by_player(info['profile_orders'])}")
+    return 0
+
+
+def _by_player(values):
+    """``{name: number}`` from a file as one line: names quoted, numbers to 10 digits (None as null)."""
+    return ", ".join(f"{_quoted(k)} {v:.10g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else
+                     f"{_quoted(k)} {_printable(v)}" for k, v in (values or {}).items())
 
 
 def main(argv=None):
@@ -1215,6 +1290,7 @@ def _check_environment(args):
 def _command(argv):
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.command_line = shlex.join(["beliefgames", *(sys.argv[1:] if argv is None else argv)])  # saved files say it
     previous = {}
     try:
         for signum in STOP_SIGNALS:

@@ -11,6 +11,7 @@ bounded-order reduction, every player's cost after each step, stopping on a cert
 
 from __future__ import annotations
 
+import enum
 import functools
 import math
 import time
@@ -23,16 +24,30 @@ from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, Solv
 from .linalg import with_blas_threads
 from .lqg import solve_lqg, solve_lqg_finite
 from .reduction import COMPRESSIONS, ROUNDOFF_ORDER_RTOL, compress
+from .results import run_record, save_run
 from .strategy import LinearStrategy, initial_state, profile_of
 from .system import faced_prior, faced_system
 
 __all__ = ["Step", "Iteration", "DynamicsResult", "best_response_dynamics", "moves", "Move", "ROUNDOFF_RTOL",
            "ORDER_LIMIT", "SCHEDULES", "MAX_ROUNDS", "COMPRESSIONS", "ROUNDOFF_ORDER_RTOL", "interrupted_result",
-           "CHEAP_CERTIFICATE_ORDER", "full_order_plan", "FullOrderPlan"]
+           "CHEAP_CERTIFICATE_ORDER", "full_order_plan", "FullOrderPlan", "Status", "DEFAULT_RTOL"]
 
 SCHEDULES = ("sequential", "simultaneous")
 #: Rounds of an until-converged run (``iterations=None``) at the most.
 MAX_ROUNDS = 100
+#: The relative tolerance of an until-converged run when none is given (Python and ``beliefgames run``
+#: alike, DESIGN §12): the certificate at most 1e-9 of the largest ``|cost|``.
+DEFAULT_RTOL = 1e-9
+
+
+class Status(enum.StrEnum):
+    """How a run of :func:`best_response_dynamics` ended; the values are the strings of ``result.json``."""
+
+    COMPLETED = "completed"  #: every round asked for ran (no tolerance given, round-off not reached)
+    CONVERGED = "converged"  #: the certificate met ``tol``/``rtol``, or reached round-off
+    NOT_CONVERGED = "not_converged"  #: a tolerance was given and the rounds ran out first
+    FAILED = "failed"  #: a step raised (``result.failure`` says why)
+    INTERRUPTED = "interrupted"  #: stopped by a signal; the finished steps are kept
 #: A round whose certificate is at most this times the largest ``|cost|`` has reached round-off: the
 #: run stops there as converged (with or without ``tol``), since further rounds change nothing.
 ROUNDOFF_RTOL = 1e-13
@@ -338,7 +353,7 @@ class DynamicsResult:
     schedule : {"sequential", "simultaneous"}
     steps : tuple of Step
         Every completed best response (also when a later one failed).
-    status : {"completed", "converged", "not_converged", "failed", "interrupted"}
+    status : Status
         ``"converged"`` when the certificate fell below ``tol`` (see :func:`best_response_dynamics`),
         ``"not_converged"`` when ``tol`` was given and the rounds ran out first, ``"completed"`` when no
         ``tol`` was given (and round-off was not reached); ``"failed"`` when a step raised (``failure`` says why).
@@ -357,7 +372,7 @@ class DynamicsResult:
     order: tuple
     schedule: str
     steps: tuple
-    status: str
+    status: Status
     failure: BeliefGamesError | None
     tol: float | None
     max_order: int | None = None
@@ -419,9 +434,9 @@ class DynamicsResult:
         """(NashConv of the final profile or None, reason or None)."""
         if self._certified is not None:
             return self._certified, None
-        if self.status == "failed":
+        if self.status == Status.FAILED:
             return None, f"the run failed: {self.failure}"
-        if self.status == "interrupted":
+        if self.status == Status.INTERRUPTED:
             size = self.game.n + sum(s.order for s in self.profile.values())
             if size > CHEAP_CERTIFICATE_ORDER:
                 return None, (f"not computed: the run was interrupted, and the final certificate needs best "
@@ -445,60 +460,47 @@ class DynamicsResult:
         nc = self.nash_conv
         return None if nc is None else nc.improvements
 
-    def to_dict(self, include_game=True, analysis=None, models=True, certificate=True):
-        """The JSON layout of DESIGN §9: ``players``, ``steps``, ``improvements``, ``nash_conv``,
-        ``status`` for every game, and for a two-player zero-sum game also ``first``,
-        ``iterations`` and ``value_bracket``.
+    def known_certificate(self):
+        """(NashConv, None) if the final certificate is known (the run's own stopping test, or
+        :attr:`nash_conv` asked before), else (None, why not): nothing is computed."""
+        if "_certificate" in self.__dict__ or self._certified is not None or self.status == Status.FAILED:
+            return self._certificate
+        return None, "not computed (result.nash_conv, or result.save, computes it: one best response per player)"
 
-        ``analysis``, from :func:`beliefgames.analysis.analyse_dynamics`, adds to each round a
-        key ``"analysis"`` = ``{name: {...}}`` (on the iterations of a zero-sum game, else on the steps).
-        ``models=False`` leaves out the steps' belief models, which make the file grow as the cube of
-        the rounds for full-order runs (2.3 MB after 20 rounds of the paper's example, 250 MB after
-        100).  The final profile's certificate is computed here if it was not yet, unless
-        ``certificate=False`` (then it is written as not computed).
+    @property
+    def costs(self):
+        """``{name: cost}`` of the final profile (every player's, after the last step); None before the
+        first step, or when the profile's closed loop is unstable."""
+        return dict(self.steps[-1].costs) if self.steps and self.steps[-1].costs is not None else None
+
+    def to_dict(self, include_game=True, analysis=None, models=True):
+        """The JSON layout of ``result.json`` (DESIGN §9; :func:`beliefgames.results.run_record`): nothing
+        is computed, so the final certificate is written only if it is known (:meth:`known_certificate`).
+
+        ``analysis``, from :func:`beliefgames.analysis.analyse_dynamics`, adds to each round a key
+        ``"analysis"``; ``models=False`` leaves out the steps' belief models, which make the file grow as
+        the cube of the rounds for full-order runs (2.3 MB after 20 rounds of the paper's example, 250 MB
+        after 100).
         """
-        from .io import game_to_dict
+        return run_record(self, analysis=analysis, models=models, include_game=include_game)
 
-        out = {}
-        if include_game:
-            out["game"] = game_to_dict(self.game)
-        nc, reason = self._certificate if certificate else (None, "not computed: the command was stopped")
-        out.update(players=list(self.game.names), order=list(self.order), schedule=self.schedule,
-                   information=self.information, tol=self.tol, rtol=self.rtol,
-                   max_order=self.max_order, compression=self.compression, status=self.status, stopped_by=self.stopped_by,
-                   steps=[s.to_dict(models) for s in self.steps],
-                   profile={name: s.to_dict() for name, s in self.profile.items()},
-                   improvements=None if nc is None else nc.improvements,
-                   nash_conv=None if nc is None else nc.total,
-                   epsilon=None if nc is None else nc.epsilon)
-        if nc is None:
-            out["nash_conv_reason"] = reason
-        if self.game.zero_sum:
-            out["first"] = self.first
-            out["iterations"] = [it.to_dict() for it in self.iterations]
-        if analysis is not None:
-            attach_analysis(out, analysis)
-        if self.game.zero_sum:
-            out["value_bracket"] = None if self.value_bracket is None else list(self.value_bracket)
-        out["failure"] = None if self.failure is None else {
-            "type": type(self.failure).__name__, "message": str(self.failure),
-            "iteration": getattr(self.failure, "iteration", None), "player": getattr(self.failure, "player", None),
-            "matrix": getattr(self.failure, "matrix", None),
-        }
-        return out
+    def save(self, path, *, analysis=None, models=True):
+        """Write the ``result.json`` that ``beliefgames run --out`` writes (with its provenance, DESIGN
+        §12), the final certificate computed first if the run has none.
 
+        Parameters
+        ----------
+        path : str or Path
+        analysis : list, optional
+            :func:`beliefgames.analysis.analyse_dynamics` of the run.
+        models : bool
+            Save the steps' belief models (what ``run --from FILE --analyse`` needs).
 
-def attach_analysis(data, analysis):
-    """Add :func:`~beliefgames.analysis.analyse_dynamics` to a result's JSON mapping ``data``, in place:
-    ``"analysis"`` = ``{name: {...}}`` on each iteration of a zero-sum game, else on each step (and on
-    the steps of a zero-sum round that was cut short by a failure)."""
-    iterations = data.get("iterations") or []  # zero-sum games only
-    for row, extra in zip(iterations, analysis):
-        row["analysis"] = {player: part.to_dict() for player, part in extra.items()}
-    for row in data["steps"]:  # general games; and the steps of a zero-sum round that did not complete
-        if row["k"] > len(iterations):
-            row["analysis"] = analysis[row["k"] - 1][row["player"]].to_dict()
-    return data
+        Returns
+        -------
+        Path
+        """
+        return save_run(self, path, analysis=analysis, models=models)
 
 
 def _iterations(result):
@@ -533,11 +535,7 @@ def _check_arguments(game, iterations, first, tol, schedule, max_order, rtol=Non
         game.check_player(first)
     if schedule not in SCHEDULES:
         raise InvalidGameError(f"schedule must be one of {', '.join(map(repr, SCHEDULES))}, not {schedule!r}")
-    if iterations is None:
-        if tol is None and rtol is None:
-            raise InvalidGameError("give iterations, or tol (or rtol) to iterate until converged (at most "
-                                   f"{MAX_ROUNDS} rounds)")
-    else:
+    if iterations is not None:
         check_count(iterations, "iterations", 1)
     if tol is not None:
         check_tolerance(tol, "tol")
@@ -645,7 +643,7 @@ def _round_converged(game, steps, tol, profile, information):
 
 
 @with_blas_threads
-def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedule="sequential", max_order=None,
+def best_response_dynamics(game, iterations=None, first=None, tol=None, *, schedule="sequential", max_order=None,
                            information="predictor", throw=True, callback=None, order_limit=ORDER_LIMIT,
                            stop_at_roundoff=True, rtol=None, compression="roundoff", start=None):
     """Best-response dynamics from the all-zero profile: in every round each player answers with its
@@ -661,8 +659,9 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     ----------
     game : Game
     iterations : int or None
-        Largest number of rounds (iterations); in each, every player responds once.  None (with
-        ``tol`` or ``rtol``) iterates until converged, at most :data:`MAX_ROUNDS` rounds.
+        Largest number of rounds (iterations); in each, every player responds once.  None (the
+        default) iterates until converged, at most :data:`MAX_ROUNDS` rounds: to ``tol`` or ``rtol``,
+        or without either to ``rtol`` = :data:`DEFAULT_RTOL` (as ``beliefgames run`` without ``-k``).
     first : str, optional
         Who responds first in each round (the order of play is rotated to start with it); default
         the game's first player.  ``first="max"`` in the zero-sum game needs a stable A.
@@ -735,12 +734,14 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
     from .game import stack_games
 
     _check_arguments(game, iterations, first, tol, schedule, max_order, rtol, compression, order_limit)
+    if iterations is None and tol is None and rtol is None:
+        rtol = DEFAULT_RTOL
     order, patterns = _play_order(game, first), _patterns(game, information)
     names = game.names
     initial = None if start is None else _start_gains(game, start)
     tracker = _Tracker(game, schedule, max_order, patterns, compression,
                        None if start is None else dict(profile_of(game, start)))
-    done, status, failure, certified, stopped_by = [], "completed", None, None, None
+    done, status, failure, certified, stopped_by = [], Status.COMPLETED, None, None, None
     roles = {name: role_of(game, name) for name in names}
     round_steps = []
     tracker.start_round()
@@ -755,7 +756,7 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
         for move in moves(stack_games([game]), order, schedule=schedule, roles=roles, information=patterns,
                           play=tracker.play, order_limit=order_limit, initial=initial):
             if move.failures:
-                status, failure = "failed", move.failures[0]
+                status, failure = Status.FAILED, move.failures[0]
                 break
             round_steps.append(tracker.step(move, time.perf_counter() - clock))
             if schedule == "sequential":
@@ -773,25 +774,25 @@ def best_response_dynamics(game, iterations=10, first=None, tol=None, *, schedul
                 threshold = max(asked + [level])
                 converged, certified = _round_converged(game, round_steps, threshold, tracker.profile, patterns)
                 if converged:
-                    status, stopped_by = "converged", "tol" if asked and max(asked) >= level else "round-off"
+                    status, stopped_by = Status.CONVERGED, "tol" if asked and max(asked) >= level else "round-off"
                     break
                 if round_steps[0].k >= (MAX_ROUNDS if iterations is None else iterations):
                     if tol is not None or rtol is not None:
-                        status = "not_converged"
+                        status = Status.NOT_CONVERGED
                     break
                 round_steps = []
                 tracker.start_round()
             clock = time.perf_counter()
     except SolverError as exc:  # a check after a best response (reduction, evaluation) failed
-        status, failure = "failed", exc.located(player=tracker.where[1], iteration=tracker.where[0])
+        status, failure = Status.FAILED, exc.located(player=tracker.where[1], iteration=tracker.where[0])
     except KeyboardInterrupt as interrupt:  # keep what finished: the caller finds it on the exception
         interrupt.result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done),
-                                          status="interrupted", failure=None, tol=tol, max_order=max_order,
+                                          status=Status.INTERRUPTED, failure=None, tol=tol, max_order=max_order,
                                           information=patterns, rtol=rtol, compression=compression)
         raise
     result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done), status=status,
                             failure=failure, tol=tol, max_order=max_order,
-                            _certified=certified if status == "converged" else None, information=patterns,
+                            _certified=certified if status == Status.CONVERGED else None, information=patterns,
                             stopped_by=stopped_by, rtol=rtol, compression=compression)
     if failure is not None and throw:
         failure.result = result
@@ -818,7 +819,7 @@ def interrupted_result(game, steps, *, first=None, schedule="sequential", tol=No
     :func:`best_response_dynamics` with these settings finished before it was stopped: what a caller
     that collected the steps with ``callback`` (e.g. while the run goes on in another thread) keeps."""
     return DynamicsResult(game=game, order=tuple(_play_order(game, first)), schedule=schedule, steps=tuple(steps),
-                          status="interrupted", failure=None, tol=tol, max_order=max_order,
+                          status=Status.INTERRUPTED, failure=None, tol=tol, max_order=max_order,
                           information=_patterns(game, information), rtol=rtol, compression=compression)
 
 

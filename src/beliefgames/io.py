@@ -26,19 +26,15 @@ import stat
 import tempfile
 import tomllib
 import zipfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import GameFileError, InvalidGameError, ResourceLimitError
-from .game import (Game, LQGame, PlayerSpec, check_count, check_dimensions, check_player_name, check_players,
-                   real_array)
-from .reduction import COMPRESSIONS
-from .strategy import LinearStrategy
+from .game import Game, LQGame, PlayerSpec, check_dimensions, check_player_name, check_players, real_array
 
 __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "write_text",
-           "write_atomically", "null_nonfinite", "load_result", "SavedResult", "check_run_layout", "FORMATS"]
+           "write_atomically", "null_nonfinite", "read_json_object", "naming", "FORMATS"]
 
 _REQUIRED = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2")
 _OPTIONAL = ("D12", "D21", "x0_mean", "X0", "Qf", "horizon")
@@ -65,7 +61,7 @@ def load_game(path):
     readers = {".toml": _read_toml, ".json": _read_json, ".npz": _read_npz, ".mat": _read_mat}
     if suffix not in readers:
         raise GameFileError(f"{path}: unknown game-file format {suffix!r}; use one of {', '.join(FORMATS)}")
-    with _naming(path):
+    with naming(path):
         try:
             mapping = readers[suffix](path)
         except (GameFileError, InvalidGameError, ResourceLimitError):
@@ -76,7 +72,7 @@ def load_game(path):
 
 
 @contextlib.contextmanager
-def _naming(path):
+def naming(path):
     """Errors about a file's content (a malformed entry, a size above a limit) start with its name."""
     try:
         yield
@@ -122,7 +118,7 @@ def _unique_keys(pairs):
 MAX_JSON_DEPTH = 32
 
 
-def _json_object(path):
+def read_json_object(path):
     """A JSON file's content, duplicated keys refused, at most :data:`MAX_JSON_DEPTH` levels deep; any
     failure a GameFileError naming the file."""
     too_deep = GameFileError(f"{path}: nested more than {MAX_JSON_DEPTH} levels deep; a game or result file holds "
@@ -155,7 +151,7 @@ def _within_depth(data, limit):
 
 
 def _read_json(path):
-    data = _json_object(path)
+    data = read_json_object(path)
     if not isinstance(data, dict):
         raise GameFileError(f"{path}: a JSON game file must hold an object of matrices")
     if "game" not in data:
@@ -186,174 +182,6 @@ def _check_declared(key, shape):
     if len(shape) > 2:
         raise InvalidGameError(f"key {key!r} must be a matrix, but the file declares an array of shape {tuple(shape)}")
     check_dimensions(shape, f"key {key!r}")
-
-
-@dataclass(frozen=True, eq=False)
-class SavedResult:
-    """What :func:`load_result` reads: the game, the saved profile, and the whole file.
-
-    ``kind`` says which command wrote it: ``"run"`` (``result.json``: the dynamics, checked on
-    loading so that analysis and figures can rely on its layout), ``"reduce"`` or ``"simulate"``.
-    """
-
-    game: Game
-    profile: dict
-    data: dict
-    path: Path | None = None
-
-    @property
-    def kind(self):
-        if isinstance(self.data.get("steps"), list):
-            return "run"
-        return "reduce" if "full_orders" in self.data else "simulate"
-
-    def require_run(self, what):
-        """Raise unless this is a run's ``result.json`` (``what`` needs its steps)."""
-        if self.kind != "run":
-            raise InvalidGameError(f"{self.path or 'this file'} is the output of `beliefgames {self.kind}`, which has "
-                                   f"no dynamics to {what}: give the result.json of `beliefgames run --out DIR`")
-
-
-def load_result(path, order=None):
-    """Read the strategies saved by the command line: ``result.json`` of ``beliefgames run --out``
-    (or ``DynamicsResult.to_dict``), ``reduce.json`` of ``reduce --out`` or ``simulation.json`` of
-    ``simulate --out``.
-
-    Parameters
-    ----------
-    path : str or Path
-    order : int, optional
-        For a ``reduce.json``: the reduced profile of this order (one of its ``orders``) instead of
-        the full profile that was reduced.
-
-    Returns
-    -------
-    SavedResult
-        ``game``, ``profile`` (``{name: LinearStrategy}``) and ``data`` (the whole file).
-
-    Raises
-    ------
-    GameFileError
-        If the file cannot be read or holds no strategies (or no reduced profile of ``order``).
-    InvalidGameError
-        If the game or a strategy in it is malformed (naming it).
-    """
-    path = Path(path)
-    if path.is_dir():
-        hint = " (did you mean DIR/result.json?)" if (path / "result.json").is_file() else ""
-        raise GameFileError(f"{path}: is a directory, not a result file{hint}")
-    if not path.is_file():
-        raise GameFileError(f"{path}: no such file")
-    data = _json_object(path)
-    if not isinstance(data, dict) or not isinstance(data.get("game"), dict):
-        raise GameFileError(f"{path}: not a result file (no \"game\" object)")
-    entries, where = _saved_profile(path, data, order)
-    with _naming(path):
-        game = game_from_mapping(data["game"])
-        profile = {}
-        for name, entry in entries.items():
-            with _naming(f"{where}.{name}"):
-                profile[name] = LinearStrategy.from_dict(entry)
-        if tuple(profile) != game.names:
-            raise InvalidGameError(f"the profile has players {', '.join(profile)}, the game {', '.join(game.names)}")
-        saved = SavedResult(game=game, profile=profile, data=data, path=path)
-        if saved.kind == "run":
-            check_run_layout(data, game)
-    return saved
-
-
-def _real(value, where, none=False):
-    if value is None and none:
-        return
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise InvalidGameError(f"{where} must be a finite number{' or null' if none else ''}, not {value!r}")
-
-
-def _whole(value, where, least=0):
-    if isinstance(value, bool) or not isinstance(value, int) or value < least:
-        raise InvalidGameError(f"{where} must be a whole number >= {least}, not {value!r}")
-
-
-def _by_player(value, where, names, check):
-    if not isinstance(value, dict) or set(value) != set(names):
-        raise InvalidGameError(f"{where} must map every player ({', '.join(names)}) to a value, not {value!r}")
-    for name in names:
-        check(value[name], f"{where}.{name}")
-
-
-def check_run_layout(data, game):
-    """Check the dynamics part of a saved ``result.json`` (the layout of ``DynamicsResult.to_dict``)
-    that the analysis and the figures read; the first defect is raised, naming its place.
-
-    Raises
-    ------
-    InvalidGameError
-    """
-    names = game.names
-    if data.get("players") != list(names):
-        raise InvalidGameError(f"\"players\" must be the game's players {list(names)}, not {data.get('players')!r}")
-    if data.get("compression", "none") not in COMPRESSIONS:  # runs saved before compression existed: full order
-        raise InvalidGameError(f"\"compression\" must be one of {', '.join(map(repr, COMPRESSIONS))}, not "
-                               f"{data.get('compression')!r}")
-    steps, seen = data["steps"], set()
-    for i, row in enumerate(steps):
-        where = f"steps[{i}]"
-        if not isinstance(row, dict):
-            raise InvalidGameError(f"{where} must be an object, not {type(row).__name__}")
-        _whole(row.get("k"), f"{where}.k", 1)
-        if row.get("player") not in names:
-            raise InvalidGameError(f"{where}.player must be one of {', '.join(names)}, not {row.get('player')!r}")
-        allowed = (steps[i - 1]["k"], steps[i - 1]["k"] + 1) if i else (1,)
-        if (row["k"], row["player"]) in seen or row["k"] not in allowed:
-            raise InvalidGameError(f"{where}: round {row['k']} of {row['player']!r} is repeated or out of order")
-        seen.add((row["k"], row["player"]))
-        _by_player(row.get("orders"), f"{where}.orders", names, _whole)
-        if row.get("costs") is not None:
-            _by_player(row["costs"], f"{where}.costs", names, _real)
-        _real(row.get("value"), f"{where}.value")
-        _real(row.get("improvement"), f"{where}.improvement", none=True)
-    _real(data.get("nash_conv"), "nash_conv", none=True)
-    if not game.zero_sum:
-        return
-    iterations = data.get("iterations")
-    if not isinstance(iterations, list) or len(iterations) > len(steps) // 2:
-        raise InvalidGameError("\"iterations\" must be a list of at most one row per completed round")
-    for i, row in enumerate(iterations):
-        where = f"iterations[{i}]"
-        if not isinstance(row, dict) or row.get("k") != i + 1:
-            raise InvalidGameError(f"{where} must be the object of iteration k = {i + 1}")
-        for key in ("order_min", "order_max"):
-            _whole(row.get(key), f"{where}.{key}")
-        for key in ("cost_min", "cost_max", "gap"):
-            _real(row.get(key), f"{where}.{key}")
-    bracket = data.get("value_bracket")
-    if bracket is not None:
-        if not isinstance(bracket, list) or len(bracket) != 2:
-            raise InvalidGameError(f"value_bracket must be [low, high] or null, not {bracket!r}")
-        for j, value in enumerate(bracket):
-            _real(value, f"value_bracket[{j}]")
-
-
-def _saved_profile(path, data, order):
-    """(the saved profile's mapping, its place in the file) of a result, reduce or simulation file."""
-    if order is None:
-        if not isinstance(data.get("profile"), dict):
-            raise GameFileError(f"{path}: holds no strategies (no \"profile\"; results written before strategies "
-                                "were saved): rerun `beliefgames run ... --out DIR`")
-        return data["profile"], "profile"
-    rows = data.get("orders")
-    if not isinstance(rows, list):
-        raise GameFileError(f"{path}: has no reduced profiles (an order is for the reduce.json of "
-                            "`beliefgames reduce --out DIR`)")
-    check_count(order, "order", 0)
-    for i, row in enumerate(rows):
-        if isinstance(row, dict) and row.get("order") == order:
-            if not isinstance(row.get("profile"), dict):
-                raise GameFileError(f"{path}: the reduced profile of order {order} was not saved "
-                                    f"({row.get('failure') or 'no profile'})")
-            return row["profile"], f"orders[{i}].profile"
-    have = ", ".join(str(row.get("order")) for row in rows if isinstance(row, dict))
-    raise GameFileError(f"{path}: no reduced profile of order {order}; it has orders {have or 'none'}")
 
 
 def _read_npz(path):

@@ -438,6 +438,17 @@ def order_study(game, profile, orders, *, information="predictor"):
     information : {"predictor", "filter"} or dict
         The class the certifying best responses range over (as in :func:`~beliefgames.nash_conv`).
 
+    Returns
+    -------
+    list of OrderResult
+        One per order, in the order given.
+
+    Raises
+    ------
+    InvalidGameError
+        For a finite-horizon game, or a profile whose closed loop is unstable (its costs are infinite:
+        its reductions have nothing to be compared with).
+
     Notes
     -----
     An order at which a best response against the reduced profile fails (it is unbounded: a reduced
@@ -445,13 +456,17 @@ def order_study(game, profile, orders, *, information="predictor"):
     leave unstable) is reported with ``nash_conv=None`` and the reason.
     """
     from .errors import SolverError
-    from .evaluation import nash_conv
+    from .evaluation import evaluate, nash_conv
     from .strategy import profile_of
 
     if game.horizon is not None:
         raise InvalidGameError("the order study reduces stationary strategies by balanced truncation; "
                                "a finite-horizon game has time-varying strategies")
     pairs = profile_of(game, profile)
+    if evaluate(game, dict(pairs)).costs is None:
+        raise InvalidGameError("the profile's closed loop is unstable (every cost is infinite), so its reductions "
+                               "have nothing to be compared with; reduce a stabilising profile (e.g. the final "
+                               "profile of a run that did not fail)")
     balanced = {name: _Balancing(s) for name, s in pairs}  # once, not once per order
     out = []
     for r in orders:

@@ -17,6 +17,7 @@ from .errors import InvalidGameError, ResourceLimitError
 from .game import check_count, random_generator
 from .evaluation import evaluate
 from .linalg import _quiet_overflow, psd_factor
+from .results import save, simulation_record
 from .strategy import initial_state, profile_of
 
 __all__ = ["Simulation", "simulate", "initial_state", "Beliefs", "beliefs"]
@@ -87,6 +88,12 @@ class Simulation:
         horizon the expected totals, to compare with ``total_costs``.
     terminal : dict or None
         Finite horizon: ``{name: x_T' Qf x_T [run]}``.
+    profile : dict or None
+        The simulated strategies ``{name: LinearStrategy}``.
+    seed : int or None
+        The seed the noises were drawn with.
+    x0_mean : ndarray or None
+        The mean of the simulated initial state.
 
     The averages (``average_costs``, ``ci95s``, ``running_averages``, ``running_ci95s``) are
     properties; a two-player zero-sum game also has the paper's names (``xi_min``, ``u_max``,
@@ -102,6 +109,9 @@ class Simulation:
     burn_in: int
     analytic_costs: dict | None
     terminal: dict | None = None
+    profile: dict | None = None
+    seed: object = None
+    x0_mean: np.ndarray | None = None
 
     # -- every player ----------------------------------------------------------------------
     def _totals(self, k):
@@ -193,21 +203,13 @@ class Simulation:
         return None if self.analytic_costs is None else self.analytic_costs[self.game.names[0]]
 
     def to_dict(self):
-        out = {"players": list(self.game.names), "average_costs": self.average_costs,
-               "ci95": {k: list(v) for k, v in self.ci95s.items()}, "analytic_costs": self.analytic_costs,
-               "runs": int(self.runs), "steps": int(self.x.shape[1] - 1), "burn_in": self.burn_in}
-        if self.terminal is not None:
-            out.update(horizon=self.game.horizon, total_costs=self.total_costs,
-                       total_ci95={k: list(v) for k, v in self.total_ci95s.items()})
-        if self.game.zero_sum:
-            out.update(average_cost=self.average_cost, ci95=list(self.ci95), analytic_cost=self.analytic_cost)
-        from .io import null_nonfinite
+        """The layout of ``simulation.json`` without the game (:func:`beliefgames.results.simulation_record`)."""
+        return simulation_record(self, include_game=False)
 
-        out, reasons = null_nonfinite(out, "the simulated trajectories diverged (the closed loop is unstable), so "
-                                           "this average overflowed")
-        if reasons:
-            out["null_reasons"] = reasons
-        return out
+    def save(self, path):
+        """Write the ``simulation.json`` that ``beliefgames simulate --out`` writes (with its provenance,
+        DESIGN §12); returns the path."""
+        return save(path, "simulate", simulation_record(self))
 
 
 #: Most memory the trajectories of one simulation may take (bytes); a module constant that a user
@@ -311,7 +313,8 @@ def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x
     terminal = None
     if game.horizon is not None:
         terminal = {i: np.einsum("ri,ij,rj->r", x[:, steps], d.Qf[i], x[:, steps]) for i in game.names}
-    return Simulation(game, x, xi, u, y, costs, burn_in, analytic, terminal)
+    return Simulation(game, x, xi, u, y, costs, burn_in, analytic, terminal, profile=dict(pairs),
+                      seed=seed if isinstance(seed, int) else None, x0_mean=x0_mean)
 
 
 @dataclass(frozen=True, eq=False)

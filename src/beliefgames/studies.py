@@ -85,7 +85,7 @@ def check_information_study(game):
     check_horizon(game)
 
 
-def information_study(game, name="game", *, iterations=40, tol=1e-9, compression="roundoff"):
+def information_study(game, name="game", *, iterations=40, tol=None, rtol=1e-9, compression="roundoff"):
     """Best-response dynamics of a zero-sum game under the four information patterns.
 
     Parameters
@@ -94,11 +94,17 @@ def information_study(game, name="game", *, iterations=40, tol=1e-9, compression
         Two-player zero-sum.
     iterations : int
         Largest number of iterations per pattern.
-    tol : float
-        Stop a run once its gap (the exact exploitability of the answered pair) is at most ``tol``.
+    tol, rtol : float, optional
+        Stop a run once its gap (the exact exploitability of the answered pair) is at most ``tol``, or
+        at most ``rtol`` times the largest ``|cost|`` (default ``rtol = 1e-9``; with both, the larger
+        threshold counts), as in :func:`~beliefgames.dynamics.best_response_dynamics`.
     compression : {"roundoff", "none"}
         As in :func:`~beliefgames.dynamics.best_response_dynamics` (belief states kept to round-off,
         or the paper's full order).
+
+    Returns
+    -------
+    InformationStudy
 
     Raises
     ------
@@ -109,8 +115,8 @@ def information_study(game, name="game", *, iterations=40, tol=1e-9, compression
     first, second = game.names
     brackets, done, status = {}, {}, {}
     for label, (a, b) in PATTERNS.items():
-        result = best_response_dynamics(game, iterations, tol=tol, information={first: a, second: b}, throw=False,
-                                        compression=compression)
+        result = best_response_dynamics(game, iterations, tol=tol, rtol=rtol, information={first: a, second: b},
+                                        throw=False, compression=compression)
         if result.failure is not None:
             raise type(result.failure)(f"pattern {label} ({first} {a}, {second} {b}): {result.failure.condition}",
                                        matrix=result.failure.matrix, player=result.failure.player,
@@ -218,13 +224,14 @@ def check_horizon_study(game, horizons, iterations):
     return horizons, iterations
 
 
-def horizon_study(game, name="game", horizons=(1, 2, 5, 10, 20, 50, 100, 200, 500), *, iterations=20, tol=1e-7,
-                  compression="roundoff"):
+def horizon_study(game, name="game", horizons=(1, 2, 5, 10, 20, 50, 100, 200, 500), *, iterations=20, tol=None,
+                  rtol=1e-7, compression="roundoff"):
     """Certified value brackets of the T-stage game for each T, and of the stationary game.
 
-    ``game`` is stationary (its ``horizon`` is replaced).  Each run stops once its gap is at most
-    ``tol`` times its horizon (``tol`` per stage; the stationary run: ``tol``), within ``iterations``;
-    ``compression`` as in :func:`~beliefgames.dynamics.best_response_dynamics`.
+    ``game`` is stationary (its ``horizon`` is replaced).  Each run stops, within ``iterations``, once
+    its gap is at most ``rtol`` times its largest ``|cost|`` (default ``rtol = 1e-7``; the same relative
+    accuracy per stage as in total), or at most ``tol`` times its horizon (``tol`` per stage; the
+    stationary run: ``tol``); ``compression`` as in :func:`~beliefgames.dynamics.best_response_dynamics`.
 
     Refused before any work: a horizon that is not a positive whole number, a longest horizon that
     no best response fits in memory (:func:`~beliefgames.evaluation.check_horizon`), and a study
@@ -235,13 +242,14 @@ def horizon_study(game, name="game", horizons=(1, 2, 5, 10, 20, 50, 100, 200, 50
     from .game import check_tolerance
 
     horizons, iterations = check_horizon_study(game, horizons, iterations)
-    tol = check_tolerance(tol, "tol")
+    tol = None if tol is None else check_tolerance(tol, "tol")
     stationary = game.replace(horizon=None)
-    base = best_response_dynamics(stationary, iterations, tol=tol, compression=compression)
+    base = best_response_dynamics(stationary, iterations, tol=tol, rtol=rtol, compression=compression)
     brackets, done, seconds = [], [], []
     for T in horizons:
         start = time.perf_counter()
-        result = best_response_dynamics(game.replace(horizon=int(T)), iterations, tol=tol * T, compression=compression)
+        result = best_response_dynamics(game.replace(horizon=int(T)), iterations, tol=None if tol is None else tol * T,
+                                        rtol=rtol, compression=compression)
         seconds.append(time.perf_counter() - start)
         brackets.append(result.value_bracket)
         done.append(len(result.iterations))

@@ -1,0 +1,558 @@
+"""The files beliefgames saves: one module writes, checks and reads each of them (DESIGN §12).
+
+``result.json``
+    ``beliefgames run --out``, :meth:`~beliefgames.dynamics.DynamicsResult.save`: the dynamics (steps,
+    rounds), the final profile and its certificate (:func:`run_record`).
+``reduce.json``
+    ``beliefgames reduce --out``, :func:`save_reduce`: a profile and its reductions by order.
+``simulation.json``
+    ``beliefgames simulate --out``, :meth:`~beliefgames.simulation.Simulation.save`: Monte Carlo
+    averages, the simulated profile.
+``equilibria.json``
+    ``beliefgames equilibria --out``, :func:`save_equilibria`: the certified equilibria of a game.
+``table1.json``, ``information.json``, ``horizons.json``, ``threshold.json``
+    ``beliefgames sweep``, ``information``, ``horizon``, ``threshold``: the studies (their records are
+    the studies' own ``to_dict``), with the same provenance.
+
+Every file begins with its provenance (:func:`provenance`): ``kind`` (a key of :data:`FILE_NAMES`),
+``format_version`` (:data:`FORMAT_VERSION`), ``version`` (of the library that wrote it), ``created``
+(UTC, ISO 8601) and ``command`` (the command line, or the Python program, that made it).  The four
+files of :data:`PROFILE_KINDS` then hold ``game`` (a game file in itself) and a profile of strategies,
+which :func:`load_result` reads back.  Files of this version series written before the header existed
+are read as format 0 (the same layout without it); a file of a newer format is refused, naming the
+version that wrote it.  ``beliefgames show FILE`` prints :func:`summary`.
+
+The JSON layout of a run is DESIGN §9 (and §10 for ``compression``, ``order`` and ``full_order``);
+:func:`run_record` builds it from a :class:`~beliefgames.dynamics.DynamicsResult` without computing
+anything: the final certificate is written when it was computed (:meth:`DynamicsResult.save
+<beliefgames.dynamics.DynamicsResult.save>` computes it first), and is otherwise marked not computed.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from types import MappingProxyType
+
+from .errors import GameFileError, InvalidGameError
+from .game import Game, check_count
+from .io import game_from_mapping, game_to_dict, naming, null_nonfinite, read_json_object, write_json
+from .reduction import COMPRESSIONS
+from .strategy import LinearStrategy
+
+__all__ = ["FORMAT_VERSION", "FILE_NAMES", "KINDS", "PROFILE_KINDS", "library_version", "provenance", "run_record", "attach_analysis",
+           "reduce_record", "simulation_record", "equilibria_record", "save", "save_run", "save_reduce", "save_equilibria", "SavedResult",
+           "load_result", "check_run_layout", "summary"]
+
+#: The layout version of every saved file; raised when a key changes meaning or disappears.
+FORMAT_VERSION = 1
+#: The file each kind is saved as by the command line (``--out DIR``).
+FILE_NAMES = MappingProxyType({"run": "result.json", "reduce": "reduce.json", "simulate": "simulation.json",
+                               "equilibria": "equilibria.json", "sweep": "table1.json",
+                               "information": "information.json", "horizon": "horizons.json",
+                               "threshold": "threshold.json"})
+KINDS = tuple(FILE_NAMES)
+#: The kinds that hold a game and a profile of strategies (what :func:`load_result` reads).
+PROFILE_KINDS = ("run", "reduce", "simulate", "equilibria")
+
+
+def library_version() -> str:
+    """The installed beliefgames version (``"0+unknown"`` for a source tree that is not installed)."""
+    try:
+        return version("beliefgames")
+    except PackageNotFoundError:
+        return "0+unknown"
+
+
+def provenance(kind: str, command: str | None = None) -> dict:
+    """The header of a saved file of ``kind``.
+
+    Parameters
+    ----------
+    kind : {"run", "reduce", "simulate", "equilibria"}
+    command : str, optional
+        The command line that made the file (the CLI passes its own); by default the running
+        Python program (``python script.py ...``).
+
+    Returns
+    -------
+    dict
+        ``kind``, ``format_version``, ``version``, ``created``, ``command``.
+    """
+    if kind not in FILE_NAMES:
+        raise InvalidGameError(f"kind must be one of {', '.join(map(repr, KINDS))}, not {kind!r}")
+    if command is None:
+        command = shlex.join(["python", *sys.argv]) if sys.argv and sys.argv[0] else "python"
+    return {"kind": kind, "format_version": FORMAT_VERSION, "version": library_version(),
+            "created": datetime.now(timezone.utc).isoformat(timespec="seconds"), "command": command}
+
+
+# -- writers -----------------------------------------------------------------------------------------
+
+def run_record(result, *, analysis=None, models: bool = True, include_game: bool = True) -> dict:
+    """The JSON layout of a run (DESIGN §9): ``players``, ``steps``, ``improvements``, ``nash_conv``,
+    ``status`` and the settings for every game, and for a two-player zero-sum game also ``first``,
+    ``iterations`` and ``value_bracket``.
+
+    Parameters
+    ----------
+    result : DynamicsResult
+    analysis : list, optional
+        :func:`beliefgames.analysis.analyse_dynamics` of the run: each round gains ``"analysis"``
+        (:func:`attach_analysis`).
+    models : bool
+        Write each step's belief model (they grow as the cube of the rounds for full-order runs:
+        2.3 MB after 20 rounds of the paper's example, 250 MB after 100).
+    include_game : bool
+
+    Returns
+    -------
+    dict
+        Nothing is computed: the final certificate is the one the run already has (the rounds' own
+        stopping test, or ``result.nash_conv`` asked before); without one, ``nash_conv`` is null with
+        ``nash_conv_reason``.
+    """
+    out = {"game": game_to_dict(result.game)} if include_game else {}
+    nc, reason = result.known_certificate()
+    out.update(players=list(result.game.names), order=list(result.order), schedule=result.schedule,
+               information=result.information, tol=result.tol, rtol=result.rtol, max_order=result.max_order,
+               compression=result.compression, status=str(result.status), stopped_by=result.stopped_by,
+               steps=[s.to_dict(models) for s in result.steps],
+               profile={name: s.to_dict() for name, s in result.profile.items()},
+               improvements=None if nc is None else nc.improvements,
+               nash_conv=None if nc is None else nc.total,
+               epsilon=None if nc is None else nc.epsilon)
+    if nc is None:
+        out["nash_conv_reason"] = reason
+    if result.game.zero_sum:
+        out["first"] = result.first
+        out["iterations"] = [it.to_dict() for it in result.iterations]
+    if analysis is not None:
+        attach_analysis(out, analysis)
+    if result.game.zero_sum:
+        out["value_bracket"] = None if result.value_bracket is None else list(result.value_bracket)
+    failure = result.failure
+    out["failure"] = None if failure is None else {
+        "type": type(failure).__name__, "message": str(failure), "iteration": getattr(failure, "iteration", None),
+        "player": getattr(failure, "player", None), "matrix": getattr(failure, "matrix", None)}
+    return out
+
+
+def attach_analysis(data: dict, analysis) -> dict:
+    """Add :func:`~beliefgames.analysis.analyse_dynamics` to a run's record ``data``, in place:
+    ``"analysis"`` = ``{name: {...}}`` on each iteration of a zero-sum game, else on each step (and on
+    the steps of a zero-sum round that was cut short by a failure).  Returns ``data``."""
+    iterations = data.get("iterations") or []  # zero-sum games only
+    for row, extra in zip(iterations, analysis):
+        row["analysis"] = {player: part.to_dict() for player, part in extra.items()}
+    for row in data["steps"]:  # general games; and the steps of a zero-sum round that did not complete
+        if row["k"] > len(iterations):
+            row["analysis"] = analysis[row["k"] - 1][row["player"]].to_dict()
+    return data
+
+
+def reduce_record(game, profile, rows, rounds, value) -> dict:
+    """The layout of ``reduce.json``: the profile that was reduced and one row per order.
+
+    Parameters
+    ----------
+    game : Game
+    profile : dict
+        ``{name: LinearStrategy}``: the full profile.
+    rows : list of OrderStudyRow
+        :func:`beliefgames.reduction.order_study` of the profile.
+    rounds : int
+        The rounds of the dynamics that made the profile.
+    value : float
+        The scale the rows' relative NashConv is measured against.
+
+    Returns
+    -------
+    dict
+    """
+    return {"game": game_to_dict(game), "iterations": rounds, "value": value,
+            "full_orders": [s.order for s in profile.values()],
+            "profile": {name: s.to_dict() for name, s in profile.items()}, "orders": [r.to_dict() for r in rows]}
+
+
+def simulation_record(sim, *, extra: dict | None = None, include_game: bool = True) -> dict:
+    """The layout of ``simulation.json``: every player's average cost with its 95 % interval and the
+    exact (analytic) cost, the run sizes, the seed, the prior mean and the simulated profile; a finite
+    horizon's totals; for the zero-sum game also the paper's single-cost names.  A number that
+    overflowed (an unstable closed loop) is written as null, with its reason in ``null_reasons``.
+
+    Parameters
+    ----------
+    sim : Simulation
+        :func:`beliefgames.simulation.simulate`.
+    extra : dict, optional
+        Further keys (the command line adds the rounds of the dynamics and, for positions, the starts).
+    include_game : bool
+
+    Returns
+    -------
+    dict
+    """
+    out = {"game": game_to_dict(sim.game)} if include_game else {}
+    out.update(players=list(sim.game.names), average_costs=sim.average_costs,
+               ci95={k: list(v) for k, v in sim.ci95s.items()}, analytic_costs=sim.analytic_costs,
+               runs=int(sim.runs), steps=int(sim.x.shape[1] - 1), burn_in=sim.burn_in)
+    if sim.terminal is not None:
+        out.update(horizon=sim.game.horizon, total_costs=sim.total_costs,
+                   total_ci95={k: list(v) for k, v in sim.total_ci95s.items()})
+    if sim.game.zero_sum:
+        out.update(average_cost=sim.average_cost, ci95=list(sim.ci95), analytic_cost=sim.analytic_cost)
+    out, reasons = null_nonfinite(out, "the simulated trajectories diverged (the closed loop is unstable), so "
+                                       "this average overflowed")
+    if reasons:
+        out["null_reasons"] = reasons
+    out["seed"] = sim.seed
+    if sim.x0_mean is not None:
+        out["x0_mean"] = [float(v) for v in sim.x0_mean]
+    if sim.profile is not None:
+        out["orders"] = {name: s.order for name, s in sim.profile.items()}
+        out["profile"] = {name: s.to_dict() for name, s in sim.profile.items()}
+    out.update(extra or {})
+    return out
+
+
+def equilibria_record(game, found, perfect=(), settings=None) -> dict:
+    """The layout of ``equilibria.json``: the settings of the search, every certified equilibrium
+    (costs, NashConv, orders, start, profile) and the perfect-information feedback Nash equilibria.
+
+    Parameters
+    ----------
+    game : Game
+    found : list of Equilibrium
+        :func:`beliefgames.equilibrium_search.equilibria`.
+    perfect : list of FeedbackNashEquilibrium
+    settings : dict, optional
+        The search's options (``starts``, ``seed``, ``tol``, ...).
+
+    Returns
+    -------
+    dict
+    """
+    return {"game": game_to_dict(game), **(settings or {}), "equilibria": [e.to_dict() for e in found],
+            "perfect_information": [p.to_dict() for p in perfect]}
+
+
+def save(path, kind: str, record: dict, *, command: str | None = None) -> Path:
+    """Write ``record`` with the provenance of ``kind`` (:func:`provenance`) to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+    kind : {"run", "reduce", "simulate", "equilibria"}
+    record : dict
+        The kind's layout (:func:`run_record`, :func:`reduce_record`, ...).
+    command : str, optional
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ValueError
+        If the record holds NaN or infinity (a writer replaces them by null with a reason first).
+    """
+    return write_json(path, {**provenance(kind, command), **record})
+
+
+def save_run(result, path, *, analysis=None, models: bool = True, extra: dict | None = None,
+             command: str | None = None) -> Path:
+    """Write ``result.json`` of a run (:func:`run_record`, and ``extra`` keys), its final
+    certificate computed first if the run does not have one (one best response per player)."""
+    result.nash_conv  # noqa: B018 - computed and kept by the result, so that the record has it
+    return save(path, "run", {**run_record(result, analysis=analysis, models=models), **(extra or {})},
+                command=command)
+
+
+def save_reduce(path, game, profile, rows, rounds, value, *, command: str | None = None) -> Path:
+    """Write ``reduce.json`` (:func:`reduce_record`)."""
+    return save(path, "reduce", reduce_record(game, profile, rows, rounds, value), command=command)
+
+
+def save_equilibria(path, game, found, perfect=(), settings=None, *, command: str | None = None) -> Path:
+    """Write ``equilibria.json`` (:func:`equilibria_record`)."""
+    return save(path, "equilibria", equilibria_record(game, found, perfect, settings), command=command)
+
+
+# -- readers -----------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class SavedResult:
+    """What :func:`load_result` reads: the game, the saved profile, and the whole file.
+
+    ``kind`` says which command wrote it: ``"run"`` (``result.json``: the dynamics, checked on
+    loading so that analysis and figures can rely on its layout), ``"reduce"``, ``"simulate"`` or
+    ``"equilibria"`` (the profile of the first equilibrium listed).
+    """
+
+    game: Game
+    profile: dict
+    data: dict
+    path: Path | None = None
+
+    @property
+    def kind(self) -> str:
+        return _kind(self.data)
+
+    @property
+    def format_version(self) -> int:
+        """0 for files written before the header existed."""
+        return self.data.get("format_version", 0)
+
+    def require_run(self, what: str) -> None:
+        """Raise unless this is a run's ``result.json`` (``what`` needs its steps)."""
+        if self.kind != "run":
+            raise InvalidGameError(f"{self.path or 'this file'} is the output of `beliefgames {self.kind}`, which has "
+                                   f"no dynamics to {what}: give the result.json of `beliefgames run --out DIR`")
+
+
+def _kind(data):
+    """The kind a file declares, or (format 0) the one its keys show."""
+    if "kind" in data:
+        return data["kind"]
+    if isinstance(data.get("steps"), list):
+        return "run"
+    if "full_orders" in data:
+        return "reduce"
+    return "equilibria" if "equilibria" in data else "simulate"
+
+
+def check_header(data: dict, path) -> None:
+    """Refuse a file of another format: a ``format_version`` newer than :data:`FORMAT_VERSION` (naming
+    the version that wrote it), a malformed header, or an unknown ``kind``.
+
+    Raises
+    ------
+    GameFileError
+    """
+    fmt = data.get("format_version", 0)
+    if isinstance(fmt, bool) or not isinstance(fmt, int) or fmt < 0:
+        raise GameFileError(f"{path}: \"format_version\" must be a whole number, not {fmt!r}")
+    if fmt > FORMAT_VERSION:
+        wrote = data.get("version")
+        by = f"beliefgames {wrote}" if isinstance(wrote, str) else "a newer beliefgames"
+        raise GameFileError(f"{path}: written by {by!r} in file format {fmt}; this beliefgames "
+                            f"({library_version()}) reads formats up to {FORMAT_VERSION}: upgrade it to read the file")
+    kind = data.get("kind", _kind(data))
+    if kind not in FILE_NAMES:
+        raise GameFileError(f"{path}: unknown \"kind\" {kind!r}; beliefgames saves {', '.join(map(repr, KINDS))}")
+
+
+def _json_file(path, game=True):
+    path = Path(path)
+    if path.is_dir():
+        hint = " (did you mean DIR/result.json?)" if (path / "result.json").is_file() else ""
+        raise GameFileError(f"{path}: is a directory, not a result file{hint}")
+    if not path.is_file():
+        raise GameFileError(f"{path}: no such file")
+    data = read_json_object(path)
+    if not isinstance(data, dict) or (game and not isinstance(data.get("game"), dict)):
+        raise GameFileError(f"{path}: not a result file (no \"game\" object)")
+    check_header(data, path)
+    if game and _kind(data) not in PROFILE_KINDS:
+        raise GameFileError(f"{path}: a {FILE_NAMES[_kind(data)]} of `beliefgames {_kind(data)}` holds no strategies; "
+                            f"give one of {', '.join(FILE_NAMES[k] for k in PROFILE_KINDS)}")
+    return path, data
+
+
+def load_result(path, order: int | None = None) -> SavedResult:
+    """Read a file saved by the command line or by :func:`save`: ``result.json`` (``beliefgames run
+    --out``, :meth:`DynamicsResult.save`), ``reduce.json``, ``simulation.json`` or ``equilibria.json``.
+
+    Parameters
+    ----------
+    path : str or Path
+    order : int, optional
+        For a ``reduce.json``: the reduced profile of this order (one of its ``orders``) instead of
+        the full profile that was reduced.
+
+    Returns
+    -------
+    SavedResult
+        ``game``, ``profile`` (``{name: LinearStrategy}``) and ``data`` (the whole file).
+
+    Raises
+    ------
+    GameFileError
+        If the file cannot be read, is of a newer format, or holds no strategies (or no reduced
+        profile of ``order``).
+    InvalidGameError
+        If the game or a strategy in it is malformed (naming it).
+    """
+    path, data = _json_file(path)
+    entries, where = _saved_profile(path, data, order)
+    with naming(path):
+        game = game_from_mapping(data["game"])
+        profile = {}
+        for name, entry in entries.items():
+            with naming(f"{where}.{name}"):
+                profile[name] = LinearStrategy.from_dict(entry)
+        if tuple(profile) != game.names:
+            raise InvalidGameError(f"the profile has players {', '.join(profile)}, the game {', '.join(game.names)}")
+        saved = SavedResult(game=game, profile=profile, data=data, path=path)
+        if saved.kind == "run":
+            check_run_layout(data, game)
+    return saved
+
+
+def _saved_profile(path, data, order):
+    """(the saved profile's mapping, its place in the file) of a saved file."""
+    if order is None:
+        if _kind(data) == "equilibria":
+            rows = data.get("equilibria")
+            if not isinstance(rows, list) or not rows or not isinstance(rows[0], dict) \
+                    or not isinstance(rows[0].get("profile"), dict):
+                raise GameFileError(f"{path}: holds no certified equilibrium")
+            return rows[0]["profile"], "equilibria[0].profile"
+        if not isinstance(data.get("profile"), dict):
+            raise GameFileError(f"{path}: holds no strategies (no \"profile\"; results written before strategies "
+                                "were saved): rerun `beliefgames run ... --out DIR`")
+        return data["profile"], "profile"
+    rows = data.get("orders")
+    if not isinstance(rows, list):
+        raise GameFileError(f"{path}: has no reduced profiles (an order is for the reduce.json of "
+                            "`beliefgames reduce --out DIR`)")
+    check_count(order, "order", 0)
+    for i, row in enumerate(rows):
+        if isinstance(row, dict) and row.get("order") == order:
+            if not isinstance(row.get("profile"), dict):
+                raise GameFileError(f"{path}: the reduced profile of order {order} was not saved "
+                                    f"({row.get('failure') or 'no profile'})")
+            return row["profile"], f"orders[{i}].profile"
+    have = ", ".join(str(row.get("order")) for row in rows if isinstance(row, dict))
+    raise GameFileError(f"{path}: no reduced profile of order {order}; it has orders {have or 'none'}")
+
+
+def _real(value, where, none=False):
+    if value is None and none:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value or abs(value) == float("inf"):
+        raise InvalidGameError(f"{where} must be a finite number{' or null' if none else ''}, not {value!r}")
+
+
+def _whole(value, where, least=0):
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise InvalidGameError(f"{where} must be a whole number >= {least}, not {value!r}")
+
+
+def _by_player(value, where, names, check):
+    if not isinstance(value, dict) or set(value) != set(names):
+        raise InvalidGameError(f"{where} must map every player ({', '.join(names)}) to a value, not {value!r}")
+    for name in names:
+        check(value[name], f"{where}.{name}")
+
+
+def check_run_layout(data: dict, game: Game) -> None:
+    """Check the dynamics part of a saved ``result.json`` (the layout of :func:`run_record`) that the
+    analysis and the figures read; the first defect is raised, naming its place.
+
+    Raises
+    ------
+    InvalidGameError
+    """
+    names = game.names
+    if data.get("players") != list(names):
+        raise InvalidGameError(f"\"players\" must be the game's players {list(names)}, not {data.get('players')!r}")
+    if data.get("compression", "none") not in COMPRESSIONS:  # runs saved before compression existed: full order
+        raise InvalidGameError(f"\"compression\" must be one of {', '.join(map(repr, COMPRESSIONS))}, not "
+                               f"{data.get('compression')!r}")
+    steps, seen = data["steps"], set()
+    for i, row in enumerate(steps):
+        where = f"steps[{i}]"
+        if not isinstance(row, dict):
+            raise InvalidGameError(f"{where} must be an object, not {type(row).__name__}")
+        _whole(row.get("k"), f"{where}.k", 1)
+        if row.get("player") not in names:
+            raise InvalidGameError(f"{where}.player must be one of {', '.join(names)}, not {row.get('player')!r}")
+        allowed = (steps[i - 1]["k"], steps[i - 1]["k"] + 1) if i else (1,)
+        if (row["k"], row["player"]) in seen or row["k"] not in allowed:
+            raise InvalidGameError(f"{where}: round {row['k']} of {row['player']!r} is repeated or out of order")
+        seen.add((row["k"], row["player"]))
+        _by_player(row.get("orders"), f"{where}.orders", names, _whole)
+        if row.get("costs") is not None:
+            _by_player(row["costs"], f"{where}.costs", names, _real)
+        _real(row.get("value"), f"{where}.value")
+        _real(row.get("improvement"), f"{where}.improvement", none=True)
+    _real(data.get("nash_conv"), "nash_conv", none=True)
+    if not game.zero_sum:
+        return
+    iterations = data.get("iterations")
+    if not isinstance(iterations, list) or len(iterations) > len(steps) // 2:
+        raise InvalidGameError("\"iterations\" must be a list of at most one row per completed round")
+    for i, row in enumerate(iterations):
+        where = f"iterations[{i}]"
+        if not isinstance(row, dict) or row.get("k") != i + 1:
+            raise InvalidGameError(f"{where} must be the object of iteration k = {i + 1}")
+        for key in ("order_min", "order_max"):
+            _whole(row.get(key), f"{where}.{key}")
+        for key in ("cost_min", "cost_max", "gap"):
+            _real(row.get(key), f"{where}.{key}")
+    bracket = data.get("value_bracket")
+    if bracket is not None:
+        if not isinstance(bracket, list) or len(bracket) != 2:
+            raise InvalidGameError(f"value_bracket must be [low, high] or null, not {bracket!r}")
+        for j, value in enumerate(bracket):
+            _real(value, f"value_bracket[{j}]")
+
+
+# -- a summary of any saved file ---------------------------------------------------------------------
+
+def summary(path) -> dict:
+    """What ``beliefgames show FILE`` prints: the file's provenance, its game, and its outcome.
+
+    Parameters
+    ----------
+    path : str or Path
+        Any file beliefgames saves (:data:`FILE_NAMES`).
+
+    Returns
+    -------
+    dict
+        ``path``, ``kind``, ``format_version``, ``version``, ``created``, ``command`` (None for
+        format 0); for a study's file (not of :data:`PROFILE_KINDS`) only its ``keys`` besides; else
+        ``game`` (``n``, ``players``, ``zero_sum``, ``horizon``), ``profile_orders``
+        (``{name: order}`` of the saved profile), and by kind: a run's ``status``, ``rounds``,
+        ``costs`` (of the final profile), ``nash_conv`` (or ``nash_conv_reason``) and
+        ``value_bracket``; a reduction's ``orders`` (order -> NashConv); a simulation's ``runs``,
+        ``steps`` and ``average_costs``; equilibria's ``count`` and ``costs`` of each.
+
+    Raises
+    ------
+    GameFileError, InvalidGameError
+        As :func:`load_result`.
+    """
+    path, data = _json_file(path, game=False)
+    kind = _kind(data)
+    head = {"path": str(path), "kind": kind, "format_version": data.get("format_version", 0),
+            **{key: data.get(key) for key in ("version", "created", "command")}}
+    if kind not in PROFILE_KINDS:  # a study's file: its provenance and what it holds
+        return {**head, "keys": [key for key in data if key not in head]}
+    saved = load_result(path)
+    data, game = saved.data, saved.game
+    out = {**head, "game": {"n": game.n, "players": list(game.names), "zero_sum": game.zero_sum, "horizon": game.horizon},
+           "profile_orders": {name: s.order for name, s in saved.profile.items()}}
+    if saved.kind == "run":
+        steps = data["steps"]
+        last = steps[-1]["costs"] if steps else None
+        out.update(status=data.get("status"), rounds=len(steps) // len(game.names), costs=last,
+                   nash_conv=data.get("nash_conv"), value_bracket=data.get("value_bracket"))
+        if data.get("nash_conv") is None:
+            out["nash_conv_reason"] = data.get("nash_conv_reason")
+    elif saved.kind == "reduce":
+        out["orders"] = {row.get("order"): row.get("nash_conv") for row in data.get("orders", []) if isinstance(row, dict)}
+    elif saved.kind == "simulate":
+        out.update(runs=data.get("runs"), steps=data.get("steps"), average_costs=data.get("average_costs"))
+    else:
+        rows = [row for row in data.get("equilibria", []) if isinstance(row, dict)]
+        out.update(count=len(rows), costs=[row.get("costs") for row in rows],
+                   nash_conv=[row.get("nash_conv") for row in rows])
+    return out
