@@ -199,6 +199,15 @@ MUTANTS = (
            "    if need > FINITE_MEMORY_LIMIT:",
            "    if False:",
            "a horizon of 10^9 or 10^30 stages runs (or fails in numpy) instead of being refused up front"),
+    # the outer ring, part 6: Python and MATLAB alike (tests/test_alike.py)
+    Mutant("mat-game-transposed", "io.py",
+           '    variables = {key: (float(value) if key == "horizon" else value) for key, value in wide.items()}',
+           '    variables = {key: (float(value) if key == "horizon" else value.T) for key, value in wide.items()}',
+           "a MAT game file holds A, W, B1, ... transposed (MATLAB users and load_game read another game)"),
+    Mutant("mat-profile-stage-axis-first", "profiles.py",
+           "        return None if M is None else (np.moveaxis(M, 0, -1) if M.ndim == 3 else np.array(M))",
+           "        return None if M is None else np.array(M)",
+           "a finite-horizon profile in a MAT file keeps numpy's stage axis first: MATLAB's F{i}(:,:,t) is not F_t"),
 )
 
 

@@ -41,6 +41,9 @@ from .game import PlayerSpec as PlayerSpec
 from .io import game_to_toml as game_to_toml
 from .io import load_game as load_game
 from .io import load_result as load_result
+from .io import save_game as save_game
+from .profiles import load_profile as load_profile
+from .profiles import save_profile as save_profile
 from .studies import boundedness_threshold as boundedness_threshold
 from .strategy import BeliefModel as BeliefModel
 from .strategy import LinearStrategy as LinearStrategy
@@ -49,7 +52,7 @@ from .strategy import LinearStrategy as LinearStrategy
 #: each is imported on first use, so ``import beliefgames`` stays light.
 SUBMODULES = ("analysis", "batch", "best_response", "cli", "dynamics", "equilibrium_search", "errors", "evaluation", "examples",
               "experiments", "game", "interop", "io", "linalg", "lqg", "perfect_information", "plotting",
-              "reduction", "report", "simulation", "strategy", "studies", "system")
+              "profiles", "reduction", "report", "simulation", "strategy", "studies", "system")
 
 
 def __getattr__(name):
@@ -72,7 +75,7 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 __all__ = [
     "Game", "PlayerSpec", "LQGame", "LinearStrategy", "BeliefModel", "zero_profile", "best_response", "evaluate",
     "nash_conv", "exploitability", "Evaluation", "NashConv", "Exploitability", "best_response_dynamics",
-    "DynamicsResult", "Step", "Iteration", "equilibria", "Equilibrium", "load_game", "load_result", "boundedness_threshold", "game_to_toml", "examples", "BeliefGamesError",
+    "DynamicsResult", "Step", "Iteration", "equilibria", "Equilibrium", "load_game", "load_result", "save_game", "save_profile", "load_profile", "boundedness_threshold", "game_to_toml", "examples", "BeliefGamesError",
     "InvalidGameError", "GameFileError", "ResourceLimitError", "IllPosedLoopError", "SolverError", "RiccatiError",
     "NoStabilisingSolutionError", "LyapunovError", "UnboundedGameError", "__version__",
 ]

@@ -4,13 +4,14 @@ Two forms (DESIGN §9):
 
 * the two-player zero-sum game of DESIGN §1: the matrices under their names (``A``, ``B1``, ...,
   optional ``D12``, ``D21``, ``x0_mean``, ``X0``); in TOML in one ``[game]`` table, in JSON at the
-  top level or under a ``"game"`` key; NPZ and MAT files hold this form;
+  top level or under a ``"game"`` key, in NPZ and MAT files one variable each;
 * a general game of N players (DESIGN §8): ``[game]`` with ``A``, ``W`` (optional ``x0_mean``,
   ``X0``) and one table ``[players.NAME]`` per player, in play order, with ``B``, ``C``, ``V``,
   ``Q``, an inline table ``R`` of weights on the players' inputs by name (a missing name means 0;
   its own is required) and an optional inline table ``D`` of feedthrough from other players'
   inputs.  In JSON ``"players"`` sits beside ``"game"`` or inside it (as in a ``result.json``,
-  which is therefore a game file too).
+  which is therefore a game file too).  NPZ and MAT files hold the players by position (the layout
+  of :func:`save_game`, which writes every format).
 
 Each matrix is a nested list of rows; a scalar is accepted for a 1 x 1 matrix and a flat list
 for a row or column vector where the dimensions make it unambiguous (a flat ``B`` is a column,
@@ -38,7 +39,8 @@ from .reduction import COMPRESSIONS
 from .strategy import LinearStrategy
 
 __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "write_text",
-           "write_atomically", "null_nonfinite", "load_result", "SavedResult", "check_run_layout", "FORMATS"]
+           "write_atomically", "null_nonfinite", "load_result", "SavedResult", "check_run_layout", "FORMATS",
+           "save_game", "SAVE_FORMATS"]
 
 _REQUIRED = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2")
 _OPTIONAL = ("D12", "D21", "x0_mean", "X0", "Qf", "horizon")
@@ -360,7 +362,7 @@ def _read_npz(path):
     for key, shape in _npz_shapes(path).items():  # refuse a huge declared array before it is allocated
         _check_declared(key, shape)
     with np.load(path, allow_pickle=False) as archive:
-        return {key: archive[key] for key in archive.files}
+        return _npz_mapping({key: archive[key] for key in archive.files})
 
 
 def _read_mat(path):
@@ -369,7 +371,7 @@ def _read_mat(path):
     for key, shape, _ in scipy.io.whosmat(path):  # declared sizes first, before anything is read
         _check_declared(key, shape)
     data = scipy.io.loadmat(path)
-    return {key: value for key, value in data.items() if not key.startswith("__")}
+    return _mat_mapping({key: value for key, value in data.items() if not key.startswith("__")})
 
 
 def _array(key, value):
@@ -553,7 +555,7 @@ def _toml_value(value):
 
 def _toml_key(key):
     bare = key and all(c.isascii() and (c.isalnum() or c in "-_") for c in key)
-    return key if bare else json.dumps(key)
+    return key if bare else json.dumps(key, ensure_ascii=False)  # names are printable: no \u escapes needed
 
 
 def game_to_toml(game, comment=None):
@@ -654,3 +656,275 @@ def write_json(path, data):
     (callers write None with a reason instead)."""
     text = _dumps(data) + "\n"  # before the file exists: a refused value leaves nothing behind
     return write_text(path, text)
+
+
+# -- game files written in every format load_game reads (the N-player layout of NPZ and MAT) ---------
+
+#: The suffixes :func:`save_game` writes (those :func:`load_game` reads).
+SAVE_FORMATS = FORMATS
+_GAME_WIDE = ("A", "W", "x0_mean", "X0", "horizon")
+_PER_PLAYER = ("B", "C", "V", "Q", "Qf")
+_PAIRWISE = ("R", "D")
+_EMPTY = np.zeros((0, 0))
+
+
+def save_game(game: Game, path: str | os.PathLike) -> Path:
+    """Write a game to a file that :func:`load_game` reads back exactly, in the format of its suffix.
+
+    The file is written atomically (:func:`write_atomically`); see the notes for the layouts.
+
+    Parameters
+    ----------
+    game : Game
+        An :class:`~beliefgames.LQGame` or a general :class:`~beliefgames.Game`.
+    path : str or PathLike
+        Ends in ``.toml``, ``.json``, ``.npz`` or ``.mat`` (any case).
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    GameFileError
+        For another suffix (naming the accepted ones), a directory, a file that cannot be written, or
+        (``.mat`` only) a player name with characters outside the Basic Multilingual Plane, which
+        MATLAB's UTF-16 char cannot hold as written.
+    InvalidGameError
+        If ``game`` is not a game.
+
+    Notes
+    -----
+    ``.toml`` is :func:`game_to_toml`, ``.json`` is ``{"game": game_to_dict(game)}``.  In ``.npz``
+    and ``.mat`` files the two-player zero-sum game is its DESIGN §1 matrices, one variable each
+    (``A``, ``B1``, ..., ``R2``, ``D12``, ``D21``, ``x0_mean``, ``X0``; ``Qf`` and ``horizon`` with
+    a horizon).  A general game is held by player position, so that any player name survives (a
+    MATLAB variable or field name could not be ``"pursuer 1"``):
+
+    * ``.mat`` (MATLAB: ``g = load('game.mat')``): ``players`` a 1 x N cell of char, the names in
+      play order; ``A``, ``W``, ``x0_mean`` (n x 1), ``X0`` and, with a horizon, ``horizon``;
+      ``B``, ``C``, ``V``, ``Q`` and, with a horizon, ``Qf``: 1 x N cells, ``B{i}`` player
+      ``players{i}``'s; ``R`` and ``D``: N x N cells, ``R{i,j}`` player i's weight on player j's
+      input, ``D{i,j}`` the feedthrough of player j's input into player i's measurement.  An empty
+      ``[]`` is an entry not given (zero; a player without terminal weight).
+    * ``.npz`` (read without pickle): ``players`` an array of the names, ``A``, ``W``, ``x0_mean``,
+      ``X0``, ``horizon``, and members ``B[i]``, ``C[i]``, ``V[i]``, ``Q[i]``, ``Qf[i]``,
+      ``R[i,j]``, ``D[i,j]`` (i, j the 0-based positions in ``players``) for the entries given.
+
+    Examples
+    --------
+    >>> import beliefgames as bg, pathlib, tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     bg.load_game(bg.save_game(bg.examples.two_pursuers(), pathlib.Path(tmp) / "g.mat")).names
+    ('p1', 'p2', 'e')
+    """
+    if not isinstance(game, Game):
+        raise InvalidGameError(f"save_game needs a Game, not {type(game).__name__}")
+    path = Path(path)
+    suffix = path.suffix.lower()
+    writers = {".toml": _write_toml_game, ".json": _write_json_game, ".npz": _write_npz_game,
+               ".mat": _write_mat_game}
+    if suffix not in writers:
+        raise GameFileError(f"{path}: cannot write a game file of format {suffix or '(no suffix)'!r}; "
+                            f"use one of {', '.join(SAVE_FORMATS)}")
+    return _write_file(path, lambda: writers[suffix](game, path))
+
+
+def _write_file(path, write):
+    """Run ``write()`` (which writes ``path``), with a directory and an operating-system failure a
+    GameFileError naming the file."""
+    if path.is_dir():
+        raise GameFileError(f"{path}: is a directory")
+    try:
+        write()
+    except OSError as exc:
+        raise GameFileError(f"{path}: cannot write ({exc.strerror or exc})") from None
+    return path
+
+
+def _write_toml_game(game, path):
+    write_text(path, game_to_toml(game))
+
+
+def _write_json_game(game, path):
+    write_json(path, {"game": game_to_dict(game)})
+
+
+def _float(value):
+    return np.array(value, dtype=float)
+
+
+def _split_game(game):
+    """(game-wide matrices, names, per-player tables, pairwise tables) of :func:`game_to_dict`;
+    names is None for the two-player zero-sum form (all its matrices are game-wide)."""
+    data = game_to_dict(game)
+    players = data.pop("players", None)
+    wide = {key: (int(value) if key == "horizon" else _float(value)) for key, value in data.items()}
+    if players is None:
+        return wide, None, {}, {}
+    names = list(players)
+    per = {key: [None if key not in players[i] else _float(players[i][key]) for i in names] for key in _PER_PLAYER}
+    if game.horizon is None:
+        del per["Qf"]
+    pair = {key: [[None if j not in players[i].get(key, {}) else _float(players[i][key][j]) for j in names]
+                  for i in names] for key in _PAIRWISE}
+    return wide, names, per, pair
+
+
+def _write_npz_game(game, path):
+    wide, names, per, pair = _split_game(game)
+    members = {key: (np.array(value) if key == "horizon" else value) for key, value in wide.items()}
+    if names is not None:
+        members["players"] = np.array(names, dtype=str)
+        for key, column in per.items():
+            members.update({f"{key}[{i}]": M for i, M in enumerate(column) if M is not None})
+        for key, table in pair.items():
+            members.update({f"{key}[{i},{j}]": M for i, row in enumerate(table) for j, M in enumerate(row)
+                            if M is not None})
+    write_atomically(path, lambda fh: np.savez(fh, **members), binary=True)
+
+
+def _mat_text(text, what):
+    """``text`` for a MAT file's char array: refused (GameFileError naming ``what``) if MATLAB could not
+    read it back as written (a character outside the Basic Multilingual Plane takes two UTF-16 units
+    in MATLAB, but scipy declares one)."""
+    if any(ord(c) > 0xFFFF for c in text):
+        raise GameFileError(f"{what} {text!r} has characters outside the Basic Multilingual Plane (e.g. emoji), "
+                            "which a MAT file cannot hold for MATLAB; rename it, or use .json")
+    return text
+
+
+def _mat_cell(items, shape=None):
+    """A MATLAB cell array (a numpy object array) of ``items``, 1 x N unless ``shape`` is given; None
+    becomes the empty matrix ``[]``."""
+    items = list(items)
+    cell = np.empty((1, len(items)) if shape is None else shape, dtype=object)
+    for k, item in enumerate(items):
+        cell.flat[k] = _EMPTY if item is None else item
+    return cell
+
+
+def _write_mat(path, variables):
+    """Write ``variables`` (valid MATLAB names) as a MATLAB 5 file atomically; vectors as columns."""
+    import scipy.io
+
+    write_atomically(path, lambda fh: scipy.io.savemat(fh, variables, oned_as="column"), binary=True)
+
+
+def _write_mat_game(game, path):
+    wide, names, per, pair = _split_game(game)
+    variables = {key: (float(value) if key == "horizon" else value) for key, value in wide.items()}
+    if names is not None:
+        variables["players"] = _mat_cell(_mat_text(name, "player name") for name in names)
+        variables.update({key: _mat_cell(column) for key, column in per.items()})
+        variables.update({key: _mat_cell((M for row in table for M in row), (len(names), len(names)))
+                          for key, table in pair.items()})
+    _write_mat(path, variables)
+
+
+def _npz_mapping(members):
+    """The mapping of an NPZ game file: its members, or with ``players`` the N-player layout turned into
+    the ``players`` tables of :func:`game_from_mapping`."""
+    if "players" not in members:
+        return members
+    import re
+
+    names = members.pop("players")
+    if not isinstance(names, np.ndarray) or names.dtype.kind != "U" or names.ndim != 1:
+        raise InvalidGameError("member 'players' must be a 1-D array of the player names (strings), not "
+                               f"an array of dtype {getattr(names, 'dtype', type(names).__name__)}")
+    names = _distinct([str(name) for name in names], "member 'players'")
+    game = {key: members.pop(key) for key in _GAME_WIDE if key in members}
+    tables = {name: {"R": {}, "D": {}} for name in names}
+    pattern = re.compile(r"(B|C|V|Q|Qf)\[(\d+)\]|(R|D)\[(\d+),(\d+)\]")
+    for key, value in members.items():
+        match = pattern.fullmatch(key)
+        index = None if match is None else [int(k) for k in match.group(2, 4, 5) if k is not None]
+        if index is None or any(k >= len(names) for k in index):
+            raise InvalidGameError(
+                f"unknown member {key!r}; an NPZ game file with players has {', '.join(_GAME_WIDE)}, players "
+                f"and, by position i, j in players (0 to {len(names) - 1}), B[i], C[i], V[i], Q[i], Qf[i], "
+                "R[i,j] and D[i,j]")
+        if match.group(1):
+            tables[names[index[0]]][match.group(1)] = value
+        else:
+            tables[names[index[0]]][match.group(3)][names[index[1]]] = value
+    return {**game, "players": tables}
+
+
+def _mat_mapping(variables):
+    """The mapping of a MAT game file: a 1 x 1 horizon as a number; with a ``players`` cell, the N-player
+    layout (see above) turned into the ``players`` tables of :func:`game_from_mapping`."""
+    horizon = variables.get("horizon")
+    if isinstance(horizon, np.ndarray) and horizon.size == 1 and horizon.ndim <= 2:
+        variables["horizon"] = horizon.reshape(())
+    if "players" not in variables:
+        return variables
+    names = _distinct(_mat_names(variables.pop("players"), "variable 'players'"), "variable 'players'")
+    known = (*_GAME_WIDE, *_PER_PLAYER, *_PAIRWISE)
+    unknown = sorted(set(variables) - set(known))
+    if unknown:
+        raise InvalidGameError(f"unknown variable(s) {', '.join(map(repr, unknown))}; a MAT game file with players "
+                               f"has players, {', '.join(known)}")
+    missing = [key for key in ("A", "W", "B", "C", "V", "Q", "R") if key not in variables]
+    if missing:
+        raise InvalidGameError(f"missing variable(s) {', '.join(map(repr, missing))} (a MAT game file with players "
+                               "has the cells B, C, V, Q of 1 x N and R of N x N)")
+    N = len(names)
+    tables = {name: {} for name in names}
+    for key in _PER_PLAYER:
+        if key in variables:
+            for name, value in zip(names, _mat_cells(variables.pop(key), key, (N,))):
+                if key != "Qf" or value.size:
+                    tables[name][key] = value
+    for key in _PAIRWISE:
+        if key in variables:
+            cells = _mat_cells(variables.pop(key), key, (N, N))
+            for i, name in enumerate(names):
+                tables[name][key] = {names[j]: cells[i * N + j] for j in range(N) if cells[i * N + j].size}
+    return {**variables, "players": tables}
+
+
+def _distinct(names, what):
+    """``names`` (a file's players by position) if they are valid player names, each once."""
+    check_players(names)
+    twice = sorted({name for name in names if names.count(name) > 1})
+    if twice:
+        raise InvalidGameError(f"{what} names player(s) {', '.join(map(repr, twice))} more than once")
+    return names
+
+
+def _mat_names(value, what):
+    """The strings of a MAT file's cell of char (1 x N or N x 1), checked; an InvalidGameError naming
+    ``what`` otherwise."""
+    items = _mat_cells(value, what, None)
+    names = []
+    for k, item in enumerate(items):
+        if item.dtype.kind != "U" or item.size != 1:
+            raise InvalidGameError(f"{what}{{{k + 1}}} must be one row of characters (a name), not an array of "
+                                   f"dtype {item.dtype} and shape {item.shape}")
+        names.append(str(item.reshape(-1)[0]))
+    return names
+
+
+def _mat_cells(value, what, shape):
+    """A MAT file's cell array as a flat list of its arrays, checked against ``shape``: (N,) accepts a
+    1 x N and an N x 1 cell, None any of them; of an N x N cell, element ``[i * N + j]`` is ``X{i+1, j+1}``."""
+    if not isinstance(value, np.ndarray) or value.dtype.kind != "O":
+        raise InvalidGameError(f"{what} must be a cell array, not an array of dtype "
+                               f"{getattr(value, 'dtype', type(value).__name__)}")
+    if shape is None or len(shape) == 1:
+        if value.ndim != 2 or 1 not in value.shape or (shape is not None and value.size != shape[0]):
+            want = "a 1 x N cell" if shape is None else f"a 1 x {shape[0]} cell (one entry per player)"
+            raise InvalidGameError(f"{what} must be {want}, not {' x '.join(map(str, value.shape))}")
+        items = list(value.reshape(-1))
+    else:
+        if value.shape != shape:
+            raise InvalidGameError(f"{what} must be a {shape[0]} x {shape[1]} cell (one entry per pair of players), "
+                                   f"not {' x '.join(map(str, value.shape))}")
+        items = list(value.reshape(-1))  # C order: row i, then column j
+    for k, item in enumerate(items):
+        if not isinstance(item, np.ndarray):
+            raise InvalidGameError(f"{what}, entry {k + 1}, must be an array, not {type(item).__name__}")
+    return items
