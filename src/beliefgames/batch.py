@@ -17,7 +17,6 @@ import numpy as np
 
 from .best_response import role_of
 from .dynamics import moves
-from .errors import InvalidGameError
 from .game import stack_games
 from .linalg import with_blas_threads
 from .system import faced_system
@@ -47,9 +46,11 @@ class BatchResult:
 
 
 def _zero_sum_stack(games):
+    from .errors import require_zero_sum
+
     games = list(games)
-    if not all(g.zero_sum for g in games):
-        raise InvalidGameError("batch_dynamics runs two-player zero-sum games")
+    for g in games:
+        require_zero_sum(g, "batch_dynamics (and first_maximiser_models)", "bg.best_response_dynamics(game) on each game")
     return games, stack_games(games)
 
 

@@ -307,6 +307,9 @@ class Iteration:
     @classmethod
     def from_steps(cls, game, steps):
         """The iteration of a zero-sum game made of one round's two steps."""
+        from .errors import require_zero_sum
+
+        require_zero_sum(game, "Iteration.from_steps", "the steps themselves (result.steps: k, player, orders, costs)")
         by = {s.player: s for s in steps}
         lo, hi = (by[name] for name in game.names)
         cost_min, cost_max = lo.value, -hi.value
@@ -394,15 +397,21 @@ class DynamicsResult:
     @property
     def iterations(self):
         """The two-player zero-sum view: one :class:`Iteration` per completed round."""
-        if not self.game.zero_sum:
-            raise InvalidGameError("iterations (cost_min, cost_max, gap) belong to two-player zero-sum games; "
-                                   "use result.steps and result.nash_conv for this game")
+        from .errors import require_zero_sum
+
+        require_zero_sum(self.game, "result.iterations (cost_min, cost_max, gap)",
+                         "result.steps (one per best response: k, player, orders, costs, improvement) and "
+                         "result.nash_conv")
         return _iterations(self)
 
     @property
     def value_bracket(self):
         """``(largest cost_min, smallest cost_max)`` over the iterations of a zero-sum game: its lower
         and upper values lie in it.  None before the first completed iteration."""
+        from .errors import require_zero_sum
+
+        require_zero_sum(self.game, "result.value_bracket", "result.nash_conv (.improvements, .total, .epsilon: "
+                         "how far the final profile is from a Nash equilibrium) and result.steps[i].costs")
         its = self.iterations
         if not its:
             return None
@@ -411,6 +420,9 @@ class DynamicsResult:
     @property
     def last(self):
         """The last completed :class:`Iteration` of a zero-sum game (None if there is none)."""
+        from .errors import require_zero_sum
+
+        require_zero_sum(self.game, "result.last", "result.steps[-1] and result.nash_conv")
         its = self.iterations
         return its[-1] if its else None
 

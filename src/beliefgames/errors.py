@@ -111,3 +111,23 @@ class UnboundedGameError(SolverError):
     For the maximiser this is the paper's condition R2 + B'PB < 0 (Section III-B),
     which needs R2 sufficiently negative definite.
     """
+
+
+def require_zero_sum(game, what, alternative):
+    """Raise :class:`InvalidGameError` unless ``game`` is two-player zero-sum.
+
+    For the functions and properties that only mean something there (the exploitability, the value
+    bracket, ``cost_min``/``cost_max``, ...): the message names ``what`` was used, why the game does not
+    qualify (its number of players, or that its two players' costs are not opposite) and
+    ``alternative``, the form for this game.
+    """
+    if getattr(game, "zero_sum", False):
+        return
+    names = tuple(getattr(game, "names", ()))
+    if len(names) == 2:
+        kind = (f"is general-sum (the costs of its players {names[0]!r} and {names[1]!r} are not opposite, "
+                "so there is no single J to bracket)")
+    else:
+        kind = f"has {len(names)} players ({', '.join(map(repr, names))})"
+    raise InvalidGameError(f"{what} is defined for two-player zero-sum games only, but this game {kind}; "
+                           f"use {alternative}")

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .best_response import best_response
-from .errors import InvalidGameError, LyapunovError, SolverError, UnboundedGameError
+from .errors import InvalidGameError, LyapunovError, SolverError, UnboundedGameError, require_zero_sum
 from .linalg import is_schur_stable, solve_dlyap, spectral_radius, with_blas_threads
 from .strategy import LinearStrategy, initial_state, profile_of
 from .system import faced_system, player_weights
@@ -70,10 +70,8 @@ def horizon_seconds(game, steps):
     return 0.0 if T is None else SECONDS_PER_STAGE * T * steps
 
 
-def _zero_sum_value(game, costs):
-    if not game.zero_sum:
-        raise InvalidGameError("this game is not two-player zero-sum, so it has no single cost J: "
-                               "use .costs (one cost per player)")
+def _zero_sum_value(game, costs, what="Evaluation.cost"):
+    require_zero_sum(game, what, "evaluate(game, profile).costs (one cost per player)")
     return None if costs is None else costs[game.names[0]]
 
 
@@ -366,9 +364,19 @@ class Exploitability:
 
 
 @with_blas_threads
-def exploitability(game, strategy_min, strategy_max, information="predictor"):
+def exploitability(game, strategy_min, strategy_max=None, information="predictor"):
     """Exact exploitability of an arbitrary strategy pair of a zero-sum game (DESIGN §5):
     :func:`nash_conv` in the two-player words (J is the first player's cost).
+
+    Parameters
+    ----------
+    game : Game
+        Two-player zero-sum.
+    strategy_min, strategy_max : LinearStrategy
+        The pair; or ``strategy_min`` a whole profile (``{name: LinearStrategy}`` or a sequence)
+        and ``strategy_max`` left out.
+    information : {"predictor", "filter"} or dict
+        As for :func:`nash_conv`.
 
     Raises
     ------
@@ -376,15 +384,16 @@ def exploitability(game, strategy_min, strategy_max, information="predictor"):
         If a player's best response is unbounded (e.g. the maximiser can drive J to +inf
         against ``strategy_min``): the pair's exploitability is infinite.
     InvalidGameError
-        If the game is not two-player zero-sum (use :func:`nash_conv`).
+        If the game is not two-player zero-sum (naming ``bg.nash_conv(game, profile)`` instead).
     """
-    if not game.zero_sum:
-        raise InvalidGameError("exploitability is the two-player zero-sum certificate; use nash_conv for this game")
-    return exploitability_from(game, nash_conv(game, strategy_min, strategy_max, information=information))
+    require_zero_sum(game, "exploitability", "bg.nash_conv(game, profile) (.improvements, .total)")
+    pair = (strategy_min,) if strategy_max is None else (strategy_min, strategy_max)
+    return exploitability_from(game, nash_conv(game, *pair, information=information))
 
 
 def exploitability_from(game, nc):
     """The :class:`Exploitability` of a zero-sum game's :class:`NashConv` (J = the first player's cost)."""
+    require_zero_sum(game, "exploitability_from", "the NashConv itself (.improvements, .total)")
     first, second = game.names
     lower, upper = nc.values[first], -nc.values[second]
     return Exploitability(

@@ -632,7 +632,9 @@ class Game:
         """The other player of a two-player game."""
         self.check_player(name)
         if len(self._names) != 2:
-            raise InvalidGameError(f"'the other player' needs a two-player game; this one has {len(self._names)}")
+            raise InvalidGameError(f"Game.other ('the other player') needs a two-player game, but this game has "
+                                   f"{len(self._names)} players ({', '.join(map(repr, self._names))}); use "
+                                   f"[j for j in game.names if j != {name!r}]")
         return self._names[1] if name == self._names[0] else self._names[0]
 
     def _arguments(self):

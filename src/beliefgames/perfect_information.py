@@ -57,8 +57,9 @@ class PerfectInformation:
     game: object
 
     def _zero_sum(self, what):
-        if not self.game.zero_sum:
-            raise AttributeError(f"{what} belongs to two-player zero-sum games; use the per-player dicts")
+        from .errors import require_zero_sum
+
+        require_zero_sum(self.game, f"PerfectInformation.{what}", "the per-player dicts .values and .K (by player name)")
         return self.game.names
 
     @property

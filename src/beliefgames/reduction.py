@@ -384,27 +384,34 @@ class OrderResult:
     game: object
     profile: dict | None = None
 
+    def _zero_sum(self, what, alternative, position):
+        from .errors import require_zero_sum
+
+        require_zero_sum(self.game, f"OrderResult.{what}", alternative)
+        return self.game.names[position]
+
     @property
     def order_min(self):
-        return self.orders[self.game.names[0]]
+        return self.orders[self._zero_sum("order_min", ".orders (by player name)", 0)]
 
     @property
     def order_max(self):
-        return self.orders[self.game.names[1]]
+        return self.orders[self._zero_sum("order_max", ".orders (by player name)", 1)]
 
     @property
     def error_bound_min(self):
-        return self.error_bounds[self.game.names[0]]
+        return self.error_bounds[self._zero_sum("error_bound_min", ".error_bounds (by player name)", 0)]
 
     @property
     def error_bound_max(self):
-        return self.error_bounds[self.game.names[1]]
+        return self.error_bounds[self._zero_sum("error_bound_max", ".error_bounds (by player name)", 1)]
 
     @property
     def exploitability(self):
         """The zero-sum :class:`~beliefgames.evaluation.Exploitability` (None if unbounded)."""
         from .evaluation import exploitability_from
 
+        self._zero_sum("exploitability", ".nash_conv (.improvements, .total)", 0)
         return None if self.nash_conv is None else exploitability_from(self.game, self.nash_conv)
 
     def to_dict(self):

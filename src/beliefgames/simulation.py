@@ -165,31 +165,34 @@ class Simulation:
         return out
 
     # -- the zero-sum game's names ----------------------------------------------------------
-    def _first(self, table):
-        if not self.game.zero_sum:
-            raise InvalidGameError("this name belongs to two-player zero-sum games; use the per-player dicts")
+    def _first(self, table, what):
+        from .errors import require_zero_sum
+
+        require_zero_sum(self.game, f"Simulation.{what}",
+                         "the per-player dicts by name (.xi, .u, .y, .costs, .average_costs, .ci95s, .running_averages, "
+                         ".running_ci95s, .analytic_costs)")
         return table[self.game.names[0]]
 
-    def _second(self, table):
-        self._first(table)
+    def _second(self, table, what):
+        self._first(table, what)
         return table[self.game.names[1]]
 
-    xi_min = property(lambda self: self._first(self.xi))
-    xi_max = property(lambda self: self._second(self.xi))
-    u_min = property(lambda self: self._first(self.u))
-    u_max = property(lambda self: self._second(self.u))
-    y_min = property(lambda self: self._first(self.y))
-    y_max = property(lambda self: self._second(self.y))
-    cost = property(lambda self: self._first(self.costs), doc="Stage costs of J ``[run, time]``.")
-    running_average = property(lambda self: self._first(self.running_averages))
-    running_ci95 = property(lambda self: self._first(self.running_ci95s))
-    average_cost = property(lambda self: self._first(self.average_costs))
-    ci95 = property(lambda self: self._first(self.ci95s))
+    xi_min = property(lambda self: self._first(self.xi, "xi_min"))
+    xi_max = property(lambda self: self._second(self.xi, "xi_max"))
+    u_min = property(lambda self: self._first(self.u, "u_min"))
+    u_max = property(lambda self: self._second(self.u, "u_max"))
+    y_min = property(lambda self: self._first(self.y, "y_min"))
+    y_max = property(lambda self: self._second(self.y, "y_max"))
+    cost = property(lambda self: self._first(self.costs, "cost"), doc="Stage costs of J ``[run, time]``.")
+    running_average = property(lambda self: self._first(self.running_averages, "running_average"))
+    running_ci95 = property(lambda self: self._first(self.running_ci95s, "running_ci95"))
+    average_cost = property(lambda self: self._first(self.average_costs, "average_cost"))
+    ci95 = property(lambda self: self._first(self.ci95s, "ci95"))
 
     @property
     def analytic_cost(self):
         """``evaluate(...).cost`` of a zero-sum pair (None if unstable)."""
-        self._first(self.costs)
+        self._first(self.costs, "analytic_cost")
         return None if self.analytic_costs is None else self.analytic_costs[self.game.names[0]]
 
     def to_dict(self):

@@ -80,8 +80,11 @@ def check_information_study(game):
     (:func:`~beliefgames.evaluation.check_horizon`); the command line checks every game first."""
     from .evaluation import check_horizon
 
-    if not game.zero_sum:
-        raise InvalidGameError("the information study brackets the value of a two-player zero-sum game")
+    from .errors import require_zero_sum
+
+    require_zero_sum(game, "the information study (it brackets the value of a two-player zero-sum game)",
+                     "bg.best_response_dynamics(game, information={name: 'predictor' or 'filter'}) once per pattern "
+                     "and compare the runs' .costs and .nash_conv")
     check_horizon(game)
 
 
@@ -201,8 +204,11 @@ def check_horizon_study(game, horizons, iterations):
     from .evaluation import SECONDS_PER_STAGE, check_horizon
     from .game import check_count
 
-    if not game.zero_sum:
-        raise InvalidGameError("the horizon study brackets the value of a two-player zero-sum game")
+    from .errors import require_zero_sum
+
+    require_zero_sum(game, "the horizon study (it brackets the value of a two-player zero-sum game)",
+                     "bg.best_response_dynamics(game.replace(horizon=T)) per horizon T and compare the runs' .costs "
+                     "and .nash_conv")
     horizons = [check_count(T, "a horizon of the study", 1) for T in horizons]
     if not horizons:
         raise InvalidGameError("the horizon study needs at least one horizon")
@@ -347,8 +353,14 @@ def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, informatio
     from .evaluation import check_horizon
     from .game import LQGame, check_count, check_tolerance
 
+    from .errors import require_zero_sum
+
+    require_zero_sum(game, "boundedness_threshold (it scales R2 of a two-player zero-sum LQGame)",
+                     "bg.best_response_dynamics on copies of the game with the players' weights R scaled "
+                     "(game.replace(players=...)): a game of other players has no single R2")
     if not isinstance(game, LQGame):
-        raise InvalidGameError("boundedness_threshold scales R2 of a two-player zero-sum LQGame")
+        raise InvalidGameError("boundedness_threshold scales R2 of a two-player zero-sum LQGame; build the game with "
+                               "bg.LQGame(...) (its R2 is the maximiser's input weight)")
     iterations = check_count(iterations, "iterations", 1)
     rtol = check_tolerance(rtol, "rtol", positive=True)
     R2 = game.R2
