@@ -39,6 +39,9 @@ from .game import LQGame as LQGame
 from .game import PlayerSpec as PlayerSpec
 from .io import game_to_toml as game_to_toml
 from .io import load_game as load_game
+from .io import save_game as save_game
+from .profiles import load_profile as load_profile
+from .profiles import save_profile as save_profile
 from .results import SavedResult as SavedResult
 from .results import library_version as _library_version
 from .results import load_result as load_result
@@ -50,7 +53,7 @@ from .strategy import LinearStrategy as LinearStrategy
 #: each is imported on first use, so ``import beliefgames`` stays light.
 SUBMODULES = ("analysis", "batch", "best_response", "cli", "dynamics", "equilibrium_search", "errors", "evaluation", "examples",
               "experiments", "game", "interop", "io", "linalg", "lqg", "perfect_information", "plotting",
-              "reduction", "report", "results", "simulation", "strategy", "studies", "system")
+              "profiles", "reduction", "report", "results", "simulation", "strategy", "studies", "system")
 
 
 def __getattr__(name):
@@ -70,7 +73,9 @@ __version__ = _library_version()  # "0+unknown" for a source tree that is not in
 __all__ = [
     "Game", "PlayerSpec", "LQGame", "LinearStrategy", "BeliefModel", "zero_profile", "best_response", "evaluate",
     "nash_conv", "exploitability", "Evaluation", "NashConv", "Exploitability", "best_response_dynamics",
-    "DynamicsResult", "Status", "SavedResult", "Step", "Iteration", "equilibria", "Equilibrium", "load_game", "load_result", "boundedness_threshold", "game_to_toml", "examples", "BeliefGamesError",
+    "DynamicsResult", "Status", "SavedResult", "Step", "Iteration", "equilibria", "Equilibrium", "load_game",
+    "load_result", "save_game", "save_profile", "load_profile", "boundedness_threshold", "game_to_toml", "examples",
+    "BeliefGamesError",
     "InvalidGameError", "GameFileError", "ResourceLimitError", "IllPosedLoopError", "SolverError", "RiccatiError",
     "NoStabilisingSolutionError", "LyapunovError", "UnboundedGameError", "__version__",
 ]

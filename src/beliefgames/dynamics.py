@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .best_response import response_at, role_of
-from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, SolverError
+from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, SolverError, require_zero_sum
 from .linalg import with_blas_threads
 from .lqg import solve_lqg, solve_lqg_finite
 from .reduction import COMPRESSIONS, ROUNDOFF_ORDER_RTOL, compress
@@ -322,6 +322,7 @@ class Iteration:
     @classmethod
     def from_steps(cls, game, steps):
         """The iteration of a zero-sum game made of one round's two steps."""
+        require_zero_sum(game, "Iteration.from_steps", "the steps themselves (result.steps: k, player, orders, costs)")
         by = {s.player: s for s in steps}
         lo, hi = (by[name] for name in game.names)
         cost_min, cost_max = lo.value, -hi.value
@@ -409,15 +410,17 @@ class DynamicsResult:
     @property
     def iterations(self):
         """The two-player zero-sum view: one :class:`Iteration` per completed round."""
-        if not self.game.zero_sum:
-            raise InvalidGameError("iterations (cost_min, cost_max, gap) belong to two-player zero-sum games; "
-                                   "use result.steps and result.nash_conv for this game")
+        require_zero_sum(self.game, "result.iterations (cost_min, cost_max, gap)",
+                         "result.steps (one per best response: k, player, orders, costs, improvement) and "
+                         "result.nash_conv")
         return _iterations(self)
 
     @property
     def value_bracket(self):
         """``(largest cost_min, smallest cost_max)`` over the iterations of a zero-sum game: its lower
         and upper values lie in it.  None before the first completed iteration."""
+        require_zero_sum(self.game, "result.value_bracket", "result.nash_conv (.improvements, .total, .epsilon: "
+                         "how far the final profile is from a Nash equilibrium) and result.steps[i].costs")
         its = self.iterations
         if not its:
             return None
@@ -426,6 +429,7 @@ class DynamicsResult:
     @property
     def last(self):
         """The last completed :class:`Iteration` of a zero-sum game (None if there is none)."""
+        require_zero_sum(self.game, "result.last", "result.steps[-1] and result.nash_conv")
         its = self.iterations
         return its[-1] if its else None
 

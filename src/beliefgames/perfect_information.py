@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import NoStabilisingSolutionError, SolverError, UnboundedGameError
+from .errors import NoStabilisingSolutionError, SolverError, UnboundedGameError, require_zero_sum
 from .linalg import RESIDUAL_RTOL, solve_control_dare, spectral_radius, with_blas_threads
 from .lqg import solve_regulator
 
@@ -57,8 +57,7 @@ class PerfectInformation:
     game: object
 
     def _zero_sum(self, what):
-        if not self.game.zero_sum:
-            raise AttributeError(f"{what} belongs to two-player zero-sum games; use the per-player dicts")
+        require_zero_sum(self.game, f"PerfectInformation.{what}", "the per-player dicts .values and .K (by player name)")
         return self.game.names
 
     @property

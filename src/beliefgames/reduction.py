@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .errors import InvalidGameError, LyapunovError
+from .errors import InvalidGameError, LyapunovError, require_zero_sum
 from .game import check_count, check_tolerance
 from .linalg import STABILITY_MARGIN, batched_gramian_factors, psd_factor, with_blas_threads
 from .strategy import LinearStrategy
@@ -384,27 +384,32 @@ class OrderResult:
     game: object
     profile: dict | None = None
 
+    def _zero_sum(self, what, alternative, position):
+        require_zero_sum(self.game, f"OrderResult.{what}", alternative)
+        return self.game.names[position]
+
     @property
     def order_min(self):
-        return self.orders[self.game.names[0]]
+        return self.orders[self._zero_sum("order_min", ".orders (by player name)", 0)]
 
     @property
     def order_max(self):
-        return self.orders[self.game.names[1]]
+        return self.orders[self._zero_sum("order_max", ".orders (by player name)", 1)]
 
     @property
     def error_bound_min(self):
-        return self.error_bounds[self.game.names[0]]
+        return self.error_bounds[self._zero_sum("error_bound_min", ".error_bounds (by player name)", 0)]
 
     @property
     def error_bound_max(self):
-        return self.error_bounds[self.game.names[1]]
+        return self.error_bounds[self._zero_sum("error_bound_max", ".error_bounds (by player name)", 1)]
 
     @property
     def exploitability(self):
         """The zero-sum :class:`~beliefgames.evaluation.Exploitability` (None if unbounded)."""
         from .evaluation import exploitability_from
 
+        self._zero_sum("exploitability", ".nash_conv (.improvements, .total)", 0)
         return None if self.nash_conv is None else exploitability_from(self.game, self.nash_conv)
 
     def to_dict(self):

@@ -55,7 +55,8 @@ FILE_NAMES = MappingProxyType({"run": "result.json", "reduce": "reduce.json", "s
                                "equilibria": "equilibria.json", "sweep": "table1.json",
                                "information": "information.json", "horizon": "horizons.json",
                                "threshold": "threshold.json"})
-KINDS = tuple(FILE_NAMES)
+#: Every kind of saved file: the command line's, and profile files (:mod:`beliefgames.profiles`).
+KINDS = (*FILE_NAMES, "profile")
 #: The kinds that hold a game and a profile of strategies (what :func:`load_result` reads).
 PROFILE_KINDS = ("run", "reduce", "simulate", "equilibria")
 
@@ -73,7 +74,8 @@ def provenance(kind: str, command: str | None = None) -> dict:
 
     Parameters
     ----------
-    kind : {"run", "reduce", "simulate", "equilibria"}
+    kind : str
+        One of :data:`KINDS`.
     command : str, optional
         The command line that made the file (the CLI passes its own); by default the running
         Python program (``python script.py ...``).
@@ -83,7 +85,7 @@ def provenance(kind: str, command: str | None = None) -> dict:
     dict
         ``kind``, ``format_version``, ``version``, ``created``, ``command``.
     """
-    if kind not in FILE_NAMES:
+    if kind not in KINDS:
         raise InvalidGameError(f"kind must be one of {', '.join(map(repr, KINDS))}, not {kind!r}")
     if command is None:
         command = shlex.join(["python", *sys.argv]) if sys.argv and sys.argv[0] else "python"
@@ -344,7 +346,9 @@ def check_header(data: dict, path) -> None:
                             f"({library_version()}) reads formats up to {FORMAT_VERSION}: upgrade it to read the file")
     kind = data.get("kind", _kind(data))
     if kind not in FILE_NAMES:
-        raise GameFileError(f"{path}: unknown \"kind\" {kind!r}; beliefgames saves {', '.join(map(repr, KINDS))}")
+        hint = " (a profile file: read it with bg.load_profile)" if kind == "profile" else ""
+        raise GameFileError(f"{path}: unknown \"kind\" {kind!r}{hint}; the command line saves "
+                            f"{', '.join(map(repr, FILE_NAMES))}")
 
 
 def _json_file(path, game=True):
