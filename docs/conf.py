@@ -5,6 +5,8 @@ Build: ``pip install ".[docs]" && python -m sphinx -W -b html docs docs/_build/h
 * Pages are Markdown (MyST, with ``$...$`` / ``$$...$$`` maths), the API reference comes from the
   numpy-style docstrings (autodoc + napoleon), and the scripts in ``examples/`` are run at build
   time by sphinx-gallery (their printed output and figures appear in the tutorials).
+* The maths is converted to MathML when the pages are built (``_ext/mathml.py``, with latex2mathml):
+  the pages load no script and need no network to show it.
 * The command-line reference is generated at build time from ``beliefgames.cli.build_parser()``
   into ``_generated/`` (git-ignored), which ``cli.md`` includes.
 """
@@ -23,6 +25,7 @@ matplotlib.use("Agg")  # headless: the gallery's figures are rendered off-screen
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
+sys.path.insert(0, str(HERE / "_ext"))  # the local extension mathml.py
 if (ROOT / "src" / "beliefgames").is_dir():  # document the source tree next to this file
     sys.path.insert(0, str(ROOT / "src"))
 
@@ -39,7 +42,7 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.napoleon",
-    "sphinx.ext.mathjax",
+    "mathml",  # _ext/mathml.py: maths as MathML at build time (no MathJax, no CDN)
     "sphinx_gallery.gen_gallery",
 ]
 
@@ -51,6 +54,9 @@ templates_path: list[str] = []
 # --- MyST ----------------------------------------------------------------------------------------
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3  # "#1-the-game"-style anchors for the numbered sections of design.md
+myst_update_mathjax = False  # no MathJax here (_ext/mathml.py): no "mathjax_ignore" classes either
+
+html_math_renderer = "mathml"
 
 # --- autodoc / napoleon --------------------------------------------------------------------------
 autodoc_default_options = {
