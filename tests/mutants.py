@@ -63,7 +63,7 @@ MUTANTS = (
            'cost = np.einsum("bij,bji->b", P, Wp) + np.einsum("bij,bji->b", '
            'S - S @ _T(C) @ np.linalg.solve(C @ S @ _T(C) + system.V, C @ S), _T(K) @ M @ K)',
            "use the a-posteriori (filtered) error covariance in the predictor's cost"),
-    Mutant("skip-symmetrisation", "game.py",
+    Mutant("skip-symmetrisation", "validation.py",
            "    S = 0.5 * (M + M.T)\n",
            "    S = M\n",
            "skip the symmetrisation of a game's nearly symmetric input matrix (accepted within the tolerance)"),
@@ -129,10 +129,8 @@ MUTANTS = (
            'for i in game.names}',
            "a finite-horizon simulation charges x'Qf x at stage T-1 instead of T"),
     Mutant("file-prior-dropped", "io.py",
-           '    return Game(_shape_to("A", A, n, n), _shape_to("W", _array("W", mapping["W"]), n, n), specs, '
-           '**optional)',
-           '    return Game(_shape_to("A", A, n, n), _shape_to("W", _array("W", mapping["W"]), n, n), specs, '
-           'horizon=optional["horizon"])',
+           '    return Game(mapping["A"], mapping["W"], specs, **optional)',
+           '    return Game(mapping["A"], mapping["W"], specs, horizon=optional.get("horizon"))',
            "a [players] game file's x0_mean and X0 are dropped (the defaults are used)"),
     Mutant("scale-smallest-cost", "dynamics.py",
            "    return max((abs(c) for s in steps for c in (s.costs or {}).values() if c is not None), default=1.0)",
@@ -179,7 +177,7 @@ MUTANTS = (
            "    with _signals_deferred():\n        write_json(path, data)\n",
            "    if True:\n        write_json(path, data)\n",
            "a stop signal during a command's final write aborts it: everything finished, nothing written"),
-    Mutant("control-characters-in-names", "game.py",
+    Mutant("control-characters-in-names", "validation.py",
            "    if not name.isprintable():",
            "    if False:",
            "player names with ESC, BEL or a newline are accepted and reach the terminal raw"),

@@ -196,10 +196,10 @@ def _paper_json(tmp_path, **changes):
 
 
 @pytest.mark.parametrize("value, words", [
-    ([[True]], ["'Q'", "boolean"]),
-    ([["1.0"]], ["'Q'", "string"]),
-    ([[1.0, 0.0], [0.0, 10**400]], ["'Q'", "[1][1]", "integer of about 401 digits"]),
-    ([[1e308, 0.0], [0.0, 1e308]], ["'Q'", "magnitude", "scale the game"]),
+    ([[True]], ["Q (the state weight)", "boolean"]),
+    ([["1.0"]], ["Q (the state weight)", "string"]),
+    ([[1.0, 0.0], [0.0, 10**400]], ["Q (the state weight)", "[1][1]", "integer of about 401 digits"]),
+    ([[1e308, 0.0], [0.0, 1e308]], ["Q (the state weight)", "magnitude", "scale the game"]),
 ])
 def test_a_value_that_is_not_a_real_number_is_refused(tmp_path, capsys, value, words):
     """Before: booleans and numeric strings were taken as numbers, a 400-digit integer raised
@@ -226,7 +226,7 @@ def test_npz_arrays_of_other_kinds_are_refused(tmp_path, capsys, dtype, word):
     np.savez(path, **matrices)
     code = cli.main(["run", str(path), "-k", "1"])
     err = capsys.readouterr().err
-    assert code == 2 and "'W'" in err and word in err
+    assert code == 2 and "W (the process-noise covariance)" in err and word in err
 
 
 def test_a_duplicated_json_key_is_refused(tmp_path, capsys):

@@ -472,12 +472,13 @@ def test_a_horizon_of_1e30_in_a_game_file_is_refused(tmp_path, monkeypatch, caps
 
 def test_ten_thousand_players_are_refused_before_the_game_is_built(tmp_path, monkeypatch, capsys):
     """Before: a file with 10^4 players built 10^8 weight blocks before anything was checked (a hang).
-    Now the number of players is checked first against game.MAX_PLAYERS."""
+    Now the number of players is checked first against validation.MAX_PLAYERS."""
     import beliefgames.io as io
 
     players = {f"p{i}": {"B": [1.0], "C": [1.0], "V": 1.0, "Q": 1.0, "R": {f"p{i}": 1.0}} for i in range(10**4)}
     path = _json(tmp_path, {"game": {"A": [[0.5]], "W": [[1.0]]}, "players": players})
-    monkeypatch.setattr(io, "_array", _no_work)  # no matrix is read before the refusal
+    for built in ("PlayerSpec", "Game"):  # no player (so no matrix) is read before the refusal
+        monkeypatch.setattr(io, built, _no_work)
     start = time.perf_counter()
     code, _, err = _main(["run", path, "-k", 1], capsys)
     assert code == 2 and "10000 players is above the limit of 100" in err and "MAX_PLAYERS" in err

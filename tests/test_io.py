@@ -60,14 +60,16 @@ R2 = -7.5
         ("[game]\nA = 1\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = nan\nV1 = 1\nV2 = 1\nQ = 1\nR1 = 1\nR2 = -1\n",
          ["W", "non-finite"]),
         ("[game]\nA = 1\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = 1\nV1 = 1\nV2 = 1\nQ = [1, 2]\nR1 = 1\nR2 = -1\n",
-         ["'Q'", "flat list of 2", "1 x 1"]),
+         ["Q (the state weight)", "flat list of 2", "1 x 1"]),
         ("[game]\nA = 1\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = 1\nV1 = 1\nV2 = 1\nQ = 1\nR1 = 1\nR2 = 'x'\n",
-         ["'R2'", "real numbers", "string"]),
+         ["R2 (the maximiser's input weight)", "real numbers", "string"]),
         ("[game]\nA = [[1, 2], [3]]\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = 1\nV1 = 1\nV2 = 1\nQ = 1\nR1 = 1\nR2 = -1\n",
-         ["'A'", "matrix of numbers"]),
+         ["A (the state matrix)", "matrix of numbers"]),
     ],
 )
 def test_bad_content_names_the_key(tmp_path, text, words):
+    """A file's values are converted by the game's own constructor, so a message names the key as
+    Python does (``Q (the state weight)``), after the file's name."""
     path = tmp_path / "bad.toml"
     path.write_text(text)
     with pytest.raises(bg.InvalidGameError) as info:

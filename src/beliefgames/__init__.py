@@ -49,7 +49,7 @@ from .strategy import LinearStrategy as LinearStrategy
 #: each is imported on first use, so ``import beliefgames`` stays light.
 SUBMODULES = ("analysis", "batch", "best_response", "cli", "dynamics", "equilibrium_search", "errors", "evaluation", "examples",
               "experiments", "game", "interop", "io", "linalg", "lqg", "perfect_information", "plotting",
-              "reduction", "report", "simulation", "strategy", "studies", "system")
+              "reduction", "report", "simulation", "strategy", "studies", "system", "validation")
 
 
 def __getattr__(name):

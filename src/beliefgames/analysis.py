@@ -28,9 +28,9 @@ import numpy as np
 import scipy.linalg as sla
 
 from .errors import InvalidGameError, LyapunovError
-from .game import real_array
 from .linalg import (batched_gramian_factors, gramian_factor, is_schur_stable, spectral_radius_bound, transpose,
                      with_blas_threads)
+from .validation import check_count, real_array
 
 __all__ = [
     "squared_gain_on_grid",
@@ -157,8 +157,6 @@ def squared_gain_on_grid(A, B, Q, grid=512):
     the squared H-infinity norm: for the maximiser's model, of the least penalty -R2 for which
     its best response is bounded.
     """
-    from .game import check_count
-
     grid = check_count(grid, "grid (frequency points)", 2)
     single = np.ndim(A) == 2
     A, B, Q = (np.asarray(M, dtype=float)[None] if single else np.asarray(M, dtype=float) for M in (A, B, Q))

@@ -21,6 +21,7 @@ from .errors import InvalidGameError
 from .game import stack_games
 from .linalg import with_blas_threads
 from .system import faced_system
+from .validation import check_count
 
 __all__ = ["BatchResult", "batch_dynamics", "first_maximiser_models"]
 
@@ -60,8 +61,6 @@ def batch_dynamics(games, iterations, *, keep_models=False):
     Gives the same costs as :func:`~beliefgames.best_response_dynamics` on each game (to
     round-off; checked in the tests) at a fraction of the per-game overhead.
     """
-    from .game import check_count
-
     iterations = check_count(iterations, "iterations", 1)  # NaN never ends the loop below
     games, data = _zero_sum_stack(games)
     first, second = data.names

@@ -10,10 +10,12 @@ measurements up to t-1, so its value is exact.
 
 from __future__ import annotations
 
+from .errors import InvalidGameError
 from .linalg import with_blas_threads
 from .lqg import solve_lqg, solve_lqg_finite
 from .strategy import BeliefModel, LinearStrategy, initial_state, profile_of
 from .system import faced_prior, faced_system
+from .validation import INFORMATION, check_choice
 
 __all__ = ["best_response", "zero_profile", "role_of", "response_at", "information_of"]
 
@@ -45,22 +47,21 @@ def response_at(system, solution, item, fixed, information="predictor"):
 
 
 def information_of(game, information):
-    """``{name: "predictor" | "filter"}`` from one pattern for all or a dict per player (default predictor)."""
-    from .errors import InvalidGameError
-    from .lqg import INFORMATION
+    """``{name: "predictor" | "filter"}`` from one pattern for all or a dict per player (default predictor).
 
+    Every pattern is checked by :func:`~beliefgames.validation.check_choice` against
+    :data:`~beliefgames.validation.INFORMATION` (so ``"Filter"`` is refused here as on the command line).
+    """
     if isinstance(information, str):
-        information = {name: information for name in game.names}
+        return {name: check_choice(information, "information", INFORMATION) for name in game.names}
     if not isinstance(information, dict):
-        raise InvalidGameError("information must be 'predictor', 'filter' or a dict {player: pattern}")
+        raise InvalidGameError(f"information must be one of {', '.join(map(repr, INFORMATION))} or a dict "
+                               f"{{player: pattern}}, not {information!r}")
     unknown = [k for k in information if k not in game.players]
     if unknown:
         raise InvalidGameError(f"information names unknown player(s) {', '.join(map(repr, unknown))}")
-    out = {name: information.get(name, "predictor") for name in game.names}
-    bad = {k: v for k, v in out.items() if v not in INFORMATION}
-    if bad:
-        raise InvalidGameError(f"information must be 'predictor' or 'filter', not {bad}")
-    return out
+    return {name: check_choice(information.get(name, "predictor"), f"information of player {name!r}", INFORMATION)
+            for name in game.names}
 
 
 @with_blas_threads
@@ -121,7 +122,7 @@ def best_response(game, player, profile, information="predictor"):
     (2, 3.2547759346)
     """
     game.check_player(player)
-    pattern = information_of(game, {player: information})[player]
+    pattern = check_choice(information, "information", INFORMATION)
     fixed = profile_of(game, profile, exclude=player)
     system = faced_system(game.data, [(j, *s.matrices) for j, s in fixed], player).stacked()
     if game.horizon is None:

@@ -20,17 +20,20 @@ import numpy as np
 
 from .best_response import response_at, role_of
 from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, SolverError
+from .game import Game
 from .linalg import with_blas_threads
 from .lqg import solve_lqg, solve_lqg_finite
-from .reduction import COMPRESSIONS, ROUNDOFF_ORDER_RTOL, compress
+from .reduction import ROUNDOFF_ORDER_RTOL, compress
 from .strategy import LinearStrategy, initial_state, profile_of
 from .system import faced_prior, faced_system
+from .validation import COMPRESSIONS as COMPRESSIONS  # re-exported (dynamics.__all__), owned by validation
+from .validation import SCHEDULES as SCHEDULES
+from .validation import check_choice, check_count, check_tolerance
 
 __all__ = ["Step", "Iteration", "DynamicsResult", "best_response_dynamics", "moves", "Move", "ROUNDOFF_RTOL",
            "ORDER_LIMIT", "SCHEDULES", "MAX_ROUNDS", "COMPRESSIONS", "ROUNDOFF_ORDER_RTOL", "interrupted_result",
            "CHEAP_CERTIFICATE_ORDER", "full_order_plan", "FullOrderPlan"]
 
-SCHEDULES = ("sequential", "simultaneous")
 #: Rounds of an until-converged run (``iterations=None``) at the most.
 MAX_ROUNDS = 100
 #: A round whose certificate is at most this times the largest ``|cost|`` has reached round-off: the
@@ -525,14 +528,11 @@ def _reducer(max_order, compression):
 
 def _check_arguments(game, iterations, first, tol, schedule, max_order, rtol=None, compression="roundoff",
                      order_limit=ORDER_LIMIT):
-    from .game import Game, check_count, check_tolerance
-
     if not isinstance(game, Game):
         raise InvalidGameError(f"best_response_dynamics needs a Game, not {type(game).__name__}")
     if first is not None:
         game.check_player(first)
-    if schedule not in SCHEDULES:
-        raise InvalidGameError(f"schedule must be one of {', '.join(map(repr, SCHEDULES))}, not {schedule!r}")
+    check_choice(schedule, "schedule", SCHEDULES)
     if iterations is None:
         if tol is None and rtol is None:
             raise InvalidGameError("give iterations, or tol (or rtol) to iterate until converged (at most "
@@ -546,8 +546,7 @@ def _check_arguments(game, iterations, first, tol, schedule, max_order, rtol=Non
     if max_order is not None:
         check_count(max_order, "max_order", 0)
     check_count(order_limit, "order_limit", 1)
-    if compression not in COMPRESSIONS:
-        raise InvalidGameError(f"compression must be one of {', '.join(map(repr, COMPRESSIONS))}, not {compression!r}")
+    check_choice(compression, "compression", COMPRESSIONS)
 
 
 class _Tracker:

@@ -31,9 +31,9 @@ from .best_response import information_of
 from .dynamics import MAX_ROUNDS, best_response_dynamics
 from .errors import InvalidGameError, SolverError
 from .evaluation import nash_conv
-from .game import check_count, check_tolerance, random_generator
 from .linalg import solve_filter_dare, spectral_radius, with_blas_threads
 from .strategy import LinearStrategy, profile_of
+from .validation import check_count, check_tolerance, random_generator
 
 __all__ = ["Equilibrium", "equilibria", "frequency_response", "same_strategy", "GRID_POINTS", "figure_equilibria"]
 

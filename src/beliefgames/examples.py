@@ -13,6 +13,7 @@ import numpy as np
 from .game import Game, LQGame, PlayerSpec
 from .analysis import squared_gain_on_grid
 from .linalg import spectral_radius
+from .validation import check_count, check_tolerance, random_generator
 
 __all__ = ["paper_game", "pursuit_evasion", "pursuit_evasion_spoofing", "two_pursuers", "defenders", "scalar_game",
            "general_sum", "random_game", "EXAMPLES"]
@@ -194,8 +195,6 @@ def random_game(seed=0, n=2, m1=1, m2=1, p1=1, p2=1, spectral_radius_A=0.9, r2=N
     r2_margin : float
         Multiple of the threshold used when ``r2`` is None.
     """
-    from .game import check_count, check_tolerance, random_generator
-
     rng = random_generator(seed)
     n, m1, m2, p1, p2 = (check_count(v, k, 1) for k, v in (("n", n), ("m1", m1), ("m2", m2), ("p1", p1), ("p2", p2)))
     spectral_radius_A = check_tolerance(spectral_radius_A, "spectral_radius_A", positive=True)

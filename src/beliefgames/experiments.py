@@ -45,8 +45,9 @@ import numpy as np
 from .analysis import batch_spectra, squared_gain_on_grid
 from .batch import batch_dynamics, first_maximiser_models
 from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, UnboundedGameError
-from .game import LQGame, check_count, check_tolerance
+from .game import LQGame
 from .linalg import spectral_radius
+from .validation import check_count, check_tolerance
 
 __all__ = ["SweepSettings", "SweepStore", "SweepStoreError", "instance_game", "run_chunk", "run_sweep",
            "table1", "SPECTRA", "THRESHOLDS", "PAPER_TABLE1", "GRAMIAN_COLUMNS", "DEFAULT_R2_MARGIN",

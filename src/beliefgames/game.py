@@ -8,278 +8,77 @@
 :class:`LQGame` keeps the paper's call and builds the two-player zero-sum case
 ``Q_min = Q, R_min = (R1, R2)``, ``Q_max = -Q, R_max = (-R1, -R2)``: the maximiser minimises
 ``-J``, so no sign flag exists anywhere in the library.  Every matrix is validated at
-construction (shape, finiteness, symmetry, definiteness) and stored read-only.
+construction (shape, finiteness, symmetry, definiteness) by the rules of
+:mod:`beliefgames.validation`, the same a game file is read by (a scalar for 1 x 1, a flat list
+for a vector where the shape makes it unambiguous), and stored read-only.  The limits
+(``MAX_DIMENSION``, ``MAX_PLAYERS``, ...) are validation's, readable and settable here too.
 """
 
 from __future__ import annotations
 
-import math
-import numbers
+import sys
+import types
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping
 
 import numpy as np
 
-from .errors import InvalidGameError, ResourceLimitError
+from . import validation
+from .errors import InvalidGameError
+from .validation import check_count as check_count
+from .validation import check_dimensions as check_dimensions
+from .validation import check_horizon_value, check_symmetric, matrix, real_matrix, side
+from .validation import check_player_name as check_player_name
+from .validation import check_players as check_players
+from .validation import check_tolerance as check_tolerance
+from .validation import frozen_matrix as frozen_matrix
+from .validation import random_generator as random_generator
+from .validation import real_array as real_array
 
 __all__ = ["Game", "PlayerSpec", "LQGame", "GameData", "frozen_matrix", "stack_games", "MAX_PLAYERS",
-           "MAX_NAME_LENGTH", "check_players", "check_player_name", "random_generator"]
+           "MAX_NAME_LENGTH", "MAX_DIMENSION", "MAX_ENTRY", "MAX_NESTING", "check_players", "check_player_name",
+           "random_generator", "real_array", "check_count", "check_tolerance", "check_dimensions", "LQ_KEYS",
+           "LQ_REQUIRED"]
 
-#: Relative tolerance of the symmetry checks.
-SYMMETRY_RTOL = 1e-9
 #: Relative tolerance of the test that two players' costs are exact negatives (zero-sum).
 ZERO_SUM_RTOL = 1e-12
 
-
-#: Largest magnitude of a game's entries: products and squares of such numbers stay finite in
-#: every solve (1e308 entries would overflow already in the symmetrisation).  Scale the game instead.
-MAX_ENTRY = 1e150
-#: Largest dimension (states, inputs, measurements) a game may have; checked before its matrices are
-#: converted or factorised (an n = 12000 game would take hours to validate and GBs to hold).  A module
-#: constant so that a user with the memory can raise it: ``beliefgames.game.MAX_DIMENSION = 5000``.
-MAX_DIMENSION = 2000
-#: Most players a game may have.  The weight table alone has N^2 blocks, every round has N best responses,
-#: and a best response faces the internal states of all N - 1 others: with 100 players, strategies of
-#: order 20 already reach the order limit of a best response (``beliefgames.dynamics.ORDER_LIMIT``, 2000).
-#: Checked before anything of the players is read; a module constant a user may raise.
-MAX_PLAYERS = 100
-#: Longest player name (characters).  Names are data from files: they go to the terminal, into figures
-#: and into saved files, so a name is refused unless it is a string of at most this many printable
-#: characters (``str.isprintable``: no control characters such as ESC, BEL or a newline, no format or
-#: line-separator characters such as U+202E or U+2028; the plain space is allowed).
-MAX_NAME_LENGTH = 64
-#: Deepest nesting of lists a numeric array may have (a matrix is a list of rows; strategies over a
-#: horizon add a stage axis): anything deeper is refused before it is walked.
-MAX_NESTING = 8
-_KINDS = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "byte strings", "M": "dates",
-          "m": "time spans", "V": "raw records"}
+#: The input limits, owned by :mod:`beliefgames.validation`, read and set here too: the documented
+#: ``beliefgames.game.MAX_DIMENSION = 5000`` sets the one constant every check reads (a copy here would
+#: leave the checks at the old value).
+_LIMITS = ("MAX_ENTRY", "MAX_DIMENSION", "MAX_PLAYERS", "MAX_NAME_LENGTH", "MAX_NESTING")
 
 
-def _leaf_problem(value):
-    """Why a scalar is not a real number (None when it is one): no booleans, complex numbers,
-    strings or dates are taken for numbers, however they would convert."""
-    if isinstance(value, (bool, np.bool_)):
-        return f"a boolean ({value!r})"
-    if isinstance(value, numbers.Integral):  # digits from the bit length: str() of a huge int is refused by Python
-        return None if abs(int(value)) <= MAX_ENTRY else f"an integer of about {int(int(value).bit_length() * 0.30103) + 1} digits"
-    if isinstance(value, numbers.Real):
-        return None
-    if isinstance(value, numbers.Complex):
-        return f"a complex number ({value!r})"
-    if isinstance(value, (str, bytes)):
-        return f"a string ({value[:20]!r})"
-    return f"a {type(value).__name__}"
+def __getattr__(name):
+    """``beliefgames.game.MAX_DIMENSION`` and the other limits: the values of :mod:`beliefgames.validation`."""
+    if name in _LIMITS:
+        return getattr(validation, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def _kind_problem(array):
-    """Why an array is not one of real numbers (None when it is)."""
-    kind = array.dtype.kind
-    return None if kind not in _KINDS else f"an array of {_KINDS[kind]} (dtype {array.dtype})"
+class _GameModule(types.ModuleType):
+    """This module, whose limits are set where they are owned (:mod:`beliefgames.validation`)."""
+
+    def __setattr__(self, name, value):
+        if name in _LIMITS:
+            setattr(validation, name, value)
+        else:
+            super().__setattr__(name, value)
+
+    def __delattr__(self, name):
+        if name in _LIMITS:
+            raise AttributeError(f"{name} is a limit of beliefgames.validation; set it, do not delete it")
+        super().__delattr__(name)
 
 
-def _first_problem(value, index=()):
-    """(index, reason) of the first entry of a nested list that is not a real number, or None.
-    Entries may be lists, tuples, numpy arrays (rows of a matrix) or numbers."""
-    if isinstance(value, np.ma.MaskedArray):  # np.ma.masked included: never drop a mask silently
-        return index, _MASKED
-    if hasattr(value, "__array__") and not isinstance(value, (np.ndarray, np.generic)):
-        value = np.asarray(value)  # array-likes (a DataFrame, a tensor): judged by their dtype
-    if isinstance(value, np.ndarray):
-        if value.dtype.kind == "O":
-            return _first_problem(value.tolist(), index)
-        reason = _kind_problem(value)
-        return (index, reason) if reason else None
-    if isinstance(value, (list, tuple, range)):
-        for k, item in enumerate(value):
-            found = _first_problem(item, index + (k,))
-            if found:
-                return found
-        return None
-    reason = _leaf_problem(value)
-    return (index, reason) if reason else None
-
-
-def _list_shape(value):
-    """The leading sizes of a nested list, read off its first elements (cheap, before any walk)."""
-    shape = []
-    while isinstance(value, (list, tuple)):
-        shape.append(len(value))
-        value = value[0] if value else None
-    return tuple(shape)
-
-
-def check_dimensions(shape, what):
-    """Refuse, before any allocation, a matrix with a side above :data:`MAX_DIMENSION`.  Only the
-    matrix sides (the last two axes) count: a leading time axis (T stages of a finite-horizon
-    strategy) is bounded by the memory estimate of the dynamics, not by this limit."""
-    if any(int(d) > MAX_DIMENSION for d in shape[-2:]):
-        raise ResourceLimitError(
-            f"{what} is {' x '.join(map(str, shape))}, above the limit of {MAX_DIMENSION} per dimension "
-            f"(about {8 * MAX_DIMENSION**2 / 2**20:.0f} MiB per matrix and minutes per factorisation); reduce the "
-            "model first, or raise beliefgames.game.MAX_DIMENSION if this machine has the memory")
-
-
-_MASKED = "a masked array (its mask would be ignored and the hidden entries used)"
-
-
-def real_array(value, what):
-    """``value`` as a float array of real, finite numbers of at most :data:`MAX_ENTRY` in magnitude.
-
-    Strict at the boundary: booleans, complex numbers (also with a zero imaginary part), strings
-    ("1.0"), dates and objects are refused, naming ``what`` and the entry, never converted.  A numpy
-    masked array is refused too (converting it would drop the mask and use the hidden entries): fill
-    it first (``value.filled(...)``).  Lists nested deeper than :data:`MAX_NESTING` are refused before
-    they are walked.
-    """
-    if isinstance(value, np.ma.MaskedArray):
-        raise InvalidGameError(f"{what} is {_MASKED}; give plain numbers, e.g. value.filled(0.0) or the "
-                               "entries without the masked ones")
-    if hasattr(value, "__array__") and not isinstance(value, np.ndarray):
-        value = np.asarray(value)
-    shape = value.shape if isinstance(value, np.ndarray) else _list_shape(value)
-    if len(shape) > MAX_NESTING:
-        raise InvalidGameError(f"{what} is nested {len(shape)} levels deep; a matrix is a list of rows (a stage axis "
-                               f"adds one level, at most {MAX_NESTING} are accepted)")
-    check_dimensions(shape, what)
-    if isinstance(value, np.ndarray) and value.dtype.kind in _KINDS:
-        raise InvalidGameError(f"{what} must hold real numbers, not {_KINDS[value.dtype.kind]} "
-                               f"(an array of dtype {value.dtype})")
-    try:
-        found = None if isinstance(value, np.ndarray) and value.dtype.kind != "O" else _first_problem(value)
-    except RecursionError:  # nested deeply below a shallow first entry: [1, [[[[...]]]]]
-        raise InvalidGameError(f"{what} is nested too deeply to be a matrix (a matrix is a list of rows)") from None
-    if found:
-        index, reason = found
-        at = "".join(f"[{k}]" for k in index)
-        raise InvalidGameError(f"{what} must hold real numbers; its entry{' ' + at if at else ''} is {reason}")
-    try:
-        M = np.array(value, dtype=float)
-    except (TypeError, ValueError, OverflowError, RecursionError):
-        raise InvalidGameError(f"{what} must be a real matrix of numbers (a nested list of rows of equal length)") \
-            from None
-    if not np.all(np.isfinite(M)):
-        raise InvalidGameError(f"{what} has non-finite entries (NaN or infinity)")
-    if M.size and np.max(np.abs(M)) > MAX_ENTRY:
-        raise InvalidGameError(f"{what} has an entry of magnitude {np.max(np.abs(M)):.3g}, above {MAX_ENTRY:g}; "
-                               "scale the game (its solutions scale with it)")
-    return M
-
-
-def check_count(value, what, minimum=0):
-    """``value`` as an int if it is a whole number >= ``minimum`` (2.0 is accepted, 1.5, True, NaN,
-    infinity and strings are not); an InvalidGameError naming ``what`` otherwise."""
-    if isinstance(value, np.ndarray) and value.ndim == 0:
-        value = value.item()
-    if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real)
-            or not (isinstance(value, numbers.Integral) or math.isfinite(value)) or int(value) != value
-            or value < minimum):
-        kind = {0: "a non-negative integer", 1: "a positive integer"}.get(minimum, f"an integer >= {minimum}")
-        raise InvalidGameError(f"{what} must be {kind}, not {value!r}")
-    return int(value)
-
-
-def check_tolerance(value, what, *, positive=False):
-    """``value`` as a float if it is a finite number >= 0 (> 0 with ``positive``); an InvalidGameError
-    naming ``what`` otherwise."""
-    if isinstance(value, np.ndarray) and value.ndim == 0:
-        value = value.item()
-    if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not math.isfinite(value)
-            or value < 0 or (positive and value == 0)):
-        kind = "positive" if positive else "non-negative"
-        raise InvalidGameError(f"{what} must be a finite {kind} number, not {value!r}")
-    return float(value)
-
-
-def random_generator(seed, what="seed"):
-    """``numpy.random.default_rng(seed)`` with the seed checked: anything it takes (an integer >= 0, a
-    sequence of them, a SeedSequence or Generator, None), but no boolean and no negative integer, and
-    every refusal an InvalidGameError naming ``what`` (numpy's own are TypeError or ValueError)."""
-    if isinstance(seed, (bool, np.bool_)) or (isinstance(seed, numbers.Integral) and seed < 0):
-        raise InvalidGameError(f"{what} must be a non-negative integer (or anything numpy.random.default_rng takes), "
-                               f"not {seed!r}")
-    try:
-        return np.random.default_rng(seed)
-    except (TypeError, ValueError) as exc:
-        raise InvalidGameError(f"{what} {seed!r} is not a seed numpy.random.default_rng takes ({exc})") from None
-
-
-def check_players(names):
-    """Refuse, before anything of the players is read, more than :data:`MAX_PLAYERS` players or a name
-    that is not a safe player name (:func:`check_player_name`)."""
-    count = len(names)
-    if count > MAX_PLAYERS:
-        raise ResourceLimitError(
-            f"a game of {count} players is above the limit of {MAX_PLAYERS} (the weights alone are {count}^2 blocks "
-            "and every best response faces the internal states of all the others); model groups of players as one "
-            "player with several inputs, or raise beliefgames.game.MAX_PLAYERS if this machine has the time")
-    for name in names:
-        check_player_name(name)
-
-
-def check_player_name(name):
-    """``name`` if it is a safe player name: a non-empty string of at most :data:`MAX_NAME_LENGTH`
-    printable characters (see there); an InvalidGameError showing it escaped (``repr``) otherwise.
-
-    Names come from files and are printed, drawn and saved: a control character (ESC, BEL, a
-    newline) would reach the terminal, and a format character (U+202E) reorders what is shown."""
-    if not isinstance(name, str) or not name:
-        raise InvalidGameError(f"player names must be non-empty strings, not {name!r}")
-    if len(name) > MAX_NAME_LENGTH:
-        raise InvalidGameError(f"player name {name[:20]!r}... has {len(name)} characters, above the limit of "
-                               f"{MAX_NAME_LENGTH}; use a shorter name")
-    if not name.isprintable():
-        bad = next(c for c in name if not c.isprintable())
-        raise InvalidGameError(f"player name {name!r} has the non-printable character {bad!r} (U+{ord(bad):04X}); "
-                               "names may hold printable characters only (letters, digits, punctuation, spaces)")
-    return name
-
-
-def frozen_matrix(value, what):
-    """``value`` as a read-only finite 2-D float array; ``what`` names it in errors."""
-    M = real_array(value, what)
-    if M.ndim != 2:
-        raise InvalidGameError(f"{what} must be a 2-D matrix, got an array with {M.ndim} dimension(s)")
-    M.flags.writeable = False
-    return M
+sys.modules[__name__].__class__ = _GameModule
 
 
 def _frozen(M):
     M = np.ascontiguousarray(M, dtype=float)
     M.flags.writeable = False
     return M
-
-
-def _symmetric(M, what, kind=None):
-    """Check symmetry (relative) and, if asked, definiteness (``"psd"``, ``"pd"``, ``"nd"``);
-    return the symmetrised, read-only matrix."""
-    norm = np.linalg.norm(M)
-    if np.linalg.norm(M - M.T) > SYMMETRY_RTOL * max(norm, np.finfo(float).tiny):
-        raise InvalidGameError(f"{what} must be symmetric; its largest asymmetry is {np.max(np.abs(M - M.T)):.3g}")
-    S = 0.5 * (M + M.T)
-    if kind is not None and S.size:
-        eig = np.linalg.eigvalsh(S)
-        floor = 100 * S.shape[0] * np.finfo(float).eps * float(np.max(np.abs(S)))
-        if kind == "psd" and eig[0] < -floor:
-            raise InvalidGameError(f"{what} must be positive semidefinite; its smallest eigenvalue is {eig[0]:.6g}")
-        if kind == "pd" and not eig[0] > floor:
-            raise InvalidGameError(f"{what} must be positive definite; its smallest eigenvalue is {eig[0]:.6g}")
-        if kind == "nd" and not eig[-1] < -floor:
-            raise InvalidGameError(f"{what} must be negative definite; its largest eigenvalue is {eig[-1]:.6g}")
-    return _frozen(S)
-
-
-def _shape(M, want, what, hint):
-    if M.shape != want:
-        raise InvalidGameError(f"{what} must be {want[0]} x {want[1]} ({hint}), got {M.shape[0]} x {M.shape[1]}")
-
-
-def _horizon(value):
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise InvalidGameError(f"horizon must be a positive integer (the number of stages T), not {value!r}")
-    return int(value)
 
 
 def _initial_mean(value, n):
@@ -316,8 +115,12 @@ class PlayerSpec:
 
     Notes
     -----
-    Inside a game the arrays are validated and read-only, and ``R`` and ``D`` hold exactly the
-    entries given (use :meth:`Game.weight` and :meth:`Game.feedthrough` for the zero defaults).
+    A player accepts what a game file's ``[players.NAME]`` table accepts (the file is read through this
+    class): a scalar for a 1 x 1 matrix (``V=1.0``, ``R={"a": 2.0}``) and a flat list for a vector where
+    the shape makes it unambiguous (a flat ``B`` is a single input column, a flat ``C`` a single
+    measurement row; :func:`beliefgames.validation.matrix`).  Inside a game the arrays are validated,
+    2-D and read-only, and ``R`` and ``D`` hold exactly the entries given (use :meth:`Game.weight` and
+    :meth:`Game.feedthrough` for the zero defaults).
     """
 
     B: np.ndarray
@@ -333,13 +136,13 @@ class PlayerSpec:
 
     @property
     def m(self):
-        """Number of the player's inputs."""
-        return np.shape(self.B)[1]
+        """Number of the player's inputs (1 for a flat ``B``, a single input column)."""
+        return side(self.B, 1)
 
     @property
     def p(self):
-        """Number of the player's measurements."""
-        return np.shape(self.C)[0]
+        """Number of the player's measurements (1 for a flat ``C``, a single measurement row)."""
+        return side(self.C, 0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -394,7 +197,8 @@ class Game:
         The players in the order of play (the order of the mapping).
     horizon : int, optional
         A finite horizon T: stages t = 0..T-1 and the cost ``J_i = E[sum_{t<T} stage + x_T' Qf_i x_T]``
-        (a total, not an average).  None (default) is the stationary, average-cost game.
+        (a total, not an average).  None (default) is the stationary, average-cost game.  A whole
+        float is that number (3.0 is 3, as from a file; :func:`~beliefgames.validation.check_horizon_value`).
     x0_mean, X0 : array_like, optional
         Mean and covariance of the initial state.  Default 0 and, with a horizon, I (the prior then
         enters the cost), without one 0 (the ergodic costs do not depend on it; simulations start
@@ -420,15 +224,15 @@ class Game:
 
     # -- construction --------------------------------------------------------------------
     def _setup(self, A, W, players, x0_mean, X0, checked, horizon=None):
-        self._horizon = _horizon(horizon)
+        self._horizon = check_horizon_value(horizon)
         explicit_X0 = X0 is not None
-        A = frozen_matrix(A, "A (the state matrix)")
-        if A.shape[0] != A.shape[1] or A.shape[0] == 0:
+        A = real_matrix(A, "A (the state matrix)")
+        n = side(A, 0)
+        if A.ndim == 2 and A.shape[0] != A.shape[1] or n == 0:
             raise InvalidGameError(f"A (the state matrix) must be square and non-empty, got shape {A.shape}")
-        n = A.shape[0]
-        W = frozen_matrix(W, "W (the process-noise covariance)")
-        _shape(W, (n, n), "W (the process-noise covariance)", "n x n, n from A")
-        W = _symmetric(W, "W (the process-noise covariance)", None if checked else "psd")
+        A = matrix(A, "A (the state matrix)", n, n, "n x n")
+        W = matrix(W, "W (the process-noise covariance)", n, n, "n x n, n from A")
+        W = check_symmetric(W, "W (the process-noise covariance)", None if checked else "psd")
         if not isinstance(players, Mapping) or not players:
             raise InvalidGameError("players must be a non-empty mapping of player names to PlayerSpec")
         names = tuple(players)
@@ -438,19 +242,17 @@ class Game:
                 raise InvalidGameError(f"player {name!r} must be a PlayerSpec, not {type(players[name]).__name__}")
         dims = {}
         specs = {}
-        for name in names:  # B and C first: they fix every player's dimensions
-            spec = players[name]
-            B = frozen_matrix(spec.B, f"player {name!r}: B (its input matrix)")
-            C = frozen_matrix(spec.C, f"player {name!r}: C (its output matrix)")
-            if B.shape[0] != n:
-                raise InvalidGameError(f"player {name!r}: B (its input matrix) must have n = {n} rows, got {B.shape[0]}")
-            if C.shape[1] != n:
-                raise InvalidGameError(f"player {name!r}: C (its output matrix) must have n = {n} columns, "
-                                       f"got {C.shape[1]}")
-            if B.shape[1] == 0 or C.shape[0] == 0:
-                raise InvalidGameError(f"player {name!r} needs at least one input and one measurement "
+        for name in names:  # B and C first: they fix every player's dimensions (a flat B is one column)
+            spec, who = players[name], f"player {name!r}"
+            B = real_matrix(spec.B, f"{who}: B (its input matrix)")
+            C = real_matrix(spec.C, f"{who}: C (its output matrix)")
+            m, p = side(B, 1), side(C, 0)
+            B = matrix(B, f"{who}: B (its input matrix)", n, m, "n x m, n from A")
+            C = matrix(C, f"{who}: C (its output matrix)", p, n, "p x n, n from A")
+            if m == 0 or p == 0:
+                raise InvalidGameError(f"{who} needs at least one input and one measurement "
                                        f"(B is {B.shape[0]} x {B.shape[1]}, C is {C.shape[0]} x {C.shape[1]})")
-            dims[name] = (B.shape[1], C.shape[0])
+            dims[name] = (m, p)
             specs[name] = (B, C)
         validated = {}
         for name in names:
@@ -461,9 +263,8 @@ class Game:
         self._dims = dims
         self._x0_mean = _initial_mean(x0_mean, n)
         X0 = (np.zeros((n, n)) if self._horizon is None else np.eye(n)) if X0 is None else X0
-        X0 = frozen_matrix(X0, "X0 (the covariance of the initial state)")
-        _shape(X0, (n, n), "X0 (the covariance of the initial state)", "n x n")
-        self._X0 = _symmetric(X0, "X0 (the covariance of the initial state)", "psd")
+        X0 = matrix(X0, "X0 (the covariance of the initial state)", n, n, "n x n")
+        self._X0 = check_symmetric(X0, "X0 (the covariance of the initial state)", "psd")
         if not hasattr(self, "_x0_given"):
             self._x0_given = X0 is not None and explicit_X0
         self._data = self._build_data()
@@ -475,12 +276,10 @@ class Game:
         B, C = BC
         m, p = dims[name]
         who = f"player {name!r}"
-        V = frozen_matrix(spec.V, f"{who}: V (its measurement-noise covariance)")
-        _shape(V, (p, p), f"{who}: V (its measurement-noise covariance)", "p x p, p from its C")
-        V = _symmetric(V, f"{who}: V (its measurement-noise covariance)", None if checked else "pd")
-        Q = frozen_matrix(spec.Q, f"{who}: Q (its state weight)")
-        _shape(Q, (n, n), f"{who}: Q (its state weight)", "n x n")
-        Q = _symmetric(Q, f"{who}: Q (its state weight)")
+        V = matrix(spec.V, f"{who}: V (its measurement-noise covariance)", p, p, "p x p, p from its C")
+        V = check_symmetric(V, f"{who}: V (its measurement-noise covariance)", None if checked else "pd")
+        Q = matrix(spec.Q, f"{who}: Q (its state weight)", n, n, "n x n")
+        Q = check_symmetric(Q, f"{who}: Q (its state weight)")
         for key, table in (("R", spec.R), ("D", spec.D)):
             if not isinstance(table, Mapping):
                 raise InvalidGameError(f"{who}: {key} must be a mapping of player names to matrices")
@@ -493,23 +292,19 @@ class Game:
         R = {}
         for j, value in spec.R.items():
             what = f"{who}: R[{j!r}] (its weight on {'its own' if j == name else f'player {j!r}' + chr(39) + 's'} input)"
-            M = frozen_matrix(value, what)
-            _shape(M, (dims[j][0], dims[j][0]), what, f"m x m, m the number of player {j!r}'s inputs")
-            R[j] = _symmetric(M, what, "pd" if (j == name and not checked) else None)
+            M = matrix(value, what, dims[j][0], dims[j][0], f"m x m, m the number of player {j!r}'s inputs")
+            R[j] = check_symmetric(M, what, "pd" if (j == name and not checked) else None)
         Qf = None
         if spec.Qf is not None:
-            Qf = frozen_matrix(spec.Qf, f"{who}: Qf (its terminal weight)")
-            _shape(Qf, (n, n), f"{who}: Qf (its terminal weight)", "n x n")
-            Qf = _symmetric(Qf, f"{who}: Qf (its terminal weight)")
+            Qf = matrix(spec.Qf, f"{who}: Qf (its terminal weight)", n, n, "n x n")
+            Qf = check_symmetric(Qf, f"{who}: Qf (its terminal weight)")
         D = {}
         for j, value in spec.D.items():
             what = f"{who}: D[{j!r}] (the feedthrough of player {j!r}'s input into its measurement)"
             if j == name:
                 raise InvalidGameError(f"{who}: D may not contain its own name: a player's input does not enter "
                                        "its own measurement")
-            M = frozen_matrix(value, what)
-            _shape(M, (p, dims[j][0]), what, f"p x m, p its measurements, m player {j!r}'s inputs")
-            D[j] = M
+            D[j] = matrix(value, what, p, dims[j][0], f"p x m, p its measurements, m player {j!r}'s inputs")
         return PlayerSpec(B=B, C=C, V=V, Q=Q, R=MappingProxyType(R), D=MappingProxyType(D), Qf=Qf)
 
     def _build_data(self):
@@ -683,8 +478,12 @@ _LQ_SHAPES = {"A": ("n", "n"), "B1": ("n", "m1"), "B2": ("n", "m2"), "C1": ("p1"
               "W": ("n", "n"), "V1": ("p1", "p1"), "V2": ("p2", "p2"), "Q": ("n", "n"), "R1": ("m1", "m1"),
               "R2": ("m2", "m2"), "D12": ("p1", "m2"), "D21": ("p2", "m1"), "X0": ("n", "n"), "Qf": ("n", "n")}
 _LQ_DEFINITENESS = {"W": "psd", "V1": "pd", "V2": "pd", "Q": "psd", "R1": "pd", "R2": "nd", "X0": "psd", "Qf": "psd"}
-_LQ_NAMES = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2", "D12", "D21", "x0_mean", "X0", "Qf",
-             "horizon")
+#: Every key of the two-player form (DESIGN §1), in the order of the constructor: the schema of an
+#: :class:`LQGame` and of a two-player game file (:mod:`beliefgames.io` reads it from here).
+LQ_KEYS = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2", "D12", "D21", "x0_mean", "X0", "Qf",
+           "horizon")
+#: The keys without a default.
+LQ_REQUIRED = LQ_KEYS[:11]
 
 
 class LQGame(Game):
@@ -724,27 +523,25 @@ class LQGame(Game):
 
     def __init__(self, A, B1, B2, C1, C2, W, V1, V2, Q, R1, R2, D12=None, D21=None, x0_mean=None, X0=None, Qf=None,
                  horizon=None):
-        M = {name: frozen_matrix(value, f"{name} ({_LQ_DESCRIPTION[name]})")
+        what = {name: f"{name} ({_LQ_DESCRIPTION[name]})" for name in _LQ_SHAPES}
+        M = {name: real_matrix(value, what[name])
              for name, value in (("A", A), ("B1", B1), ("B2", B2), ("C1", C1), ("C2", C2), ("W", W), ("V1", V1),
                                  ("V2", V2), ("Q", Q), ("R1", R1), ("R2", R2))}
-        if M["A"].shape[0] != M["A"].shape[1] or M["A"].shape[0] == 0:
+        n = side(M["A"], 0)  # the dimensions, read as a game file's are (a flat B is one column, a flat C one row)
+        if M["A"].ndim == 2 and M["A"].shape[0] != M["A"].shape[1] or n == 0:
             raise InvalidGameError(f"A (the state matrix) must be square and non-empty, got shape {M['A'].shape}")
-        dims = {"n": M["A"].shape[0], "m1": M["B1"].shape[1], "m2": M["B2"].shape[1],
-                "p1": M["C1"].shape[0], "p2": M["C2"].shape[0]}
-        n = dims["n"]
+        dims = {"n": n, "m1": side(M["B1"], 1), "m2": side(M["B2"], 1), "p1": side(M["C1"], 0),
+                "p2": side(M["C2"], 0)}
         object.__setattr__(self, "_x0_given", X0 is not None)  # replace() keeps only an X0 that was given
         X0 = (np.zeros((n, n)) if horizon is None else np.eye(n)) if X0 is None else X0
         for name, value, default in (("D12", D12, (dims["p1"], dims["m2"])), ("D21", D21, (dims["p2"], dims["m1"])),
                                      ("X0", X0, (n, n)), ("Qf", Qf, (n, n))):
-            M[name] = frozen_matrix(np.zeros(default) if value is None else value, f"{name} ({_LQ_DESCRIPTION[name]})")
+            M[name] = np.zeros(default) if value is None else value
         for name, (rows, cols) in _LQ_SHAPES.items():
-            want = (dims[rows], dims[cols])
-            if M[name].shape != want:
-                raise InvalidGameError(
-                    f"{name} ({_LQ_DESCRIPTION[name]}) must be {rows} x {cols} = {want[0]} x {want[1]} "
-                    f"(n from A, m1/m2 from B1/B2, p1/p2 from C1/C2), got {M[name].shape[0]} x {M[name].shape[1]}")
+            M[name] = matrix(M[name], what[name], dims[rows], dims[cols],
+                             f"{rows} x {cols}, n from A, m1/m2 from B1/B2, p1/p2 from C1/C2")
         for name, kind in _LQ_DEFINITENESS.items():
-            M[name] = _symmetric(M[name], f"{name} ({_LQ_DESCRIPTION[name]})", kind)
+            M[name] = check_symmetric(M[name], what[name], kind)
         players = {
             "min": PlayerSpec(B=M["B1"], C=M["C1"], V=M["V1"], Q=M["Q"], R={"min": M["R1"], "max": M["R2"]},
                               D={"max": M["D12"]}, Qf=M["Qf"]),
@@ -784,7 +581,7 @@ class LQGame(Game):
 
     def matrices(self):
         """All matrices by their DESIGN §1 names (zero defaults included), e.g. for a game file."""
-        return {name: self._matrices[name] for name in _LQ_NAMES}
+        return {name: self._matrices[name] for name in LQ_KEYS}
 
     def _arguments(self):
         data = self.matrices()
@@ -794,10 +591,10 @@ class LQGame(Game):
 
     def replace(self, **changes):
         """A validated copy with some matrices changed, e.g. ``game.replace(R2=[[-0.5]])``."""
-        unknown = sorted(set(changes) - set(_LQ_NAMES))
+        unknown = sorted(set(changes) - set(LQ_KEYS))
         if unknown:
             raise InvalidGameError(f"unknown matrix name(s) {', '.join(map(repr, unknown))}; "
-                                   f"an LQGame has {', '.join(_LQ_NAMES)}")
+                                   f"an LQGame has {', '.join(LQ_KEYS)}")
         data = self._arguments()
         data.update(changes)
         return LQGame(**data)

@@ -20,6 +20,7 @@ import numpy as np
 from .errors import InvalidGameError
 from .game import LQGame
 from .strategy import LinearStrategy
+from .validation import check_count, real_array
 
 __all__ = ["to_statespace", "strategy_from_statespace", "game_from_statespace"]
 
@@ -69,8 +70,6 @@ def game_from_statespace(plant, m1, p1, *, W, V1, V2, Q, R1, R2, x0_mean=None, X
     InvalidGameError
         For a continuous-time plant, or a player's input feeding through to its own measurement.
     """
-    from .game import check_count, real_array
-
     _discrete(plant, "the plant")
     A, B, C, D = (real_array(M, f"the plant's {k}") for k, M in (("A", plant.A), ("B", plant.B), ("C", plant.C),
                                                                   ("D", plant.D)))

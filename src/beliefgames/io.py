@@ -26,22 +26,19 @@ import stat
 import tempfile
 import tomllib
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
 from .errors import GameFileError, InvalidGameError, ResourceLimitError
-from .game import (Game, LQGame, PlayerSpec, check_count, check_dimensions, check_player_name, check_players,
-                   real_array)
-from .reduction import COMPRESSIONS
+from .game import LQ_KEYS, LQ_REQUIRED, Game, LQGame, PlayerSpec
 from .strategy import LinearStrategy
+from .validation import COMPRESSIONS, check_count, check_dimensions, check_player_name, check_players
 
 __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "write_text",
            "write_atomically", "null_nonfinite", "load_result", "SavedResult", "check_run_layout", "FORMATS"]
 
-_REQUIRED = ("A", "B1", "B2", "C1", "C2", "W", "V1", "V2", "Q", "R1", "R2")
-_OPTIONAL = ("D12", "D21", "x0_mean", "X0", "Qf", "horizon")
 FORMATS = (".toml", ".json", ".npz", ".mat")
 
 
@@ -368,35 +365,19 @@ def _read_mat(path):
 
     for key, shape, _ in scipy.io.whosmat(path):  # declared sizes first, before anything is read
         _check_declared(key, shape)
-    data = scipy.io.loadmat(path)
-    return {key: value for key, value in data.items() if not key.startswith("__")}
-
-
-def _array(key, value):
-    arr = real_array(value, f"key {key!r}")
-    if arr.ndim > 2:
-        raise InvalidGameError(f"key {key!r} must be a matrix, got an array with {arr.ndim} dimensions")
-    return arr
-
-
-def _shape_to(key, arr, rows, cols):
-    """Turn a scalar or flat list into a (rows x cols) matrix where that is unambiguous."""
-    if arr.ndim == 2:
-        return arr
-    if arr.ndim == 0 and (rows, cols) == (1, 1):
-        return arr.reshape(1, 1)
-    if arr.ndim == 1 and rows == 1 and arr.size == cols:
-        return arr.reshape(1, cols)
-    if arr.ndim == 1 and cols == 1 and arr.size == rows:
-        return arr.reshape(rows, 1)
-    given = "a scalar" if arr.ndim == 0 else f"a flat list of {arr.size} numbers"
-    raise InvalidGameError(f"key {key!r} is {given} but must be a {rows} x {cols} matrix; "
-                           "write it as a nested list of rows")
+    data = {key: value for key, value in scipy.io.loadmat(path).items() if not key.startswith("__")}
+    if "horizon" in data and data["horizon"].size == 1:  # MAT has no scalars: a number is a 1 x 1 double
+        data["horizon"] = data["horizon"].reshape(())
+    return data
 
 
 def game_from_mapping(mapping):
     """Build a game from a mapping: an :class:`LQGame` from the DESIGN §1 matrix names, a
     :class:`Game` when the mapping has ``players`` (see the module notes).
+
+    The keys and tables are checked here; every value goes unconverted to :class:`LQGame`,
+    :class:`PlayerSpec` and :class:`Game`, so a file accepts exactly what Python does (the shorthands
+    and the rules of :mod:`beliefgames.validation`).
 
     Raises
     ------
@@ -405,47 +386,17 @@ def game_from_mapping(mapping):
     """
     if "players" in mapping:
         return _general_game(mapping)
-    unknown = sorted(set(mapping) - set(_REQUIRED) - set(_OPTIONAL))
+    unknown = sorted(set(mapping) - set(LQ_KEYS))
     if unknown:
-        raise InvalidGameError(f"unknown key(s) {', '.join(map(repr, unknown))}; "
-                               f"a game has {', '.join(_REQUIRED + _OPTIONAL)}")
-    missing = [key for key in _REQUIRED if key not in mapping]
+        raise InvalidGameError(f"unknown key(s) {', '.join(map(repr, unknown))}; a game has {', '.join(LQ_KEYS)}")
+    missing = [key for key in LQ_REQUIRED if key not in mapping]
     if missing:
         raise InvalidGameError(f"missing key(s) {', '.join(map(repr, missing))}")
-    horizon = _horizon(mapping)
-    arrays = {key: _array(key, value) for key, value in mapping.items() if key != "horizon"}
-
-    def dim(key, axis):
-        """A dimension read off a matrix; a flat B is a column, a flat C a row."""
-        arr = arrays[key]
-        return arr.shape[axis] if arr.ndim == 2 else 1
-
-    n = dim("A", 0)
-    m1, m2, p1, p2 = dim("B1", 1), dim("B2", 1), dim("C1", 0), dim("C2", 0)
-    expected = {"A": (n, n), "B1": (n, m1), "B2": (n, m2), "C1": (p1, n), "C2": (p2, n),
-                "W": (n, n), "V1": (p1, p1), "V2": (p2, p2), "Q": (n, n), "R1": (m1, m1),
-                "R2": (m2, m2), "D12": (p1, m2), "D21": (p2, m1), "X0": (n, n), "Qf": (n, n)}
-    matrices = {key: (arr.reshape(-1) if key == "x0_mean" else _shape_to(key, arr, *expected[key]))
-                for key, arr in arrays.items()}
-    return LQGame(**matrices, horizon=horizon)
-
-
-def _horizon(mapping):
-    """The optional ``horizon`` key: a positive integer number of stages."""
-    if "horizon" not in mapping:
-        return None
-    value = mapping["horizon"]
-    if isinstance(value, np.ndarray) and value.ndim == 0:
-        value = value.item()
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise InvalidGameError(f"key 'horizon' must be a positive integer (the number of stages T), not {value!r}")
-    return value
+    return LQGame(**mapping)
 
 
 _GAME_KEYS = ("A", "W", "x0_mean", "X0", "horizon", "players")
-_PLAYER_KEYS = ("B", "C", "V", "Q", "R", "D", "Qf")
+_PLAYER_KEYS = tuple(f.name for f in fields(PlayerSpec))
 
 
 def _general_game(mapping):
@@ -468,9 +419,7 @@ def _general_game(mapping):
                         check_player_name(j)
                     except InvalidGameError as exc:
                         raise InvalidGameError(f"players.{name}.{key}: {exc}") from None
-    A = _array("A", mapping["A"])
-    n = A.shape[0] if A.ndim == 2 else 1
-    raw, dims = {}, {}
+    specs = {}
     for name, table in players.items():
         where = f"players.{name}"
         if not isinstance(table, dict):
@@ -485,32 +434,9 @@ def _general_game(mapping):
         for key in ("R", "D"):
             if not isinstance(table.get(key, {}), dict):
                 raise InvalidGameError(f"{where}.{key} must be an (inline) table of matrices by player name")
-        B, C = _array(f"{where}.B", table["B"]), _array(f"{where}.C", table["C"])
-        dims[name] = (B.shape[1] if B.ndim == 2 else 1, C.shape[0] if C.ndim == 2 else 1)
-        raw[name] = table
-    specs = {}
-    for name, table in raw.items():
-        where = f"players.{name}"
-        m, p = dims[name]
-
-        def mat(key, value, rows, cols):
-            return _shape_to(key, _array(key, value), rows, cols)
-
-        def inputs(j):  # unknown names are refused by Game, naming the player
-            return dims[j][0] if j in dims else 1
-
-        R = {j: mat(f"{where}.R.{j}", v, inputs(j), inputs(j)) for j, v in table["R"].items()}
-        D = {j: mat(f"{where}.D.{j}", v, p, inputs(j)) for j, v in table.get("D", {}).items()}
-        Qf = mat(f"{where}.Qf", table["Qf"], n, n) if "Qf" in table else None
-        specs[name] = PlayerSpec(B=mat(f"{where}.B", table["B"], n, m), C=mat(f"{where}.C", table["C"], p, n),
-                                 V=mat(f"{where}.V", table["V"], p, p), Q=mat(f"{where}.Q", table["Q"], n, n),
-                                 R=R, D=D, Qf=Qf)
-    optional = {"horizon": _horizon(mapping)}
-    if "x0_mean" in mapping:
-        optional["x0_mean"] = _array("x0_mean", mapping["x0_mean"]).reshape(-1)
-    if "X0" in mapping:
-        optional["X0"] = _shape_to("X0", _array("X0", mapping["X0"]), n, n)
-    return Game(_shape_to("A", A, n, n), _shape_to("W", _array("W", mapping["W"]), n, n), specs, **optional)
+        specs[name] = PlayerSpec(**table)
+    optional = {key: mapping[key] for key in ("horizon", "x0_mean", "X0") if key in mapping}
+    return Game(mapping["A"], mapping["W"], specs, **optional)
 
 
 def game_to_dict(game):

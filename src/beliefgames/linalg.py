@@ -13,7 +13,8 @@ scipy's without touching the callers.  Conventions (python-control's):
   ``S = A S A' + W - A S C' (V + C S C')^-1 C S A'`` and returns ``L = A S C' (V + C S C')^-1``
   for ``z+ = A z + ... + L (y - C z)``.
 
-After each solve: finiteness, symmetry of the raw solution (relative), the relative
+After each solve: finiteness, symmetry of the raw solution (relative, to the games' own
+:data:`~beliefgames.validation.SYMMETRY_RTOL`), the relative
 residual, and Schur stability of the closed loop.  A failed check raises
 :class:`~beliefgames.errors.RiccatiError` or :class:`~beliefgames.errors.LyapunovError`
 naming the matrix and the condition; nothing is printed, nothing returns NaN.
@@ -32,6 +33,8 @@ import numpy as np
 import scipy.linalg as sla
 
 from .errors import InvalidGameError, LyapunovError, NoStabilisingSolutionError, RiccatiError
+from .validation import SYMMETRY_RTOL as SYMMETRY_RTOL  # one tolerance for the games' matrices and the solvers'
+from .validation import check_count, relative_asymmetry
 
 __all__ = [
     "RESIDUAL_RTOL",
@@ -60,8 +63,6 @@ __all__ = [
 RESIDUAL_RTOL = 1e-9
 #: A closed loop is called stable when its spectral radius is below 1 - STABILITY_MARGIN.
 STABILITY_MARGIN = 1e-10
-#: Largest accepted relative asymmetry of a solver's raw output.
-SYMMETRY_RTOL = 1e-8
 
 _NEWTON_STEPS = 4
 _EPS = np.finfo(float).eps
@@ -85,8 +86,6 @@ def blas_threads(limit=None):
     if limit is None:
         limit = threads_from_environment()
     else:
-        from .game import check_count
-
         limit = check_count(limit, "limit (BLAS threads)", 0)
     if limit <= 0:
         yield
@@ -207,11 +206,6 @@ def psd_factor(M):
 def _fro(X):
     """Frobenius norm (without np.linalg.norm's dispatch overhead; this is called a lot)."""
     return math.sqrt(float(np.vdot(X, X))) if X.size else 0.0
-
-
-def _relative_asymmetry(X):
-    scale = _fro(X)
-    return _fro(X - X.T) / scale if scale > 0 else 0.0
 
 
 def _lyapunov_residual(A, Q, X):
@@ -504,7 +498,7 @@ def _scipy_dare(A, B, Q, R, name):
         ) from None
     if not np.all(np.isfinite(X)):
         raise RiccatiError("the Riccati solver returned non-finite entries", matrix=name)
-    asym = _relative_asymmetry(X)
+    asym = relative_asymmetry(X)
     if asym > SYMMETRY_RTOL:
         raise RiccatiError(
             f"the Riccati solution is not symmetric (relative asymmetry {asym:.1e})", matrix=name

@@ -27,16 +27,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import (IllPosedLoopError, InvalidGameError, NoStabilisingSolutionError, RiccatiError, SolverError,
+from .errors import (IllPosedLoopError, NoStabilisingSolutionError, RiccatiError, SolverError,
                      UnboundedGameError)
 from .linalg import (STABILITY_MARGIN, _quiet_overflow, batched_checked_dare, batched_radius_bound, is_schur_stable,
                      solve_control_dare, solve_filter_dare, spectral_radius, symmetrize)
 from .linalg import transpose as _T
+from .validation import INFORMATION, WELL_POSED_RCOND, check_choice
 
 __all__ = ["LQGStack", "FiniteLQG", "solve_lqg", "solve_lqg_finite", "solve_regulator"]
-
-#: The responder's own algebraic loop (filter form with feedthrough) is ill posed below this.
-WELL_POSED_RCOND = 1e-10
 
 _EPS = np.finfo(float).eps
 
@@ -180,9 +178,6 @@ def _fast(system, correlated):
     return K, P, M, -_T(Kd), S, ok & ok_f
 
 
-INFORMATION = ("predictor", "filter")
-
-
 def solve_lqg(system, role=None, information="predictor"):
     """Best responses of a stack of faced systems (see the module notes).
 
@@ -209,8 +204,7 @@ def solve_lqg(system, role=None, information="predictor"):
     ``K_nu = K Sigma C' Vbar^-1 + K_e cov(e) F' Vbar^-1`` with ``K_e = -M^-1 (Que + B'PN)``, and its value
     is the predictor value minus ``tr(M K_nu Vbar K_nu')``: what acting on the newest measurement is worth.
     """
-    if information not in INFORMATION:
-        raise InvalidGameError(f"information must be 'predictor' or 'filter', not {information!r}")
+    check_choice(information, "information", INFORMATION)
     A, B, C, D = system.A, system.B, system.C, system.D
     b = A.shape[0]
     correlated = system.Que is not None and (np.any(system.S) or np.any(system.Que) or np.any(system.cross_cov))
@@ -386,8 +380,7 @@ def solve_lqg_finite(system, horizon, terminal, mean, cov, role=None, informatio
     Value: ``E[X_0'P_0 X_0] + sum_t tr(P_{t+1} W_t) + tr(Sigma_t K_t'M_t K_t)`` (minus the filter form's
     gain per stage).
     """
-    if information not in INFORMATION:
-        raise InvalidGameError(f"information must be 'predictor' or 'filter', not {information!r}")
+    check_choice(information, "information", INFORMATION)
     b, T = system.A.shape[0], horizon
 
     def stage(M):  # every array as [item, stage, ...] (parts that do not vary are broadcast)

@@ -25,6 +25,7 @@ import numpy as np
 from .errors import NoStabilisingSolutionError, SolverError, UnboundedGameError
 from .linalg import RESIDUAL_RTOL, solve_control_dare, spectral_radius, with_blas_threads
 from .lqg import solve_regulator
+from .validation import check_count, random_generator
 
 __all__ = ["PerfectInformation", "perfect_information_game", "feedback_nash", "finite_horizon_feedback_nash",
            "FeedbackNashEquilibrium", "feedback_nash_equilibria", "EQUILIBRIUM_RESIDUAL_RTOL", "gain_response"]
@@ -419,8 +420,6 @@ def feedback_nash_equilibria(game, *, starts=16, seed=0):
     if game.horizon is not None:
         raise InvalidGameError("feedback_nash_equilibria is for stationary games; a finite horizon has one "
                                "feedback Nash equilibrium, finite_horizon_feedback_nash")
-    from .game import check_count, random_generator
-
     starts = check_count(starts, "starts", 0)
     rng = random_generator(seed)
     candidates = []

@@ -18,9 +18,10 @@ import numpy as np
 import scipy.linalg as sla
 
 from .errors import InvalidGameError, LyapunovError
-from .game import check_count, check_tolerance
 from .linalg import STABILITY_MARGIN, batched_gramian_factors, psd_factor, with_blas_threads
 from .strategy import LinearStrategy
+from .validation import COMPRESSIONS as COMPRESSIONS  # owned there; `compression=` of the dynamics
+from .validation import check_count, check_tolerance
 
 __all__ = ["ReducedStrategy", "balanced_truncation", "stable_unstable_split", "OrderResult", "order_study",
            "reduced_model_response", "compress", "COMPRESSIONS", "ROUNDOFF_ORDER_RTOL", "lifted_operator",
@@ -30,9 +31,6 @@ _EPS = np.finfo(float).eps
 #: Relative size of what round-off compression may discard (DESIGN §10): a best response is
 #: truncated only where the error bound is at most this times the strategy's norm.
 ROUNDOFF_ORDER_RTOL = 1e-12
-#: ``compression=`` of the dynamics: belief states kept to round-off (default), or the full order
-#: of the paper's algorithm.
-COMPRESSIONS = ("roundoff", "none")
 
 
 @dataclass(frozen=True, eq=False)

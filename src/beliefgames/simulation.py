@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InvalidGameError, ResourceLimitError
-from .game import check_count, random_generator
 from .evaluation import evaluate
 from .linalg import _quiet_overflow, psd_factor
 from .strategy import initial_state, profile_of
+from .validation import check_count, random_generator
 
 __all__ = ["Simulation", "simulate", "initial_state", "Beliefs", "beliefs"]
 

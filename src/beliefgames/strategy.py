@@ -17,7 +17,7 @@ from typing import Mapping
 import numpy as np
 
 from .errors import InvalidGameError
-from .game import check_count, real_array
+from .validation import check_count, real_array
 
 __all__ = ["LinearStrategy", "BeliefModel", "profile_of", "initial_state"]
 

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 from .dynamics import best_response_dynamics
 from .errors import InvalidGameError
+from .game import LQGame
+from .validation import check_count, check_horizon_value, check_tolerance
 
 __all__ = ["PATTERNS", "InformationStudy", "information_study", "figure_information", "HorizonStudy",
            "horizon_study", "figure_horizons", "BoundednessThreshold", "boundedness_threshold", "check_horizon_study",
@@ -199,11 +201,10 @@ def check_horizon_study(game, horizons, iterations):
     """
     from .errors import ResourceLimitError
     from .evaluation import SECONDS_PER_STAGE, check_horizon
-    from .game import check_count
 
     if not game.zero_sum:
         raise InvalidGameError("the horizon study brackets the value of a two-player zero-sum game")
-    horizons = [check_count(T, "a horizon of the study", 1) for T in horizons]
+    horizons = [check_horizon_value(T, "a horizon of the study", optional=False) for T in horizons]
     if not horizons:
         raise InvalidGameError("the horizon study needs at least one horizon")
     iterations = check_count(iterations, "iterations", 1)
@@ -231,8 +232,6 @@ def horizon_study(game, name="game", horizons=(1, 2, 5, 10, 20, 50, 100, 200, 50
     above :data:`HORIZON_STUDY_LIMIT` stage-iterations.
     """
     import time
-
-    from .game import check_tolerance
 
     horizons, iterations = check_horizon_study(game, horizons, iterations)
     tol = check_tolerance(tol, "tol")
@@ -345,7 +344,6 @@ def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, informatio
     """
     from .errors import UnboundedGameError
     from .evaluation import check_horizon
-    from .game import LQGame, check_count, check_tolerance
 
     if not isinstance(game, LQGame):
         raise InvalidGameError("boundedness_threshold scales R2 of a two-player zero-sum LQGame")
@@ -353,7 +351,7 @@ def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, informatio
     rtol = check_tolerance(rtol, "rtol", positive=True)
     R2 = game.R2
     if horizon is not None:
-        game = game.replace(horizon=check_count(horizon, "horizon", 1))
+        game = game.replace(horizon=horizon)  # checked by the game (validation.check_horizon_value)
     check_horizon(game)
     bracket = {"bounded": None, "unbounded": None}
 

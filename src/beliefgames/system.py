@@ -35,11 +35,9 @@ import numpy as np
 
 from .errors import IllPosedLoopError
 from .linalg import transpose
+from .validation import WELL_POSED_RCOND
 
 __all__ = ["FacedSystem", "faced_system", "faced_prior", "player_weights", "block_diag", "WELL_POSED_RCOND"]
-
-#: ``I - J_S D_SS`` with a reciprocal condition number below this is an ill-posed algebraic loop.
-WELL_POSED_RCOND = 1e-10
 
 
 @dataclass(frozen=True, eq=False)
