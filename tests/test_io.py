@@ -117,3 +117,26 @@ def test_npz_never_unpickles(tmp_path, paper):
 def test_directory_is_not_a_game_file(tmp_path):
     with pytest.raises(bg.GameFileError, match="is a directory"):
         bg.load_game(tmp_path)
+
+
+@pytest.mark.parametrize("edit, key", [
+    (lambda d: d.update(D12=None), "'D12'"),
+    (lambda d: d.update(x0_mean=None), "'x0_mean'"),
+])
+def test_a_json_null_is_refused_naming_the_key(tmp_path, paper, edit, key):
+    """A file reaches LQGame / PlayerSpec unconverted, where None means the default: a JSON null is
+    refused before, naming its key (a file gives a default by leaving the key out)."""
+    data = game_to_dict(paper)
+    edit(data)
+    (tmp_path / "g.json").write_text(json.dumps(data))
+    with pytest.raises(bg.InvalidGameError, match=f"key {key} is null"):
+        bg.load_game(tmp_path / "g.json")
+    general = game_to_dict(bg.examples.general_sum())
+    general["players"]["a"]["Qf"], general["players"]["b"]["R"]["a"] = None, None
+    (tmp_path / "h.json").write_text(json.dumps(general))
+    with pytest.raises(bg.InvalidGameError, match="key 'players.a.Qf' is null"):
+        bg.load_game(tmp_path / "h.json")
+    del general["players"]["a"]["Qf"]
+    (tmp_path / "h.json").write_text(json.dumps(general))
+    with pytest.raises(bg.InvalidGameError, match="key 'players.b.R.a' is null"):
+        bg.load_game(tmp_path / "h.json")

@@ -384,6 +384,7 @@ def game_from_mapping(mapping):
     InvalidGameError
         Naming unknown keys, missing keys, and malformed entries (with the player).
     """
+    _no_nulls(mapping, "")
     if "players" in mapping:
         return _general_game(mapping)
     unknown = sorted(set(mapping) - set(LQ_KEYS))
@@ -393,6 +394,14 @@ def game_from_mapping(mapping):
     if missing:
         raise InvalidGameError(f"missing key(s) {', '.join(map(repr, missing))}")
     return LQGame(**mapping)
+
+
+def _no_nulls(table, where):
+    """A JSON null is no matrix: refused naming its key (in Python None means the default, in a file
+    the default is a key left out)."""
+    for key, value in table.items():
+        if value is None:
+            raise InvalidGameError(f"key {where + key!r} is null; leave the key out for its default, or give a value")
 
 
 _GAME_KEYS = ("A", "W", "x0_mean", "X0", "horizon", "players")
@@ -431,9 +440,11 @@ def _general_game(mapping):
         missing = [key for key in ("B", "C", "V", "Q", "R") if key not in table]
         if missing:
             raise InvalidGameError(f"{where}: missing key(s) {', '.join(map(repr, missing))}")
+        _no_nulls(table, f"{where}.")
         for key in ("R", "D"):
             if not isinstance(table.get(key, {}), dict):
                 raise InvalidGameError(f"{where}.{key} must be an (inline) table of matrices by player name")
+            _no_nulls(table.get(key, {}), f"{where}.{key}.")
         specs[name] = PlayerSpec(**table)
     optional = {key: mapping[key] for key in ("horizon", "x0_mean", "X0") if key in mapping}
     return Game(mapping["A"], mapping["W"], specs, **optional)
