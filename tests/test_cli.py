@@ -348,7 +348,7 @@ def test_run_information_flag():
     ref = bg.best_response_dynamics(bg.examples.paper_game(), 8, information="filter").value_bracket
     assert (low, high) == pytest.approx(ref, rel=1e-11) and high - low < 1e-9  # filter form: 7e-11 at k = 8
     bad = run_cli("run", "--example", "paper", "-k", 2, "--information", "min=psychic")
-    assert bad.returncode == 2 and "expected predictor, filter or NAME=" in bad.stderr
+    assert bad.returncode == 2 and "information of player 'min' must be one of 'predictor', 'filter'" in bad.stderr
 
 
 def test_reduce_and_simulate_run_until_converged_like_run(tmp_path):

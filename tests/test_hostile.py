@@ -337,13 +337,15 @@ def test_a_simulation_too_large_for_memory_is_refused_at_once(tmp_path, capsys):
 
 
 def test_an_oversized_sweep_is_refused(tmp_path, capsys):
-    """Before: `sweep --instances 1e11` died with a traceback."""
-    assert cli.main(["sweep", "--instances", str(10**11), "--out", str(tmp_path / "s")]) == 2
-    err = capsys.readouterr().err
-    assert "above the limit of 10000000" in err and "several sweeps" in err
-    with pytest.raises(SystemExit):  # argparse: "1e11" is not an integer
-        cli.main(["sweep", "--instances", "1e11", "--out", str(tmp_path / "s")])
-    assert "expected a positive integer, got '1e11'" in capsys.readouterr().err
+    """Before: `sweep --instances 1e11` died with a traceback.  "1e11" is the whole number 10^11 on the
+    command line as in Python (validation.check_count; it was refused as "not an integer" before)."""
+    for instances in (str(10**11), "1e11"):
+        assert cli.main(["sweep", "--instances", instances, "--out", str(tmp_path / "s")]) == 2
+        err = capsys.readouterr().err
+        assert "above the limit of 10000000" in err and "several sweeps" in err
+    with pytest.raises(SystemExit):  # argparse: 1.5 is not a whole number
+        cli.main(["sweep", "--instances", "1.5", "--out", str(tmp_path / "s")])
+    assert "expected a positive integer, got '1.5'" in capsys.readouterr().err
 
 
 # --- every number written is finite or null with a reason ------------------------------------------

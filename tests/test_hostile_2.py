@@ -500,7 +500,7 @@ def test_the_threshold_search_always_ends(capsys):
         boundedness_threshold(bg.examples.paper_game(), 1, rtol=0)
     with pytest.raises(SystemExit) as info:
         cli.main(["threshold", "--example", "paper", "-k", "1", "--rtol", "0"])
-    assert info.value.code == 2 and "expected a positive number, got '0'" in capsys.readouterr().err
+    assert info.value.code == 2 and "expected a finite positive number, got '0'" in capsys.readouterr().err
 
 
 def test_a_horizon_study_of_ten_thousand_horizons_is_refused_with_an_estimate(tmp_path, monkeypatch, capsys):

@@ -28,6 +28,8 @@ from .examples import EXAMPLES
 from .experiments import DEFAULT_R2_MARGIN, SweepStoreError
 from .io import game_to_dict, game_to_toml, load_game, load_result, write_json
 from .linalg import threads_from_environment
+from .validation import (INFORMATION, SCHEDULES, check_choice, check_count, check_horizon_value, check_tolerance,
+                         count_kind, real_array, tolerance_kind)
 
 __all__ = ["main"]
 
@@ -64,18 +66,25 @@ def _exit_code(interrupt):
 _EXAMPLE_HELP = ", ".join(EXAMPLES)
 
 
+def _number(text):
+    """The number a command-line word spells (an int, else a float), or the word itself: the checks of
+    :mod:`beliefgames.validation` then take or refuse it as they would from Python ("3.0" is 3)."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
 def _integer(minimum):
-    """argparse type: an integer of at least ``minimum``."""
-    word = {0: "non-negative", 1: "positive"}[minimum]
+    """argparse type: a whole number of at least ``minimum`` (:func:`~beliefgames.validation.check_count`)."""
 
     def parse(text):
         try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a {word} integer, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"expected a {word} integer, got {value}")
-        return value
+            return check_count(_number(text), "the value", minimum)
+        except InvalidGameError:
+            raise argparse.ArgumentTypeError(f"expected {count_kind(minimum)}, got {text!r}") from None
 
     return parse
 
@@ -83,52 +92,68 @@ def _integer(minimum):
 _positive_int, _nonnegative_int = _integer(1), _integer(0)
 
 
-def _orders(text):
+def _horizon(text):
+    """argparse type: a horizon, as :func:`~beliefgames.validation.check_horizon_value` takes it from Python."""
     try:
-        orders = sorted({int(x) for x in text.split(",") if x.strip()})
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated orders like 1,2,4,8, got {text!r}") from None
-    if not orders or orders[0] < 0:
-        raise argparse.ArgumentTypeError(f"expected non-negative orders, got {text!r}")
+        return check_horizon_value(_number(text))
+    except InvalidGameError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _orders(text):
+    """argparse type: comma-separated whole numbers >= 0, sorted and without repeats."""
+    parts = [x for x in text.split(",") if x.strip()]
+    try:
+        orders = sorted({check_count(_number(x), "an order", 0) for x in parts})
+    except InvalidGameError:
+        orders = []
+    if not orders:
+        raise argparse.ArgumentTypeError(f"expected comma-separated non-negative orders like 1,2,4,8, got {text!r}")
     return orders
 
 
 def _pair(text):
+    """argparse type: two finite numbers X,Y (:func:`~beliefgames.validation.real_array`)."""
     try:
-        a, b = (float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected two numbers like 100,0, got {text!r}") from None
-    return (a, b)
+        pair = real_array([_number(v) for v in text.split(",")], "X,Y")
+    except InvalidGameError:
+        pair = np.zeros(0)
+    if pair.shape != (2,):
+        raise argparse.ArgumentTypeError(f"expected two finite numbers like 100,0, got {text!r}")
+    return (float(pair[0]), float(pair[1]))
 
 
-def _nonnegative_float(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative number, got {text!r}")
-    return value
+def _tolerance(positive):
+    """argparse type: a finite number >= 0, or > 0 (:func:`~beliefgames.validation.check_tolerance`)."""
+
+    def parse(text):
+        try:
+            return check_tolerance(_number(text), "the value", positive=positive)
+        except InvalidGameError:
+            raise argparse.ArgumentTypeError(f"expected {tolerance_kind(positive)}, got {text!r}") from None
+
+    return parse
 
 
-def _positive_float(text):
-    value = _nonnegative_float(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
+_nonnegative_float, _positive_float = _tolerance(False), _tolerance(True)
 
 
 def _information(text):
-    """argparse type: 'predictor', 'filter', or NAME=PATTERN,... (checked against the game later)."""
-    if text in ("predictor", "filter"):
-        return text
-    out = {}
-    for part in text.split(","):
-        name, _, pattern = part.partition("=")
-        if not name.strip() or pattern.strip() not in ("predictor", "filter"):
-            raise argparse.ArgumentTypeError(f"expected predictor, filter or NAME=predictor|filter,..., got {text!r}")
-        out[name.strip()] = pattern.strip()
-    return out
+    """argparse type: one pattern of :data:`~beliefgames.validation.INFORMATION` for every player, or
+    NAME=PATTERN,... (the names are checked against the game later); each pattern as Python checks it."""
+    try:
+        if "=" not in text:
+            return check_choice(text, "information", INFORMATION)
+        out = {}
+        for part in text.split(","):
+            name, equals, pattern = (word.strip() for word in part.partition("="))
+            if not name or not equals:
+                raise argparse.ArgumentTypeError(f"expected {' or '.join(INFORMATION)}, or NAME=PATTERN,..., got "
+                                                 f"{text!r}")
+            out[name] = check_choice(pattern, f"information of player {name!r}", INFORMATION)
+        return out
+    except InvalidGameError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _add_information(parser):
@@ -296,10 +321,10 @@ def build_parser():
     run.add_argument("--first", default=None, metavar="PLAYER",
                      help="who responds first in each round (default: the game's first player; in the zero-sum "
                           "game 'max' needs a stable A)")
-    run.add_argument("--horizon", type=_positive_int, default=None, metavar="T",
+    run.add_argument("--horizon", type=_horizon, default=None, metavar="T",
                      help="a finite horizon of T stages (costs become expected totals; the game file's own "
                           "'horizon' otherwise, stationary without one)")
-    run.add_argument("--schedule", choices=("sequential", "simultaneous"), default="sequential",
+    run.add_argument("--schedule", choices=SCHEDULES, default="sequential",
                      help="sequential: players respond in turn, each to the newest strategies of all others (the "
                           "paper's alternation); simultaneous: all respond to the previous round (default sequential)")
     _add_information(run)
@@ -358,7 +383,7 @@ def build_parser():
     _add_information(simulate)
     simulate.add_argument("--steps", type=_positive_int, default=1000, metavar="T", help="time steps (default 1000)")
     simulate.add_argument("--runs", type=_positive_int, default=200, metavar="R", help="independent runs (default 200)")
-    simulate.add_argument("--seed", type=int, default=0, metavar="S")
+    simulate.add_argument("--seed", type=_nonnegative_int, default=0, metavar="S")
     simulate.add_argument("--positions", action="store_true",
                           help="plot absolute positions: the state is [px, py, vx, vy] = pursuer - evader (on by "
                                "default for the pursuit-evasion examples)")
@@ -378,11 +403,11 @@ def build_parser():
     )
     sweep.add_argument("--instances", type=_positive_int, default=1000, metavar="N", help="number of games (default 1000)")
     sweep.add_argument("--iterations", "-k", type=_positive_int, default=10, metavar="K", help="iterations per game (default 10)")
-    sweep.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the generator (default 0)")
+    sweep.add_argument("--seed", type=_nonnegative_int, default=0, metavar="S", help="seed of the generator (default 0)")
     sweep.add_argument("--out", type=Path, required=True, metavar="DIR", help="directory for store.sqlite and table1.json")
     for dim in ("n", "m1", "m2", "p1", "p2"):
         sweep.add_argument(f"--{dim}", type=_positive_int, default=1, help=f"dimension {dim} (default 1)")
-    sweep.add_argument("--margin", type=float, default=DEFAULT_R2_MARGIN,
+    sweep.add_argument("--margin", type=_positive_float, default=DEFAULT_R2_MARGIN,
                        help=f"multiply the least bounded R2 by this (default {DEFAULT_R2_MARGIN:g}: of the margins "
                             "1 to 10 it gives the Table I closest to the paper's Table I on the four Gramian "
                             "columns: within 2.4-3.4 points on 1000 games at seeds 0-2, against 17-19 at margin 1, "
@@ -460,7 +485,7 @@ def build_parser():
                          "is two adjacent floating-point numbers)")
     th.add_argument("--first", default=None, metavar="PLAYER",
                     help="who responds first in each round, as in `run --first` (default: the game's first player)")
-    th.add_argument("--horizon", type=_positive_int, default=None, metavar="T",
+    th.add_argument("--horizon", type=_horizon, default=None, metavar="T",
                     help="a finite horizon of T stages, as in `run --horizon`")
     _add_information(th)
     _add_full_order(th)
