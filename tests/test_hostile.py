@@ -196,10 +196,10 @@ def _paper_json(tmp_path, **changes):
 
 
 @pytest.mark.parametrize("value, words", [
-    ([[True]], ["'Q'", "boolean"]),
-    ([["1.0"]], ["'Q'", "string"]),
-    ([[1.0, 0.0], [0.0, 10**400]], ["'Q'", "[1][1]", "integer of about 401 digits"]),
-    ([[1e308, 0.0], [0.0, 1e308]], ["'Q'", "magnitude", "scale the game"]),
+    ([[True]], ["Q (the state weight)", "boolean"]),
+    ([["1.0"]], ["Q (the state weight)", "string"]),
+    ([[1.0, 0.0], [0.0, 10**400]], ["Q (the state weight)", "[1][1]", "integer of about 401 digits"]),
+    ([[1e308, 0.0], [0.0, 1e308]], ["Q (the state weight)", "magnitude", "scale the game"]),
 ])
 def test_a_value_that_is_not_a_real_number_is_refused(tmp_path, capsys, value, words):
     """Before: booleans and numeric strings were taken as numbers, a 400-digit integer raised
@@ -226,7 +226,7 @@ def test_npz_arrays_of_other_kinds_are_refused(tmp_path, capsys, dtype, word):
     np.savez(path, **matrices)
     code = cli.main(["run", str(path), "-k", "1"])
     err = capsys.readouterr().err
-    assert code == 2 and "'W'" in err and word in err
+    assert code == 2 and "W (the process-noise covariance)" in err and word in err
 
 
 def test_a_duplicated_json_key_is_refused(tmp_path, capsys):
@@ -337,13 +337,15 @@ def test_a_simulation_too_large_for_memory_is_refused_at_once(tmp_path, capsys):
 
 
 def test_an_oversized_sweep_is_refused(tmp_path, capsys):
-    """Before: `sweep --instances 1e11` died with a traceback."""
-    assert cli.main(["sweep", "--instances", str(10**11), "--out", str(tmp_path / "s")]) == 2
-    err = capsys.readouterr().err
-    assert "above the limit of 10000000" in err and "several sweeps" in err
-    with pytest.raises(SystemExit):  # argparse: "1e11" is not an integer
-        cli.main(["sweep", "--instances", "1e11", "--out", str(tmp_path / "s")])
-    assert "expected a positive integer, got '1e11'" in capsys.readouterr().err
+    """Before: `sweep --instances 1e11` died with a traceback.  "1e11" is the whole number 10^11 on the
+    command line as in Python (validation.check_count; it was refused as "not an integer" before)."""
+    for instances in (str(10**11), "1e11"):
+        assert cli.main(["sweep", "--instances", instances, "--out", str(tmp_path / "s")]) == 2
+        err = capsys.readouterr().err
+        assert "above the limit of 10000000" in err and "several sweeps" in err
+    with pytest.raises(SystemExit):  # argparse: 1.5 is not a whole number
+        cli.main(["sweep", "--instances", "1.5", "--out", str(tmp_path / "s")])
+    assert "expected a positive integer, got '1.5'" in capsys.readouterr().err
 
 
 # --- every number written is finite or null with a reason ------------------------------------------

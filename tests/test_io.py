@@ -60,14 +60,16 @@ R2 = -7.5
         ("[game]\nA = 1\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = nan\nV1 = 1\nV2 = 1\nQ = 1\nR1 = 1\nR2 = -1\n",
          ["W", "non-finite"]),
         ("[game]\nA = 1\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = 1\nV1 = 1\nV2 = 1\nQ = [1, 2]\nR1 = 1\nR2 = -1\n",
-         ["'Q'", "flat list of 2", "1 x 1"]),
+         ["Q (the state weight)", "flat list of 2", "1 x 1"]),
         ("[game]\nA = 1\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = 1\nV1 = 1\nV2 = 1\nQ = 1\nR1 = 1\nR2 = 'x'\n",
-         ["'R2'", "real numbers", "string"]),
+         ["R2 (the maximiser's input weight)", "real numbers", "string"]),
         ("[game]\nA = [[1, 2], [3]]\nB1 = 1\nB2 = 1\nC1 = 1\nC2 = 1\nW = 1\nV1 = 1\nV2 = 1\nQ = 1\nR1 = 1\nR2 = -1\n",
-         ["'A'", "matrix of numbers"]),
+         ["A (the state matrix)", "matrix of numbers"]),
     ],
 )
 def test_bad_content_names_the_key(tmp_path, text, words):
+    """A file's values are converted by the game's own constructor, so a message names the key as
+    Python does (``Q (the state weight)``), after the file's name."""
     path = tmp_path / "bad.toml"
     path.write_text(text)
     with pytest.raises(bg.InvalidGameError) as info:
@@ -115,3 +117,26 @@ def test_npz_never_unpickles(tmp_path, paper):
 def test_directory_is_not_a_game_file(tmp_path):
     with pytest.raises(bg.GameFileError, match="is a directory"):
         bg.load_game(tmp_path)
+
+
+@pytest.mark.parametrize("edit, key", [
+    (lambda d: d.update(D12=None), "'D12'"),
+    (lambda d: d.update(x0_mean=None), "'x0_mean'"),
+])
+def test_a_json_null_is_refused_naming_the_key(tmp_path, paper, edit, key):
+    """A file reaches LQGame / PlayerSpec unconverted, where None means the default: a JSON null is
+    refused before, naming its key (a file gives a default by leaving the key out)."""
+    data = game_to_dict(paper)
+    edit(data)
+    (tmp_path / "g.json").write_text(json.dumps(data))
+    with pytest.raises(bg.InvalidGameError, match=f"key {key} is null"):
+        bg.load_game(tmp_path / "g.json")
+    general = game_to_dict(bg.examples.general_sum())
+    general["players"]["a"]["Qf"], general["players"]["b"]["R"]["a"] = None, None
+    (tmp_path / "h.json").write_text(json.dumps(general))
+    with pytest.raises(bg.InvalidGameError, match="key 'players.a.Qf' is null"):
+        bg.load_game(tmp_path / "h.json")
+    del general["players"]["a"]["Qf"]
+    (tmp_path / "h.json").write_text(json.dumps(general))
+    with pytest.raises(bg.InvalidGameError, match="key 'players.b.R.a' is null"):
+        bg.load_game(tmp_path / "h.json")

@@ -24,7 +24,7 @@ from typing import Mapping
 import numpy as np
 
 from .errors import GameFileError, InvalidGameError, ResourceLimitError
-from .game import check_players
+from .validation import check_players
 from .io import (check_declared, distinct, mat_cell, mat_cells, mat_names, mat_text, naming, read_json_object,
                  write_json, write_mat, write_or_explain)
 from .results import FORMAT_VERSION, provenance

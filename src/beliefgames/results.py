@@ -39,10 +39,10 @@ from pathlib import Path
 from types import MappingProxyType
 
 from .errors import GameFileError, InvalidGameError
-from .game import Game, check_count
+from .game import Game
 from .io import game_from_mapping, game_to_dict, naming, null_nonfinite, read_json_object, write_json
-from .reduction import COMPRESSIONS
 from .strategy import LinearStrategy
+from .validation import COMPRESSIONS, check_count
 
 __all__ = ["FORMAT_VERSION", "FILE_NAMES", "KINDS", "PROFILE_KINDS", "library_version", "provenance", "run_record", "attach_analysis",
            "reduce_record", "simulation_record", "equilibria_record", "save", "save_run", "save_reduce", "save_equilibria", "SavedResult",
