@@ -129,7 +129,7 @@ MALFORMED_MAT = {
     "fewer names": (lambda d: {**d, "players": _cell(["a", "b"])}, "B must be a 1 x 2 cell"),
     "an unknown variable": (lambda d: {**d, "B1": d["A"]}, "unknown variable.*'B1'"),
     "no B": (lambda d: {k: v for k, v in d.items() if k != "B"}, "missing variable.*'B'"),
-    "a cell in a cell": (lambda d: {**d, "B": _cell([_cell([np.eye(2)]), *d["B"].flat[1:]])}, "players.p1.B"),
+    "a cell in a cell": (lambda d: {**d, "B": _cell([_cell([np.eye(2)]), *d["B"].flat[1:]])}, "player 'p1': B"),
 }
 
 
