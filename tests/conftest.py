@@ -6,6 +6,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))  # for the reference package, tests/reference/
 os.environ.setdefault("MPLBACKEND", "Agg")  # figures of the tests go to files, also where a display exists
+os.environ.setdefault("BELIEFGAMES_BLAS_THREADS", "1")  # the suite opts in to one BLAS thread, like the CLI
 
 import beliefgames as bg  # noqa: E402
 

@@ -458,7 +458,7 @@ def test_printing_never_fails_on_the_terminal_encoding(tmp_path):
 def test_a_horizon_of_1e30_in_a_game_file_is_refused(tmp_path, monkeypatch, capsys):
     """Before: a horizon of 10^30 stages in a game file ended in numpy's "ValueError: Maximum allowed
     dimension exceeded" traceback.  Now the horizon is checked against the memory of the first best
-    response (evaluation.check_horizon, with dynamics.FINITE_MEMORY_LIMIT) before anything runs."""
+    response (evaluation.check_horizon, with lqg.FINITE_MEMORY_LIMIT) before anything runs."""
     data = {**game_to_dict(bg.examples.paper_game()), "horizon": 10**30}
     monkeypatch.setattr(cli, "best_response_dynamics", _no_work)
     code, _, err = _main(["run", _json(tmp_path, data), "-k", 1, "--out", tmp_path / "out"], capsys)

@@ -20,7 +20,7 @@ from .dynamics import moves
 from .errors import require_zero_sum
 from .game import stack_games
 from .linalg import with_blas_threads
-from .system import faced_system
+from .system import FixedStrategy, faced_system
 from .validation import check_count
 
 __all__ = ["BatchResult", "batch_dynamics", "first_maximiser_models"]
@@ -102,5 +102,5 @@ def first_maximiser_models(games):
     move = next(moves(data, data.names, roles={name: role_of(games[0], name) for name in data.names}))
     kept = data.take(move.items)
     s = move.solution
-    system = faced_system(kept, [(first, s.F, s.L, s.K)], second)
+    system = faced_system(kept, [FixedStrategy(first, s.F, s.L, s.K)], second)
     return system.A, system.B, -system.Q, move.items

@@ -14,7 +14,7 @@ from .errors import InvalidGameError
 from .linalg import with_blas_threads
 from .lqg import solve_lqg, solve_lqg_finite
 from .strategy import BeliefModel, LinearStrategy, initial_state, profile_of
-from .system import faced_prior, faced_system
+from .system import FixedStrategy, faced_prior, faced_system
 from .validation import INFORMATION, check_choice
 
 __all__ = ["best_response", "zero_profile", "role_of", "response_at", "information_of"]
@@ -124,7 +124,7 @@ def best_response(game, player, profile, information="predictor"):
     game.check_player(player)
     pattern = check_choice(information, "information", INFORMATION)
     fixed = profile_of(game, profile, exclude=player)
-    system = faced_system(game.data, [(j, *s.matrices) for j, s in fixed], player).stacked()
+    system = faced_system(game.data, [FixedStrategy(j, *s.matrices) for j, s in fixed], player).stacked()
     if game.horizon is None:
         solution = solve_lqg(system, role_of(game, player), pattern)
     else:

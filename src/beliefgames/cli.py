@@ -31,7 +31,7 @@ from .experiments import DEFAULT_R2_MARGIN, SweepStoreError
 from .io import game_to_toml, load_game
 from .results import (FILE_NAMES, attach_analysis, load_result, run_record, save, save_equilibria, save_reduce,
                       simulation_record, summary)
-from .linalg import threads_from_environment
+from .linalg import THREADS_ENV, threads_from_environment
 from .validation import (INFORMATION, SCHEDULES, check_choice, check_count, check_horizon_value, check_tolerance,
                          count_kind, real_array, tolerance_kind)
 
@@ -1304,6 +1304,7 @@ def _draws(args):
 def _check_environment(args):
     """The environment, before any work: BELIEFGAMES_BLAS_THREADS, and MPLBACKEND for a command that
     draws (figures go to files: Agg unless the user set a backend, which must then load)."""
+    os.environ.setdefault(THREADS_ENV, "1")  # the command line opts in to one BLAS thread (linalg.blas_threads)
     threads_from_environment()
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files: no window, no display needed
     if _draws(args):

@@ -19,15 +19,17 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .best_response import response_at, role_of
+from . import lqg
+from .best_response import information_of, response_at, role_of
 from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, SolverError, require_zero_sum
-from .game import Game
+from .evaluation import evaluate, nash_conv, response_costs
+from .game import Game, stack_games
 from .linalg import with_blas_threads
-from .lqg import solve_lqg, solve_lqg_finite
+from .lqg import finite_horizon_bytes, solve_lqg, solve_lqg_finite
 from .reduction import ROUNDOFF_ORDER_RTOL, compress
 from .results import run_record, save_run
 from .strategy import LinearStrategy, initial_state, profile_of
-from .system import faced_prior, faced_system
+from .system import FixedStrategy, faced_prior, faced_system
 from .validation import COMPRESSIONS as COMPRESSIONS  # re-exported (dynamics.__all__), owned by validation
 from .validation import SCHEDULES as SCHEDULES
 from .validation import check_choice, check_count, check_tolerance
@@ -101,22 +103,10 @@ def _zero_gains(data, b):
                 np.zeros((b, 0))) for j in data.names}
 
 
-#: A finite-horizon step keeps about this many arrays of T x N x N numbers alive.
-_FINITE_ARRAYS = 30
-#: Memory a finite-horizon step may use (bytes); refused above, with the advice to shorten it.
-FINITE_MEMORY_LIMIT = 8 * 2**30
-
-
-def finite_horizon_bytes(horizon, order):
-    """The memory (bytes) a finite-horizon best response of ``order`` over ``horizon`` stages keeps alive:
-    about 30 arrays of ``horizon x order x order`` doubles; compared with :data:`FINITE_MEMORY_LIMIT`."""
-    return _FINITE_ARRAYS * horizon * order**2 * 8.0
-
-
 def _too_large(data, fixed, k, player, order_limit):
     """A ResourceLimitError when a full-order step would not fit (order, or memory over the horizon)."""
-    size = data.n + sum(f[1].shape[-1] for f in fixed)
-    orders = ", ".join(str(f[1].shape[-1]) for f in fixed)
+    size = data.n + sum(f.F.shape[-1] for f in fixed)
+    orders = ", ".join(str(f.F.shape[-1]) for f in fixed)
     if size > order_limit:
         return ResourceLimitError(
             f"a full-order best response would have order {size} "
@@ -124,11 +114,11 @@ def _too_large(data, fixed, k, player, order_limit):
             "bounded-order dynamics (max_order=R, --max-order R), whose orders stay at most R")
     if data.horizon is not None:
         need = finite_horizon_bytes(data.horizon, size)
-        if need > FINITE_MEMORY_LIMIT:
+        if need > lqg.FINITE_MEMORY_LIMIT:
             return ResourceLimitError(
-                f"a finite-horizon best response of order {size} over {data.horizon} "
-                f"stages needs about {need / 2**30:.1f} GiB, above the limit of {FINITE_MEMORY_LIMIT / 2**30:.0f} GiB; "
-                "run fewer rounds or a shorter horizon")
+                f"a finite-horizon best response of order {size} over {data.horizon} stages needs about "
+                f"{need / 2**30:.1f} GiB, above the limit of {lqg.FINITE_MEMORY_LIMIT / 2**30:.0f} GiB "
+                "(beliefgames.lqg.FINITE_MEMORY_LIMIT); run fewer rounds or a shorter horizon")
     return None
 
 
@@ -182,7 +172,7 @@ def moves(data, order, *, schedule="sequential", roles=None, information=None, p
         for player in order:
             against = base if schedule == "simultaneous" else gains
             start = time.perf_counter()
-            fixed = [(j, *against[j][:4]) for j in data.names if j != player]
+            fixed = [FixedStrategy(j, *against[j][:4]) for j in data.names if j != player]
             error = _too_large(data, fixed, k, player, order_limit)
             if error is None:
                 try:
@@ -448,8 +438,6 @@ class DynamicsResult:
             if size > CHEAP_CERTIFICATE_ORDER:
                 return None, (f"not computed: the run was interrupted, and the final certificate needs best "
                               f"responses of order up to {size}")
-        from .evaluation import nash_conv
-
         try:
             return nash_conv(self.game, self.profile, information=self.information or "predictor"), None
         except SolverError as exc:
@@ -555,8 +543,6 @@ class _Tracker:
     """Builds the steps of one game: strategy objects, reduction and every player's costs."""
 
     def __init__(self, game, schedule, max_order, information, compression, start=None):
-        from .evaluation import evaluate
-
         self.game, self.schedule, self.information = game, schedule, information
         self.evaluate = evaluate
         self.reduce = _reducer(max_order, compression)
@@ -616,8 +602,6 @@ class _Tracker:
             return {name: value if name == player else -value for name in self.game.names}
         if self.information[player] != "predictor" or self.game.horizon is not None:
             return self.evaluate(self.game, self.profile).costs
-        from .evaluation import response_costs
-
         return response_costs(self.game, self.current[0])
 
     @staticmethod
@@ -636,8 +620,6 @@ def _round_converged(game, steps, tol, profile, information):
         return Iteration.from_steps(game, steps).gap <= tol, None
     if any(s.improvement is None or s.improvement > tol for s in steps):
         return False, None
-    from .evaluation import nash_conv
-
     try:
         nc = nash_conv(game, profile, information=information)
     except SolverError:
@@ -734,8 +716,6 @@ def best_response_dynamics(game, iterations=None, first=None, tol=None, *, sched
     >>> bool(0 <= high - low < 1e-3)
     True
     """
-    from .game import stack_games
-
     _check_arguments(game, iterations, first, tol, schedule, max_order, rtol, compression, order_limit)
     if iterations is None and tol is None and rtol is None:
         rtol = DEFAULT_RTOL
@@ -811,8 +791,6 @@ def _play_order(game, first):
 
 
 def _patterns(game, information):
-    from .best_response import information_of
-
     return information_of(game, information)
 
 
@@ -867,7 +845,7 @@ def full_order_plan(game, rounds, *, first=None, schedule="sequential", order_li
             T = game.horizon
             if size > order_limit:
                 refused = (k, player, f"order {size}, above the limit of {order_limit}")
-            elif T is not None and finite_horizon_bytes(T, size) > FINITE_MEMORY_LIMIT:
+            elif T is not None and finite_horizon_bytes(T, size) > lqg.FINITE_MEMORY_LIMIT:
                 refused = (k, player, f"order {size}, which over {T} stages needs about "
                                       f"{finite_horizon_bytes(T, size) / 2**30:.0f} GiB")
             if refused is not None:

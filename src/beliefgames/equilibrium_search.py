@@ -27,12 +27,17 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from .best_response import information_of
+from .best_response import information_of, role_of
 from .dynamics import MAX_ROUNDS, best_response_dynamics
 from .errors import InvalidGameError, SolverError
 from .evaluation import nash_conv
+from .game import stack_games
 from .linalg import solve_filter_dare, spectral_radius, with_blas_threads
+from .lqg import solve_lqg
+from .perfect_information import feedback_nash_equilibria, gain_response
+from .plotting import plain_text, pyplot, save
 from .strategy import LinearStrategy, profile_of
+from .system import FixedStrategy, faced_system
 from .validation import check_count, check_tolerance, random_generator
 
 __all__ = ["Equilibrium", "equilibria", "frequency_response", "same_strategy", "GRID_POINTS", "figure_equilibria"]
@@ -167,17 +172,12 @@ def _mismatches(game, par, X, patterns, z):
     """``K_i(z) - BR_i(K_-i)(z)`` of every player for each row of X (parameter vectors), scaled by the
     largest |BR_i|, as stacked real numbers ``(b, r)``; rows whose best responses fail are NaN.  All
     rows are solved as one stack (the batched Riccati solvers of the dynamics)."""
-    from .best_response import role_of
-    from .game import stack_games
-    from .lqg import solve_lqg
-    from .system import faced_system
-
     b = X.shape[0]
     data = stack_games([game] * b)
     strategies = par.stacked(X)
     parts, ok = [], np.ones(b, dtype=bool)
     for i in game.names:
-        fixed = [(j, *strategies[j]) for j in game.names if j != i]
+        fixed = [FixedStrategy(j, *strategies[j]) for j in game.names if j != i]
         try:
             solution = solve_lqg(faced_system(data, fixed, i), role_of(game, i), patterns[i])
         except SolverError:  # an ill-posed loop of the fixed strategies: every row
@@ -278,8 +278,6 @@ def _starts(game, starts, seed, patterns, profiles):
     for j, profile in enumerate(profiles):
         out.append((f"given profile {j}", dict(profile_of(game, profile)), None))
     if game.horizon is None:
-        from .perfect_information import feedback_nash_equilibria
-
         try:
             full = feedback_nash_equilibria(game, seed=seed)
         except SolverError:
@@ -432,8 +430,6 @@ def figure_equilibria(found, game, out=None, perfect=()):
     a scalar state and two players with scalar inputs, the perfect-information best-response curves
     ``k_2 = BR_2(k_1)`` and ``k_1 = BR_1(k_2)`` whose crossings are its feedback Nash equilibria
     (``perfect``, from :func:`~beliefgames.perfect_information.feedback_nash_equilibria`)."""
-    from .plotting import plain_text, pyplot, save
-
     plt = pyplot()
     scalar = game.n == 1 and len(game.names) == 2 and all(game.data.B[i].shape[1] == 1 for i in game.names)
     fig, axes = plt.subplots(1, 2 if scalar else 1, figsize=(11 if scalar else 6, 4), squeeze=False)
@@ -455,9 +451,6 @@ def figure_equilibria(found, game, out=None, perfect=()):
 def _best_response_curves(ax, game, perfect):
     """The perfect-information round map ``k_a -> BR_a(BR_b(k_a))`` of a scalar game against the diagonal:
     its fixed points are the feedback Nash equilibria (slope above 1 there: repelling for the iteration)."""
-    from .perfect_information import gain_response
-    from .plotting import plain_text
-
     a, b = game.names
 
     def br(i, j, k):

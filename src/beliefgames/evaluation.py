@@ -15,11 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .best_response import best_response
-from .errors import InvalidGameError, LyapunovError, SolverError, UnboundedGameError, require_zero_sum
+from . import lqg
+from .best_response import best_response, information_of
+from .errors import InvalidGameError, LyapunovError, ResourceLimitError, SolverError, UnboundedGameError, require_zero_sum
 from .linalg import is_schur_stable, solve_dlyap, spectral_radius, with_blas_threads
 from .strategy import LinearStrategy, initial_state, profile_of
-from .system import faced_system, player_weights
+from .system import FixedStrategy, faced_system, player_weights
 
 __all__ = ["Evaluation", "NashConv", "Exploitability", "evaluate", "response_costs", "nash_conv", "exploitability",
            "exploitability_from", "closed_loop", "check_horizon", "horizon_seconds", "SECONDS_PER_STAGE"]
@@ -35,7 +36,7 @@ def check_horizon(game):
     """Refuse, before anything is allocated, a finite horizon that no best response of ``game`` fits in.
 
     The finite-horizon step of the dynamics keeps about 30 arrays of ``T x N x N`` numbers (N its
-    order, :func:`~beliefgames.dynamics.finite_horizon_bytes`), refused above :data:`~beliefgames.dynamics.FINITE_MEMORY_LIMIT` (the
+    order, :func:`~beliefgames.lqg.finite_horizon_bytes`), refused above :data:`~beliefgames.lqg.FINITE_MEMORY_LIMIT` (the
     owner of the limit); the first best response has the smallest order, ``n``, so a horizon above
     what it fits cannot be computed at all, in any mode.  Evaluation, simulation, the perfect-
     information recursion and the command line check this first (a horizon of 10^30 stages would
@@ -46,20 +47,17 @@ def check_horizon(game):
     ResourceLimitError
         Saying how many stages would fit.
     """
-    from .dynamics import FINITE_MEMORY_LIMIT, finite_horizon_bytes
-    from .errors import ResourceLimitError
-
     T = getattr(game, "horizon", None)
     if T is None:
         return
-    per_stage = finite_horizon_bytes(1, game.n)
-    need = finite_horizon_bytes(T, game.n)
-    if need > FINITE_MEMORY_LIMIT:
+    per_stage = lqg.finite_horizon_bytes(1, game.n)
+    need = lqg.finite_horizon_bytes(T, game.n)
+    if need > lqg.FINITE_MEMORY_LIMIT:
         raise ResourceLimitError(
             f"a horizon of {T} stages is too long for this game: its first best response (order n = {game.n}) "
             f"alone would need about {need / 2**30:.3g} GiB over the horizon, above the limit of "
-            f"{FINITE_MEMORY_LIMIT / 2**30:.0f} GiB (beliefgames.dynamics.FINITE_MEMORY_LIMIT); use at most about "
-            f"{int(FINITE_MEMORY_LIMIT // per_stage)} stages (later best responses have larger orders and need "
+            f"{lqg.FINITE_MEMORY_LIMIT / 2**30:.0f} GiB (beliefgames.lqg.FINITE_MEMORY_LIMIT); use at most about "
+            f"{int(lqg.FINITE_MEMORY_LIMIT // per_stage)} stages (later best responses have larger orders and need "
             "more), or the stationary game (no horizon)")
 
 
@@ -116,7 +114,7 @@ def closed_loop(game, profile, *rest):
     """The joint closed loop of a profile on ``[x; xi_1; ...; xi_N]`` driven by ``e = [w; v_1; ...; v_N]``,
     with every player's stage-cost weight on ``[X; e]``: ``(FacedSystem, {name: weight})``."""
     pairs = profile_of(game, profile, rest)
-    fixed = [(j, *s.matrices) for j, s in pairs]
+    fixed = [FixedStrategy(j, *s.matrices) for j, s in pairs]
     return faced_system(game.data, fixed), player_weights(game.data, fixed)
 
 
@@ -216,7 +214,7 @@ def response_costs(game, response):
     m = response.model
     if m.information != "predictor":
         raise InvalidGameError("response_costs is for predictor-form best responses; use evaluate")
-    fixed = [(j, *s.matrices) for j, s in m.fixed]
+    fixed = [FixedStrategy(j, *s.matrices) for j, s in m.fixed]
     i, N = m.player, m.A.shape[0]
     innovation = m.L @ (m.C @ m.Sigma @ m.C.T + m.V) @ m.L.T
     Z = solve_dlyap(m.A + m.B @ m.K, innovation, name="Z (covariance of the estimate)")
@@ -306,8 +304,6 @@ def nash_conv(game, profile, *rest, information="predictor"):
     >>> sorted(nc.improvements), nc.total > 0
     (['max', 'min'], True)
     """
-    from .best_response import information_of
-
     patterns = information_of(game, information)
     pairs = profile_of(game, profile, rest)
     strategies = dict(pairs)

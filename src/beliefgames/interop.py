@@ -25,19 +25,10 @@ from .validation import check_count, real_array
 __all__ = ["to_statespace", "strategy_from_statespace", "game_from_statespace"]
 
 
-def _control():
-    try:
-        import control
-    except ImportError:
-        raise InvalidGameError("this needs python-control: pip install control") from None
-    return control
-
-
 def to_statespace(strategy, dt=True):
-    """The strategy as a discrete-time ``control.StateSpace`` from y to u (``dt=True``: unspecified step)."""
-    control = _control()
-    D = strategy.J if strategy.J is not None else np.zeros((strategy.n_controls, strategy.n_measurements))
-    return control.ss(strategy.F, strategy.G, strategy.H, D, dt)
+    """The strategy as a discrete-time ``control.StateSpace`` from y to u (``dt=True``: unspecified step):
+    :meth:`LinearStrategy.to_statespace <beliefgames.strategy.LinearStrategy.to_statespace>`."""
+    return strategy.to_statespace(dt)
 
 
 def _discrete(sys, what):

@@ -42,6 +42,7 @@ __all__ = [
     "flops",
     "blas_threads",
     "with_blas_threads",
+    "quiet_overflow",
     "spectral_radius",
     "spectral_radius_bound",
     "is_schur_stable",
@@ -75,11 +76,14 @@ _controller = None
 
 @contextmanager
 def blas_threads(limit=None):
-    """Limit BLAS/LAPACK threads inside the block (default: ``$BELIEFGAMES_BLAS_THREADS`` or 1).
+    """Limit BLAS/LAPACK threads inside the block (default: ``$BELIEFGAMES_BLAS_THREADS``; unset, the
+    library leaves BLAS alone).
 
     The solves here are many medium-sized factorisations; on this project's 2-core
     machines one thread was 1.1-2.5x faster than two at every size measured (N = 90 to 840,
-    see benchmarks/), because threads contend on small LAPACK kernels and a busy machine.
+    see benchmarks/), because threads contend on small LAPACK kernels and a busy machine.  The
+    command line and the benchmarks therefore opt in to one thread; a program that embeds the
+    library decides for itself (``with blas_threads(1): ...``, or the environment variable).
     ``limit=0`` leaves the BLAS library's own setting untouched.
     """
     global _controller
@@ -103,7 +107,7 @@ MAX_BLAS_THREADS = 4096
 
 
 def threads_from_environment():
-    """The BLAS threads that :data:`THREADS_ENV` asks for (1 when it is not set; 0 leaves BLAS alone).
+    """The BLAS threads that :data:`THREADS_ENV` asks for (0, leave BLAS alone, when it is not set).
 
     Only ASCII digits are a number here ("²" and "٣" are digits to ``str.isdigit`` but not to ``int``),
     at most :data:`MAX_BLAS_THREADS`; the command line checks this before any work.
@@ -113,7 +117,7 @@ def threads_from_environment():
     InvalidGameError
         Naming the variable and its value.
     """
-    text = os.environ.get(THREADS_ENV, "1").strip()
+    text = os.environ.get(THREADS_ENV, "0").strip()
     if not (text.isascii() and text.isdigit()) or len(text) > 6 or int(text) > MAX_BLAS_THREADS:
         raise InvalidGameError(f"{THREADS_ENV} must be a whole number of threads from 0 to {MAX_BLAS_THREADS} (0 "
                                f"leaves BLAS alone), not {text!r}")
@@ -131,7 +135,7 @@ def with_blas_threads(function):
     return wrapper
 
 
-def _quiet_overflow(function):
+def quiet_overflow(function):
     """Divergence of an iteration is detected by finiteness checks, not by warnings."""
 
     @functools.wraps(function)
@@ -261,7 +265,7 @@ def solve_dlyap(A, Q, *, name="X"):
     return X
 
 
-@_quiet_overflow
+@quiet_overflow
 def _smith_doubling(A, Q, maxit=64):
     """``X = sum_k A^k Q A'^k`` by doubling: ``X <- X + A X A'``, ``A <- A^2``.
 
@@ -398,7 +402,7 @@ def solve_control_dare(A, B, Q, R, S=None, *, name="P"):
     return _robust_dare(A, B, Q, R, name)
 
 
-@_quiet_overflow
+@quiet_overflow
 def _sda(A, B, Q, R, maxit=80):
     """Structure-preserving doubling for the stabilising DARE solution (R invertible).
 

@@ -29,12 +29,26 @@ import numpy as np
 
 from .errors import (IllPosedLoopError, NoStabilisingSolutionError, RiccatiError, SolverError,
                      UnboundedGameError)
-from .linalg import (STABILITY_MARGIN, _quiet_overflow, batched_checked_dare, batched_radius_bound, is_schur_stable,
+from .linalg import (STABILITY_MARGIN, quiet_overflow, batched_checked_dare, batched_radius_bound, is_schur_stable,
                      solve_control_dare, solve_filter_dare, spectral_radius, symmetrize)
 from .linalg import transpose as _T
+from .system import FacedSystem
 from .validation import INFORMATION, WELL_POSED_RCOND, check_choice
 
-__all__ = ["LQGStack", "FiniteLQG", "solve_lqg", "solve_lqg_finite", "solve_regulator"]
+__all__ = ["LQGStack", "FiniteLQG", "solve_lqg", "solve_lqg_finite", "solve_regulator", "FINITE_MEMORY_LIMIT",
+           "finite_horizon_bytes"]
+
+#: A finite-horizon solve keeps about this many arrays of T x N x N numbers alive.
+_FINITE_ARRAYS = 30
+#: Memory a finite-horizon best response may use (bytes); refused above, with the advice to shorten the
+#: horizon.  A module constant a user with the memory may raise (``beliefgames.lqg.FINITE_MEMORY_LIMIT``).
+FINITE_MEMORY_LIMIT = 8 * 2**30
+
+
+def finite_horizon_bytes(horizon, order):
+    """The memory (bytes) a finite-horizon best response of ``order`` over ``horizon`` stages keeps alive:
+    about 30 arrays of ``horizon x order x order`` doubles; compared with :data:`FINITE_MEMORY_LIMIT`."""
+    return _FINITE_ARRAYS * horizon * order**2 * 8.0
 
 _EPS = np.finfo(float).eps
 
@@ -304,7 +318,7 @@ class FiniteLQG(LQGStack):
         return FiniteLQG(**{f: getattr(base, f) for f in base.__dataclass_fields__}, xi0=cut(self.xi0))
 
 
-@_quiet_overflow
+@quiet_overflow
 def _finite_item(s, terminal, mean, cov, role, information):
     """One finite-horizon problem: backward Riccati recursion, forward Kalman recursion, gains, value.
     Divergence shows as non-finite numbers, which are checked (stage by stage), not as warnings."""
@@ -385,8 +399,6 @@ def solve_lqg_finite(system, horizon, terminal, mean, cov, role=None, informatio
 
     def stage(M):  # every array as [item, stage, ...] (parts that do not vary are broadcast)
         return None if M is None else M if M.ndim == 4 else np.broadcast_to(M[:, None], (b, T) + M.shape[-2:])
-
-    from .system import FacedSystem
 
     full = FacedSystem(*(stage(getattr(system, f)) for f in ("A", "B", "C", "D", "N", "F")), system.noise_cov,
                        *(stage(getattr(system, f)) for f in ("Q", "S", "R", "Que", "Qee")),

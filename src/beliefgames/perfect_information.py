@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import NoStabilisingSolutionError, SolverError, UnboundedGameError, require_zero_sum
+from .errors import InvalidGameError, NoStabilisingSolutionError, SolverError, UnboundedGameError, require_zero_sum
+from .evaluation import check_horizon
 from .linalg import RESIDUAL_RTOL, solve_control_dare, spectral_radius, with_blas_threads
 from .lqg import solve_regulator
 from .validation import check_count, random_generator
@@ -213,8 +214,6 @@ def finite_horizon_feedback_nash(game):
     A horizon too long for any best response of the game is refused first
     (:func:`~beliefgames.evaluation.check_horizon`).
     """
-    from .evaluation import check_horizon
-
     check_horizon(game)
     d, names, T = game.data, game.names, game.horizon
     m = {i: d.B[i].shape[1] for i in names}
@@ -414,8 +413,6 @@ def feedback_nash_equilibria(game, *, starts=16, seed=0):
     list of FeedbackNashEquilibrium
         Sorted by the first player's gain norm (possibly empty: no equilibrium found).
     """
-    from .errors import InvalidGameError
-
     if game.horizon is not None:
         raise InvalidGameError("feedback_nash_equilibria is for stationary games; a finite horizon has one "
                                "feedback Nash equilibrium, finite_horizon_feedback_nash")

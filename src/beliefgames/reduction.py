@@ -17,9 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .errors import InvalidGameError, LyapunovError, require_zero_sum
+from .best_response import role_of
+from .errors import InvalidGameError, LyapunovError, SolverError, require_zero_sum
+from .evaluation import evaluate, exploitability_from, nash_conv
 from .linalg import STABILITY_MARGIN, batched_gramian_factors, psd_factor, with_blas_threads
-from .strategy import LinearStrategy
+from .lqg import solve_lqg
+from .strategy import LinearStrategy, profile_of
+from .system import FacedSystem, FixedStrategy, block_diag, faced_system
 from .validation import COMPRESSIONS as COMPRESSIONS  # owned there; `compression=` of the dynamics
 from .validation import check_count, check_tolerance
 
@@ -405,8 +409,6 @@ class OrderResult:
     @property
     def exploitability(self):
         """The zero-sum :class:`~beliefgames.evaluation.Exploitability` (None if unbounded)."""
-        from .evaluation import exploitability_from
-
         self._zero_sum("exploitability", ".nash_conv (.improvements, .total)", 0)
         return None if self.nash_conv is None else exploitability_from(self.game, self.nash_conv)
 
@@ -458,10 +460,6 @@ def order_study(game, profile, orders, *, information="predictor"):
     strategy is infinitely exploitable, or the responder cannot stabilise what the reduced strategies
     leave unstable) is reported with ``nash_conv=None`` and the reason.
     """
-    from .errors import SolverError
-    from .evaluation import evaluate, nash_conv
-    from .strategy import profile_of
-
     if game.horizon is not None:
         raise InvalidGameError("the order study reduces stationary strategies by balanced truncation; "
                                "a finite-horizon game has time-varying strategies")
@@ -501,16 +499,11 @@ def reduced_model_response(game, player, profile, order):
     SolverError
         If the reduced LQG problem has no acceptable solution.
     """
-    from .best_response import role_of
-    from .lqg import solve_lqg
-    from .strategy import profile_of
-    from .system import FacedSystem, block_diag, faced_system
-
     game.check_player(player)
     fixed = profile_of(game, profile, exclude=player)
     if any(s.feedthrough for _, s in fixed):
         raise InvalidGameError("belief-model reduction is written for strategies without feedthrough (predictor form)")
-    system = faced_system(game.data, [(j, *s.matrices) for j, s in fixed], player)
+    system = faced_system(game.data, [FixedStrategy(j, *s.matrices) for j, s in fixed], player)
     m, p = system.B.shape[1], system.C.shape[0]
     lam, U = np.linalg.eigh(system.Q)
     Qf = np.sqrt(np.abs(lam))[:, None] * U.T

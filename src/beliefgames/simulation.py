@@ -15,7 +15,7 @@ import numpy as np
 
 from .errors import InvalidGameError, ResourceLimitError, require_zero_sum
 from .evaluation import evaluate
-from .linalg import _quiet_overflow, psd_factor
+from .linalg import quiet_overflow, psd_factor
 from .results import save, simulation_record
 from .strategy import initial_state, profile_of
 from .validation import check_count, random_generator
@@ -229,7 +229,7 @@ def _check_memory(runs, steps, width):
             "with different seeds give the same precision)")
 
 
-@_quiet_overflow  # a diverging closed loop shows as non-finite averages, written as null with the reason
+@quiet_overflow  # a diverging closed loop shows as non-finite averages, written as null with the reason
 def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x0_cov=None, burn_in=None):
     """Simulate the real closed loop of a profile, batched over runs.
 

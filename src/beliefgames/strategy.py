@@ -293,10 +293,20 @@ class LinearStrategy:
                 f"{game.horizon if game.horizon is not None else 'infinite (stationary)'}")
 
     def to_statespace(self, dt=True):
-        """This strategy as a discrete ``control.StateSpace`` (needs python-control)."""
-        from .interop import to_statespace
+        """This strategy as a discrete-time ``control.StateSpace`` from y to u (``dt=True``: unspecified
+        step), with the feedthrough J as its D (needs python-control, an optional dependency).
 
-        return to_statespace(self, dt)
+        Raises
+        ------
+        InvalidGameError
+            If python-control is not installed.
+        """
+        try:
+            import control  # optional: imported only when asked for
+        except ImportError:
+            raise InvalidGameError("this needs python-control: pip install control") from None
+        D = self.J if self.J is not None else np.zeros((self.n_controls, self.n_measurements))
+        return control.ss(self.F, self.G, self.H, D, dt)
 
     def to_dict(self):
         """Plain-list form for JSON, read back by :meth:`from_dict` (the sizes are kept, so that empty

@@ -30,6 +30,7 @@ so sweeps over many games use this very code.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -37,7 +38,7 @@ from .errors import IllPosedLoopError
 from .linalg import transpose
 from .validation import WELL_POSED_RCOND
 
-__all__ = ["FacedSystem", "faced_system", "faced_prior", "player_weights", "block_diag", "WELL_POSED_RCOND"]
+__all__ = ["FixedStrategy", "FacedSystem", "faced_system", "faced_prior", "player_weights", "block_diag", "WELL_POSED_RCOND"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,14 +132,26 @@ def _slices(sizes, start=0):
     return out
 
 
+class FixedStrategy(NamedTuple):
+    """A player whose strategy is fixed while another responds: its name and its strategy's matrices
+    (DESIGN §2: ``xi+ = F xi + G y``, ``u = H xi + J y``), stacked like the game data (leading axes of a
+    stack of games and, for a time-varying strategy, the stages).  ``J`` is None without feedthrough."""
+
+    name: str
+    F: np.ndarray
+    G: np.ndarray
+    H: np.ndarray
+    J: np.ndarray | None = None
+
+
 class _Loop:
     """The fixed players' inputs and measurements as maps of ``X``, the responder's input and ``v_S``."""
 
     def __init__(self, data, fixed, responder):
         # leading axes: a stack of games, and/or the time axis of time-varying (finite-horizon) strategies
-        n, lead = data.n, np.broadcast_shapes(data.A.shape[:-2], *(f[1].shape[:-2] for f in fixed))
-        self.names = [f[0] for f in fixed]
-        orders = [f[1].shape[-1] for f in fixed]
+        n, lead = data.n, np.broadcast_shapes(data.A.shape[:-2], *(f.F.shape[:-2] for f in fixed))
+        self.names = [f.name for f in fixed]
+        orders = [f.F.shape[-1] for f in fixed]
         m = [data.B[j].shape[-1] for j in self.names]
         p = [data.C[j].shape[-2] for j in self.names]
         self.xb, self.ub, self.yb = _slices(orders, n), _slices(m), _slices(p)
@@ -151,9 +164,9 @@ class _Loop:
         self.Gpad = np.zeros(lead + (self.size, pS))
         self.base = np.zeros(lead + (self.size, self.size))
         self.base[..., :n, :n] = data.A
-        J = [f[4] if len(f) > 4 else None for f in fixed]
+        J = [f.J for f in fixed]
         self.feedthrough = any(Jj is not None and np.any(Jj) for Jj in J)
-        for (j, F, G, H, *_), xb, ub, yb in zip(fixed, self.xb, self.ub, self.yb):
+        for (j, F, G, H, _), xb, ub, yb in zip(fixed, self.xb, self.ub, self.yb):
             HS[..., ub, xb] = H
             CS[..., yb, :n] = data.C[j]
             self.Bpad[..., :n, ub] = data.B[j]
@@ -248,8 +261,8 @@ def _reaches(edges, start, goal):
 
 
 def _fixed(fixed):
-    """Normalise ``(name, F, G, H[, J])`` entries (J None for a strategy without feedthrough)."""
-    return [tuple(f) if len(f) == 5 else (*f, None) for f in fixed]
+    """The entries as :class:`FixedStrategy` (plain ``(name, F, G, H[, J])`` tuples are accepted too)."""
+    return [f if isinstance(f, FixedStrategy) else FixedStrategy(*f) for f in fixed]
 
 
 def player_weights(data, fixed, responder=None):
@@ -266,10 +279,9 @@ def faced_system(data, fixed, responder=None):
     ----------
     data : GameData
         A game's :attr:`~beliefgames.Game.data`, or a stack of games.
-    fixed : sequence of tuple
-        ``(name, F, G, H)`` or ``(name, F, G, H, J)``: the fixed players and their strategy
-        matrices (stacked like ``data``), in the order their internal states are stacked after
-        ``x``; ``J`` (or None) is a strategy's feedthrough.
+    fixed : sequence of FixedStrategy
+        The fixed players and their strategy matrices (stacked like ``data``), in the order their
+        internal states are stacked after ``x``; ``J`` (or None) is a strategy's feedthrough.
     responder : str, optional
         The best-responding player; None builds the closed loop of ``fixed`` alone.
 
