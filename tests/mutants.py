@@ -220,7 +220,7 @@ MUTANTS = (
            '            return check_choice(text.lower(), "information", INFORMATION)',
            "`--information Filter` is taken for filter while Python refuses information='Filter'"),
     Mutant("horizon-unchecked", "evaluation.py",
-           "    if need > FINITE_MEMORY_LIMIT:",
+           "    if need > lqg.FINITE_MEMORY_LIMIT:",
            "    if False:",
            "a horizon of 10^9 or 10^30 stages runs (or fails in numpy) instead of being refused up front"),
     # the outer ring, part 6: Python and MATLAB alike (tests/test_alike.py)
