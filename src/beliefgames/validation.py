@@ -402,7 +402,8 @@ def relative_asymmetry(M: np.ndarray) -> float:
 
     Parameters
     ----------
-    M : (k, k) ndarray
+    M : ndarray
+        A square matrix.
 
     Returns
     -------
@@ -423,7 +424,8 @@ def check_symmetric(M: np.ndarray, what: str, kind: str | None = None) -> np.nda
 
     Parameters
     ----------
-    M : (k, k) ndarray
+    M : ndarray
+        A square matrix.
     what : str
         Names the matrix in the messages.
     kind : {None, "psd", "pd", "nd"}
