@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import beliefgames as bg
+from beliefgames.plotting import pyplot, save
 
 
 def main(argv=None):
@@ -34,9 +35,7 @@ def main(argv=None):
     print(f"full dynamics, 14 iterations: last iteration {full.last.seconds * 1e3:.1f} ms at orders "
           f"{full.last.order_min}/{full.last.order_max}")
     if args.out is not None:
-        from beliefgames.report import _plt, _save
-
-        plt = _plt()
+        plt = pyplot()
         fig, ax = plt.subplots(figsize=(6, 3.8))
         ax.plot(range(1, 101), [t * 1e3 for t in per_iter], ".-", label="max_order = 16")
         ax.plot([it.k for it in full.iterations], [it.seconds * 1e3 for it in full.iterations], "s-",
@@ -47,7 +46,7 @@ def main(argv=None):
         ax.set_title("Pursuit-evasion: bounded-order dynamics cost the same every iteration")
         ax.legend()
         args.out.mkdir(parents=True, exist_ok=True)
-        _save(fig, args.out, "bounded_order")
+        save(fig, args.out, "bounded_order")
         print(f"wrote {args.out / 'bounded_order.png'}")
     return 0
 

@@ -58,7 +58,10 @@ def work(games):
 """,
     "Table I sweep: 1000 games, 1 worker": """
 import tempfile, pathlib
-from beliefgames.experiments import SweepSettings, run_sweep
+try:
+    from beliefgames.paper.experiments import SweepSettings, run_sweep
+except ImportError:  # a commit before the paper-study application had its subpackage
+    from beliefgames.experiments import SweepSettings, run_sweep
 def setup():
     return SweepSettings(instances=1000, iterations=10, r2_margin=1.0)  # explicit: the default changed (2.5)
 def work(s):

@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import beliefgames as bg
-from beliefgames.studies import horizon_study
+from beliefgames.paper.studies import horizon_study
 
 game = bg.examples.paper_game()
 short = game.replace(horizon=100, Qf=np.eye(2))
@@ -34,7 +34,7 @@ print(f"the minimiser's strategy: {s.horizon} stages, gains H of shape {s.H.shap
 # %%
 # The value per stage against the horizon
 # ---------------------------------------
-# :func:`beliefgames.studies.horizon_study` certifies the bracket of each T-stage game (here with
+# :func:`beliefgames.paper.studies.horizon_study` certifies the bracket of each T-stage game (here with
 # ``Qf = 0`` and ``X0 = I``) and of the stationary game.
 
 horizons = (2, 5, 10, 20, 50, 100)

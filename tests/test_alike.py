@@ -334,8 +334,8 @@ TWO_PLAYER_ONLY = {
     "PerfectInformation.K_min": (lambda g, p, r: _perfect(g).K_min, ".K"),
     "boundedness_threshold": (lambda g, p, r: bg.boundedness_threshold(g, 1), "bg.best_response_dynamics"),
     "batch_dynamics": (lambda g, p, r: bg.batch.batch_dynamics([g], 1), "bg.best_response_dynamics(game)"),
-    "the information study": (lambda g, p, r: bg.studies.information_study(g), "information="),
-    "the horizon study": (lambda g, p, r: bg.studies.check_horizon_study(g, [1, 2], 2), "game.replace(horizon=T)"),
+    "the information study": (lambda g, p, r: bg.paper.studies.information_study(g), "information="),
+    "the horizon study": (lambda g, p, r: bg.paper.studies.check_horizon_study(g, [1, 2], 2), "game.replace(horizon=T)"),
     "Game.other": (lambda g, p, r: g.other("e"), "game.names"),
 }
 

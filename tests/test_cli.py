@@ -346,7 +346,7 @@ def test_tol_means_the_same_on_every_sub_command(tmp_path):
     """Before: --tol was relative in run, reduce and simulate, absolute in information and horizon, and
     threshold called it --rtol.  Now it is relative everywhere, --absolute-tol reads it as absolute, and
     each study's runs stop where the library's run with the same tolerance stops."""
-    from beliefgames.studies import horizon_study, information_study
+    from beliefgames.paper.studies import horizon_study, information_study
 
     from beliefgames import cli
 

@@ -75,7 +75,7 @@ def test_docs_build_without_warnings(tmp_path):
         assert f"beliefgames {name}" in cli, f"cli.md lacks the help of {name!r}"
     api = (out / "api.html").read_text(encoding="utf-8")
     for name in ("beliefgames.dynamics.best_response_dynamics", "beliefgames.reduction.order_study",
-                 "beliefgames.studies.boundedness_threshold", "beliefgames.results.load_result"):
+                 "beliefgames.paper.studies.boundedness_threshold", "beliefgames.results.load_result"):
         assert f'id="{name}"' in api, f"the API reference does not document {name}"
     for page in ("usage", "files", "limits", "study", "performance", "development"):  # the guides
         assert (out / f"{page}.html").is_file(), f"{page}.md is not built (not in the toctree?)"

@@ -13,7 +13,7 @@ import pytest
 import beliefgames as bg
 from beliefgames.analysis import batch_spectra
 from beliefgames.batch import batch_dynamics
-from beliefgames.experiments import (DEFAULT_R2_MARGIN, SweepSettings, SweepStoreError, instance_game, run_sweep,
+from beliefgames.paper.experiments import (DEFAULT_R2_MARGIN, SweepSettings, SweepStoreError, instance_game, run_sweep,
                                      table1)
 
 SMALL = SweepSettings(instances=24, iterations=5, chunk_size=4)

@@ -103,7 +103,7 @@ def test_every_submodule_is_an_attribute_without_importing_it():
     assert set(bg.SUBMODULES) == modules
     code = ("import beliefgames as bg; import sys; assert 'beliefgames.interop' not in sys.modules; "
             "print(bg.interop.to_statespace.__name__, bg.plotting.plot_dynamics.__name__, "
-            "bg.reduction.order_study.__name__, bg.studies.boundedness_threshold.__name__)")
+            "bg.reduction.order_study.__name__, bg.paper.studies.boundedness_threshold.__name__)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["to_statespace", "plot_dynamics", "order_study", "boundedness_threshold"]

@@ -10,7 +10,7 @@ from reference.nplayer import (general_sum_game, reference_best_response, refere
                                reference_of, zero_strategy)
 
 import beliefgames as bg
-from beliefgames.experiments import SPECTRA, THRESHOLDS, SweepSettings, instance_game, run_chunk
+from beliefgames.paper.experiments import SPECTRA, THRESHOLDS, SweepSettings, instance_game, run_chunk
 
 # -- 5. rtol is relative to the largest |cost| of the round ------------------------------------------
 

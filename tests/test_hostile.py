@@ -365,7 +365,7 @@ def test_a_diverging_simulation_writes_null_with_its_reason(tmp_path):
 
 def test_a_table_without_data_says_so(tmp_path):
     """Before: a sweep printed 0.00 % where no game had completed."""
-    from beliefgames.experiments import SPECTRA, SweepSettings, table1
+    from beliefgames.paper.experiments import SPECTRA, SweepSettings, table1
 
     settings = SweepSettings(instances=1, iterations=2)
     table = table1([{"index": 0, "status": "unbounded", "reason": "R2", "failed_iteration": 1}], settings)
@@ -465,7 +465,7 @@ def _toml(value):
 # --- sweep stores --------------------------------------------------------------------------------
 
 def _store(tmp_path, instances=4):
-    from beliefgames.experiments import SweepSettings, SweepStore
+    from beliefgames.paper.experiments import SweepSettings, SweepStore
 
     return SweepStore(tmp_path / "store.sqlite", SweepSettings(instances=instances, iterations=2))
 
@@ -482,7 +482,7 @@ def test_a_planted_row_outside_the_sweep_is_not_counted(tmp_path):
 
 def test_a_corrupted_row_is_refused_with_its_index(tmp_path):
     """Before: a corrupted store row ended a sweep with a traceback."""
-    from beliefgames.experiments import SweepStoreError
+    from beliefgames.paper.experiments import SweepStoreError
 
     store = _store(tmp_path)
     with store.db:
@@ -493,7 +493,7 @@ def test_a_corrupted_row_is_refused_with_its_index(tmp_path):
 
 def test_two_processes_creating_one_store(tmp_path):
     """Before: two processes creating one sweep store at once: IntegrityError."""
-    from beliefgames.experiments import SweepSettings, SweepStore
+    from beliefgames.paper.experiments import SweepSettings, SweepStore
 
     settings = SweepSettings(instances=4, iterations=2)
     path = tmp_path / "store.sqlite"
@@ -531,7 +531,7 @@ def test_a_malformed_thread_setting_is_refused(tmp_path, monkeypatch, capsys):
 
 def test_an_interrupted_study_writes_the_finished_sources(tmp_path, monkeypatch, capsys):
     """A stop signal during the second game of `beliefgames information` keeps the first one's study."""
-    import beliefgames.studies as studies
+    import beliefgames.paper.studies as studies
 
     real, calls = studies.information_study, []
 
@@ -641,7 +641,7 @@ def test_duplicated_key_message_names_the_file(tmp_path, capsys):
 def test_sweep_settings_are_normalised():
     import numpy as np
 
-    from beliefgames.experiments import SweepSettings
+    from beliefgames.paper.experiments import SweepSettings
 
     s = SweepSettings(instances=4.0, chunk_size=np.int64(2), iterations=2)
     assert s.instances == 4 and type(s.instances) is int and type(s.chunk_size) is int
@@ -653,7 +653,7 @@ def test_a_forkserver_default_does_not_break_a_sweep(tmp_path):
     server, so the parent watch ended them all.  The sweep uses spawn whatever the default."""
     script = (
         "import multiprocessing as mp, sys\n"
-        "from beliefgames.experiments import SweepSettings, run_sweep\n"
+        "from beliefgames.paper.experiments import SweepSettings, run_sweep\n"
         "if __name__ == '__main__':\n"
         "    mp.set_start_method('forkserver')\n"
         "    store = run_sweep(SweepSettings(instances=4, iterations=2, chunk_size=2), sys.argv[1], workers=2,"

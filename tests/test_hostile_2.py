@@ -137,7 +137,7 @@ def test_a_planted_symlink_at_the_sweep_store_is_never_followed(tmp_path, capsys
 def test_a_store_link_planted_after_the_check_is_refused_by_o_nofollow(tmp_path, monkeypatch):
     """The check and the open are separate steps: a link planted between them is refused by the
     O_NOFOLLOW open itself."""
-    from beliefgames.experiments import SweepSettings, SweepStore, SweepStoreError
+    from beliefgames.paper.experiments import SweepSettings, SweepStore, SweepStoreError
 
     victim, before = _victim(tmp_path)
     store = tmp_path / "store.sqlite"
@@ -154,7 +154,7 @@ def test_paper_never_writes_its_sweeps_through_a_planted_directory_link(tmp_path
     """A link planted at the study's sweeps directory (checked with --out, before any work) or at one
     sweep's directory (checked when that sweep starts) would make `paper` write stores and tables
     into the link's target; both are refused and the target stays empty."""
-    import beliefgames.report as report
+    import beliefgames.paper.report as report
 
     for figure in ("figure_costs", "figure_gramians", "figure_cholesky", "figure_margin"):
         monkeypatch.setattr(report, figure, lambda *args: None)
@@ -235,7 +235,7 @@ def test_the_default_paper_directory_is_checked_before_any_work(tmp_path, monkey
     """Before: `paper` without --out checked its default directory (./paper-study) only when it wrote
     the first figure, after the paper example had been computed; an unwritable one was found late.
     (os.access is made to deny it: the tests may run as root, which may write anywhere.)"""
-    import beliefgames.report as report
+    import beliefgames.paper.report as report
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "paper-study").mkdir()
@@ -317,7 +317,7 @@ def test_order_limit_is_a_strict_count(limit):
     (lambda: __import__("beliefgames.perfect_information").perfect_information.feedback_nash_equilibria(
         bg.examples.general_sum(), starts="3"), ["starts", "'3'"]),
     (lambda: bg.linalg.blas_threads(float("nan")).__enter__(), ["BLAS threads", "nan"]),
-    (lambda: __import__("beliefgames.studies").studies.horizon_study(bg.examples.paper_game(), horizons=[1.5]),
+    (lambda: __import__("beliefgames.paper.studies").paper.studies.horizon_study(bg.examples.paper_game(), horizons=[1.5]),
      ["horizon", "1.5"]),
 ])
 def test_every_count_of_the_api_is_strict(call, words):
@@ -493,7 +493,7 @@ def test_the_threshold_search_always_ends(capsys):
     """Before: the bisection went on forever once its bracket was two adjacent floats (any rtol below
     about 2e-16), and argparse accepted --rtol 0.  Now a bracket that cannot shrink is done, and a
     tolerance of 0 is refused (API and command line)."""
-    from beliefgames.studies import boundedness_threshold
+    from beliefgames.paper.studies import boundedness_threshold
 
     found = boundedness_threshold(bg.examples.paper_game(), 1, rtol=1e-300)
     assert found.unbounded_scale < found.scale and np.nextafter(found.unbounded_scale, np.inf) == found.scale
@@ -508,7 +508,7 @@ def test_a_horizon_study_of_ten_thousand_horizons_is_refused_with_an_estimate(tm
     """Before: `horizon --horizons 1,...,10000` started a study of hours with no estimate.  Now its total
     work (sum of horizons x iterations) is checked first against studies.HORIZON_STUDY_LIMIT, with the
     rough time and what to do instead, for every game before the first study runs."""
-    import beliefgames.studies as studies
+    import beliefgames.paper.studies as studies
 
     monkeypatch.setattr(studies, "best_response_dynamics", _no_work)
     horizons = ",".join(str(T) for T in range(1, 10**4 + 1))
@@ -529,7 +529,7 @@ def test_a_horizon_of_a_billion_stages_is_refused_up_front(tmp_path, monkeypatch
     """Before: a horizon of 10^9 stages (in a file, or --horizon of run, threshold and horizon) ran with
     no estimate and no refusal until memory ran out.  Now it is refused before any work, saying how
     many stages would fit (a study checks every game before the first one runs)."""
-    import beliefgames.studies as studies
+    import beliefgames.paper.studies as studies
 
     path = _json(tmp_path, {**game_to_dict(bg.examples.paper_game()), "horizon": 10**9})
     monkeypatch.setattr(cli, "best_response_dynamics", _no_work)
@@ -553,7 +553,7 @@ def test_paper_with_one_iteration_never_writes_nan(tmp_path, monkeypatch, capsys
     """Before: `paper --instances 1 -k 1` wrote "contracts by a factor of about nan" into report.md
     (the median of no ratios of successive gaps), although the report never prints nan.  The sweeps
     are computed once and reused, and the figures are not drawn (the report's text is under test)."""
-    import beliefgames.report as report
+    import beliefgames.paper.report as report
 
     for figure in ("figure_costs", "figure_gramians", "figure_cholesky", "figure_margin"):
         monkeypatch.setattr(report, figure, lambda *args: None)
@@ -645,7 +645,7 @@ def test_a_solver_failure_in_the_threshold_search_names_its_scale(tmp_path, monk
     """Before: `threshold` stopped at the first solver failure that was not "unbounded" and reported it
     as if the game had failed, without the R2 scale it was trying.  Now the message names the scale
     and the bracket found so far (boundedness is unknown there, so the search stops)."""
-    import beliefgames.studies as studies
+    import beliefgames.paper.studies as studies
 
     real = studies.best_response_dynamics
 

@@ -8,7 +8,7 @@ import pytest
 
 import beliefgames as bg
 from beliefgames.analysis import squared_gain_on_grid
-from beliefgames.experiments import first_maximiser_models
+from beliefgames.batch import first_maximiser_models
 
 
 def test_the_first_threshold_is_the_h_infinity_norm_of_the_maximisers_model(paper):

@@ -65,7 +65,7 @@ def test_horizon_2_5_is_refused_with_one_message_from_python_every_file_and_the_
         cli.main(["run", "--example", "paper", "-k", "1", "--horizon", "2.5"])
     assert info.value.code == 2 and message in capsys.readouterr().err
     with pytest.raises(bg.InvalidGameError, match="a horizon of the study must be a positive integer, not 2.5"):
-        __import__("beliefgames.studies").studies.horizon_study(paper, horizons=[2.5])
+        __import__("beliefgames.paper.studies").paper.studies.horizon_study(paper, horizons=[2.5])
 
 
 def test_information_Filter_is_refused_alike_by_every_function_and_the_command_line(capsys):

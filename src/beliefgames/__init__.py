@@ -45,15 +45,15 @@ from .profiles import save_profile as save_profile
 from .results import SavedResult as SavedResult
 from .results import library_version as _library_version
 from .results import load_result as load_result
-from .studies import boundedness_threshold as boundedness_threshold
+from .paper.studies import boundedness_threshold as boundedness_threshold
 from .strategy import BeliefModel as BeliefModel
 from .strategy import LinearStrategy as LinearStrategy
 
 #: Submodules reachable as attributes (``bg.interop.to_statespace``) without importing them first;
 #: each is imported on first use, so ``import beliefgames`` stays light.
 SUBMODULES = ("analysis", "batch", "best_response", "cli", "dynamics", "equilibrium_search", "errors", "evaluation", "examples",
-              "experiments", "game", "interop", "io", "linalg", "lqg", "perfect_information", "plotting",
-              "profiles", "reduction", "report", "results", "simulation", "strategy", "studies", "system",
+              "game", "interop", "io", "linalg", "lqg", "paper", "perfect_information", "plotting",
+              "profiles", "reduction", "results", "simulation", "strategy", "system",
               "validation")
 
 

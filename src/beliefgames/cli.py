@@ -27,7 +27,7 @@ from .evaluation import check_horizon, evaluate, horizon_seconds
 from .errors import (BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError, SolverError,
                      UnboundedGameError)
 from .examples import EXAMPLES
-from .experiments import DEFAULT_R2_MARGIN, SweepStoreError
+from .paper.experiments import DEFAULT_R2_MARGIN, SweepStoreError
 from .io import game_to_toml, load_game
 from .results import (FILE_NAMES, attach_analysis, load_result, run_record, save, save_equilibria, save_reduce,
                       simulation_record, summary)
@@ -961,7 +961,7 @@ def _absolute_positions(game, sim, pursuer_start):
 
 
 def _sweep(args):
-    from .experiments import PAPER_TABLE1, SPECTRA, SweepSettings, run_sweep, table1
+    from .paper.experiments import PAPER_TABLE1, SPECTRA, SweepSettings, run_sweep, table1
 
     settings = SweepSettings(instances=args.instances, iterations=args.iterations, seed=args.seed,
                              n=args.n, m1=args.m1, m2=args.m2, p1=args.p1, p2=args.p2,
@@ -971,7 +971,7 @@ def _sweep(args):
         store = run_sweep(settings, store_path, workers=args.workers, scheduler=args.scheduler,
                           progress=not args.no_progress)
     except KeyboardInterrupt as exc:
-        from .experiments import SweepStore
+        from .paper.experiments import SweepStore
 
         kept = len(SweepStore(store_path, settings).done())
         print(f"beliefgames: interrupted: {kept} of {settings.instances} games are stored in {store_path}; "
@@ -996,7 +996,7 @@ def _percent(value):
 
 
 def _paper(args):
-    from .report import run_paper_study
+    from .paper.report import run_paper_study
 
     out = _output_dir(args)
     print(f"writing the study to {out.resolve()}" + ("" if args.out is not None else " (choose with --out DIR)"))
@@ -1041,7 +1041,7 @@ def _study_exit(stopped, studies):
 
 
 def _information_study(args):
-    from .studies import check_information_study, figure_information, information_study
+    from .paper.studies import check_information_study, figure_information, information_study
 
     def show(name, game, study):
         first, second = game.names
@@ -1066,7 +1066,7 @@ def _information_study(args):
 
 
 def _horizon_study(args):
-    from .studies import check_horizon_study, figure_horizons, horizon_study
+    from .paper.studies import check_horizon_study, figure_horizons, horizon_study
 
     sources = _study_sources(args)
     for _, game in sources:  # every refusal before the first study runs
@@ -1135,7 +1135,7 @@ def _equilibria(args):
 
 
 def _threshold(args):
-    from .studies import boundedness_threshold
+    from .paper.studies import boundedness_threshold
 
     game = _game(args)
     found = _in_worker(lambda: boundedness_threshold(game, args.iterations, rtol=args.rtol, first=args.first,
@@ -1157,7 +1157,7 @@ def _threshold_hint(game, failure, args):
     """For an unbounded zero-sum run: how far R2 is from bounding the iterations up to the failing one
     (with the run's own first player and information pattern; the game carries its horizon)."""
     from .game import LQGame
-    from .studies import boundedness_threshold
+    from .paper.studies import boundedness_threshold
 
     if not isinstance(game, LQGame) or failure.iteration is None:
         return None

@@ -12,42 +12,40 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import analyse_dynamics
-from .dynamics import best_response_dynamics
-from .examples import paper_game
-from .io import write_json, write_text
+from ..analysis import analyse_dynamics
+from ..dynamics import best_response_dynamics
+from ..examples import paper_game
+from ..io import write_json, write_text
 from .experiments import (DEFAULT_R2_MARGIN, GRAMIAN_COLUMNS, PAPER_TABLE1, SPECTRA, THRESHOLDS, SweepSettings,
-                          deviations_from_paper, paper_deviation, run_sweep, table1)
-from .plotting import plot_cholesky, plot_dynamics, plot_spectra
-from .plotting import pyplot as _plt
-from .plotting import save as _save
+                          SweepStoreError, deviations_from_paper, paper_deviation, run_sweep, table1)
+from ..plotting import plot_cholesky, plot_dynamics, plot_spectra, pyplot, save
 
 __all__ = ["run_paper_study", "MARGINS"]
 
 #: The R2 margins of Fig. 3 and of "Table I as a function of the R2 margin"; the default margin
-#: (:data:`~beliefgames.experiments.DEFAULT_R2_MARGIN`) is one of them, and its sweep is the main
+#: (:data:`~beliefgames.paper.experiments.DEFAULT_R2_MARGIN`) is one of them, and its sweep is the main
 #: Table I sweep (``sweeps/table1``), computed once.
 MARGINS = (1.0, 1.5, 2.0, 2.5, 4.0, 10.0)
 
 
 def figure_costs(result, out):
     """Fig. 1: both players' best-response values with the value bracket, the gap and the orders."""
-    return _save(plot_dynamics(result), out, "fig1_costs")
+    return save(plot_dynamics(result), out, "fig1_costs")
 
 
 def figure_gramians(analysis, out):
     """Fig. 2a: Gramian eigenvalues and HSV of both players, one curve per iteration."""
-    return _save(plot_spectra(analysis), out, "fig2a_gramians")
+    return save(plot_spectra(analysis), out, "fig2a_gramians")
 
 
 def figure_cholesky(analysis, out):
     """Fig. 2b: Cholesky ratios delta_l/delta_1 against Gramian eigenvalue ratios (minimiser)."""
-    return _save(plot_cholesky(analysis, "min"), out, "fig2b_cholesky")
+    return save(plot_cholesky(analysis, "min"), out, "fig2b_cholesky")
 
 
 def figure_margin(margin_tables, margin_records, out):
     """Fig. 3: final relative gap and convergence rate against the R2 margin."""
-    plt = _plt()
+    plt = pyplot()
     tol = margin_tables[MARGINS[0]]["settings"]["convergence_tol"]
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
     data, labels = [], []
@@ -67,12 +65,10 @@ def figure_margin(margin_tables, margin_records, out):
     ax2.set_xlabel("margin")
     ax2.set_ylabel(f"% of games with relative gap ≤ {tol:g} within K")
     fig.tight_layout()
-    return _save(fig, out, "fig3_margin")
+    return save(fig, out, "fig3_margin")
 
 
 def _sweep(settings, out, name, workers, progress, log):
-    from .experiments import SweepStoreError
-
     start = time.perf_counter()
     for directory in (out / "sweeps", out / "sweeps" / name):  # never write through a planted directory link
         if directory.is_symlink():
@@ -151,7 +147,7 @@ def _worst_column(table):
 
 
 def _mean_deviation(table):
-    """The mean of :func:`~beliefgames.experiments.deviations_from_paper` (None without values)."""
+    """The mean of :func:`~beliefgames.paper.experiments.deviations_from_paper` (None without values)."""
     d = deviations_from_paper(table)
     return None if d is None else sum(d.values()) / len(d)
 
@@ -233,7 +229,7 @@ def _margin_section(margin_tables, sensitivity, settings, paired=(None, {})):
     if not ranked:
         return lines + ["No margin completed a game, so no margin can be compared with the paper.", ""]
     best_dev, best = ranked[0]
-    text = (f"The default margin is {default:g} (`beliefgames.experiments.DEFAULT_R2_MARGIN`, the default of "
+    text = (f"The default margin is {default:g} (`beliefgames.paper.experiments.DEFAULT_R2_MARGIN`, the default of "
             "`SweepSettings` and of `beliefgames sweep --margin`), chosen by the largest deviation from the "
             "paper's Table I over the four Gramian columns. In this run that deviation is smallest at margin "
             f"{best:g} ({best_dev:.2f} points)")

@@ -39,15 +39,17 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
+from typing import Any, Iterator
 
 import numpy as np
+from tqdm import tqdm
 
-from .analysis import batch_spectra, squared_gain_on_grid
-from .batch import batch_dynamics, first_maximiser_models
-from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, UnboundedGameError
-from .game import LQGame
-from .linalg import spectral_radius
-from .validation import check_count, check_tolerance
+from ..analysis import batch_spectra, squared_gain_on_grid
+from ..batch import batch_dynamics, first_maximiser_models
+from ..errors import BeliefGamesError, InvalidGameError, ResourceLimitError, UnboundedGameError
+from ..game import LQGame
+from ..linalg import spectral_radius
+from ..validation import check_count, check_tolerance
 
 __all__ = ["SweepSettings", "SweepStore", "SweepStoreError", "instance_game", "run_chunk", "run_sweep",
            "table1", "SPECTRA", "THRESHOLDS", "PAPER_TABLE1", "GRAMIAN_COLUMNS", "DEFAULT_R2_MARGIN",
@@ -148,15 +150,24 @@ class SweepSettings:
         if not self.r2_grid_ratio > 1 or not self.r2_margin > 0 or not self.convergence_tol > 0:
             raise InvalidGameError("sweep settings need r2_grid_ratio > 1, r2_margin > 0, convergence_tol > 0")
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The settings as a JSON-ready dict (what a store keeps and compares)."""
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, data):
+    def from_dict(cls, data: dict[str, Any]) -> SweepSettings:
+        """The settings of :meth:`to_dict` (keys that are not fields are ignored, so older layouts read).
+
+        Raises
+        ------
+        InvalidGameError, ResourceLimitError
+            As the constructor, for a value it refuses.
+        """
         return cls(**{f.name: data[f.name] for f in fields(cls) if f.name in data})
 
     @property
-    def chunks(self):
+    def chunks(self) -> list[tuple[int, int]]:
+        """``[(start, stop), ...]``: the instances of each task, ``chunk_size`` at a time."""
         return [(start, min(start + self.chunk_size, self.instances))
                 for start in range(0, self.instances, self.chunk_size)]
 
@@ -166,8 +177,22 @@ class SweepSettings:
 _R2_EXPONENTS = (-60, 80)  # grid r = ratio^j for j in this range (1e-6 .. 1e8 at ratio 10^0.1)
 
 
-def instance_game(settings, index, r2=1.0):
-    """Instance ``index`` of a sweep, with ``R2 = -r2 I``."""
+def instance_game(settings: SweepSettings, index: int, r2: float = 1.0) -> LQGame:
+    """Instance ``index`` of a sweep, with ``R2 = -r2 I``.
+
+    Parameters
+    ----------
+    settings : SweepSettings
+        The seed and dimensions of the sweep.
+    index : int
+        The instance: its entries are drawn from ``numpy.random.default_rng([settings.seed, index])``.
+    r2 : float
+        The scale of the maximiser's input weight, ``R2 = -r2 I``.
+
+    Returns
+    -------
+    LQGame
+    """
     s = settings
     rng = np.random.default_rng([s.seed, index])
     A = rng.standard_normal((s.n, s.n))
@@ -283,13 +308,27 @@ def _run_at(s, indices, r_values, spectra=True):
             for j in range(len(games))]
 
 
-def run_chunk(settings_dict, start, stop):
-    """Compute instances ``start..stop-1``; returns ``[(index, record), ...]``.
+def run_chunk(settings_dict: dict[str, Any], start: int, stop: int) -> list[tuple[int, dict[str, Any]]]:
+    """Compute instances ``start..stop-1`` of a sweep.
 
     First the R2 grid search (at margin 1): from the grid point at the k = 1 lower bound
     upwards while a best response is unbounded.  Then, if ``r2_margin != 1``, the dynamics
     again at ``R2 = -margin * r``.  A record is a JSON-ready dict with no timing in it, so
     the same settings always give the same records.
+
+    Parameters
+    ----------
+    settings_dict : dict
+        :meth:`SweepSettings.to_dict` (a dict, so that a task is cheap to send to a worker).
+    start, stop : int
+        The instances ``start <= i < stop``.
+
+    Returns
+    -------
+    list of (int, dict)
+        ``[(index, record), ...]``: a record's ``status`` is ``"completed"`` (with costs, the gap
+        and the spectra counts), ``"unbounded"``, ``"numerical"`` (with the reason and iteration) or
+        ``"no_r2"``.
     """
     s = SweepSettings.from_dict(settings_dict)
     indices = list(range(start, stop))
@@ -358,9 +397,23 @@ def _claim_store_file(path):
 class SweepStore:
     """SQLite store of a sweep: settings, one row per finished instance, chunk timings.
 
-    The store is never opened through a symbolic link (:func:`_claim_store_file`)."""
+    The store is never opened through a symbolic link (:func:`_claim_store_file`).
 
-    def __init__(self, path, settings):
+    Parameters
+    ----------
+    path : path
+        The store file (created with its directory if missing).
+    settings : SweepSettings
+        The sweep's settings; a store made with other settings is refused.
+
+    Raises
+    ------
+    SweepStoreError
+        For a store of another sweep, a file that is not a store, or a symbolic link or special file
+        at the store's path or beside it.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], settings: SweepSettings) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         _claim_store_file(self.path)
@@ -386,21 +439,28 @@ class SweepStore:
                                   "use another output directory to start a new sweep")
         self.settings = settings
 
-    def done(self):
+    def done(self) -> set[int]:
         """Indices of the stored instances of this sweep (rows outside ``range(instances)`` are not
         part of it and are ignored)."""
         return {idx for (idx,) in self.db.execute("SELECT idx FROM instances WHERE idx >= 0 AND idx < ?",
                                                  (self.settings.instances,))}
 
-    def add(self, start, rows, seconds):
+    def add(self, start: int, rows: list[tuple[int, dict[str, Any]]], seconds: float) -> None:
+        """Store one finished chunk (its first instance, its records and its compute time) at once."""
         with self.db:  # one transaction: the chunk's instances land together or not at all
             self.db.executemany("INSERT OR REPLACE INTO instances VALUES (?, ?)",
                                 [(idx, json.dumps(rec, sort_keys=True)) for idx, rec in rows])
             self.db.execute("INSERT OR REPLACE INTO timings VALUES (?, ?)", (start, seconds))
 
-    def records(self):
-        """The stored records of this sweep in index order; a row that is not a record of it (corrupted,
-        planted, out of range) is refused with its index, never counted."""
+    def records(self) -> list[dict[str, Any]]:
+        """The stored records of this sweep in index order.
+
+        Raises
+        ------
+        SweepStoreError
+            For a row that is not a record of this sweep (corrupted, planted), naming its index: it
+            is never counted.
+        """
         out = []
         rows = self.db.execute("SELECT idx, record FROM instances WHERE idx >= 0 AND idx < ? ORDER BY idx",
                                (self.settings.instances,))
@@ -415,10 +475,12 @@ class SweepStore:
             out.append(record)
         return out
 
-    def seconds(self):
+    def seconds(self) -> float:
+        """The compute time of the stored chunks (the sum over tasks, not wall time)."""
         return float(self.db.execute("SELECT COALESCE(SUM(seconds), 0) FROM timings").fetchone()[0])
 
-    def close(self):
+    def close(self) -> None:
+        """Close the database."""
         self.db.close()
 
 
@@ -434,8 +496,6 @@ class _Progress:
     def __init__(self, total, initial, enabled):
         self.bar = None
         if enabled and sys.stderr.isatty():
-            from tqdm import tqdm
-
             self.bar = tqdm(total=total, initial=initial, unit="game", desc="sweep", file=sys.stderr)
 
     def update(self, n):
@@ -447,15 +507,33 @@ class _Progress:
             self.bar.close()
 
 
-def run_sweep(settings, store_path, *, workers=None, scheduler=None, progress=True):
-    """Run (or resume) a sweep into ``store_path``; returns the :class:`SweepStore`.
+def run_sweep(settings: SweepSettings, store_path: str | os.PathLike[str], *, workers: int | None = None,
+              scheduler: Any = None, progress: bool = True) -> SweepStore:
+    """Run (or resume) a sweep into ``store_path``.
 
     Parameters
     ----------
+    settings : SweepSettings
+    store_path : path
+        The SQLite store; the instances it holds already are not computed again.
     workers : int, optional
         Local worker processes (default: the number of CPUs; 1 runs in this process).
     scheduler : str or distributed.Client, optional
         A Dask scheduler address (or client): chunks then run on that cluster.
+    progress : bool
+        A progress bar on a terminal.
+
+    Returns
+    -------
+    SweepStore
+        The open store with every instance of the sweep (close it when done).
+
+    Raises
+    ------
+    SweepStoreError
+        If the store holds another sweep or cannot be used, or Dask is asked for and not installed.
+    KeyboardInterrupt
+        When interrupted: the finished chunks are stored, the workers stopped.
     """
     if workers is not None:
         workers = check_count(workers, "workers", 1)
@@ -497,11 +575,10 @@ def _stop_workers(pool, others=()):
     """Cancel what has not started and end the running chunks at once (their results would be lost
     anyway: the store keeps only finished chunks), rather than wait for them.
 
-    Every child process started since the pool was made (``others``: the ones before) is ended, also
-    one the pool had not yet registered when the interrupt came; one that does not end on SIGTERM
-    within 5 s is killed."""
-    processes = set((getattr(pool, "_processes", None) or {}).values())  # before shutdown clears it
-    processes |= set(mp.active_children()) - set(others)
+    Every child process started since the pool was made (``others``: the ones before) is ended: the
+    pool's workers are children of this process, so this covers them, also one the pool had not yet
+    registered when the interrupt came; one that does not end on SIGTERM within 5 s is killed."""
+    processes = set(mp.active_children()) - set(others)  # before shutdown: the pool's workers are alive
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         process.terminate()
@@ -513,7 +590,7 @@ def _stop_workers(pool, others=()):
 
 
 @contextmanager
-def _interrupts_held():
+def _interrupts_held() -> Iterator[None]:
     """SIGINT held back (blocked, not lost) in this thread while the sweep's workers are started.
 
     A Ctrl-C goes to the terminal's whole process group.  A spawned worker runs its initializer (which
@@ -572,22 +649,47 @@ def _run_dask(scheduler, args, todo, store, bar):
 
 # --- Table I --------------------------------------------------------------------------------
 
-def deviations_from_paper(table, columns=GRAMIAN_COLUMNS):
-    """``{(column, threshold index): |ours - paper|}`` in percentage points between ``table`` (the
-    layout of :func:`table1`) and the paper's Table I over ``columns`` at both thresholds; None when
-    a column has no value (no completed game)."""
+def deviations_from_paper(table: dict[str, Any],
+                          columns: tuple[str, ...] = GRAMIAN_COLUMNS) -> dict[tuple[str, int], float] | None:
+    """How far a Table I is from the paper's, column by column.
+
+    Parameters
+    ----------
+    table : dict
+        The layout of :func:`table1`.
+    columns : tuple of str
+        The columns compared (default the four Gramian columns).
+
+    Returns
+    -------
+    dict or None
+        ``{(column, threshold index): |ours - paper|}`` in percentage points at both thresholds; None
+        when a column has no value (no completed game).
+    """
     out = {(name, j): abs(table[name][j] - PAPER_TABLE1[name][j]) for name in columns
            for j in range(len(THRESHOLDS)) if table[name][j] is not None}
     return out if len(out) == len(columns) * len(THRESHOLDS) else None
 
 
-def paper_deviation(table, columns=GRAMIAN_COLUMNS):
-    """The largest of :func:`deviations_from_paper` (None when a column has no value)."""
+def paper_deviation(table: dict[str, Any], columns: tuple[str, ...] = GRAMIAN_COLUMNS) -> float | None:
+    """The largest of :func:`deviations_from_paper`.
+
+    Parameters
+    ----------
+    table : dict
+        The layout of :func:`table1`.
+    columns : tuple of str
+
+    Returns
+    -------
+    float or None
+        Percentage points; None when a column has no value.
+    """
     d = deviations_from_paper(table, columns)
     return None if d is None else max(d.values())
 
 
-def table1(records, settings):
+def table1(records: list[dict[str, Any]], settings: SweepSettings) -> dict[str, Any]:
     """Table I from a sweep's records (the layout of ``table1.json``).
 
     Percentages are None where no completed instance gave a value.  They pool every value of every
@@ -595,6 +697,20 @@ def table1(records, settings):
     instance contributes the same number of values, so this equals the average of the
     per-instance percentages).  Values are magnitudes, as in the paper; those below the
     round-off floor are counted as computed (never clipped), and ``round_off`` says how many.
+
+    Parameters
+    ----------
+    records : list of dict
+        :meth:`SweepStore.records`.
+    settings : SweepSettings
+
+    Returns
+    -------
+    dict
+        Per column of :data:`SPECTRA` the percentages ``[<= 1e-5, <= 1e-10]``; with ``instances``,
+        ``status`` (counts), ``counts``, ``failures``, ``naive_method``, ``missing_gramians``,
+        ``ill_conditioned``, ``converged``, ``converged_at_median``, ``settings``, ``thresholds`` and
+        ``round_off``.
     """
     status = {}
     for r in records:

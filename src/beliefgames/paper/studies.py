@@ -19,12 +19,18 @@ approaches like 1/T (the prior and the terminal stage are end effects).
 
 from __future__ import annotations
 
+import os
+import time
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Sequence
 
-from .dynamics import best_response_dynamics
-from .errors import InvalidGameError, require_zero_sum
-from .game import LQGame
-from .validation import check_count, check_horizon_value, check_tolerance
+from ..dynamics import best_response_dynamics
+from ..errors import InvalidGameError, ResourceLimitError, UnboundedGameError, require_zero_sum
+from ..evaluation import SECONDS_PER_STAGE, check_horizon
+from ..game import Game, LQGame
+from ..plotting import plain_text, pyplot, save
+from ..validation import check_count, check_horizon_value, check_tolerance
 
 __all__ = ["PATTERNS", "InformationStudy", "information_study", "figure_information", "HorizonStudy",
            "horizon_study", "figure_horizons", "BoundednessThreshold", "boundedness_threshold", "check_horizon_study",
@@ -53,13 +59,23 @@ class InformationStudy:
     iterations: dict
     status: dict
 
-    def value(self, label):
-        """Midpoint of a bracket (the brackets are narrow; see ``brackets`` for the certified bounds)."""
+    def value(self, label: str) -> float:
+        """Midpoint of a bracket (the brackets are narrow; see ``brackets`` for the certified bounds).
+
+        Parameters
+        ----------
+        label : str
+            One of :data:`PATTERNS`.
+
+        Returns
+        -------
+        float
+        """
         low, high = self.brackets[label]
         return 0.5 * (low + high)
 
     @property
-    def gains(self):
+    def gains(self) -> dict[str, tuple[float, float]]:
         """What each player gains from its newest measurement, against each pattern of the other
         (bounds from the brackets: ``(least, most)``)."""
         b = self.brackets
@@ -70,31 +86,44 @@ class InformationStudy:
         return {"min vs predictor max": lower_by("pp", "fp"), "min vs filter max": lower_by("pf", "ff"),
                 "max vs predictor min": lower_by("pf", "pp"), "max vs filter min": lower_by("ff", "fp")}
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The study as ``information.json`` holds it (brackets, gains, iterations, status, patterns)."""
         return {"name": self.name, "brackets": {k: list(v) for k, v in self.brackets.items()},
                 "gains": {k: list(v) for k, v in self.gains.items()}, "iterations": self.iterations,
                 "status": self.status, "patterns": {k: list(v) for k, v in PATTERNS.items()}}
 
 
-def check_information_study(game):
-    """Refuse, before any work, a game :func:`information_study` cannot study: one that is not
-    two-player zero-sum, or whose horizon no best response fits in
-    (:func:`~beliefgames.evaluation.check_horizon`); the command line checks every game first."""
-    from .evaluation import check_horizon
+def check_information_study(game: Game) -> None:
+    """Refuse, before any work, a game :func:`information_study` cannot study (the command line
+    checks every game first).
 
+    Parameters
+    ----------
+    game : Game
+
+    Raises
+    ------
+    InvalidGameError
+        For a game that is not two-player zero-sum.
+    ResourceLimitError
+        For a horizon that no best response fits in (:func:`~beliefgames.evaluation.check_horizon`).
+    """
     require_zero_sum(game, "the information study (it brackets the value of a two-player zero-sum game)",
                      "bg.best_response_dynamics(game, information={name: 'predictor' or 'filter'}) once per pattern "
                      "and compare the runs' .costs and .nash_conv")
     check_horizon(game)
 
 
-def information_study(game, name="game", *, iterations=40, tol=None, rtol=1e-9, compression="roundoff"):
+def information_study(game: Game, name: str = "game", *, iterations: int = 40, tol: float | None = None,
+                      rtol: float | None = 1e-9, compression: str = "roundoff") -> InformationStudy:
     """Best-response dynamics of a zero-sum game under the four information patterns.
 
     Parameters
     ----------
     game : Game
         Two-player zero-sum.
+    name : str
+        The study's name (in its record and its figure).
     iterations : int
         Largest number of iterations per pattern.
     tol, rtol : float, optional
@@ -111,6 +140,8 @@ def information_study(game, name="game", *, iterations=40, tol=None, rtol=1e-9, 
 
     Raises
     ------
+    InvalidGameError, ResourceLimitError
+        As :func:`check_information_study`, before any work.
     SolverError
         If a pattern's dynamics fail (e.g. a best response is unbounded), naming the pattern.
     """
@@ -128,10 +159,21 @@ def information_study(game, name="game", *, iterations=40, tol=None, rtol=1e-9, 
     return InformationStudy(name, brackets, done, status)
 
 
-def figure_information(studies, out):
-    """Each game's four certified brackets (relative to the both-predictor value) on one axis."""
-    from .plotting import plain_text, pyplot, save
+def figure_information(studies: Sequence[InformationStudy], out: str | os.PathLike[str]) -> list[Path]:
+    """Each game's four certified brackets (relative to the both-predictor value) on one axis.
 
+    Parameters
+    ----------
+    studies : sequence of InformationStudy
+        One panel each.
+    out : path
+        The directory of ``information.png`` and ``information.pdf``.
+
+    Returns
+    -------
+    list of Path
+        The files written (:func:`~beliefgames.plotting.save`).
+    """
     plt = pyplot()
     fig, axes = plt.subplots(1, len(studies), figsize=(5.2 * len(studies), 3.6), squeeze=False)
     words = {"pp": "both predictor", "ff": "both filter", "fp": "minimiser filter", "pf": "maximiser filter"}
@@ -176,11 +218,12 @@ class HorizonStudy:
     seconds: tuple
 
     @property
-    def per_stage(self):
+    def per_stage(self) -> tuple[tuple[float, float], ...]:
         """Brackets divided by T."""
         return tuple((lo / T, hi / T) for T, (lo, hi) in zip(self.horizons, self.brackets))
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The study as ``horizons.json`` holds it (brackets in total and per stage, the stationary one)."""
         return {"name": self.name, "horizons": list(self.horizons), "brackets": [list(b) for b in self.brackets],
                 "per_stage": [list(b) for b in self.per_stage], "stationary": list(self.stationary),
                 "iterations": list(self.iterations), "seconds": list(self.seconds)}
@@ -193,9 +236,22 @@ class HorizonStudy:
 HORIZON_STUDY_LIMIT = 10**6
 
 
-def check_horizon_study(game, horizons, iterations):
+def check_horizon_study(game: Game, horizons: Iterable[Any], iterations: Any) -> tuple[list[int], int]:
     """``(horizons, iterations)`` of a horizon study as whole numbers, or the refusal that
     :func:`horizon_study` would raise before any work (the command line checks every game first).
+
+    Parameters
+    ----------
+    game : Game
+    horizons : iterable of int
+        The horizons (each a positive whole number; ``3.0`` is 3).
+    iterations : int
+        Largest number of iterations per horizon.
+
+    Returns
+    -------
+    (list of int, int)
+        The horizons and the iterations, checked.
 
     Raises
     ------
@@ -206,9 +262,6 @@ def check_horizon_study(game, horizons, iterations):
         For a study above :data:`HORIZON_STUDY_LIMIT`, or a longest horizon that no best response of
         the game fits in memory (:func:`~beliefgames.evaluation.check_horizon`).
     """
-    from .errors import ResourceLimitError
-    from .evaluation import SECONDS_PER_STAGE, check_horizon
-
     require_zero_sum(game, "the horizon study (it brackets the value of a two-player zero-sum game)",
                      "bg.best_response_dynamics(game.replace(horizon=T)) per horizon T and compare the runs' .costs "
                      "and .nash_conv")
@@ -223,25 +276,45 @@ def check_horizon_study(game, horizons, iterations):
             f"a horizon study of {len(horizons)} horizon(s) up to T = {max(horizons)} ({sum(horizons)} stages in all) "
             f"at up to {iterations} iterations each is {work} stage-iterations (roughly "
             f"{2 * SECONDS_PER_STAGE * work / 3600:.2g} h), above the limit of {HORIZON_STUDY_LIMIT} "
-            "(beliefgames.studies.HORIZON_STUDY_LIMIT); give fewer or shorter horizons, or fewer iterations")
+            "(beliefgames.paper.studies.HORIZON_STUDY_LIMIT); give fewer or shorter horizons, or fewer iterations")
     return horizons, iterations
 
 
-def horizon_study(game, name="game", horizons=(1, 2, 5, 10, 20, 50, 100, 200, 500), *, iterations=20, tol=None,
-                  rtol=1e-7, compression="roundoff"):
+def horizon_study(game: Game, name: str = "game", horizons: Iterable[Any] = (1, 2, 5, 10, 20, 50, 100, 200, 500),
+                  *, iterations: int = 20, tol: float | None = None, rtol: float | None = 1e-7,
+                  compression: str = "roundoff") -> HorizonStudy:
     """Certified value brackets of the T-stage game for each T, and of the stationary game.
 
-    ``game`` is stationary (its ``horizon`` is replaced).  Each run stops, within ``iterations``, once
-    its gap is at most ``rtol`` times its largest ``|cost|`` (default ``rtol = 1e-7``; the same relative
-    accuracy per stage as in total), or at most ``tol`` times its horizon (``tol`` per stage; the
-    stationary run: ``tol``); ``compression`` as in :func:`~beliefgames.dynamics.best_response_dynamics`.
+    Parameters
+    ----------
+    game : Game
+        Two-player zero-sum; stationary (its ``horizon`` is replaced).
+    name : str
+        The study's name (in its record and its figure).
+    horizons : iterable of int
+    iterations : int
+        Largest number of iterations per horizon.
+    tol, rtol : float, optional
+        Each run stops, within ``iterations``, once its gap is at most ``rtol`` times its largest
+        ``|cost|`` (default ``rtol = 1e-7``; the same relative accuracy per stage as in total), or at
+        most ``tol`` times its horizon (``tol`` per stage; the stationary run: ``tol``).
+    compression : {"roundoff", "none"}
+        As in :func:`~beliefgames.dynamics.best_response_dynamics`.
 
-    Refused before any work: a horizon that is not a positive whole number, a longest horizon that
-    no best response fits in memory (:func:`~beliefgames.evaluation.check_horizon`), and a study
-    above :data:`HORIZON_STUDY_LIMIT` stage-iterations.
+    Returns
+    -------
+    HorizonStudy
+
+    Raises
+    ------
+    InvalidGameError, ResourceLimitError
+        Before any work (:func:`check_horizon_study`): a horizon that is not a positive whole number,
+        a longest horizon that no best response fits in memory
+        (:func:`~beliefgames.evaluation.check_horizon`), and a study above
+        :data:`HORIZON_STUDY_LIMIT` stage-iterations.
+    SolverError
+        If a run's dynamics fail.
     """
-    import time
-
     horizons, iterations = check_horizon_study(game, horizons, iterations)
     tol = None if tol is None else check_tolerance(tol, "tol")
     stationary = game.replace(horizon=None)
@@ -258,10 +331,21 @@ def horizon_study(game, name="game", horizons=(1, 2, 5, 10, 20, 50, 100, 200, 50
                         tuple(seconds))
 
 
-def figure_horizons(studies, out):
-    """Value per stage of the T-stage game against T, with the stationary value (T -> infinity)."""
-    from .plotting import plain_text, pyplot, save
+def figure_horizons(studies: Sequence[HorizonStudy], out: str | os.PathLike[str]) -> list[Path]:
+    """Value per stage of the T-stage game against T, with the stationary value (T -> infinity).
 
+    Parameters
+    ----------
+    studies : sequence of HorizonStudy
+        One column each.
+    out : path
+        The directory of ``horizons.png`` and ``horizons.pdf``.
+
+    Returns
+    -------
+    list of Path
+        The files written (:func:`~beliefgames.plotting.save`).
+    """
     plt = pyplot()
     fig, axes = plt.subplots(2, len(studies), figsize=(5.2 * len(studies), 6.2), squeeze=False, sharex="col")
     for col, study in enumerate(studies):
@@ -313,7 +397,8 @@ class BoundednessThreshold:
     R2: object
     iterations: int
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The threshold as ``threshold.json`` holds it."""
         return {"scale": self.scale, "unbounded_scale": self.unbounded_scale, "R2": self.R2.tolist(),
                 "iterations": self.iterations,
                 "failure": None if self.failure is None else {"iteration": self.failure.iteration,
@@ -321,8 +406,9 @@ class BoundednessThreshold:
                                                               "message": str(self.failure)}}
 
 
-def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, information="predictor", horizon=None,
-                          compression="roundoff"):
+def boundedness_threshold(game: LQGame, iterations: int, *, rtol: float = 1e-3, first: str | None = None,
+                          information: Any = "predictor", horizon: int | None = None,
+                          compression: str = "roundoff") -> BoundednessThreshold:
     """The least scale s of R2 (``R2 -> s R2``) for which the first ``iterations`` best responses of a
     two-player zero-sum game are bounded (the paper's condition R2 + B'PB < 0 of Section III-B, at
     every step).
@@ -340,6 +426,21 @@ def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, informatio
     bounded (see :func:`~beliefgames.dynamics.best_response_dynamics`): who answers first changes
     which model must stay bounded, and a finite horizon bounds each stage.
 
+    Parameters
+    ----------
+    game : LQGame
+        Two-player zero-sum.
+    iterations : int
+        The iterations that must stay bounded.
+    rtol : float
+        Relative width of the bracket on s (``> 0``).
+    first, information, horizon, compression
+        Those of the dynamics to be bounded.
+
+    Returns
+    -------
+    BoundednessThreshold
+
     Raises
     ------
     InvalidGameError
@@ -352,9 +453,6 @@ def boundedness_threshold(game, iterations, *, rtol=1e-3, first=None, informatio
         stops there, since boundedness at that scale is unknown; the message names the scale and
         the bracket found so far.
     """
-    from .errors import UnboundedGameError
-    from .evaluation import check_horizon
-
     require_zero_sum(game, "boundedness_threshold (it scales R2 of a two-player zero-sum LQGame)",
                      "bg.best_response_dynamics on copies of the game with the players' weights R scaled "
                      "(game.replace(players=...)): a game of other players has no single R2")
