@@ -366,11 +366,16 @@ def test_a_diverging_simulation_writes_null_with_its_reason(tmp_path):
 def test_a_table_without_data_says_so(tmp_path):
     """Before: a sweep printed 0.00 % where no game had completed."""
     from beliefgames.paper.experiments import SPECTRA, SweepSettings, table1
+    from beliefgames.paper.report import render_table1, table1_rows
 
     settings = SweepSettings(instances=1, iterations=2)
     table = table1([{"index": 0, "status": "unbounded", "reason": "R2", "failed_iteration": 1}], settings)
     assert len(SPECTRA) == 6 and all(table[name] == [None, None] for name, _, _ in SPECTRA)
-    assert cli._percent(None) == "no data"
+    # the one Table I rendering, for the terminal (`sweep`) and report.md: ours (and the naive method's) missing
+    for markdown, missing, count in ((False, "no data", 2), (True, "n/a %", 4)):
+        lines = render_table1(table1_rows(table), markdown=markdown)
+        rows = [line for line in lines if line.lstrip("| ").startswith(tuple(name for name, _, _ in SPECTRA))]
+        assert len(rows) == 6 and all(line.count(missing) == count and "0.00" not in line for line in rows), lines
 
 
 # --- malformed files: always exit 2 and a message naming the key -------------------------------

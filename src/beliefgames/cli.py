@@ -961,7 +961,8 @@ def _absolute_positions(game, sim, pursuer_start):
 
 
 def _sweep(args):
-    from .paper.experiments import PAPER_TABLE1, SPECTRA, SweepSettings, run_sweep, table1
+    from .paper.experiments import SweepSettings, run_sweep, table1
+    from .paper.report import render_table1, table1_rows
 
     settings = SweepSettings(instances=args.instances, iterations=args.iterations, seed=args.seed,
                              n=args.n, m1=args.m1, m2=args.m2, p1=args.p1, p2=args.p2,
@@ -979,20 +980,12 @@ def _sweep(args):
         return _exit_code(exc)
     table = table1(store.records(), settings)
     _write_final(args.out / "table1.json", "sweep", table, args)
-    print(f"{'':10} {'<= 1e-5':>9} {'<= 1e-10':>9}   paper: {'<= 1e-5':>8} {'<= 1e-10':>9}")
-    for name, _, _ in SPECTRA:
-        a, b = table[name]
-        pa, pb = PAPER_TABLE1[name]
-        print(f"{name:10} {_percent(a):>9} {_percent(b):>9}   {'':7}{pa:>7.2f}% {pb:>8.2f}%")
+    print("\n".join(render_table1(table1_rows(table), markdown=False)))
     print(f"instances: {table['instances']} ({', '.join(f'{k} {v}' for k, v in sorted(table['status'].items()))}); "
           f"gap below {settings.convergence_tol:g} (relative) within K: {table['converged']}")
     print(f"compute time {store.seconds():.2f} s (sum over tasks); wrote {args.out / 'table1.json'}")
     store.close()
     return 0
-
-
-def _percent(value):
-    return "no data" if value is None else f"{value:.2f}%"
 
 
 def _paper(args):
