@@ -365,12 +365,17 @@ def test_a_diverging_simulation_writes_null_with_its_reason(tmp_path):
 
 def test_a_table_without_data_says_so(tmp_path):
     """Before: a sweep printed 0.00 % where no game had completed."""
-    from beliefgames.experiments import SPECTRA, SweepSettings, table1
+    from beliefgames.paper.experiments import SPECTRA, SweepSettings, table1
+    from beliefgames.paper.report import render_table1, table1_rows
 
     settings = SweepSettings(instances=1, iterations=2)
     table = table1([{"index": 0, "status": "unbounded", "reason": "R2", "failed_iteration": 1}], settings)
     assert len(SPECTRA) == 6 and all(table[name] == [None, None] for name, _, _ in SPECTRA)
-    assert cli._percent(None) == "no data"
+    # the one Table I rendering, for the terminal (`sweep`) and report.md: ours (and the naive method's) missing
+    for markdown, missing, count in ((False, "no data", 2), (True, "n/a %", 4)):
+        lines = render_table1(table1_rows(table), markdown=markdown)
+        rows = [line for line in lines if line.lstrip("| ").startswith(tuple(name for name, _, _ in SPECTRA))]
+        assert len(rows) == 6 and all(line.count(missing) == count and "0.00" not in line for line in rows), lines
 
 
 # --- malformed files: always exit 2 and a message naming the key -------------------------------
@@ -465,7 +470,7 @@ def _toml(value):
 # --- sweep stores --------------------------------------------------------------------------------
 
 def _store(tmp_path, instances=4):
-    from beliefgames.experiments import SweepSettings, SweepStore
+    from beliefgames.paper.experiments import SweepSettings, SweepStore
 
     return SweepStore(tmp_path / "store.sqlite", SweepSettings(instances=instances, iterations=2))
 
@@ -482,7 +487,7 @@ def test_a_planted_row_outside_the_sweep_is_not_counted(tmp_path):
 
 def test_a_corrupted_row_is_refused_with_its_index(tmp_path):
     """Before: a corrupted store row ended a sweep with a traceback."""
-    from beliefgames.experiments import SweepStoreError
+    from beliefgames.paper.experiments import SweepStoreError
 
     store = _store(tmp_path)
     with store.db:
@@ -493,7 +498,7 @@ def test_a_corrupted_row_is_refused_with_its_index(tmp_path):
 
 def test_two_processes_creating_one_store(tmp_path):
     """Before: two processes creating one sweep store at once: IntegrityError."""
-    from beliefgames.experiments import SweepSettings, SweepStore
+    from beliefgames.paper.experiments import SweepSettings, SweepStore
 
     settings = SweepSettings(instances=4, iterations=2)
     path = tmp_path / "store.sqlite"
@@ -531,7 +536,7 @@ def test_a_malformed_thread_setting_is_refused(tmp_path, monkeypatch, capsys):
 
 def test_an_interrupted_study_writes_the_finished_sources(tmp_path, monkeypatch, capsys):
     """A stop signal during the second game of `beliefgames information` keeps the first one's study."""
-    import beliefgames.studies as studies
+    import beliefgames.paper.studies as studies
 
     real, calls = studies.information_study, []
 
@@ -641,7 +646,7 @@ def test_duplicated_key_message_names_the_file(tmp_path, capsys):
 def test_sweep_settings_are_normalised():
     import numpy as np
 
-    from beliefgames.experiments import SweepSettings
+    from beliefgames.paper.experiments import SweepSettings
 
     s = SweepSettings(instances=4.0, chunk_size=np.int64(2), iterations=2)
     assert s.instances == 4 and type(s.instances) is int and type(s.chunk_size) is int
@@ -653,7 +658,7 @@ def test_a_forkserver_default_does_not_break_a_sweep(tmp_path):
     server, so the parent watch ended them all.  The sweep uses spawn whatever the default."""
     script = (
         "import multiprocessing as mp, sys\n"
-        "from beliefgames.experiments import SweepSettings, run_sweep\n"
+        "from beliefgames.paper.experiments import SweepSettings, run_sweep\n"
         "if __name__ == '__main__':\n"
         "    mp.set_start_method('forkserver')\n"
         "    store = run_sweep(SweepSettings(instances=4, iterations=2, chunk_size=2), sys.argv[1], workers=2,"

@@ -17,8 +17,6 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "beliefgames"
 #: Modules that may import lazily: the command line and the figures (matplotlib is slow to import).
 LAZY_ALLOWED = {"cli", "plotting"}
-#: Moving into the paper-study subpackage (their lazy imports go with the move).
-MOVING = {"studies", "report", "experiments"}
 
 
 def _modules():
@@ -81,7 +79,7 @@ def test_the_module_imports_form_no_cycle():
 def test_no_function_level_import_of_the_package_outside_cli_and_plotting():
     found = []
     for module, package, tree in _modules():
-        if module.split(".")[0] in LAZY_ALLOWED | MOVING or module == "":
+        if module.split(".")[0] in LAZY_ALLOWED or module == "":
             continue
         found += [f"{module}:{node.lineno} imports .{node.module or ''}" for _, node in
                   _relative_imports(tree, package, False)]
