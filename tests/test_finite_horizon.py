@@ -111,6 +111,17 @@ def test_average_cost_per_stage_tends_to_the_stationary_value():
     assert gaps[1] / gaps[2] == pytest.approx(4.0, rel=0.25)  # O(1/T)
 
 
+def test_a_horizon_study_states_its_values_per_stage():
+    """The numbers `beliefgames horizon` prints come from the study: brackets [1, 3] over T = 2 and [4, 8]
+    over T = 4 are 1 and 1.5 per stage, 0 and 0.5 above a stationary value of 1."""
+    from beliefgames.paper.studies import HorizonStudy
+
+    study = HorizonStudy("g", (2, 4), ((1.0, 3.0), (4.0, 8.0)), (0.9, 1.1), (1, 1), (0.0, 0.0))
+    assert study.per_stage == ((0.5, 1.5), (1.0, 2.0))
+    assert study.value_per_stage == pytest.approx((1.0, 1.5)) and study.stationary_value == pytest.approx(1.0)
+    assert study.difference_from_stationary == pytest.approx((0.0, 0.5))
+
+
 def test_unbounded_stage_is_named():
     """A maximiser that is unbounded over the horizon: M_t of its own cost is not positive definite at
     some stage (for it: R2 + B'P_{t+1}B not negative definite), and the error names the stage."""

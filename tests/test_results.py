@@ -73,6 +73,30 @@ def test_every_kind_round_trips_through_the_one_owner(pursuers, tmp_path):
     assert json.loads(paths["simulate"].read_text())["seed"] == 4
 
 
+def test_a_saved_file_says_how_many_rounds_made_its_profile(pursuers, tmp_path):
+    """`--from FILE` reports the rounds of the saved dynamics: result.json counts its steps (three
+    players: three steps a round; the zero-sum run's "iterations" is its list of rows, not a count),
+    reduce.json and simulation.json say it."""
+    assert bg.load_result(pursuers.save(tmp_path / "result.json")).rounds == pursuers.rounds > 1
+    zero_sum = bg.best_response_dynamics(bg.examples.paper_game(), 3)
+    assert bg.load_result(zero_sum.save(tmp_path / "paper.json")).rounds == 3
+    rows = order_study(pursuers.game, pursuers.profile, [2])
+    path = results.save_reduce(tmp_path / "reduce.json", pursuers.game, pursuers.profile, rows, 7, 1.0)
+    assert bg.load_result(path).rounds == 7
+
+
+def test_a_saved_record_is_written_anew_without_its_old_provenance(pursuers, tmp_path):
+    """`run --from RESULT.json --analyse` rewrites a saved run: the record without its provenance (every
+    key provenance() writes), then a new provenance; nothing else of the file changes."""
+    assert sorted(results.provenance("run")) == sorted(results.PROVENANCE_KEYS)
+    old = json.loads(pursuers.save(tmp_path / "result.json").read_text())
+    record = results.without_provenance(old)
+    assert not set(record) & set(results.PROVENANCE_KEYS) and {**record, **{k: old[k] for k in
+                                                                      results.PROVENANCE_KEYS}} == old
+    new = json.loads(results.save(tmp_path / "again.json", "run", record, command="beliefgames run new").read_text())
+    assert new["command"] == "beliefgames run new" and results.without_provenance(new) == record
+
+
 def test_a_file_of_a_newer_format_is_refused_naming_its_version(pursuers, tmp_path):
     data = json.loads(pursuers.save(tmp_path / "result.json").read_text())
     data.update(format_version=2, version="9.0.0")

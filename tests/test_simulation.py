@@ -161,3 +161,108 @@ def test_the_exact_total_is_that_of_the_simulated_prior():
     lo, hi = sim.total_ci95s["min"]
     se = (hi - lo) / (2 * 1.96)
     assert abs(sim.total_costs["min"] - total) < 4 * se < 0.05 * total  # the simulation agrees, with teeth
+
+
+# --- the price of partial information, and planar positions (moved out of the command line) --------
+
+def test_price_of_partial_information_of_a_zero_sum_run(paper):
+    """The value bracket of a run minus the perfect-information value, here from value iteration on the
+    game Riccati equation (tr(P W)), not from the library's solver."""
+    from beliefgames.perfect_information import price_of_partial_information
+
+    result = bg.best_response_dynamics(paper, 3)
+    value = float(np.trace(_value_iteration(paper) @ paper.W))
+    found = price_of_partial_information(result)
+    low, high = result.value_bracket
+    assert found.error is None and found.value == pytest.approx(value, rel=1e-10)
+    assert found.price == pytest.approx((low - value, high - value), rel=1e-9)
+    assert found.to_dict() == {"perfect_information_value": found.value,
+                               "price_of_partial_information": list(found.price)}
+
+
+def _coupled_riccati_values(game, steps=20000, tol=1e-14):
+    """Feedback Nash costs tr(P_i W) of a two-player game with full state feedback, by the backward
+    recursion of the coupled Riccati difference equations (Basar & Olsder), until stationary: at each
+    stage both gains solve the stage game's linear equations, then each P_i is updated."""
+    (a, pa), (b, pb) = game.players.items()
+    A, W = np.array(game.A), np.array(game.W)
+    B = {a: np.array(pa.B), b: np.array(pb.B)}
+    R = {(i, j): np.array(game.players[i].R.get(j, np.zeros((B[j].shape[1],) * 2))) for i in (a, b) for j in (a, b)}
+    P = {a: np.zeros_like(A), b: np.zeros_like(A)}
+    ma, mb = B[a].shape[1], B[b].shape[1]
+    for _ in range(steps):
+        lhs = np.block([[R[a, a] + B[a].T @ P[a] @ B[a], B[a].T @ P[a] @ B[b]],
+                        [B[b].T @ P[b] @ B[a], R[b, b] + B[b].T @ P[b] @ B[b]]])
+        K = np.linalg.solve(lhs, -np.vstack([B[a].T @ P[a] @ A, B[b].T @ P[b] @ A]))
+        K = {a: K[:ma], b: K[ma:ma + mb]}
+        Acl = A + B[a] @ K[a] + B[b] @ K[b]
+        new = {i: np.array(game.players[i].Q) + sum(K[j].T @ R[i, j] @ K[j] for j in (a, b)) + Acl.T @ P[i] @ Acl
+               for i in (a, b)}
+        done = all(np.linalg.norm(new[i] - P[i]) <= tol * max(1.0, np.linalg.norm(new[i])) for i in (a, b))
+        P = new
+        if done:
+            break
+    return {i: float(np.trace(P[i] @ W)) for i in (a, b)}
+
+
+def test_price_of_partial_information_of_a_general_game():
+    """Each player's exact cost of the final profile (the N-player reference's Lyapunov costs) minus its
+    feedback Nash cost with full information (the coupled Riccati recursion above)."""
+    from beliefgames.perfect_information import price_of_partial_information
+    from reference.nplayer import reference_costs, reference_of
+
+    game = bg.examples.scalar_game()
+    assert not game.zero_sum and len(game.names) == 2
+    result = bg.best_response_dynamics(game, 6)
+    A, W, players = reference_of(game)
+    costs = reference_costs(A, W, players, {k: (s.F, s.G, s.H) for k, s in result.profile.items()})
+    values = _coupled_riccati_values(game)
+    found = price_of_partial_information(result)
+    assert found.error is None and found.values == pytest.approx(values, rel=1e-9)
+    assert found.price == pytest.approx({k: costs[k] - values[k] for k in game.names}, rel=1e-7, abs=1e-9)
+    assert set(found.to_dict()) == {"perfect_information_values", "price_of_partial_information"}
+
+
+def test_price_of_partial_information_without_a_saddle_point(paper):
+    """With full information the maximiser of R2 = -1 drives J to infinity: the price is unknown and
+    the reason is kept (result.json's perfect_information_error), not raised."""
+    from beliefgames.perfect_information import price_of_partial_information
+
+    result = bg.best_response_dynamics(paper.replace(R2=[[-1.0]]), 1, throw=False)
+    found = price_of_partial_information(result)
+    assert isinstance(found.error, bg.UnboundedGameError) and found.price is None and found.values is None
+    assert found.to_dict() == {"perfect_information_value": None, "perfect_information_error": str(found.error)}
+
+
+def test_absolute_positions_follow_the_pursuers_own_kinematics(pursuit):
+    """The pursuer integrates its own inputs as a double integrator written out here (step 0.1, from
+    rest at its start), and the evader is the pursuer minus the relative position."""
+    from beliefgames.simulation import absolute_positions, relative_start
+
+    assert relative_start((1.0, 2.0), (4.0, -1.0)) == pytest.approx([-3.0, 3.0, 0.0, 0.0])
+    profile = bg.best_response_dynamics(pursuit, 1).profile
+    sim = simulate(pursuit, profile, steps=30, runs=3, seed=1, x0_mean=relative_start((0.0, 0.0), (100.0, 0.0)))
+    got = absolute_positions(pursuit, sim, (5.0, -2.0))
+    u = sim.u["min"]
+    pos, vel = np.tile([5.0, -2.0], (3, 1)), np.zeros((3, 2))
+    for t in range(31):
+        assert np.allclose(got["pursuer"][:, t], pos, rtol=1e-12, atol=1e-9), t
+        if t < 30:
+            pos, vel = pos + 0.1 * vel, vel + 0.1 * u[:, t]
+    assert np.allclose(got["evader"], got["pursuer"] - sim.x[:, :, :2], rtol=1e-12, atol=1e-12)
+    with pytest.raises(bg.InvalidGameError, match="n = 4"):
+        absolute_positions(bg.examples.paper_game(), sim, (0.0, 0.0))
+
+
+def test_the_planar_examples_are_the_relative_double_integrators():
+    """examples.PLANAR_POSITIONS names exactly the examples whose state is [px, py, vx, vy] = pursuer -
+    evader: zero-sum, A the double integrator with step 0.1 and both players measuring the position."""
+    from beliefgames.examples import EXAMPLES, PLANAR_POSITIONS
+
+    A = np.eye(4) + 0.1 * np.eye(4, k=2)
+    C = np.eye(2, 4)
+    for name, make in EXAMPLES.items():
+        g = make()
+        relative = g.zero_sum and g.n == 4 and np.allclose(g.A, A) and all(
+            np.allclose(s.C, C) for s in g.players.values())
+        assert (name in PLANAR_POSITIONS) == relative, name

@@ -26,11 +26,11 @@ from .dynamics import DEFAULT_RTOL, MAX_ROUNDS, best_response_dynamics, full_ord
 from .evaluation import check_horizon, evaluate, horizon_seconds
 from .errors import (BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError, SolverError,
                      UnboundedGameError)
-from .examples import EXAMPLES
+from .examples import EXAMPLES, PLANAR_POSITIONS
 from .paper.experiments import DEFAULT_R2_MARGIN, SweepStoreError
 from .io import game_to_toml, load_game
 from .results import (FILE_NAMES, attach_analysis, load_result, run_record, save, save_equilibria, save_reduce,
-                      simulation_record, summary)
+                      simulation_record, summary, without_provenance)
 from .linalg import threads_from_environment
 from .validation import (INFORMATION, SCHEDULES, check_choice, check_count, check_horizon_value, check_tolerance,
                          count_kind, real_array, tolerance_kind)
@@ -269,11 +269,8 @@ def _profile_from_file(args):
     _refuse_with_from(args, _DYNAMICS_ONLY, "the saved strategies are used as they are")
     saved = load_result(args.saved, order=getattr(args, "order", None))
     check_horizon(saved.game)
-    rounds = saved.data.get("iterations")  # reduce.json and simulation.json say it; result.json has steps
-    if type(rounds) is not int:
-        rounds = len(saved.data.get("steps") or []) // len(saved.game.names)
     _note_failed(saved)
-    return saved.game, saved.profile, saved.data.get("information"), rounds
+    return saved.game, saved.profile, saved.data.get("information"), saved.rounds
 
 
 def _note_failed(saved):
@@ -638,7 +635,7 @@ def _run(args):
     try:
         _summarise(result)
         result.nash_conv  # noqa: B018 - the final certificate, kept by the result for result.json
-        extra, analysis = _perfect_information(game, result), None
+        extra, analysis = _perfect_information(result), None
         if args.analyse and args.out is not None and not interrupted:
             analysis = analyse_dynamics(result)
     except KeyboardInterrupt as exc:  # the iterations are finished: write them without what was cut short
@@ -754,11 +751,6 @@ def _write_final(path, kind, record, args):
         save(path, kind, record, command=args.command_line)
 
 
-def _without_header(data):
-    """A saved file's record without its provenance (written anew when the file is rewritten)."""
-    return {k: v for k, v in data.items() if k not in ("kind", "format_version", "version", "created", "command")}
-
-
 def _run_saved(args):
     """`run --from RESULT.json --analyse/--plot --out DIR`: analyse or plot a saved run again."""
     _refuse_with_from(args, _RUN_ONLY, "the saved run's settings are kept; run the game itself to change them")
@@ -774,7 +766,7 @@ def _run_saved(args):
     if args.analyse:
         analysis = analyse_dynamics(saved)
         attach_analysis(data, analysis)
-        _write_final(args.out / "result.json", "run", _without_header(data), args)
+        _write_final(args.out / "result.json", "run", without_provenance(data), args)
         print(f"wrote {args.out / 'result.json'} (the saved run with the belief analysis)")
     if args.plot:
         _plot_run(data, analysis, args.out)
@@ -807,35 +799,28 @@ def _tolerances(args):
     return (args.tol, None) if args.absolute_tol else (None, args.tol)
 
 
-def _perfect_information(game, result):
-    """Print and return the perfect-information value(s) and the price of partial information."""
-    from .perfect_information import perfect_information_game
+def _perfect_information(result):
+    """Print the perfect-information value(s) and the price of partial information; returns what result.json
+    holds of them."""
+    from .perfect_information import price_of_partial_information
 
-    try:
-        pi = perfect_information_game(game)
-    except SolverError as exc:
+    found = price_of_partial_information(result)
+    game, exc = result.game, found.error
+    if exc is not None:
         what = f"no saddle point ({exc.condition})" if game.zero_sum else f"no feedback Nash equilibrium found ({exc})"
         print(f"perfect-information game: {what}")
-        return {"perfect_information_value": None, "perfect_information_error": str(exc)}
-    if not game.zero_sum:
-        out = {"perfect_information_values": pi.values}
-        line = "perfect-information (feedback Nash) costs " + ", ".join(f"{k} {v:.9g}" for k, v in pi.values.items())
-        costs = result.nash_conv.costs if result.nash_conv is not None else None
-        if costs is not None:
-            out["price_of_partial_information"] = {k: costs[k] - pi.values[k] for k in game.names}
-            line += "; price of partial information " + ", ".join(
-                f"{k} {costs[k] - pi.values[k]:.6g}" for k in game.names)
+    elif not game.zero_sum:
+        line = "perfect-information (feedback Nash) costs " + ", ".join(f"{k} {v:.9g}" for k, v in found.values.items())
+        if found.price is not None:
+            line += "; price of partial information " + ", ".join(f"{k} {v:.6g}" for k, v in found.price.items())
         print(line)
-        return out
-    value = pi.value
-    out = {"perfect_information_value": value}
-    line = f"perfect-information value {value:.12g}" + ("" if game.horizon is None else " (total over the horizon)")
-    if result.value_bracket is not None:
-        low, high = result.value_bracket
-        out["price_of_partial_information"] = [low - value, high - value]
-        line += f"; price of partial information in [{low - value:.6g}, {high - value:.6g}]"
-    print(line)
-    return out
+    else:
+        line = f"perfect-information value {found.value:.12g}" + ("" if game.horizon is None else
+                                                                   " (total over the horizon)")
+        if found.price is not None:
+            line += f"; price of partial information in [{found.price[0]:.6g}, {found.price[1]:.6g}]"
+        print(line)
+    return found.to_dict()
 
 
 def _summarise(result):
@@ -910,16 +895,15 @@ def _reduce(args):
 
 def _simulate(args):
     from .plotting import figure_positions, figure_simulation
-    from .simulation import beliefs, simulate
+    from .simulation import absolute_positions, beliefs, relative_start, simulate
 
     game, profile, _, rounds = _profile(args)
-    positions = args.positions or args.example in ("pursuit-evasion", "spoofing")
+    positions = args.positions or args.example in PLANAR_POSITIONS
     if positions and (game.n != 4 or not game.zero_sum):
         raise InvalidGameError("--positions needs a two-player zero-sum game with state [px, py, vx, vy] (n = 4)")
     x0_mean = game.x0_mean
     if positions and not np.any(x0_mean):
-        x0_mean = np.array([args.pursuer_start[0] - args.evader_start[0], args.pursuer_start[1] - args.evader_start[1],
-                            0.0, 0.0])
+        x0_mean = relative_start(args.pursuer_start, args.evader_start)
     sim = _in_worker(lambda: simulate(game, profile, steps=args.steps, runs=args.runs, seed=args.seed,
                                       x0_mean=x0_mean))
     believed = {name: beliefs(s, sim.xi[name], game.X0) if s.model is not None else None for name, s in profile.items()}
@@ -932,7 +916,7 @@ def _simulate(args):
     figure_simulation(sim, believed, args.out, labels)
     if positions:
         first, second = game.names
-        abs_pos = _absolute_positions(game, sim, args.pursuer_start)
+        abs_pos = absolute_positions(game, sim, args.pursuer_start)
         figure_positions(abs_pos, believed[first], believed[second], args.out)
     for name in (game.names[:1] if game.zero_sum else game.names):
         lo, hi = sim.ci95s[name]
@@ -943,21 +927,6 @@ def _simulate(args):
               f"{sim.average_costs[name]:.6g}, 95% CI [{lo:.6g}, {hi:.6g}]; analytic {analytic}")
     print(f"wrote {args.out / 'simulation.json'} and figures in {args.out}")
     return 0
-
-
-def _absolute_positions(game, sim, pursuer_start):
-    """Pursuer from its own dynamics (x_p+ = A x_p + B1 u1), evader = pursuer - relative state.
-
-    The relative model does not say whose motion the process noise disturbs; here the evader
-    absorbs it (``e+ = A e - B2 u2 - w``).
-    """
-    runs, T1, n = sim.x.shape
-    p = np.zeros((runs, T1, n))
-    p[:, 0, :2] = pursuer_start
-    first = game.names[0]
-    for t in range(T1 - 1):
-        p[:, t + 1] = p[:, t] @ game.A.T + sim.u[first][:, t] @ game.players[first].B.T
-    return {"pursuer": p[:, :, :2], "evader": (p - sim.x)[:, :, :2]}
 
 
 def _sweep(args):
@@ -1034,13 +1003,13 @@ def _study_exit(stopped, studies):
 
 
 def _information_study(args):
-    from .paper.studies import check_information_study, figure_information, information_study
+    from .paper.studies import PATTERNS, check_information_study, figure_information, information_study
 
     def show(name, game, study):
         first, second = game.names
         print(f"{name}: value brackets by information pattern ({first} / {second})")
         for label, (low, high) in study.brackets.items():
-            a, b = ("filter" if c == "f" else "predictor" for c in label)
+            a, b = PATTERNS[label]
             print(f"  {a:>9} / {b:<9} [{low:.10f}, {high:.10f}]  ({study.iterations[label]} iterations, "
                   f"{study.status[label]})")
         for what, (lo, hi) in study.gains.items():
@@ -1070,9 +1039,9 @@ def _horizon_study(args):
         print(f"{name}: stationary value (average cost per stage) in [{lo:.10f}, {hi:.10f}]")
         print(f"  {'T':>6} {'value bracket (total)':>38} {'per stage':>14} {'minus stationary':>17} {'k':>3} "
               f"{'seconds':>8}")
-        for T, (a, b), k, sec in zip(study.horizons, study.brackets, study.iterations, study.seconds):
-            mid = 0.5 * (a + b) / T
-            print(f"  {T:>6} [{a:>17.10g}, {b:>17.10g}] {mid:>14.9f} {mid - 0.5 * (lo + hi):>17.3e} {k:>3} {sec:>8.2f}")
+        for T, (a, b), mid, gap, k, sec in zip(study.horizons, study.brackets, study.value_per_stage,
+                                               study.difference_from_stationary, study.iterations, study.seconds):
+            print(f"  {T:>6} [{a:>17.10g}, {b:>17.10g}] {mid:>14.9f} {gap:>17.3e} {k:>3} {sec:>8.2f}")
 
     studies, stopped = _each_study(sources, lambda name, game: horizon_study(
         game, name, args.horizons, iterations=args.iterations, **_study_tolerance(args),

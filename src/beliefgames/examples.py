@@ -16,7 +16,7 @@ from .linalg import spectral_radius
 from .validation import check_count, check_tolerance, random_generator
 
 __all__ = ["paper_game", "pursuit_evasion", "pursuit_evasion_spoofing", "two_pursuers", "defenders", "scalar_game",
-           "general_sum", "random_game", "EXAMPLES"]
+           "general_sum", "random_game", "EXAMPLES", "PLANAR_POSITIONS"]
 
 
 def paper_game(R2=-7.5):
@@ -226,3 +226,8 @@ EXAMPLES = {
     "general-sum": general_sum,
     "random": random_game,
 }
+
+#: The examples whose state is the relative planar position and velocity ``[px, py, vx, vy] =
+#: pursuer - evader`` of two double integrators (:func:`~beliefgames.simulation.absolute_positions`;
+#: ``beliefgames simulate --example NAME`` plots their absolute positions by default).
+PLANAR_POSITIONS = frozenset({"pursuit-evasion", "spoofing"})

@@ -19,6 +19,7 @@ The *price of partial information* is a player's cost under partial information 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -27,8 +28,13 @@ from .linalg import RESIDUAL_RTOL, solve_control_dare, spectral_radius, with_bla
 from .lqg import solve_regulator
 from .validation import check_count, random_generator
 
+if TYPE_CHECKING:
+    from .dynamics import DynamicsResult
+    from .game import Game
+
 __all__ = ["PerfectInformation", "perfect_information_game", "feedback_nash", "finite_horizon_feedback_nash",
-           "FeedbackNashEquilibrium", "feedback_nash_equilibria", "EQUILIBRIUM_RESIDUAL_RTOL", "gain_response"]
+           "FeedbackNashEquilibrium", "feedback_nash_equilibria", "EQUILIBRIUM_RESIDUAL_RTOL", "gain_response",
+           "PriceOfInformation", "price_of_partial_information"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -466,3 +472,77 @@ def _best_response_gains(game, order, sweeps=60):
         for i in order:
             K[i] = gain_response(game, i, K).K
     return K
+
+
+# --- the price of partial information ----------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class PriceOfInformation:
+    """What partial information costs: a run's costs beside those of the same game with perfect information.
+
+    Attributes
+    ----------
+    game : Game
+    values : dict or None
+        ``{name: cost}`` with perfect information (:func:`perfect_information_game`); None when that
+        game has no equilibrium (``error`` says why).
+    price : tuple or dict or None
+        Zero-sum game: ``(low, high)``, the run's value bracket minus the perfect-information value
+        (the value with partial information lies in the bracket).  Any other game: ``{name: cost -
+        value}`` with the final profile's exact costs.  None when either side is not known (no
+        perfect-information equilibrium, no bracket, an unstable final profile).
+    error : SolverError or None
+        Why the perfect-information game has no equilibrium.
+    """
+
+    game: Game
+    values: dict[str, float] | None
+    price: tuple[float, float] | dict[str, float] | None
+    error: SolverError | None = None
+
+    @property
+    def value(self) -> float | None:
+        """The zero-sum game's perfect-information value (the first player's cost; None without one)."""
+        require_zero_sum(self.game, "PriceOfInformation.value", "the per-player dict .values")
+        return None if self.values is None else self.values[self.game.names[0]]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The keys ``result.json`` holds: ``perfect_information_value`` (zero-sum) or
+        ``perfect_information_values``, ``price_of_partial_information`` when known, and
+        ``perfect_information_error`` when the perfect-information game has no equilibrium."""
+        if self.error is not None:
+            return {"perfect_information_value": None, "perfect_information_error": str(self.error)}
+        out: dict[str, Any] = ({"perfect_information_value": self.value} if self.game.zero_sum
+                               else {"perfect_information_values": dict(self.values)})
+        if self.price is not None:
+            out["price_of_partial_information"] = (list(self.price) if self.game.zero_sum else dict(self.price))
+        return out
+
+
+def price_of_partial_information(result: DynamicsResult) -> PriceOfInformation:
+    """The price of partial information of a run: its costs minus the perfect-information ones.
+
+    Parameters
+    ----------
+    result : DynamicsResult
+        A run of :func:`~beliefgames.dynamics.best_response_dynamics` (its game, its value bracket for
+        a zero-sum game, else the exact costs of its final profile, ``result.nash_conv.costs``).
+
+    Returns
+    -------
+    PriceOfInformation
+        With ``error`` set, not raised, when the perfect-information game has no equilibrium (no
+        saddle point, or no feedback Nash equilibrium found).
+    """
+    game = result.game
+    try:
+        values = perfect_information_game(game).values
+    except SolverError as exc:
+        return PriceOfInformation(game, None, None, exc)
+    if game.zero_sum:
+        bracket, value = result.value_bracket, values[game.names[0]]
+        price = None if bracket is None else (bracket[0] - value, bracket[1] - value)
+        return PriceOfInformation(game, dict(values), price)
+    costs = result.nash_conv.costs if result.nash_conv is not None else None
+    price = None if costs is None else {name: costs[name] - values[name] for name in game.names}
+    return PriceOfInformation(game, dict(values), price)

@@ -44,7 +44,7 @@ from .io import game_from_mapping, game_to_dict, naming, null_nonfinite, read_js
 from .strategy import LinearStrategy
 from .validation import COMPRESSIONS, check_count
 
-__all__ = ["FORMAT_VERSION", "FILE_NAMES", "KINDS", "PROFILE_KINDS", "library_version", "provenance", "run_record", "attach_analysis",
+__all__ = ["FORMAT_VERSION", "FILE_NAMES", "KINDS", "PROFILE_KINDS", "library_version", "provenance", "PROVENANCE_KEYS", "without_provenance", "run_record", "attach_analysis",
            "reduce_record", "simulation_record", "equilibria_record", "save", "save_run", "save_reduce", "save_equilibria", "SavedResult",
            "load_result", "check_run_layout", "summary"]
 
@@ -67,6 +67,26 @@ def library_version() -> str:
         return version("beliefgames")
     except PackageNotFoundError:
         return "0+unknown"
+
+
+#: The keys of every saved file's provenance (:func:`provenance`).
+PROVENANCE_KEYS = ("kind", "format_version", "version", "created", "command")
+
+
+def without_provenance(data: dict) -> dict:
+    """A saved file's record without its provenance: what :func:`save` takes to write it anew (with a
+    new provenance).
+
+    Parameters
+    ----------
+    data : dict
+        A saved file's contents (:attr:`SavedResult.data`).
+
+    Returns
+    -------
+    dict
+    """
+    return {key: value for key, value in data.items() if key not in PROVENANCE_KEYS}
 
 
 def provenance(kind: str, command: str | None = None) -> dict:
@@ -309,6 +329,15 @@ class SavedResult:
     def format_version(self) -> int:
         """0 for files written before the header existed."""
         return self.data.get("format_version", 0)
+
+    @property
+    def rounds(self) -> int:
+        """The rounds of the dynamics that made the saved profile: ``iterations`` of reduce.json and
+        simulation.json, else the steps of result.json over the players (0 when the file says neither)."""
+        rounds = self.data.get("iterations")  # result.json's "iterations" of a zero-sum run is its list of rows
+        if type(rounds) is not int:
+            rounds = len(self.data.get("steps") or []) // len(self.game.names)
+        return rounds
 
     def require_run(self, what: str) -> None:
         """Raise unless this is a run's ``result.json`` (``what`` needs its steps)."""

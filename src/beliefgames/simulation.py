@@ -20,7 +20,7 @@ from .results import save, simulation_record
 from .strategy import initial_state, profile_of
 from .validation import check_count, random_generator
 
-__all__ = ["Simulation", "simulate", "initial_state", "Beliefs", "beliefs"]
+__all__ = ["Simulation", "simulate", "initial_state", "Beliefs", "beliefs", "relative_start", "absolute_positions"]
 
 
 def _at(strategy, t):
@@ -373,3 +373,61 @@ def beliefs(strategy, xi, x0_cov):
         opponent_state=xi[:, :, n:2 * n] if higher else None,
         opponent_state_cov=covs[:, n:2 * n, n:2 * n] if higher else None,
     )
+
+
+# --- planar pursuit in relative coordinates ---------------------------------------------------------
+
+def relative_start(pursuer_start, evader_start) -> np.ndarray:
+    """The relative state ``[px, py, vx, vy] = pursuer - evader`` of two players at rest at the given positions.
+
+    Parameters
+    ----------
+    pursuer_start, evader_start : (float, float)
+        Planar positions.
+
+    Returns
+    -------
+    ndarray
+        Shape ``(4,)``, the velocities zero (a mean initial state for :func:`simulate`, ``x0_mean=``).
+    """
+    p, e = np.asarray(pursuer_start, dtype=float), np.asarray(evader_start, dtype=float)
+    return np.array([p[0] - e[0], p[1] - e[1], 0.0, 0.0])
+
+
+def absolute_positions(game, sim, pursuer_start) -> dict[str, np.ndarray]:
+    """Both players' planar positions in a simulation of a game in relative coordinates.
+
+    The pursuer (the first player) moves by its own dynamics ``p+ = A p + B1 u1`` from
+    ``pursuer_start`` at rest, and the evader is ``e = p - x``.  The relative model does not say whose
+    motion the process noise disturbs; here the evader absorbs it (``e+ = A e - B2 u2 - w``).
+
+    Parameters
+    ----------
+    game : Game
+        Two-player zero-sum with state ``[px, py, vx, vy] = pursuer - evader`` (:data:`~beliefgames.examples.PLANAR_POSITIONS`).
+    sim : Simulation
+        A simulation of ``game`` (:func:`simulate`).
+    pursuer_start : (float, float)
+        The pursuer's position at t = 0.
+
+    Returns
+    -------
+    dict
+        ``{"pursuer": p, "evader": e}``, each of shape ``(runs, steps + 1, 2)``.
+
+    Raises
+    ------
+    InvalidGameError
+        If the game is not two-player zero-sum with n = 4.
+    """
+    if not game.zero_sum or game.n != 4:
+        raise InvalidGameError("absolute_positions is for a two-player zero-sum game in relative planar coordinates, "
+                               "state [px, py, vx, vy] = pursuer - evader (n = 4, like bg.examples.pursuit_evasion()); "
+                               f"this game has n = {game.n} and {len(game.names)} player(s)")
+    runs, T1, n = sim.x.shape
+    p = np.zeros((runs, T1, n))
+    p[:, 0, :2] = pursuer_start
+    first = game.names[0]
+    for t in range(T1 - 1):
+        p[:, t + 1] = p[:, t] @ game.A.T + sim.u[first][:, t] @ game.players[first].B.T
+    return {"pursuer": p[:, :, :2], "evader": (p - sim.x)[:, :, :2]}

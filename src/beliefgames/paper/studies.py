@@ -222,6 +222,22 @@ class HorizonStudy:
         """Brackets divided by T."""
         return tuple((lo / T, hi / T) for T, (lo, hi) in zip(self.horizons, self.brackets))
 
+    @property
+    def value_per_stage(self) -> tuple[float, ...]:
+        """Midpoints of the brackets divided by T (the brackets are narrow; ``per_stage`` bounds them)."""
+        return tuple(0.5 * (lo + hi) / T for T, (lo, hi) in zip(self.horizons, self.brackets))
+
+    @property
+    def stationary_value(self) -> float:
+        """Midpoint of the stationary bracket (the average cost per stage)."""
+        lo, hi = self.stationary
+        return 0.5 * (lo + hi)
+
+    @property
+    def difference_from_stationary(self) -> tuple[float, ...]:
+        """``value_per_stage`` minus ``stationary_value``: the end effects per stage, about 1/T."""
+        return tuple(v - self.stationary_value for v in self.value_per_stage)
+
     def to_dict(self) -> dict[str, Any]:
         """The study as ``horizons.json`` holds it (brackets in total and per stage, the stationary one)."""
         return {"name": self.name, "horizons": list(self.horizons), "brackets": [list(b) for b in self.brackets],
@@ -349,10 +365,7 @@ def figure_horizons(studies: Sequence[HorizonStudy], out: str | os.PathLike[str]
     plt = pyplot()
     fig, axes = plt.subplots(2, len(studies), figsize=(5.2 * len(studies), 6.2), squeeze=False, sharex="col")
     for col, study in enumerate(studies):
-        T = list(study.horizons)
-        mid = [0.5 * (lo + hi) for lo, hi in study.per_stage]
-        s_lo, s_hi = study.stationary
-        value = 0.5 * (s_lo + s_hi)
+        T, mid, value = list(study.horizons), list(study.value_per_stage), study.stationary_value
         ax = axes[0, col]
         ax.semilogx(T, mid, "o-", label="T-stage game: value / T (bracket narrower than the marks)")
         ax.axhline(value, color="k", ls="--", lw=1, label=f"stationary value {value:.6f}")
