@@ -154,7 +154,8 @@ MUTANTS = (
            "        reduced = LinearStrategy(sla.block_diag(Ti @ Fs @ T, Fu), np.vstack([Ti @ Gs, Gu]),\n"
            "                                 np.hstack([Hs @ T, Hu]), self.strategy.J, player=self.strategy.player)\n"
            "        return ReducedStrategy(reduced, keep + nu, q, nu, self.hsv, bound, limited)",
-           "        reduced = LinearStrategy(Ti @ Fs @ T, Ti @ Gs, Hs @ T, self.strategy.J, player=self.strategy.player)\n"
+           "        reduced = LinearStrategy(Ti @ Fs @ T, Ti @ Gs, Hs @ T, self.strategy.J, "
+           "player=self.strategy.player)\n"
            "        return ReducedStrategy(reduced, keep, q, nu, self.hsv, bound, limited)",
            "balanced truncation drops the unstable and marginal modes instead of keeping them"),
     Mutant("tv-projection-shifted", "reduction.py",

@@ -160,7 +160,7 @@ def test_malformed_n_player_npz_files_are_refused_naming_the_member(tmp_path):
 
 def renamed(game, names):
     """``game`` with its players renamed (weights and feedthrough follow)."""
-    new = dict(zip(game.names, names))
+    new = dict(zip(game.names, names, strict=True))
     players = {new[k]: dataclasses.replace(s, R={new[j]: M for j, M in s.R.items()},
                                            D={new[j]: M for j, M in s.D.items()}) for k, s in game.players.items()}
     return game.replace(players=players)
@@ -258,7 +258,7 @@ def test_profile_mat_is_what_matlab_load_reads(profiles, tmp_path):
     data = scipy.io.loadmat(path)
     assert cell_strings(data["players"]) == list(profile) and data["format_version"][0, 0] == 1
     assert list(data["stages"].reshape(-1)) == [4.0] * len(profile)
-    for i, (name, s) in enumerate(profile.items()):
+    for i, s in enumerate(profile.values()):
         F, G, H, xi0 = (data[key][0, i] for key in ("F", "G", "H", "xi0"))
         assert F.shape == (s.order, s.order, 4) and G.shape == (s.order, 1, 4) and H.shape == (1, s.order, 4)
         for t in range(4):
@@ -360,13 +360,14 @@ def test_two_player_general_sum_is_named_general_sum():
     with pytest.raises(bg.InvalidGameError, match="exploitability .* is general-sum .* bg.nash_conv"):
         bg.exploitability(game, bg.zero_profile(game))
     with pytest.raises(bg.InvalidGameError, match="Evaluation.cost .* general-sum"):
-        bg.evaluate(game, bg.zero_profile(game)).cost
+        bg.evaluate(game, bg.zero_profile(game)).cost  # noqa: B018 (the attribute access itself must raise)
 
 
 def test_design_calling_forms_still_work_for_the_zero_sum_game(paper, tmp_path):
     """Bug caught: the guards refusing the game they are for, or the new optional second argument of
     exploitability changing what the DESIGN §9 forms compute."""
-    z_min, z_max = bg.LinearStrategy.zero("min", paper), bg.LinearStrategy.zero("max", paper)
+    bg.LinearStrategy.zero("min", paper)  # the §9 form for the minimiser builds
+    z_max = bg.LinearStrategy.zero("max", paper)
     br = bg.best_response(paper, "min", z_max)
     assert bg.best_response(paper, "min", {"max": z_max}).model.cost == br.model.cost
     e = bg.evaluate(paper, br, z_max)

@@ -12,7 +12,7 @@ def test_costs_match_paper_transcription(paper_run):
     """Our recursion and separation-formula costs equal a literal transcription of the
     paper (its Abar_k recursion, scipy's DARE, Tr(P~ W~) and Tr(Sigma~ Q~))."""
     ref = paper_transcription(paper_run.game, 12)
-    for it, r in zip(paper_run.iterations, ref):
+    for it, r in zip(paper_run.iterations, ref, strict=True):
         for value in r["J1"]:
             assert it.cost_min == pytest.approx(value, rel=1e-12)
         for value in r["J2"]:
@@ -23,7 +23,7 @@ def test_costs_match_paper_transcription(paper_run):
 
 def test_pursuit_costs_match_paper_transcription(pursuit):
     result = bg.best_response_dynamics(pursuit, iterations=5)
-    for it, r in zip(result.iterations, paper_transcription(pursuit, 5)):
+    for it, r in zip(result.iterations, paper_transcription(pursuit, 5), strict=True):
         assert it.cost_min == pytest.approx(r["J1"][0], rel=1e-10)
         assert it.cost_max == pytest.approx(r["J2"][0], rel=1e-10)
 
@@ -36,7 +36,7 @@ def test_feedthrough_costs_match_paper_transcription(paper):
     result = bg.best_response_dynamics(g, iterations=6)
     ref = paper_transcription(g, 6)
     plain = paper_transcription(paper, 6)
-    for it, r in zip(result.iterations, ref):
+    for it, r in zip(result.iterations, ref, strict=True):
         assert it.cost_min == pytest.approx(r["J1"][0], rel=1e-10)
         assert it.cost_min == pytest.approx(r["J1"][1], rel=1e-10)
         assert it.cost_max == pytest.approx(r["J2"][0], rel=1e-10)
@@ -49,7 +49,7 @@ def test_first_max_matches_paper_transcription(paper):
     strategy; an independent transcription of that order (also with feedthrough)."""
     for g in (paper, _feedthrough_paper()):
         result = bg.best_response_dynamics(g, iterations=6, first="max", compression="none")
-        for it, r in zip(result.iterations, paper_transcription(g, 6, first="max")):
+        for it, r in zip(result.iterations, paper_transcription(g, 6, first="max"), strict=True):
             assert it.cost_max == pytest.approx(r["J2"][0], rel=1e-10)
             assert it.cost_min == pytest.approx(r["J1"][0], rel=1e-10)
             assert np.allclose(it.strategy_max.model.K, r["K2"], rtol=1e-8, atol=1e-10)

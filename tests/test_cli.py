@@ -37,7 +37,7 @@ def test_run_writes_result_json(tmp_path, paper_file, paper_run):
     assert set(data) >= {"game", "iterations", "value_bracket"}
     assert data["game"]["A"] == [[-0.3063, -0.358], [0.5575, -0.5273]]
     assert [it["k"] for it in data["iterations"]] == list(range(1, 13))
-    for row, it in zip(data["iterations"], paper_run.iterations):
+    for row, it in zip(data["iterations"], paper_run.iterations, strict=True):
         assert set(row) >= {"k", "order_min", "order_max", "cost_min", "cost_max", "gap", "seconds"}
         assert row["cost_min"] == pytest.approx(it.cost_min, rel=1e-12)
         assert row["cost_max"] == pytest.approx(it.cost_max, rel=1e-12)
@@ -251,7 +251,7 @@ def test_general_game_file_run_and_result_json(tmp_path, capsys):
     ref = bg.best_response_dynamics(bg.examples.two_pursuers(), 3, compression="none")
     assert data["players"] == ["p1", "p2", "e"] and data["status"] == "completed"
     assert [s["orders"] for s in data["steps"]][-1] == {"p1": 66, "p2": 108, "e": 176}
-    for row, step in zip(data["steps"], ref.steps):
+    for row, step in zip(data["steps"], ref.steps, strict=True):
         assert (row["k"], row["player"]) == (step.k, step.player)
         assert row["value"] == pytest.approx(step.value, rel=1e-12)
         assert row["improvement"] == pytest.approx(step.improvement, rel=1e-9)

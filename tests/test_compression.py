@@ -59,7 +59,7 @@ def lifted(strategy):
     equations once for every input column (the free response first)."""
     F, G, H = strategy.F, strategy.G, strategy.H
     T, q = F.shape[0], F.shape[-1]
-    m, p = H.shape[-2], G.shape[-1]
+    p = G.shape[-1]
     xi0 = np.zeros(q) if strategy.xi0 is None else np.asarray(strategy.xi0)
     columns = []
     for col in range(1 + T * p):
@@ -108,7 +108,7 @@ def test_the_default_plays_the_full_order_costs_step_by_step(pair):
     name, game, full, kept = pair
     assert kept.compression == "roundoff" and full.compression == "none"
     assert len(full.steps) == len(kept.steps) > 0
-    for a, b in zip(full.steps, kept.steps):
+    for a, b in zip(full.steps, kept.steps, strict=True):
         assert (a.k, a.player) == (b.k, b.player)
         assert _relative(a.value, b.value) <= 1e-10, (name, a.k, a.player)
         for player in game.names:
@@ -155,7 +155,7 @@ def test_the_paper_example_keeps_its_bracket_at_a_fraction_of_the_order():
     full = bg.best_response_dynamics(game, None, rtol=1e-9, compression="none")
     kept = bg.best_response_dynamics(game, None, rtol=1e-9)
     assert full.status == kept.status == "converged" and full.rounds == kept.rounds
-    for a, b in zip(full.value_bracket, kept.value_bracket):
+    for a, b in zip(full.value_bracket, kept.value_bracket, strict=True):
         assert _relative(a, b) <= 1e-11
     assert kept.last.order_max <= 30 < full.last.order_max
 
@@ -174,7 +174,7 @@ def test_finite_horizon_costs_agree_with_full_order(horizon_pair):
     """Catches a time-varying truncation that misplaces a stage (the projection of stage t+1 used at
     t, the initial state left unprojected): three players over 24 stages, costs to 1e-10."""
     game, full, kept = horizon_pair
-    for a, b in zip(full.steps, kept.steps):
+    for a, b in zip(full.steps, kept.steps, strict=True):
         for player in game.names:
             assert _relative(a.costs[player], b.costs[player]) <= 1e-10, (a.k, player)
         assert b.strategy.order <= a.strategy.order

@@ -152,7 +152,8 @@ def _check_mathml(out):
     maths = "".join(_math_elements(design))
     # the repairs of docs/_ext/mathml.py reached the page: aligned as a table, E as a double-struck
     # character (MathML Core ignores mathvariant), \sim as the operator U+223C, lim with limits below
-    assert "<mtable" in maths and "\U0001d53c" in maths and "<mo>\u223c</mo>" in maths and "<munder><mo>lim</mo>" in maths
+    assert "<mtable" in maths and "\U0001d53c" in maths
+    assert "<mo>\u223c</mo>" in maths and "<munder><mo>lim</mo>" in maths
 
 
 def _mathml_extension():

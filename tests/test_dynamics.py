@@ -35,7 +35,7 @@ def test_value_bracket_contains_every_iteration(paper_run):
     assert high == min(it.cost_max for it in paper_run.iterations)
     assert 0 <= high - low < 5e-6
     gaps = [it.gap for it in paper_run.iterations]
-    assert all(b < a for a, b in zip(gaps, gaps[1:]))  # this example contracts monotonically
+    assert all(b < a for a, b in zip(gaps, gaps[1:], strict=False))  # this example contracts monotonically
 
 
 def test_first_max_brackets_the_same_value(paper, paper_run):

@@ -38,7 +38,7 @@ def closed_form_equilibria(a, q, r):
     grid = np.linspace(-3 * abs(a) - 3, 3 * abs(a) + 3, 20001)
     values = f(grid)
     out = []
-    for lo, hi, flo in zip(grid[:-1], grid[1:], values[:-1]):
+    for lo, hi, flo in zip(grid[:-1], grid[1:], values[:-1], strict=True):
         if np.sign(flo) == np.sign(f(hi)):
             continue
         for _ in range(200):
@@ -64,7 +64,7 @@ def test_all_three_feedback_nash_equilibria_match_the_closed_form():
     found = feedback_nash_equilibria(game)
     assert len(found) == 3
     got = sorted((float(e.gains["p1"][0, 0]), float(e.gains["p2"][0, 0])) for e in found)
-    for (k1, k2), (g1, g2) in zip(sorted(want), got):
+    for (k1, k2), (g1, g2) in zip(sorted(want), got, strict=True):
         assert abs(k1 - g1) <= 1e-10 * abs(k1) and abs(k2 - g2) <= 1e-10 * abs(k2)
     for e in found:
         assert e.residual <= EQUILIBRIUM_RESIDUAL_RTOL and e.spectral_radius < 1

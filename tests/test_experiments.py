@@ -51,7 +51,8 @@ def test_batch_spectra_match_scipy_item_by_item(paper_run):
     import scipy.linalg as sla
 
     m1 = paper_run.iterations[2].strategy_max.model
-    m2 = bg.best_response_dynamics(paper_run.game.replace(R2=[[-10.0]]), 3, compression="none").iterations[2].strategy_max.model
+    m2 = bg.best_response_dynamics(paper_run.game.replace(R2=[[-10.0]]), 3,
+                                   compression="none").iterations[2].strategy_max.model
     assert m1.A.shape == m2.A.shape
     unstable = (1.01 * np.eye(m1.A.shape[0]), m1.B, m1.C)
     items = [(m1.A, m1.B, m1.C), (m2.A, m2.B, m2.C), unstable]
@@ -169,7 +170,8 @@ def test_interrupted_sweep_resumes_to_the_same_store(tmp_path, sig, uninterrupte
     resumed = subprocess.run(_sweep_cmd(cut), capture_output=True)
     assert resumed.returncode == 0, resumed.stderr
     assert _rows(cut / "store.sqlite") == _rows(full / "store.sqlite")
-    assert json.loads((cut / "table1.json").read_text())["Wc_min"] == json.loads((full / "table1.json").read_text())["Wc_min"]
+    table1 = [json.loads((where / "table1.json").read_text())["Wc_min"] for where in (cut, full)]
+    assert table1[0] == table1[1]
 
 
 def test_dask_gives_the_local_results(tmp_path, reference_store):

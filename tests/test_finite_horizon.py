@@ -155,7 +155,7 @@ def test_general_game_over_a_finite_horizon_and_its_file(tmp_path):
     again = bg.load_game(path)
     assert again.horizon == 20 and np.array_equal(again.players["e"].Qf, 2 * base.players["e"].Q)
     a, b = bg.best_response_dynamics(g, 2), bg.best_response_dynamics(again, 2)
-    for s, t in zip(a.steps, b.steps):
+    for s, t in zip(a.steps, b.steps, strict=True):
         assert s.value == t.value
         assert s.value == pytest.approx(s.costs[s.player], rel=1e-10)
     assert all(v >= -1e-9 for v in a.nash_conv.improvements.values())

@@ -108,4 +108,4 @@ def test_every_submodule_is_an_attribute_without_importing_it():
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["to_statespace", "plot_dynamics", "order_study", "boundedness_threshold"]
     with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
-        bg.nonexistent
+        bg.nonexistent  # noqa: B018 (the attribute access itself must raise)

@@ -320,7 +320,7 @@ def _moments(game, profile):
         Nv[blk] = s.G
         Nn.append(Nv)
         noise.append(np.asarray(P[j].V))
-    drive = sum(N @ V @ N.T for N, V in zip(Nn, noise))
+    drive = sum(N @ V @ N.T for N, V in zip(Nn, noise, strict=True))
     mean = np.concatenate([game.x0_mean] + [profile[j].xi0 for j in names])
     cov = np.zeros((size, size))
     cov[:n, :n] = game.X0

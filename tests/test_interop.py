@@ -56,6 +56,7 @@ def test_game_from_statespace_reproduces_the_spoofing_game(spoofing):
 def test_bad_statespace_inputs(paper):
     with pytest.raises(bg.InvalidGameError, match="discrete-time"):
         strategy_from_statespace(control.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]]))
-    plant = control.ss(paper.A, np.hstack([paper.B1, paper.B2]), np.vstack([paper.C1, paper.C2]), [[1.0, 0], [0, 0]], True)
+    plant = control.ss(paper.A, np.hstack([paper.B1, paper.B2]), np.vstack([paper.C1, paper.C2]),
+                       [[1.0, 0], [0, 0]], True)
     with pytest.raises(bg.InvalidGameError, match="D11 = 0"):
         game_from_statespace(plant, 1, 1, W=paper.W, V1=paper.V1, V2=paper.V2, Q=paper.Q, R1=paper.R1, R2=paper.R2)

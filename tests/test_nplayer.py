@@ -147,7 +147,7 @@ def test_dynamics_step_by_step_match_reference(runs, name, schedule, rounds):
     answered = answered_profiles(result)
     before = reference_costs(A, W, players, {j: (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)))
                                               for j in players})
-    for idx, (s, r) in enumerate(zip(result.steps, ref)):
+    for idx, (s, r) in enumerate(zip(result.steps, ref, strict=True)):
         where = f"step {idx} (round {r['k']}, {r['player']})"
         assert s.k == r["k"] and s.player == r["player"], where
         assert s.orders == r["orders"], where
@@ -179,7 +179,7 @@ def test_first_rotates_the_order_of_play():
     assert result.order == ("b", "a")
     ref = reference_dynamics(A, W, {"b": players["b"], "a": players["a"]}, 3)
     assert len(result.steps) == len(ref) == 6
-    for s, r in zip(result.steps, ref):
+    for s, r in zip(result.steps, ref, strict=True):
         assert (s.k, s.player, s.orders) == (r["k"], r["player"], r["orders"])
         assert rel_close(s.value, r["value"], VALUE_RTOL)
         assert all(rel_close(s.costs[j], r["costs"][j], VALUE_RTOL) for j in players)
@@ -330,7 +330,7 @@ def test_perturbed_best_response_never_beats_it(runs):
     cases = []
     for key, count in ((("general_sum", "sequential"), 8), (("two_pursuers", "sequential"), 6)):
         result = runs[key]
-        for step, answered in list(zip(result.steps, answered_profiles(result)))[:count]:
+        for step, answered in list(zip(result.steps, answered_profiles(result), strict=True))[:count]:
             cases.append((result.game, step, answered))
     rng = np.random.default_rng(11)
     stable = 0
@@ -433,7 +433,7 @@ def test_dummy_player_reproduces_two_player_game():
     real = [s for s in three.steps if s.player != "dummy"]
     dummy = [s for s in three.steps if s.player == "dummy"]
     assert len(real) == len(two.steps) == 6 and len(dummy) == 3
-    for a, b in zip(two.steps, real):
+    for a, b in zip(two.steps, real, strict=True):
         assert (a.k, a.player) == (b.k, b.player)
         assert rel_close(a.value, b.value, 1e-9), (a.k, a.player, a.value, b.value)
         for j in ("min", "max"):
@@ -482,7 +482,7 @@ def test_nash_conv_equals_exploitability_on_zero_sum_game():
 
 def _same_dynamics(r1, r2, rtol):
     assert len(r1.steps) == len(r2.steps)
-    for a, b in zip(r1.steps, r2.steps):
+    for a, b in zip(r1.steps, r2.steps, strict=True):
         assert (a.k, a.player, a.orders) == (b.k, b.player, b.orders)
         assert rel_close(a.value, b.value, rtol)
         assert all(rel_close(a.costs[j], b.costs[j], rtol) for j in a.costs)
@@ -531,7 +531,7 @@ def test_zero_sum_game_as_general_game(tmp_path):
     for g in (general, loaded):
         got = bg.best_response_dynamics(g, 6).iterations
         assert len(got) == len(want) == 6
-        for a, b in zip(want, got):
+        for a, b in zip(want, got, strict=True):
             assert (a.k, a.order_min, a.order_max) == (b.k, b.order_min, b.order_max)
             assert rel_close(a.cost_min, b.cost_min, 1e-12) and rel_close(a.cost_max, b.cost_max, 1e-12)
             assert abs(a.gap - b.gap) <= 1e-12 * abs(a.cost_max)
@@ -554,7 +554,7 @@ def test_bounded_order_three_player_dynamics():
     assert result.status == "completed" and len(result.steps) == 90
     answered = answered_profiles(result)
     reduced = 0
-    for idx, (s, prof) in enumerate(zip(result.steps, answered)):
+    for idx, (s, prof) in enumerate(zip(result.steps, answered, strict=True)):
         assert s.strategy.order <= 8, (idx, s.strategy.order)
         assert s.best_response.order == game.n + sum(prof[j].order for j in game.names if j != s.player)
         after = {**prof, s.player: s.strategy}

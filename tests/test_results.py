@@ -10,7 +10,7 @@ file holds, and the traceback of `reduce --from` on an unstable saved profile.
 from __future__ import annotations
 
 import json
-from datetime import datetime, timezone
+from datetime import datetime, UTC
 
 import numpy as np
 import pytest
@@ -46,7 +46,7 @@ def _check_header(data, kind, command=None):
     assert data["kind"] == kind and data["format_version"] == results.FORMAT_VERSION == 1
     assert data["version"] == bg.__version__
     created = datetime.fromisoformat(data["created"])
-    assert abs((datetime.now(timezone.utc) - created).total_seconds()) < 600
+    assert abs((datetime.now(UTC) - created).total_seconds()) < 600
     if command is not None:
         assert data["command"] == command
 

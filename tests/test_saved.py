@@ -115,7 +115,7 @@ def test_saved_belief_models_give_the_in_process_analysis(tmp_path):
                 ).returncode == 0
     rows = json.loads((tmp_path / "a" / "result.json").read_text())["iterations"]
     assert len(rows) == len(direct) == 4
-    for row, expected in zip(rows, direct):
+    for row, expected in zip(rows, direct, strict=True):
         for player in ("min", "max"):
             got, want = row["analysis"][player], expected[player]
             assert got["order"] == want.order
@@ -159,7 +159,7 @@ def test_plot_dynamics_draws_the_saved_numbers(tmp_path):
         assert list(orders.lines[1].get_ydata()) == [it.order_max for it in its]
     general = bg.best_response_dynamics(bg.examples.EXAMPLES["general-sum"](), iterations=2)
     costs = plot_dynamics(general).axes[0]
-    for line, name in zip(costs.lines, general.players):
+    for line, name in zip(costs.lines, general.players, strict=True):
         assert list(line.get_ydata()) == [s.costs[name] for s in general.steps]
 
 

@@ -101,7 +101,7 @@ def test_the_report_margin_table_is_the_stores(study):
         assert settings["r2_margin"] == m and settings["instances"] == INSTANCES == len(records)
         assert all(r["margin"] == m for r in records)
         ours = {name: _percentages(records, "spectra", name) for name in names}
-        for name, cell in zip(names, cells):
+        for name, cell in zip(names, cells[:len(names)], strict=True):  # the other cells are checked below
             assert [float(x) for x in cell.split(" / ")] == pytest.approx(ours[name], abs=0.0051), (m, name)
         devs[m], mean = _deviations(records)
         hsv = max(abs(ours[n][j] - PAPER_TABLE1[n][j]) for n in ("HSV_min", "HSV_max") for j in (0, 1))
@@ -131,7 +131,8 @@ def test_the_report_margin_table_is_the_stores(study):
         assert got == pytest.approx(want, abs=0.0051)
         closer += want[0] < want[2]
     verdict = {3: "the default is closer to the paper at every seed",
-               0: f"margin {runner:g} is closer to the paper at every seed"}.get(closer, f"closer at {closer} of 3 seeds")
+               0: f"margin {runner:g} is closer to the paper at every seed"}.get(
+                   closer, f"closer at {closer} of 3 seeds")
     assert verdict in section
 
 

@@ -235,7 +235,7 @@ def test_one_symmetry_tolerance_for_a_games_matrices_and_a_solvers_output(monkey
     for relative, accepted in ((5e-9, True), (2e-8, False)):
         weight = _asymmetric(np.array([[2.0, 0.3], [0.3, 1.0]]), relative)
         raw = _asymmetric(X, relative)
-        monkeypatch.setattr(linalg.sla, "solve_discrete_are", lambda *args, **kwargs: raw.copy())
+        monkeypatch.setattr(linalg.sla, "solve_discrete_are", lambda *args, raw=raw, **kwargs: raw.copy())
         if accepted:
             assert np.array_equal(paper.replace(Q=weight).Q, 0.5 * (weight + weight.T))
             assert np.allclose(linalg._scipy_dare(A, B, Q, R, "P").X, X, rtol=1e-6)

@@ -51,8 +51,8 @@ from .strategy import LinearStrategy as LinearStrategy
 
 #: Submodules reachable as attributes (``bg.interop.to_statespace``) without importing them first;
 #: each is imported on first use, so ``import beliefgames`` stays light.
-SUBMODULES = ("analysis", "batch", "best_response", "cli", "dynamics", "equilibrium_search", "errors", "evaluation", "examples",
-              "experiments", "game", "interop", "io", "linalg", "lqg", "perfect_information", "plotting",
+SUBMODULES = ("analysis", "batch", "best_response", "cli", "dynamics", "equilibrium_search", "errors", "evaluation",
+              "examples", "experiments", "game", "interop", "io", "linalg", "lqg", "perfect_information", "plotting",
               "profiles", "reduction", "report", "results", "simulation", "strategy", "studies", "system",
               "validation")
 

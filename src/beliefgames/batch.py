@@ -50,7 +50,8 @@ class BatchResult:
 def _zero_sum_stack(games):
     games = list(games)
     for g in games:
-        require_zero_sum(g, "batch_dynamics (and first_maximiser_models)", "bg.best_response_dynamics(game) on each game")
+        require_zero_sum(g, "batch_dynamics (and first_maximiser_models)",
+                         "bg.best_response_dynamics(game) on each game")
     return games, stack_games(games)
 
 

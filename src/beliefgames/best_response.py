@@ -129,7 +129,8 @@ def best_response(game, player, profile, information="predictor"):
         solution = solve_lqg(system, role_of(game, player), pattern)
     else:
         prior = faced_prior(game.data, [initial_state(s, game.x0_mean) for _, s in fixed], player)
-        solution = solve_lqg_finite(system, game.horizon, *(x[None] for x in prior), role_of(game, player), pattern)
+        solution = solve_lqg_finite(system, game.horizon, *(x[None] for x in prior), role=role_of(game, player),
+                                    information=pattern)
     if solution.failures:
         raise solution.failures[0].located(player=player)
     return response_at(system, solution, 0, fixed, pattern)

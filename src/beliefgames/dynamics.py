@@ -192,7 +192,8 @@ def moves(data, order, *, schedule="sequential", roles=None, information=None, p
                         solution = solve_lqg(system, roles.get(player), pattern)
                     else:
                         prior = faced_prior(data, [against[j][4] for j in data.names if j != player], player)
-                        solution = solve_lqg_finite(system, data.horizon, *prior, roles.get(player), pattern)
+                        solution = solve_lqg_finite(system, data.horizon, *prior, role=roles.get(player),
+                                                    information=pattern)
                 except SolverError as exc:  # e.g. an ill-posed loop of the fixed strategies: every item stops
                     error = exc
             if error is not None:

@@ -127,9 +127,10 @@ class _Parametrization:
                 parts.append(np.ravel(np.zeros((s.n_controls, s.n_measurements)) if s.J is None else s.J))
         return np.concatenate(parts)
 
-    def stacked(self, X):
+    def stacked(self, X: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]]:
         """``{name: (F, G, H, J or None)}`` stacked over the rows of X."""
-        out, at, b = {}, 0, X.shape[0]
+        out: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]] = {}
+        at, b = 0, X.shape[0]
         for name in self.names:
             q, p, m = self.shapes[name]
             take = []
@@ -147,7 +148,8 @@ class _Parametrization:
             for rows, cols in ((q, q), (q, p), (m, q)) + (((m, p),) if self.feedthrough[name] else ()):
                 take.append(x[at:at + rows * cols].reshape(rows, cols))
                 at += rows * cols
-            out[name] = LinearStrategy(*take[:3], take[3] if len(take) > 3 else None, player=name)
+            F, G, H = take[:3]
+            out[name] = LinearStrategy(F, G, H, take[3] if len(take) > 3 else None, player=name)
         return out
 
 

@@ -35,11 +35,12 @@ def check_horizon(game):
     """Refuse, before anything is allocated, a finite horizon that no best response of ``game`` fits in.
 
     The finite-horizon step of the dynamics keeps about 30 arrays of ``T x N x N`` numbers (N its
-    order, :func:`~beliefgames.dynamics.finite_horizon_bytes`), refused above :data:`~beliefgames.dynamics.FINITE_MEMORY_LIMIT` (the
-    owner of the limit); the first best response has the smallest order, ``n``, so a horizon above
-    what it fits cannot be computed at all, in any mode.  Evaluation, simulation, the perfect-
-    information recursion and the command line check this first (a horizon of 10^30 stages would
-    otherwise end in numpy's "maximum allowed dimension exceeded", 10^9 in an hours-long loop).
+    order, :func:`~beliefgames.dynamics.finite_horizon_bytes`), refused above
+    :data:`~beliefgames.dynamics.FINITE_MEMORY_LIMIT` (the owner of the limit); the first best
+    response has the smallest order, ``n``, so a horizon above what it fits cannot be computed at
+    all, in any mode.  Evaluation, simulation, the perfect-information recursion and the command
+    line check this first (a horizon of 10^30 stages would otherwise end in numpy's "maximum allowed
+    dimension exceeded", 10^9 in an hours-long loop).
 
     Raises
     ------

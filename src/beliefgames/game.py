@@ -20,7 +20,7 @@ import sys
 import types
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -36,8 +36,9 @@ from .validation import frozen_matrix as frozen_matrix
 from .validation import random_generator as random_generator
 from .validation import real_array as real_array
 
-__all__ = ["Game", "PlayerSpec", "LQGame", "GameData", "frozen_matrix", "stack_games", "MAX_PLAYERS",
-           "MAX_NAME_LENGTH", "MAX_DIMENSION", "MAX_ENTRY", "MAX_NESTING", "check_players", "check_player_name",
+# the MAX_* limits are served by the module __getattr__ below (validation owns them): F822 cannot see that
+__all__ = ["Game", "PlayerSpec", "LQGame", "GameData", "frozen_matrix", "stack_games", "MAX_PLAYERS",  # noqa: F822
+           "MAX_NAME_LENGTH", "MAX_DIMENSION", "MAX_ENTRY", "MAX_NESTING", "check_players", "check_player_name",  # noqa: F822
            "random_generator", "real_array", "check_count", "check_tolerance", "check_dimensions", "LQ_KEYS",
            "LQ_REQUIRED"]
 
@@ -291,7 +292,8 @@ class Game:
             raise InvalidGameError(f"{who}: R must contain its own input weight R[{name!r}] (positive definite)")
         R = {}
         for j, value in spec.R.items():
-            what = f"{who}: R[{j!r}] (its weight on {'its own' if j == name else f'player {j!r}' + chr(39) + 's'} input)"
+            whose = "its own" if j == name else f"player {j!r}" + chr(39) + "s"
+            what = f"{who}: R[{j!r}] (its weight on {whose} input)"
             M = matrix(value, what, dims[j][0], dims[j][0], f"m x m, m the number of player {j!r}'s inputs")
             R[j] = check_symmetric(M, what, "pd" if (j == name and not checked) else None)
         Qf = None
@@ -620,7 +622,8 @@ def stack_games(games):
     first = games[0].data
     for g in games[1:]:
         d = g.data
-        if (d.names != first.names or d.A.shape != first.A.shape or set(d.D) != set(first.D) or d.horizon != first.horizon
+        if (d.names != first.names or d.A.shape != first.A.shape or set(d.D) != set(first.D)
+                or d.horizon != first.horizon
                 or any(d.B[i].shape != first.B[i].shape or d.C[i].shape != first.C[i].shape for i in d.names)):
             raise InvalidGameError("stacked games must have the same players, dimensions and feedthrough pattern")
     data = [g.data for g in games]

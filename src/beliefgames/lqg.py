@@ -388,9 +388,9 @@ def solve_lqg_finite(system, horizon, terminal, mean, cov, role=None, informatio
 
     from .system import FacedSystem
 
-    full = FacedSystem(*(stage(getattr(system, f)) for f in ("A", "B", "C", "D", "N", "F")), system.noise_cov,
-                       *(stage(getattr(system, f)) for f in ("Q", "S", "R", "Que", "Qee")),
-                       system.responder, system.fixed)
+    staged = ("A", "B", "C", "D", "N", "F", "Q", "S", "R", "Que", "Qee")
+    full = FacedSystem(**{f: stage(getattr(system, f)) for f in staged}, noise_cov=system.noise_cov,
+                       responder=system.responder, fixed=system.fixed)
     rows, failures = [], {}
     ok = np.ones(b, dtype=bool)
     for j in range(b):

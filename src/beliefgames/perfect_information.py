@@ -58,7 +58,8 @@ class PerfectInformation:
     game: object
 
     def _zero_sum(self, what):
-        require_zero_sum(self.game, f"PerfectInformation.{what}", "the per-player dicts .values and .K (by player name)")
+        require_zero_sum(self.game, f"PerfectInformation.{what}",
+                         "the per-player dicts .values and .K (by player name)")
         return self.game.names
 
     @property
@@ -298,7 +299,7 @@ def _stationarity(game, K):
     """The equilibrium conditions ``K_i - BR_i(K_-i)`` of every player, ``BR_i`` the gain of the
     stabilising solution of player i's own Riccati equation against the others' gains; None where a
     best response fails (no stabilising solution, unbounded)."""
-    d, names = game.data, game.names
+    names = game.names
     out, P = [], {}
     for i in names:
         try:
@@ -356,7 +357,7 @@ def _newton_gains(game, K, *, steps=60):
 def _own_riccati_check(game, K):
     """(residual, P) of each player's own DARE against the others: its stabilising solution's gain
     must be K_i; residual = the largest relative difference (gain and P) over the players."""
-    d, names = game.data, game.names
+    names = game.names
     worst, P = 0.0, {}
     for i in names:
         sol = gain_response(game, i, K)
@@ -396,8 +397,9 @@ def feedback_nash_equilibria(game, *, starts=16, seed=0):
     stabilising profiles with a random split of the control effort) is refined by damped Newton on
     the equilibrium conditions ``K_i = BR_i(K_-i)`` (``BR_i`` the gain of the stabilising solution of
     player i's own Riccati equation against the others' gains; finite-difference Jacobian), which
-    converges to repelling equilibria as well as attracting ones.  A solution is listed only when it is stabilising and every player's gain
-    is the stabilising solution's gain of its own Riccati equation against the others, to
+    converges to repelling equilibria as well as attracting ones.  A solution is listed only when it
+    is stabilising and every player's gain is the stabilising solution's gain of its own Riccati
+    equation against the others, to
     :data:`EQUILIBRIUM_RESIDUAL_RTOL`; solutions whose gains agree to 1e-8 are one.
 
     Parameters

@@ -89,7 +89,7 @@ def save(fig, out, name):
     paths = []
     for ext in ("png", "pdf"):
         path = out / f"{name}.{ext}"
-        write_atomically(path, lambda fh: fig.savefig(fh, format=ext, bbox_inches="tight"), binary=True)
+        write_atomically(path, lambda fh, ext=ext: fig.savefig(fh, format=ext, bbox_inches="tight"), binary=True)
         paths.append(path)
     pyplot().close(fig)
     return paths
@@ -487,7 +487,8 @@ def _running_costs(ax, sim):
 def _ellipse(ax, center, cov, color, scale=2.0):
     lam, U = np.linalg.eigh(cov)
     angle = np.linspace(0, 2 * np.pi, 60)
-    pts = center[:, None] + scale * U @ (np.sqrt(np.clip(lam, 0, None))[:, None] * np.vstack([np.cos(angle), np.sin(angle)]))
+    circle = np.vstack([np.cos(angle), np.sin(angle)])
+    pts = center[:, None] + scale * U @ (np.sqrt(np.clip(lam, 0, None))[:, None] * circle)
     ax.plot(pts[0], pts[1], color=color, lw=0.8, alpha=0.8)
 
 
@@ -501,9 +502,11 @@ def figure_positions(positions, belief_min, belief_max, out, zoom_steps=150):
     p, e = positions["pursuer"][0], positions["evader"][0]
     estimates = []
     if belief_min is not None:  # the pursuer's estimate of the evader's position
-        estimates.append((p - belief_min.state[0, :, :2], belief_min.state_cov, "C0", "pursuer's estimate of the evader"))
+        estimates.append((p - belief_min.state[0, :, :2], belief_min.state_cov, "C0",
+                          "pursuer's estimate of the evader"))
     if belief_max is not None:  # the evader's estimate of the pursuer's position
-        estimates.append((e + belief_max.state[0, :, :2], belief_max.state_cov, "C3", "evader's estimate of the pursuer"))
+        estimates.append((e + belief_max.state[0, :, :2], belief_max.state_cov, "C3",
+                          "evader's estimate of the pursuer"))
     fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
     zoom = min(zoom_steps, p.shape[0])
     every = max(1, zoom // 10)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -60,7 +60,8 @@ def _checked_profile(profile):
     check_players(names)
     for name, strategy in profile.items():
         if not isinstance(strategy, LinearStrategy):
-            raise InvalidGameError(f"player {name!r}'s strategy must be a LinearStrategy, not {type(strategy).__name__}")
+            raise InvalidGameError(f"player {name!r}'s strategy must be a LinearStrategy, "
+                                   f"not {type(strategy).__name__}")
         if strategy.player is not None and strategy.player != name:
             raise InvalidGameError(f"the strategy given for player {name!r} is player {strategy.player!r}'s")
     return names
@@ -122,7 +123,8 @@ def _mat_variables(profile, names):
                  "version": mat_text(meta["version"], "the library version"),
                  "created": meta["created"],
                  # the command line may hold any character: kept readable for MATLAB, escaped where it must be
-                 "command": "".join(c if ord(c) <= 0xFFFF else c.encode("unicode_escape").decode() for c in meta["command"]),
+                 "command": "".join(c if ord(c) <= 0xFFFF else c.encode("unicode_escape").decode()
+                                    for c in meta["command"]),
                  "players": mat_cell(mat_text(name, "player name") for name in names),
                  "stages": np.array([[float(profile[name].horizon or 0) for name in names]])}
 
@@ -247,10 +249,11 @@ def _read_mat(path):
     for i, name in enumerate(names):
         T = stages.reshape(-1)[i]
         if T != int(T) or T < 0:
-            raise InvalidGameError(f"stages{{{i + 1}}} (player {name!r}) must be 0 or a whole number of stages, not {T!r}")
+            raise InvalidGameError(f"stages{{{i + 1}}} (player {name!r}) must be 0 or a whole number of stages, "
+                                   f"not {T!r}")
         T = int(T)
 
-        def staged(key):
+        def staged(key, i=i, T=T, name=name):  # the loop's values, bound where it is called
             M = cells[key][i]
             if M is None or (key in ("J", "xi0") and M.size == 0):
                 return None
@@ -258,8 +261,9 @@ def _read_mat(path):
                 return M
             if T == 0:
                 if M.ndim != 2:
-                    raise InvalidGameError(f"{key}{{{i + 1}}} (player {name!r}) must be a matrix (stages{{{i + 1}}} is 0: "
-                                           f"a stationary strategy), not {' x '.join(map(str, M.shape))}")
+                    raise InvalidGameError(f"{key}{{{i + 1}}} (player {name!r}) must be a matrix "
+                                           f"(stages{{{i + 1}}} is 0: a stationary strategy), "
+                                           f"not {' x '.join(map(str, M.shape))}")
                 return M
             if M.ndim == 2 and T == 1:  # MATLAB drops a trailing singleton dimension
                 M = M[..., None]
@@ -269,7 +273,7 @@ def _read_mat(path):
             return np.moveaxis(M, -1, 0)
 
         try:
-            profile[name] = LinearStrategy(*(staged(key) for key in ("F", "G", "H", "J")), player=name,
+            profile[name] = LinearStrategy(**{key: staged(key) for key in ("F", "G", "H", "J")}, player=name,
                                            xi0=staged("xi0"))
         except InvalidGameError as exc:
             raise InvalidGameError(f"player {name!r}: {exc}") from None

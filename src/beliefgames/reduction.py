@@ -309,7 +309,7 @@ def _compress_time_varying(strategy, max_order, rtol):
     Frobenius norm of the lifted error); where it exceeds ``rtol * norm`` the order is raised until it
     does not (in the worst case nothing is truncated).
     """
-    q, T = strategy.order, strategy.horizon
+    q = strategy.order
     if q == 0:
         return ReducedStrategy(strategy, 0, 0, 0, np.zeros(0), 0.0, False)
     F, G, H = (np.asarray(M, dtype=float) for M in (strategy.F, strategy.G, strategy.H))

@@ -33,7 +33,7 @@ from __future__ import annotations
 import shlex
 import sys
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import datetime, UTC
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from types import MappingProxyType
@@ -44,9 +44,9 @@ from .io import game_from_mapping, game_to_dict, naming, null_nonfinite, read_js
 from .strategy import LinearStrategy
 from .validation import COMPRESSIONS, check_count
 
-__all__ = ["FORMAT_VERSION", "FILE_NAMES", "KINDS", "PROFILE_KINDS", "library_version", "provenance", "run_record", "attach_analysis",
-           "reduce_record", "simulation_record", "equilibria_record", "save", "save_run", "save_reduce", "save_equilibria", "SavedResult",
-           "load_result", "check_run_layout", "summary"]
+__all__ = ["FORMAT_VERSION", "FILE_NAMES", "KINDS", "PROFILE_KINDS", "library_version", "provenance", "run_record",
+           "attach_analysis", "reduce_record", "simulation_record", "equilibria_record", "save", "save_run",
+           "save_reduce", "save_equilibria", "SavedResult", "load_result", "check_run_layout", "summary"]
 
 #: The layout version of every saved file; raised when a key changes meaning or disappears.
 FORMAT_VERSION = 1
@@ -90,7 +90,7 @@ def provenance(kind: str, command: str | None = None) -> dict:
     if command is None:
         command = shlex.join(["python", *sys.argv]) if sys.argv and sys.argv[0] else "python"
     return {"kind": kind, "format_version": FORMAT_VERSION, "version": library_version(),
-            "created": datetime.now(timezone.utc).isoformat(timespec="seconds"), "command": command}
+            "created": datetime.now(UTC).isoformat(timespec="seconds"), "command": command}
 
 
 # -- writers -----------------------------------------------------------------------------------------
@@ -542,7 +542,8 @@ def summary(path) -> dict:
         return {**head, "keys": [key for key in data if key not in head]}
     saved = load_result(path)
     data, game = saved.data, saved.game
-    out = {**head, "game": {"n": game.n, "players": list(game.names), "zero_sum": game.zero_sum, "horizon": game.horizon},
+    out = {**head,
+           "game": {"n": game.n, "players": list(game.names), "zero_sum": game.zero_sum, "horizon": game.horizon},
            "profile_orders": {name: s.order for name, s in saved.profile.items()}}
     if saved.kind == "run":
         steps = data["steps"]
@@ -552,7 +553,8 @@ def summary(path) -> dict:
         if data.get("nash_conv") is None:
             out["nash_conv_reason"] = data.get("nash_conv_reason")
     elif saved.kind == "reduce":
-        out["orders"] = {row.get("order"): row.get("nash_conv") for row in data.get("orders", []) if isinstance(row, dict)}
+        out["orders"] = {row.get("order"): row.get("nash_conv") for row in data.get("orders", [])
+                         if isinstance(row, dict)}
     elif saved.kind == "simulate":
         out.update(runs=data.get("runs"), steps=data.get("steps"), average_costs=data.get("average_costs"))
     else:

@@ -49,7 +49,7 @@ def _input_solver(game, pairs, t=0):
     yb = np.cumsum([0] + p)
     Js = np.zeros((ub[-1], yb[-1]))
     Ds = np.zeros((yb[-1], ub[-1]))
-    for a, (j, s) in enumerate(pairs):
+    for a, (j, _) in enumerate(pairs):
         if stage[j][3] is not None:
             Js[ub[a]:ub[a + 1], yb[a]:yb[a + 1]] = stage[j][3]
         for c, (l, _) in enumerate(pairs):
@@ -177,8 +177,8 @@ class Simulation:
     # -- the zero-sum game's names ----------------------------------------------------------
     def _first(self, table, what):
         require_zero_sum(self.game, f"Simulation.{what}",
-                         "the per-player dicts by name (.xi, .u, .y, .costs, .average_costs, .ci95s, .running_averages, "
-                         ".running_ci95s, .analytic_costs)")
+                         "the per-player dicts by name (.xi, .u, .y, .costs, .average_costs, .ci95s, "
+                         ".running_averages, .running_ci95s, .analytic_costs)")
         return table[self.game.names[0]]
 
     def _second(self, table, what):
@@ -291,9 +291,9 @@ def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x
             solve_inputs = _input_solver(game, pairs, t)
         v = {j: rng.standard_normal((runs, cv[j].shape[0])) @ cv[j].T for j, _ in pairs}
         inputs = solve_inputs(x[:, t], {j: xi[j][:, t] for j, _ in pairs}, v)
-        for j, s in pairs:
+        for j, _ in pairs:
             u[j][:, t] = inputs[j]
-        for j, s in pairs:
+        for j, _ in pairs:
             yj = x[:, t] @ d.C[j].T + v[j]
             for (i, l), D in d.D.items():
                 if i == j:

@@ -12,7 +12,7 @@ case ``F = Abar + Bbar K - L Cbar``, ``G = L``, ``H = K``.  A best response keep
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -375,7 +375,8 @@ def profile_of(game, profile, rest=(), *, exclude=None):
                                f"not {type(profile).__name__}")
     for name, strategy in pairs:
         if not isinstance(strategy, LinearStrategy):
-            raise InvalidGameError(f"player {name!r}'s strategy must be a LinearStrategy, not {type(strategy).__name__}")
+            raise InvalidGameError(f"player {name!r}'s strategy must be a LinearStrategy, "
+                                   f"not {type(strategy).__name__}")
         strategy.check_for(game, name)
     return pairs
 

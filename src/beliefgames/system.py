@@ -40,6 +40,10 @@ from .validation import WELL_POSED_RCOND
 __all__ = ["FacedSystem", "faced_system", "faced_prior", "player_weights", "block_diag", "WELL_POSED_RCOND"]
 
 
+#: The array fields of :class:`FacedSystem`, in their order.
+_ARRAYS = ("A", "B", "C", "D", "N", "F", "noise_cov", "Q", "S", "R", "Que", "Qee")
+
+
 @dataclass(frozen=True, eq=False)
 class FacedSystem:
     """``X+ = A X + B u + N e``, ``y = C X + D u + F e`` with ``cov(e) = noise_cov``.
@@ -97,16 +101,14 @@ class FacedSystem:
         def cut(M):
             return None if M is None else M[items]
 
-        return FacedSystem(*(cut(getattr(self, f)) for f in ("A", "B", "C", "D", "N", "F", "noise_cov", "Q", "S", "R",
-                                                             "Que", "Qee")), self.responder, self.fixed)
+        return FacedSystem(**{f: cut(getattr(self, f)) for f in _ARRAYS}, responder=self.responder, fixed=self.fixed)
 
     def stacked(self):
         """A single system as a stack of one (arrays get a leading axis)."""
         def one(M):
             return None if M is None else M[None]
 
-        return FacedSystem(*(one(getattr(self, f)) for f in ("A", "B", "C", "D", "N", "F", "noise_cov", "Q", "S", "R",
-                                                             "Que", "Qee")), self.responder, self.fixed)
+        return FacedSystem(**{f: one(getattr(self, f)) for f in _ARRAYS}, responder=self.responder, fixed=self.fixed)
 
 
 def block_diag(*blocks):

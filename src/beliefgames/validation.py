@@ -110,7 +110,8 @@ def _leaf_problem(value):
     if isinstance(value, (bool, np.bool_)):
         return f"a boolean ({value!r})"
     if isinstance(value, numbers.Integral):  # digits from the bit length: str() of a huge int is refused by Python
-        return None if abs(int(value)) <= MAX_ENTRY else f"an integer of about {int(int(value).bit_length() * 0.30103) + 1} digits"
+        digits = int(int(value).bit_length() * 0.30103) + 1
+        return None if abs(int(value)) <= MAX_ENTRY else f"an integer of about {digits} digits"
     if isinstance(value, numbers.Real):
         return None
     if isinstance(value, numbers.Complex):

@@ -74,7 +74,7 @@ def hankel_singular_values(a, B, C, *, dps=60, check=False):
     if check:
         t = _hsv(a, B, C, 2 * dps)
         with mpmath.workdps(2 * dps):
-            worst = max(abs(x - y) / y for x, y in zip(s, t))
+            worst = max(abs(x - y) / y for x, y in zip(s, t, strict=True))
         if worst > mpmath.mpf(10) ** (-dps // 4):
             raise ValueError(f"reference HSV not converged at {dps} digits (relative change {mpmath.nstr(worst, 3)})")
         s = t

@@ -239,7 +239,7 @@ def reference_monte_carlo(A, W, players, strategies, runs=400, steps=3000, burn_
     J = {j: (np.asarray(strategies[j][3], float) if len(strategies[j]) > 3 and strategies[j][3] is not None
              else np.zeros((H[j].shape[0], G[j].shape[1]))) for j in names}
     m = {j: H[j].shape[0] for j in names}
-    off = dict(zip(names, np.cumsum([0] + [m[j] for j in names])[:-1]))
+    off = dict(zip(names, np.cumsum([0] + [m[j] for j in names])[:-1], strict=True))
     big = np.eye(sum(m.values()))  # I - J D over all inputs
     for j in names:
         for l in names:
@@ -300,7 +300,9 @@ def general_sum_game():
 
 
 def _as_arrays(players):
-    conv = lambda v: {k: _m(w) for k, w in v.items()} if isinstance(v, dict) else _m(v)
+    def conv(v):
+        return {k: _m(w) for k, w in v.items()} if isinstance(v, dict) else _m(v)
+
     return {j: {k: conv(v) for k, v in pl.items()} for j, pl in players.items()}
 
 

@@ -80,7 +80,6 @@ def _belief_system(g, Bi, Ci, Dij, Bj, Cj, Vj, Rj, Dji, Abj, Bbj, Cbj, Kj, Lj):
     The opponent's filter is ``z+ = Abar_j z + Bbar_j u_j + L_j (y_j - Cbar_j z)``, ``u_j = K_j z``,
     with ``y_j = C_j x + D_ji u_i + v_j``; the responder measures ``y_i = C_i x + D_ij u_j + v_i``.
     """
-    q = Abj.shape[0]
     Ab = np.block([[g.A, Bj @ Kj], [Lj @ Cj, Abj + Bbj @ Kj - Lj @ Cbj]])
     Bb = np.vstack([Bi, Lj @ Dji])
     Cb = np.hstack([Ci, Dij @ Kj])
