@@ -31,6 +31,13 @@ from .errors import InvalidGameError, LyapunovError
 from .linalg import (batched_gramian_factors, gramian_factor, is_schur_stable, spectral_radius_bound, transpose,
                      with_blas_threads)
 from .validation import check_count, real_array
+from collections.abc import Iterator
+from typing import TYPE_CHECKING, Any
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from .dynamics import DynamicsResult
+    from .results import SavedResult
 
 __all__ = [
     "squared_gain_on_grid",
@@ -75,11 +82,17 @@ class Spectra:
     wc_eigs: np.ndarray
     wo_eigs: np.ndarray
     hsv: np.ndarray
-    floor: dict
+    floor: dict[str, float]
     Sc: np.ndarray
     So: np.ndarray
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The plain form for JSON (the factors left out).
+
+        Returns
+        -------
+        dict
+        """
         return {"wc_eigs": self.wc_eigs.tolist(), "wo_eigs": self.wo_eigs.tolist(),
                 "hsv": self.hsv.tolist(), "floor": dict(self.floor)}
 
@@ -108,15 +121,26 @@ class BatchSpectra:
     Sc: np.ndarray
     So: np.ndarray
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[np.ndarray]:
         return iter((self.wc, self.wo, self.hsv, self.ok, self.floor))
 
 
 @with_blas_threads
-def batch_spectra(A, B, C, stable=None):
+def batch_spectra(A: np.ndarray, B: np.ndarray, C: np.ndarray, stable: ArrayLike | None = None) -> BatchSpectra:
     """Gramian eigenvalues and HSV (square-root method) of a stack of systems.
 
     ``stable`` marks the Schur-stable items (default: those the squaring bound certifies).
+
+    Parameters
+    ----------
+    A : (b, N, N) ndarray
+    B : (b, N, m) ndarray
+    C : (b, p, N) ndarray
+    stable : (b,) array_like of bool, optional
+
+    Returns
+    -------
+    BatchSpectra
     """
     T = transpose
     Sc, ok_c = batched_gramian_factors(A, B, stable=stable)
@@ -129,8 +153,21 @@ def batch_spectra(A, B, C, stable=None):
     return BatchSpectra(sc**2, so**2, hsv, ok_c & ok_o, floor, Sc, So)
 
 
-def spectra(A, B, C):
-    """Gramian eigenvalues and Hankel singular values by the square-root method.
+def spectra(A: ArrayLike, B: ArrayLike, C: ArrayLike) -> Spectra:
+    """Gramian eigenvalues and Hankel singular values by the square-root method (paper Section IV;
+    STYLE: factors first, then singular values).
+
+    Parameters
+    ----------
+    A : (N, N) array_like
+        Schur stable.
+    B : (N, m) array_like
+    C : (p, N) array_like
+
+    Returns
+    -------
+    Spectra
+        With the round-off floor of each spectrum.
 
     Raises
     ------
@@ -148,7 +185,7 @@ def spectra(A, B, C):
     return Spectra(wc_eigs=s.wc[0], wo_eigs=s.wo[0], hsv=s.hsv[0], floor=floor, Sc=s.Sc[0], So=s.So[0])
 
 
-def squared_gain_on_grid(A, B, Q, grid=512):
+def squared_gain_on_grid(A: ArrayLike, B: ArrayLike, Q: ArrayLike, grid: int = 512) -> float | np.ndarray:
     """``max_w ||Q^1/2 (e^{jw} I - A)^-1 B||_2^2`` over a frequency grid, for one stable system
     or a stack ``(b, N, N)``.
 
@@ -156,6 +193,18 @@ def squared_gain_on_grid(A, B, Q, grid=512):
     peaks sit).  Sampling can only underestimate the maximum, so the result is a lower bound of
     the squared H-infinity norm: for the maximiser's model, of the least penalty -R2 for which
     its best response is bounded.
+
+    Parameters
+    ----------
+    A, B, Q : array_like
+        One system ``(N, N)``, ``(N, m)``, ``(N, N)`` (Q positive semidefinite), or stacks of them.
+    grid : int
+        Frequency points on [0, pi] (at least 2).
+
+    Returns
+    -------
+    float or (b,) ndarray
+        For one system a float, for a stack one value per system.
     """
     grid = check_count(grid, "grid (frequency points)", 2)
     single = np.ndim(A) == 2
@@ -179,12 +228,17 @@ def squared_gain_on_grid(A, B, Q, grid=512):
 
 # --- Cholesky estimates -------------------------------------------------------------------
 
-def cholesky_estimates(eigenvalues):
+def cholesky_estimates(eigenvalues: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """The paper's delta_l with its greedy ordering, from the eigenvalues of a stable A.
 
     ``delta_l = -1/(2 Re mu_l) prod_{j<l} |(mu_l - mu_j)/(mu_l + conj(mu_j))|^2`` with
     ``mu = (lambda - 1)/(lambda + 1)``; equal to the paper's formula in lambda.  Each step
     picks the remaining eigenvalue with the largest value (complete pivoting).
+
+    Parameters
+    ----------
+    eigenvalues : (N,) array_like of complex
+        Inside the unit circle.
 
     Returns
     -------
@@ -230,14 +284,27 @@ def _greedy_generator_elimination(mu):
     return delta, order, L[order]
 
 
-def cauchy_matrix(eigenvalues):
-    """The paper's eq. (cauchy), ``C_hj = -(l_h + 1)(conj(l_j) + 1) / (2 (l_h conj(l_j) - 1))``."""
+def cauchy_matrix(eigenvalues: ArrayLike) -> np.ndarray:
+    """The paper's eq. (cauchy), ``C_hj = -(l_h + 1)(conj(l_j) + 1) / (2 (l_h conj(l_j) - 1))``.
+
+    Parameters
+    ----------
+    eigenvalues : (N,) array_like of complex
+
+    Returns
+    -------
+    (N, N) complex ndarray
+    """
     lam = np.asarray(eigenvalues, dtype=complex)
     return -np.outer(lam + 1.0, np.conj(lam) + 1.0) / (2.0 * (np.outer(lam, np.conj(lam)) - 1.0))
 
 
-def cauchy_ldl(eigenvalues):
+def cauchy_ldl(eigenvalues: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """LDL* of the Cauchy matrix in the greedy order, by generator-based elimination.
+
+    Parameters
+    ----------
+    eigenvalues : (N,) array_like of complex
 
     Returns
     -------
@@ -253,12 +320,21 @@ def cauchy_ldl(eigenvalues):
     return L, delta, order
 
 
-def bilinear_transform(A, B):
+def bilinear_transform(A: ArrayLike, B: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Continuous-time pair with the same controllability Gramian as the discrete (A, B).
 
     ``Ac = (A - I)(A + I)^-1`` and ``Bc = sqrt(2) (A + I)^-1 B`` (Glover 1984, Sec. 2.2),
     so ``Ac W + W Ac' + Bc Bc' = 0`` exactly when ``W = A W A' + BB'``.  Needs -1 not an
     eigenvalue of A.
+
+    Parameters
+    ----------
+    A : (N, N) array_like
+    B : (N, m) array_like
+
+    Returns
+    -------
+    Ac, Bc : ndarray
     """
     A = np.asarray(A, dtype=float)
     eye = np.eye(A.shape[0])
@@ -312,7 +388,13 @@ class CholeskyAnalysis:
     kappa: float
     reconstruction_error: float
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The plain form for JSON.
+
+        Returns
+        -------
+        dict
+        """
         return {"cholesky_ratios": self.ratios.tolist(), "delta": self.delta.tolist(),
                 "theorem1_errors": self.errors.tolist(), "theorem1_bounds": self.bounds.tolist(),
                 "theorem1_holds": self.holds, "theorem1_roundoff": self.roundoff,
@@ -341,7 +423,7 @@ def _delta_by_formula(lam, order):
 DEFECTIVE_TOL = 1e-6
 
 
-def cholesky_analysis(A, B, Wc=None):
+def cholesky_analysis(A: ArrayLike, B: ArrayLike, Wc: ArrayLike | None = None) -> CholeskyAnalysis:
     """Cholesky estimates, the rank-l approximations and the Theorem 1 bound for (A, B).
 
     Parameters
@@ -351,6 +433,12 @@ def cholesky_analysis(A, B, Wc=None):
         defective it is).
     Wc : array_like, optional
         The discrete controllability Gramian, if already known.
+
+    Returns
+    -------
+    CholeskyAnalysis
+        The paper's Section IV quantities (Theorem 1: the error of the rank-l approximation and
+        its bound, whether it holds to round-off).
     """
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
@@ -402,24 +490,41 @@ class BeliefAnalysis:
     cholesky: CholeskyAnalysis | None
     reason: str | None = None
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The analysis' entry of ``result.json`` (null spectra with the reason when unstable).
+
+        Returns
+        -------
+        dict
+        """
         s = self.spectra
         if s is None:
             return {"order": self.order, "stable": False, "reason": self.reason, "wc_eigs": None,
                     "wo_eigs": None, "hsv": None, "cholesky_ratios": None, "eig_ratios": None, "floor": None}
-        out = {"order": self.order, "stable": True, "wc_eigs": s.wc_eigs.tolist(), "wo_eigs": s.wo_eigs.tolist(),
-               "hsv": s.hsv.tolist(), "eig_ratios": (s.wc_eigs / s.wc_eigs[0]).tolist(),
-               "floor": dict(s.floor)}
+        out: dict[str, Any] = {
+            "order": self.order, "stable": True, "wc_eigs": s.wc_eigs.tolist(), "wo_eigs": s.wo_eigs.tolist(),
+            "hsv": s.hsv.tolist(), "eig_ratios": (s.wc_eigs / s.wc_eigs[0]).tolist(), "floor": dict(s.floor)}
         if self.cholesky is not None:
             out.update(self.cholesky.to_dict())
         return out
 
 
-def analyse_system(A, B, C, *, cholesky=True):
+def analyse_system(A: ArrayLike, B: ArrayLike, C: ArrayLike, *, cholesky: bool = True) -> BeliefAnalysis:
     """Spectra (and, if requested, Cholesky estimates and Theorem 1) of one system.
 
     A model that is not Schur stable has no Gramians: it is returned with ``spectra=None``
     and the reason, not as an error, so a dynamics run can still be analysed as a whole.
+
+    Parameters
+    ----------
+    A, B, C : array_like
+        A belief model (paper Abar, Bbar, Cbar).
+    cholesky : bool
+        Also the Cholesky estimates and Theorem 1.
+
+    Returns
+    -------
+    BeliefAnalysis
     """
     A = np.asarray(A, dtype=float)
     if not is_schur_stable(A):
@@ -431,7 +536,7 @@ def analyse_system(A, B, C, *, cholesky=True):
     return BeliefAnalysis(order=A.shape[0], spectra=s, cholesky=chol)
 
 
-def analyse_dynamics(result, *, cholesky=True):
+def analyse_dynamics(result: DynamicsResult | SavedResult, *, cholesky: bool = True) -> list[dict[str, BeliefAnalysis]]:
     """Analysis of every player's open-loop belief model (Abar, Bbar, Cbar) in every round (the
     models of the full-order best responses, also in bounded-order runs), for runs of the paper's
     algorithm (``compression="none"``, DESIGN §10).
@@ -465,7 +570,7 @@ def analyse_dynamics(result, *, cholesky=True):
         raise InvalidGameError("the belief analysis (Gramians, Hankel singular values, Cholesky estimates) is for "
                                "stationary belief models; this game has a finite horizon of "
                                f"{result.game.horizon} stages, whose models vary in time")
-    out = []
+    out: list[Any] = []
     for k, player, (A, B, C) in _belief_models(result):  # rounds run 1, 2, ... (checked for saved runs)
         if k > len(out):
             out.append({})

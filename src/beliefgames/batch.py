@@ -22,6 +22,12 @@ from .game import stack_games
 from .linalg import with_blas_threads
 from .system import faced_system
 from .validation import check_count
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .errors import SolverError
+    from .game import Game
 
 __all__ = ["BatchResult", "batch_dynamics", "first_maximiser_models"]
 
@@ -41,10 +47,10 @@ class BatchResult:
         completed it, with ``models[k]["items"]`` their indices.
     """
 
-    cost_min: list
-    cost_max: list
-    failures: dict
-    models: list = field(repr=False)
+    cost_min: list[list[float]]
+    cost_max: list[list[float]]
+    failures: dict[int, tuple[int, SolverError]]
+    models: list[dict[str, Any]] = field(repr=False)
 
 
 def _zero_sum_stack(games):
@@ -56,23 +62,45 @@ def _zero_sum_stack(games):
 
 
 @with_blas_threads
-def batch_dynamics(games, iterations, *, keep_models=False):
+def batch_dynamics(games: Iterable[Game], iterations: int, *, keep_models: bool = False) -> BatchResult:
     """Best-response dynamics (the first player first) for a list of zero-sum games of equal dimensions.
 
     Gives the same costs as :func:`~beliefgames.best_response_dynamics` on each game (to
     round-off; checked in the tests) at a fraction of the per-game overhead.
+
+    Parameters
+    ----------
+    games : iterable of Game
+        Two-player zero-sum games with the same players, dimensions and feedthrough pattern.
+    iterations : int
+        The rounds (at least 1).
+    keep_models : bool
+        Keep every iteration's belief models (:attr:`BatchResult.models`).
+
+    Returns
+    -------
+    BatchResult
+
+    Raises
+    ------
+    InvalidGameError
+        If a game is not two-player zero-sum, the games cannot be stacked, or ``iterations`` < 1.
     """
     iterations = check_count(iterations, "iterations", 1)  # NaN never ends the loop below
-    games, data = _zero_sum_stack(games)
+    listed, data = _zero_sum_stack(games)
     first, second = data.names
-    b = len(games)
-    cost_min, cost_max = [[] for _ in range(b)], [[] for _ in range(b)]
-    failures, models = {}, []
-    pending = None  # the first player's move of the current round
-    roles = {name: role_of(games[0], name) for name in data.names}
+    b = len(listed)
+    cost_min: list[list[float]] = [[] for _ in range(b)]
+    cost_max: list[list[float]] = [[] for _ in range(b)]
+    failures: dict[int, tuple[int, SolverError]] = {}
+    models: list[dict[str, Any]] = []
+    pending: Any = None  # the first player's move of the current round
+    roles = {name: role_of(listed[0], name) for name in data.names}
     for move in moves(data, data.names, roles=roles):
         for i, exc in move.failures.items():
             failures[i] = (move.k, exc)
+        if move.solution is None or move.system is None:  # the step failed for every remaining item
+            break
         if move.player == first:
             pending = move
             continue
@@ -91,17 +119,34 @@ def batch_dynamics(games, iterations, *, keep_models=False):
 
 
 @with_blas_threads
-def first_maximiser_models(games):
+def first_maximiser_models(games: Iterable[Game]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The maximiser's k = 1 model (Abar, Bbar, Qbar) against the minimiser's LQG design, with Qbar
     the weight of J (positive semidefinite; the maximiser's own weight is its negative).
 
     Returns the stacked matrices and the indices of the games for which the minimiser's
     first best response exists (it does not depend on R2).
+
+    Parameters
+    ----------
+    games : iterable of Game
+        Two-player zero-sum games of equal dimensions.
+
+    Returns
+    -------
+    A, B, Q : ndarray
+        Stacked over the games whose first best response exists.
+    items : ndarray of int
+        Their indices.
+
+    Raises
+    ------
+    InvalidGameError
+        If a game is not two-player zero-sum or the games cannot be stacked.
     """
-    games, data = _zero_sum_stack(games)
+    listed, data = _zero_sum_stack(games)
     first, second = data.names
-    move = next(moves(data, data.names, roles={name: role_of(games[0], name) for name in data.names}))
+    move = next(moves(data, data.names, roles={name: role_of(listed[0], name) for name in data.names}))
     kept = data.take(move.items)
-    s = move.solution
-    system = faced_system(kept, [(first, s.F, s.L, s.K)], second)
+    s: Any = move.solution
+    system: Any = faced_system(kept, [(first, s.F, s.L, s.K)], second)
     return system.A, system.B, -system.Q, move.items

@@ -16,25 +16,59 @@ from .lqg import solve_lqg, solve_lqg_finite
 from .strategy import BeliefModel, LinearStrategy, initial_state, profile_of
 from .system import faced_prior, faced_system
 from .validation import INFORMATION, check_choice
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .game import Game
+    from .lqg import LQGStack
+    from .system import FacedSystem
 
 __all__ = ["best_response", "zero_profile", "role_of", "response_at", "information_of"]
 
 
-def role_of(game, player):
-    """``"min"``/``"max"`` for the first/second player of a zero-sum game (for error wording), else None."""
+def role_of(game: Game, player: str) -> str | None:
+    """``"min"``/``"max"`` for the first/second player of a zero-sum game (for error wording), else None.
+
+    Parameters
+    ----------
+    game : Game
+    player : str
+
+    Returns
+    -------
+    str or None
+    """
     if not game.zero_sum:
         return None
     return "min" if player == game.names[0] else "max"
 
 
-def response_at(system, solution, item, fixed, information="predictor"):
+def response_at(system: FacedSystem, solution: LQGStack, item: int, fixed: Sequence[tuple[str, LinearStrategy]],
+                information: str = "predictor") -> LinearStrategy:
     """Item ``item`` of a stacked LQG solution as a :class:`LinearStrategy` with its :class:`BeliefModel`.
 
     ``fixed`` is the tuple ``((name, LinearStrategy), ...)`` the responder answered.  A finite-horizon
     solution gives a time-varying strategy (arrays over stages) that starts at the prior mean.
+
+    Parameters
+    ----------
+    system : FacedSystem
+        The stack the solution solved.
+    solution : LQGStack or FiniteLQG
+    item : int
+        The index in the stack.
+    fixed : sequence of (str, LinearStrategy)
+    information : {"predictor", "filter"}
+
+    Returns
+    -------
+    LinearStrategy
+        With its :class:`BeliefModel` in ``.model``.
     """
     j = item
-    s, t = system, solution
+    s: Any = system  # a responder's system: B, C, D, F, Q, S, R are arrays here
+    t: Any = solution
     finite = hasattr(t, "xi0")
     model = BeliefModel(
         player=s.responder, A=s.A[j], B=s.B[j], C=s.C[j], N=s.N[j], noise_cov=s.noise_cov[j], V=s.V[j], Q=s.Q[j],
@@ -46,11 +80,26 @@ def response_at(system, solution, item, fixed, information="predictor"):
                           xi0=t.xi0[j] if finite else None)
 
 
-def information_of(game, information):
+def information_of(game: Game, information: str | Mapping[str, str]) -> dict[str, str]:
     """``{name: "predictor" | "filter"}`` from one pattern for all or a dict per player (default predictor).
 
     Every pattern is checked by :func:`~beliefgames.validation.check_choice` against
     :data:`~beliefgames.validation.INFORMATION` (so ``"Filter"`` is refused here as on the command line).
+
+    Parameters
+    ----------
+    game : Game
+    information : str or dict of str to str
+        One pattern for every player, or ``{player: pattern}`` (a missing player: ``"predictor"``).
+
+    Returns
+    -------
+    dict of str to str
+
+    Raises
+    ------
+    InvalidGameError
+        On an unknown pattern or player name.
     """
     if isinstance(information, str):
         return {name: check_choice(information, "information", INFORMATION) for name in game.names}
@@ -65,17 +114,20 @@ def information_of(game, information):
 
 
 @with_blas_threads
-def best_response(game, player, profile, information="predictor"):
+def best_response(game: Game, player: str, profile: Mapping[str, LinearStrategy] | LinearStrategy,
+                  information: str = "predictor") -> LinearStrategy:
     """The LQG best response of ``player`` to the fixed strategies of all other players.
 
     Solves the control DARE (gain K, cost-to-go P) and the filter DARE (predictor gain L,
     a-priori covariance Sigma) of the system the player faces, for its own cost (the zero-sum
     maximiser minimises -J).  The best response is optimal among *all* policies acting on the
-    player's measurements up to t-1.
+    player's measurements up to t-1 (DESIGN §3; for N players and the filter form, §8).
 
     Parameters
     ----------
     game : Game
+        Any game (an :class:`~beliefgames.LQGame` included); with a horizon the best response is
+        time-varying (a backward Riccati and a forward Kalman recursion over the stages).
     player : str
         The responder (``"min"`` or ``"max"`` in an :class:`~beliefgames.LQGame`).
     profile : mapping or LinearStrategy
@@ -128,15 +180,31 @@ def best_response(game, player, profile, information="predictor"):
     if game.horizon is None:
         solution = solve_lqg(system, role_of(game, player), pattern)
     else:
-        prior = faced_prior(game.data, [initial_state(s, game.x0_mean) for _, s in fixed], player)
-        solution = solve_lqg_finite(system, game.horizon, *(x[None] for x in prior), role=role_of(game, player),
-                                    information=pattern)
+        terminal, mean, cov = (x[None] for x in
+                               faced_prior(game.data, [initial_state(s, game.x0_mean) for _, s in fixed], player))
+        solution = solve_lqg_finite(system, game.horizon, terminal, mean, cov, role_of(game, player), pattern)
     if solution.failures:
         raise solution.failures[0].located(player=player)
     return response_at(system, solution, 0, fixed, pattern)
 
 
-def zero_profile(game):
-    """Every player's order-0 strategy, ``{name: LinearStrategy}``."""
+def zero_profile(game: Game) -> dict[str, LinearStrategy]:
+    """Every player's order-0 strategy, ``{name: LinearStrategy}``.
+
+    Parameters
+    ----------
+    game : Game
+
+    Returns
+    -------
+    dict of str to LinearStrategy
+        :meth:`LinearStrategy.zero` of each player, in the order of play (the dynamics' default start).
+
+    Examples
+    --------
+    >>> import beliefgames as bg
+    >>> {name: s.order for name, s in bg.zero_profile(bg.examples.paper_game()).items()}
+    {'min': 0, 'max': 0}
+    """
     return {name: LinearStrategy.zero(name, game) for name in game.names}
 

@@ -31,6 +31,15 @@ from .system import faced_prior, faced_system
 from .validation import COMPRESSIONS as COMPRESSIONS  # re-exported (dynamics.__all__), owned by validation
 from .validation import SCHEDULES as SCHEDULES
 from .validation import check_choice, check_count, check_tolerance
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .evaluation import NashConv
+    from .game import GameData
+    from .lqg import LQGStack
+    from .system import FacedSystem
 
 __all__ = ["Step", "Iteration", "DynamicsResult", "best_response_dynamics", "moves", "Move", "ROUNDOFF_RTOL",
            "ORDER_LIMIT", "SCHEDULES", "MAX_ROUNDS", "COMPRESSIONS", "ROUNDOFF_ORDER_RTOL", "interrupted_result",
@@ -76,7 +85,7 @@ class Move:
     items : ndarray of int
         Indices (into the original stack) of the items whose best response succeeded.
     failures : dict
-        Original item index -> :class:`~beliefgames.errors.BeliefGamesError`, located (player,
+        Original item index -> :class:`~beliefgames.errors.SolverError`, located (player,
         iteration) for solver errors; those items stop here.
     system : FacedSystem
         The systems the responder faced, stacked over ``items``.
@@ -89,9 +98,9 @@ class Move:
     k: int
     player: str
     items: np.ndarray
-    failures: dict
-    system: object
-    solution: object
+    failures: dict[int, SolverError]
+    system: FacedSystem | None  # None when the step failed for every item
+    solution: LQGStack | None
     seconds: float
 
 
@@ -107,9 +116,22 @@ _FINITE_ARRAYS = 30
 FINITE_MEMORY_LIMIT = 8 * 2**30
 
 
-def finite_horizon_bytes(horizon, order):
+def finite_horizon_bytes(horizon: int, order: int) -> float:
     """The memory (bytes) a finite-horizon best response of ``order`` over ``horizon`` stages keeps alive:
-    about 30 arrays of ``horizon x order x order`` doubles; compared with :data:`FINITE_MEMORY_LIMIT`."""
+    about 30 arrays of ``horizon x order x order`` doubles; compared with :data:`FINITE_MEMORY_LIMIT`.
+
+    Parameters
+    ----------
+    horizon : int
+        The stages T.
+    order : int
+        The best response's order N.
+
+    Returns
+    -------
+    float
+        Bytes.
+    """
     return _FINITE_ARRAYS * horizon * order**2 * 8.0
 
 
@@ -136,8 +158,10 @@ def _take(gains, keep):
     return {j: tuple(None if M is None else M[keep] for M in g) for j, g in gains.items()}
 
 
-def moves(data, order, *, schedule="sequential", roles=None, information=None, play=None, order_limit=ORDER_LIMIT,
-          initial=None):
+def moves(data: GameData, order: Sequence[str], *, schedule: str = "sequential",
+          roles: Mapping[str, str | None] | None = None, information: Mapping[str, str] | None = None,
+          play: Callable[[Move], tuple[Any, ...]] | None = None, order_limit: int = ORDER_LIMIT,
+          initial: Mapping[str, tuple[Any, ...]] | None = None) -> Iterator[Move]:
     """Best-response dynamics on a stack of games, one :class:`Move` per best response (a generator).
 
     Parameters
@@ -147,6 +171,7 @@ def moves(data, order, *, schedule="sequential", roles=None, information=None, p
     order : sequence of str
         The players in the order they respond within a round.
     schedule : {"sequential", "simultaneous"}
+        Each responder answers the newest strategies, or all answer the previous round's profile.
     roles : dict, optional
         ``{name: "min" | "max" | None}``, the zero-sum roles for the wording of errors.
     information : dict, optional
@@ -178,7 +203,7 @@ def moves(data, order, *, schedule="sequential", roles=None, information=None, p
     while alive.size:
         k += 1
         base = dict(gains)  # the profile the simultaneous schedule answers
-        new = {}
+        new: dict[str, tuple[Any, ...]] = {}
         for player in order:
             against = base if schedule == "simultaneous" else gains
             start = time.perf_counter()
@@ -191,9 +216,10 @@ def moves(data, order, *, schedule="sequential", roles=None, information=None, p
                     if data.horizon is None:
                         solution = solve_lqg(system, roles.get(player), pattern)
                     else:
-                        prior = faced_prior(data, [against[j][4] for j in data.names if j != player], player)
-                        solution = solve_lqg_finite(system, data.horizon, *prior, role=roles.get(player),
-                                                    information=pattern)
+                        terminal, mean, cov = faced_prior(data, [against[j][4] for j in data.names if j != player],
+                                                          player)
+                        solution = solve_lqg_finite(system, data.horizon, terminal, mean, cov, roles.get(player),
+                                                    pattern)
                 except SolverError as exc:  # e.g. an ill-posed loop of the fixed strategies: every item stops
                     error = exc
             if error is not None:
@@ -254,8 +280,8 @@ class Step:
 
     k: int
     player: str
-    orders: dict
-    costs: dict | None
+    orders: dict[str, int]
+    costs: dict[str, float] | None
     value: float
     improvement: float | None
     seconds: float
@@ -263,12 +289,22 @@ class Step:
     best_response: LinearStrategy
     error_bound: float | None = None
 
-    def to_dict(self, models=True):
+    def to_dict(self, models: bool = True) -> dict[str, Any]:
         """The step's row of ``result.json``; for a stationary game and ``models`` with ``"model"``: the
         open-loop belief model ``{"A", "B", "C"}`` (paper Abar, Bbar, Cbar) of the full-order best
         response, which is what the belief analysis needs (``beliefgames run --analyse --from
-        RESULT.json``)."""
-        out = {"k": self.k, "player": self.player, "orders": dict(self.orders), "costs": self.costs,
+        RESULT.json``).
+
+        Parameters
+        ----------
+        models : bool
+            Include the belief model.
+
+        Returns
+        -------
+        dict
+        """
+        out: dict[str, Any] = {"k": self.k, "player": self.player, "orders": dict(self.orders), "costs": self.costs,
                "value": self.value, "improvement": self.improvement, "seconds": self.seconds,
                "order": self.strategy.order, "full_order": self.best_response.order}
         if self.error_bound is not None:
@@ -318,14 +354,31 @@ class Iteration:
     seconds: float
     strategy_min: LinearStrategy
     strategy_max: LinearStrategy
-    best_response_min: LinearStrategy = None
-    best_response_max: LinearStrategy = None
+    best_response_min: LinearStrategy | None = None
+    best_response_max: LinearStrategy | None = None
     error_bound_min: float | None = None
     error_bound_max: float | None = None
 
     @classmethod
-    def from_steps(cls, game, steps):
-        """The iteration of a zero-sum game made of one round's two steps."""
+    def from_steps(cls, game: Game, steps: Sequence[Step]) -> Iteration:
+        """The iteration of a zero-sum game made of one round's two steps.
+
+        Parameters
+        ----------
+        game : Game
+            Two-player zero-sum.
+        steps : sequence of Step
+            One step of each player, of one round.
+
+        Returns
+        -------
+        Iteration
+
+        Raises
+        ------
+        InvalidGameError
+            If the game is not two-player zero-sum.
+        """
         require_zero_sum(game, "Iteration.from_steps", "the steps themselves (result.steps: k, player, orders, costs)")
         by = {s.player: s for s in steps}
         lo, hi = (by[name] for name in game.names)
@@ -335,11 +388,18 @@ class Iteration:
                    strategy_min=lo.strategy, strategy_max=hi.strategy, best_response_min=lo.best_response,
                    best_response_max=hi.best_response, error_bound_min=lo.error_bound, error_bound_max=hi.error_bound)
 
-    def to_dict(self):
-        out = {"k": self.k, "order_min": self.order_min, "order_max": self.order_max,
+    def to_dict(self) -> dict[str, Any]:
+        """The iteration's row of a two-player ``result.json``.
+
+        Returns
+        -------
+        dict
+        """
+        out: dict[str, Any] = {"k": self.k, "order_min": self.order_min, "order_max": self.order_max,
                "cost_min": self.cost_min, "cost_max": self.cost_max, "gap": self.gap,
                "seconds": self.seconds}
         if self.error_bound_min is not None or self.error_bound_max is not None:
+            assert self.best_response_min is not None and self.best_response_max is not None  # from_steps sets them
             out.update(error_bound_min=self.error_bound_min, error_bound_max=self.error_bound_max,
                        best_response_order_min=self.best_response_min.order,
                        best_response_order_max=self.best_response_max.order)
@@ -373,38 +433,38 @@ class DynamicsResult:
         others answered it (DESIGN §10), or the paper's full-order algorithm ran.
     """
 
-    game: object
-    order: tuple
+    game: Game
+    order: tuple[str, ...]
     schedule: str
-    steps: tuple
+    steps: tuple[Step, ...]
     status: Status
     failure: BeliefGamesError | None
     tol: float | None
     max_order: int | None = None
-    _certified: object = None  # the NashConv computed when the run converged (general games)
+    _certified: NashConv | None = None  # the NashConv computed when the run converged (general games)
     stopped_by: str | None = None  # "tol" or "round-off" when converged
     rtol: float | None = None
-    information: dict | None = None
+    information: dict[str, str] | None = None
     compression: str = "roundoff"
 
     @property
-    def players(self):
+    def players(self) -> tuple[str, ...]:
         """The game's players in their order."""
         return self.game.names
 
     @property
-    def first(self):
+    def first(self) -> str:
         """The player who responds first in each round."""
         return self.order[0]
 
     @property
-    def rounds(self):
+    def rounds(self) -> int:
         """Number of completed rounds."""
         per = len(self.order)
         return len(self.steps) // per
 
     @property
-    def profile(self):
+    def profile(self) -> dict[str, LinearStrategy]:
         """The final profile ``{name: LinearStrategy}`` (zero strategies for players who never moved)."""
         out = {name: LinearStrategy.zero(name, self.game) for name in self.game.names}
         for step in self.steps:
@@ -412,7 +472,7 @@ class DynamicsResult:
         return out
 
     @property
-    def iterations(self):
+    def iterations(self) -> list[Iteration]:
         """The two-player zero-sum view: one :class:`Iteration` per completed round."""
         require_zero_sum(self.game, "result.iterations (cost_min, cost_max, gap)",
                          "result.steps (one per best response: k, player, orders, costs, improvement) and "
@@ -420,7 +480,7 @@ class DynamicsResult:
         return _iterations(self)
 
     @property
-    def value_bracket(self):
+    def value_bracket(self) -> tuple[float, float] | None:
         """``(largest cost_min, smallest cost_max)`` over the iterations of a zero-sum game: its lower
         and upper values lie in it.  None before the first completed iteration."""
         require_zero_sum(self.game, "result.value_bracket", "result.nash_conv (.improvements, .total, .epsilon: "
@@ -431,14 +491,14 @@ class DynamicsResult:
         return (max(it.cost_min for it in its), min(it.cost_max for it in its))
 
     @property
-    def last(self):
+    def last(self) -> Iteration | None:
         """The last completed :class:`Iteration` of a zero-sum game (None if there is none)."""
         require_zero_sum(self.game, "result.last", "result.steps[-1] and result.nash_conv")
         its = self.iterations
         return its[-1] if its else None
 
     @functools.cached_property
-    def _certificate(self):
+    def _certificate(self) -> tuple[NashConv | None, str | None]:
         """(NashConv of the final profile or None, reason or None)."""
         if self._certified is not None:
             return self._certified, None
@@ -457,31 +517,39 @@ class DynamicsResult:
             return None, f"a best response against the final profile failed: {exc}"
 
     @property
-    def nash_conv(self):
+    def nash_conv(self) -> NashConv | None:
         """:class:`~beliefgames.evaluation.NashConv` of the final profile (computed when first
         asked: one best response per player); None when it cannot be computed (see ``to_dict``)."""
         return self._certificate[0]
 
     @property
-    def improvements(self):
+    def improvements(self) -> dict[str, float | None] | None:
         """``{name: gain from deviating alone}`` at the final profile (None if not computable)."""
         nc = self.nash_conv
         return None if nc is None else nc.improvements
 
-    def known_certificate(self):
+    def known_certificate(self) -> tuple[NashConv | None, str | None]:
         """(NashConv, None) if the final certificate is known (the run's own stopping test, or
-        :attr:`nash_conv` asked before), else (None, why not): nothing is computed."""
+        :attr:`nash_conv` asked before), else (None, why not): nothing is computed.
+
+        Returns
+        -------
+        nash_conv : NashConv or None
+        reason : str or None
+            Why the certificate is not known.
+        """
         if "_certificate" in self.__dict__ or self._certified is not None or self.status == Status.FAILED:
             return self._certificate
         return None, "not computed (result.nash_conv, or result.save, computes it: one best response per player)"
 
     @property
-    def costs(self):
+    def costs(self) -> dict[str, float] | None:
         """``{name: cost}`` of the final profile (every player's, after the last step); None before the
         first step, or when the profile's closed loop is unstable."""
         return dict(self.steps[-1].costs) if self.steps and self.steps[-1].costs is not None else None
 
-    def to_dict(self, include_game=True, analysis=None, models=True):
+    def to_dict(self, include_game: bool = True, analysis: Sequence[Any] | None = None,
+                models: bool = True) -> dict[str, Any]:
         """The JSON layout of ``result.json`` (DESIGN §9; :func:`beliefgames.results.run_record`): nothing
         is computed, so the final certificate is written only if it is known (:meth:`known_certificate`).
 
@@ -489,16 +557,30 @@ class DynamicsResult:
         ``"analysis"``; ``models=False`` leaves out the steps' belief models, which make the file grow as
         the cube of the rounds for full-order runs (2.3 MB after 20 rounds of the paper's example, 250 MB
         after 100).
+
+        Parameters
+        ----------
+        include_game : bool
+            Include the game's matrices.
+        analysis : list, optional
+            :func:`beliefgames.analysis.analyse_dynamics` of the run.
+        models : bool
+            Include the steps' belief models.
+
+        Returns
+        -------
+        dict
         """
         return run_record(self, analysis=analysis, models=models, include_game=include_game)
 
-    def save(self, path, *, analysis=None, models=True):
+    def save(self, path: str | Path, *, analysis: Sequence[Any] | None = None, models: bool = True) -> Path:
         """Write the ``result.json`` that ``beliefgames run --out`` writes (with its provenance, DESIGN
         §12), the final certificate computed first if the run has none.
 
         Parameters
         ----------
         path : str or Path
+            The file to write (``.json``).
         analysis : list, optional
             :func:`beliefgames.analysis.analyse_dynamics` of the run.
         models : bool
@@ -588,6 +670,7 @@ class _Tracker:
     def step(self, move, seconds):
         """The :class:`Step` of a successful move (after :meth:`play`)."""
         br, strategy, bound = self.current
+        assert br.model is not None  # a best response carries its belief model
         player, value = move.player, br.model.cost
         before = self.base_costs if self.schedule == "simultaneous" else self.costs
         improvement = None if before is None else before[player] - value
@@ -647,9 +730,12 @@ def _round_converged(game, steps, tol, profile, information):
 
 
 @with_blas_threads
-def best_response_dynamics(game, iterations=None, first=None, tol=None, *, schedule="sequential", max_order=None,
-                           information="predictor", throw=True, callback=None, order_limit=ORDER_LIMIT,
-                           stop_at_roundoff=True, rtol=None, compression="roundoff", start=None):
+def best_response_dynamics(game: Game, iterations: int | None = None, first: str | None = None,
+                           tol: float | None = None, *, schedule: str = "sequential", max_order: int | None = None,
+                           information: str | Mapping[str, str] = "predictor", throw: bool = True,
+                           callback: Callable[[Step], object] | None = None, order_limit: int = ORDER_LIMIT,
+                           stop_at_roundoff: bool = True, rtol: float | None = None, compression: str = "roundoff",
+                           start: Mapping[str, LinearStrategy] | None = None) -> DynamicsResult:
     """Best-response dynamics from the all-zero profile: in every round each player answers with its
     LQG best response (DESIGN §4, §8).
 
@@ -662,6 +748,7 @@ def best_response_dynamics(game, iterations=None, first=None, tol=None, *, sched
     Parameters
     ----------
     game : Game
+        Any game: an :class:`~beliefgames.LQGame` (the paper's), N players, a finite horizon.
     iterations : int or None
         Largest number of rounds (iterations); in each, every player responds once.  None (the
         default) iterates until converged, at most :data:`MAX_ROUNDS` rounds: to ``tol`` or ``rtol``,
@@ -724,6 +811,16 @@ def best_response_dynamics(game, iterations=None, first=None, tol=None, *, sched
     Returns
     -------
     DynamicsResult
+        Every step (``.steps``; ``.iterations`` for the zero-sum game), the status and, once asked, the
+        final profile's NashConv.
+
+    Raises
+    ------
+    InvalidGameError
+        On an invalid argument (counts, tolerances, schedule, information, first, start).
+    SolverError
+        With ``throw=True``, the failure of a step (e.g. :class:`~beliefgames.errors.UnboundedGameError`,
+        :class:`~beliefgames.errors.ResourceLimitError`), the partial result in its ``result``.
 
     Examples
     --------
@@ -752,8 +849,9 @@ def best_response_dynamics(game, iterations=None, first=None, tol=None, *, sched
 
     def report(steps):
         done.extend(steps)
-        for step in steps if callback is not None else ():
-            callback(step)
+        if callback is not None:
+            for step in steps:
+                callback(step)
 
     clock = time.perf_counter()  # each step's seconds: from asking the driver to its record being complete
     try:
@@ -790,9 +888,10 @@ def best_response_dynamics(game, iterations=None, first=None, tol=None, *, sched
     except SolverError as exc:  # a check after a best response (reduction, evaluation) failed
         status, failure = Status.FAILED, exc.located(player=tracker.where[1], iteration=tracker.where[0])
     except KeyboardInterrupt as interrupt:  # keep what finished: the caller finds it on the exception
-        interrupt.result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done),
-                                          status=Status.INTERRUPTED, failure=None, tol=tol, max_order=max_order,
-                                          information=patterns, rtol=rtol, compression=compression)
+        # the documented partial result rides on the interrupt (a builtin exception: mypy cannot know the attribute)
+        interrupt.result = DynamicsResult(  # type: ignore[attr-defined]
+            game=game, order=tuple(order), schedule=schedule, steps=tuple(done), status=Status.INTERRUPTED,
+            failure=None, tol=tol, max_order=max_order, information=patterns, rtol=rtol, compression=compression)
         raise
     result = DynamicsResult(game=game, order=tuple(order), schedule=schedule, steps=tuple(done), status=status,
                             failure=failure, tol=tol, max_order=max_order,
@@ -817,11 +916,26 @@ def _patterns(game, information):
     return information_of(game, information)
 
 
-def interrupted_result(game, steps, *, first=None, schedule="sequential", tol=None, rtol=None, max_order=None,
-                       information="predictor", compression="roundoff"):
+def interrupted_result(game: Game, steps: Sequence[Step], *, first: str | None = None, schedule: str = "sequential",
+                       tol: float | None = None, rtol: float | None = None, max_order: int | None = None,
+                       information: str | Mapping[str, str] = "predictor",
+                       compression: str = "roundoff") -> DynamicsResult:
     """The :class:`DynamicsResult` (``status="interrupted"``) of the steps a run of
     :func:`best_response_dynamics` with these settings finished before it was stopped: what a caller
-    that collected the steps with ``callback`` (e.g. while the run goes on in another thread) keeps."""
+    that collected the steps with ``callback`` (e.g. while the run goes on in another thread) keeps.
+
+    Parameters
+    ----------
+    game : Game
+    steps : sequence of Step
+        The steps finished.
+    first, schedule, tol, rtol, max_order, information, compression
+        The run's settings, as for :func:`best_response_dynamics`.
+
+    Returns
+    -------
+    DynamicsResult
+    """
     return DynamicsResult(game=game, order=tuple(_play_order(game, first)), schedule=schedule, steps=tuple(steps),
                           status=Status.INTERRUPTED, failure=None, tol=tol, max_order=max_order,
                           information=_patterns(game, information), rtol=rtol, compression=compression)
@@ -849,17 +963,32 @@ class FullOrderPlan:
         Rough time of the steps in ``orders`` (:data:`SECONDS_PER_CUBED_ORDER`).
     """
 
-    orders: tuple
-    refused: tuple | None
+    orders: tuple[tuple[int, str, int], ...]
+    refused: tuple[int, str, str] | None
     seconds: float
 
 
-def full_order_plan(game, rounds, *, first=None, schedule="sequential", order_limit=ORDER_LIMIT):
-    """The orders, the first refused step and the rough time of ``rounds`` rounds at full order."""
+def full_order_plan(game: Game, rounds: int, *, first: str | None = None, schedule: str = "sequential",
+                    order_limit: int = ORDER_LIMIT) -> FullOrderPlan:
+    """The orders, the first refused step and the rough time of ``rounds`` rounds at full order.
+
+    Parameters
+    ----------
+    game : Game
+    rounds : int
+    first, schedule, order_limit
+        As for :func:`best_response_dynamics`.
+
+    Returns
+    -------
+    FullOrderPlan
+    """
     order = _play_order(game, first)
     n = game.n
     orders = {name: 0 for name in game.names}
-    plan, refused, seconds = [], None, 0.0
+    plan: list[tuple[int, str, int]] = []
+    refused: tuple[int, str, str] | None = None
+    seconds = 0.0
     for k in range(1, rounds + 1):
         base = dict(orders)
         for player in order:

@@ -34,6 +34,15 @@ from .evaluation import nash_conv
 from .linalg import solve_filter_dare, spectral_radius, with_blas_threads
 from .strategy import LinearStrategy, profile_of
 from .validation import check_count, check_tolerance, random_generator
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from .evaluation import NashConv
+    from .game import Game
+    from .perfect_information import FeedbackNashEquilibrium
 
 __all__ = ["Equilibrium", "equilibria", "frequency_response", "same_strategy", "GRID_POINTS", "figure_equilibria"]
 
@@ -45,9 +54,21 @@ def _grid(points=GRID_POINTS):
     return np.exp(1j * np.linspace(0.0, np.pi, points))
 
 
-def frequency_response(strategy, z=None):
+def frequency_response(strategy: LinearStrategy, z: ArrayLike | None = None) -> np.ndarray:
     """``K(z) = H (zI - F)^-1 G + J`` of a stationary strategy at the points z (default the grid),
-    shape ``(len(z), m, p)``: a realization-invariant description of what it does."""
+    shape ``(len(z), m, p)``: a realization-invariant description of what it does.
+
+    Parameters
+    ----------
+    strategy : LinearStrategy
+        Stationary.
+    z : array_like of complex, optional
+        The points (default :data:`GRID_POINTS` points on the upper unit half-circle).
+
+    Returns
+    -------
+    (len(z), m, p) ndarray of complex
+    """
     z = _grid() if z is None else np.asarray(z)
     F, G, H = (np.asarray(M, dtype=float) for M in (strategy.F, strategy.G, strategy.H))
     J = 0.0 if strategy.J is None else np.asarray(strategy.J, dtype=float)
@@ -57,8 +78,18 @@ def frequency_response(strategy, z=None):
     return H @ np.linalg.solve(z[:, None, None] * np.eye(q) - F, np.broadcast_to(G, (len(z),) + G.shape)) + J
 
 
-def same_strategy(a, b, rtol):
-    """Whether two strategies have the same frequency response on the grid, to ``rtol`` of the larger."""
+def same_strategy(a: LinearStrategy, b: LinearStrategy, rtol: float) -> bool:
+    """Whether two strategies have the same frequency response on the grid, to ``rtol`` of the larger.
+
+    Parameters
+    ----------
+    a, b : LinearStrategy
+    rtol : float
+
+    Returns
+    -------
+    bool
+    """
     Ka, Kb = frequency_response(a), frequency_response(b)
     scale = max(float(np.abs(Ka).max(initial=0.0)), float(np.abs(Kb).max(initial=0.0)), 1e-300)
     return float(np.abs(Ka - Kb).max(initial=0.0)) <= rtol * scale
@@ -86,19 +117,26 @@ class Equilibrium:
         Whether plain best-response dynamics from the start converge to it (None: not tried).
     """
 
-    profile: dict
-    costs: dict
-    nash_conv: object
+    profile: dict[str, LinearStrategy]
+    costs: dict[str, float]
+    nash_conv: NashConv
     start: str
     iterations: int
     method: str
     attracting: bool | None = None
 
     @property
-    def orders(self):
+    def orders(self) -> dict[str, int]:
+        """``{name: order}`` of the profile's strategies."""
         return {name: s.order for name, s in self.profile.items()}
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The equilibrium's entry of ``equilibria.json``.
+
+        Returns
+        -------
+        dict
+        """
         nc = self.nash_conv
         return {"costs": dict(self.costs), "nash_conv": nc.total, "improvements": dict(nc.improvements),
                 "orders": self.orders, "start": self.start, "iterations": self.iterations, "method": self.method,
@@ -186,7 +224,8 @@ def _mismatches(game, par, X, patterns, z):
             return np.full((b, 1), np.nan)
         ok &= solution.ok
         K_br = _frequency_stack(solution.F, solution.G, solution.H, solution.J, z)
-        K = _frequency_stack(*strategies[i], z)
+        F, G, H, J = strategies[i]
+        K = _frequency_stack(F, G, H, J, z)
         scale = np.maximum(np.abs(K_br).reshape(b, -1).max(axis=1), 1e-12)
         d = (K - K_br).reshape(b, -1) / scale[:, None]
         parts += [d.real, d.imag]
@@ -270,8 +309,8 @@ def _random_profile(game, rng, patterns):
 
 
 def _starts(game, starts, seed, patterns, profiles):
-    """(label, profile, result of plain dynamics or None)."""
-    out = []
+    """(label, profile or None, settings of plain dynamics or None)."""
+    out: list[tuple[str, Any, Any]] = []
     for k in range(len(game.names)):
         first = game.names[k]
         out.append((f"dynamics from zero, {first!r} first", None, dict(first=first)))
@@ -328,8 +367,10 @@ def _same(a, b, tol):
 
 
 @with_blas_threads
-def equilibria(game, *, starts=8, seed=0, max_order=None, information="predictor", tol=1e-10, profiles=(),
-               refinements=4, attracting=True):
+def equilibria(game: Game, *, starts: int = 8, seed: Any = 0, max_order: int | None = None,
+               information: str | Mapping[str, str] = "predictor", tol: float = 1e-10,
+               profiles: Sequence[Mapping[str, LinearStrategy]] = (), refinements: int = 4,
+               attracting: bool = True) -> list[Equilibrium]:
     """Every Nash equilibrium of a game that the starts find, certified exactly (DESIGN §11).
 
     Parameters
@@ -341,8 +382,8 @@ def equilibria(game, *, starts=8, seed=0, max_order=None, information="predictor
         order of play (and, for three players or more, the simultaneous schedule), the
         certainty-equivalent profiles of the perfect-information feedback Nash equilibria
         (:func:`~beliefgames.perfect_information.feedback_nash_equilibria`), and ``profiles``.
-    seed : int
-        Of the random starts.
+    seed : int or numpy.random.Generator
+        Of the random starts (:func:`~beliefgames.validation.random_generator`).
     max_order : int, optional
         Bound the strategies' orders (default: kept to round-off, DESIGN §10).
     information : {"predictor", "filter"} or dict
@@ -377,7 +418,7 @@ def equilibria(game, *, starts=8, seed=0, max_order=None, information="predictor
     if max_order is not None:
         max_order = check_count(max_order, "max_order", 0)
     patterns = information_of(game, information)
-    found = []
+    found: list[Equilibrium] = []
     with warnings.catch_warnings():  # starts far from an equilibrium visit ill-conditioned profiles; each
         warnings.simplefilter("ignore")  # failure there is a typed error caught below, not a result
         for label, start, settings in _starts(game, starts, seed, patterns, profiles):
@@ -428,12 +469,28 @@ def _attracts(game, start, profile, patterns, max_order, tol):
 
 
 
-def figure_equilibria(found, game, out=None, perfect=()):
+def figure_equilibria(found: Sequence[Equilibrium], game: Game, out: str | Path | None = None,
+                      perfect: Sequence[FeedbackNashEquilibrium] = ()) -> Any:
     """``out/equilibria.png/.pdf`` (or, without ``out``, the figure): every player's cost at each
     equilibrium found and, for a game with
     a scalar state and two players with scalar inputs, the perfect-information best-response curves
     ``k_2 = BR_2(k_1)`` and ``k_1 = BR_1(k_2)`` whose crossings are its feedback Nash equilibria
-    (``perfect``, from :func:`~beliefgames.perfect_information.feedback_nash_equilibria`)."""
+    (``perfect``, from :func:`~beliefgames.perfect_information.feedback_nash_equilibria`).
+
+    Parameters
+    ----------
+    found : sequence of Equilibrium
+        From :func:`equilibria`.
+    game : Game
+    out : str or Path, optional
+        The folder to write into; None returns the figure.
+    perfect : sequence of FeedbackNashEquilibrium
+
+    Returns
+    -------
+    matplotlib.figure.Figure or list of Path
+        The figure, or the two files written.
+    """
     from .plotting import plain_text, pyplot, save
 
     plt = pyplot()

@@ -13,6 +13,11 @@ subclasses, which carry *where* it happened (player, iteration, matrix) and
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # for annotations only: errors stays a leaf module at run time
+    from .dynamics import DynamicsResult
+
 __all__ = [
     "BeliefGamesError",
     "InvalidGameError",
@@ -54,23 +59,35 @@ class SolverError(BeliefGamesError):
         The best-response iteration, when known.
     """
 
-    def __init__(self, condition, *, matrix=None, player=None, iteration=None):
+    def __init__(self, condition: str, *, matrix: str | None = None, player: str | None = None,
+                 iteration: int | None = None) -> None:
         super().__init__(condition)
         self.condition = condition
         self.matrix = matrix
         self.player = player
         self.iteration = iteration
-        self.result = None  # partial results attached by best_response_dynamics
+        self.result: DynamicsResult | None = None  # partial results attached by best_response_dynamics
 
-    def located(self, *, player=None, iteration=None):
-        """Fill in the player and iteration where they are not yet known; return self."""
+    def located(self, *, player: str | None = None, iteration: int | None = None) -> SolverError:
+        """Fill in the player and iteration where they are not yet known; return self.
+
+        Parameters
+        ----------
+        player : str, optional
+        iteration : int, optional
+
+        Returns
+        -------
+        SolverError
+            This error, with the location filled in.
+        """
         if self.player is None:
             self.player = player
         if self.iteration is None:
             self.iteration = iteration
         return self
 
-    def __str__(self):
+    def __str__(self) -> str:
         where = []
         if self.iteration is not None:
             where.append(f"iteration {self.iteration}")
@@ -113,13 +130,27 @@ class UnboundedGameError(SolverError):
     """
 
 
-def require_zero_sum(game, what, alternative):
+def require_zero_sum(game: object, what: str, alternative: str) -> None:
     """Raise :class:`InvalidGameError` unless ``game`` is two-player zero-sum.
 
     For the functions and properties that only mean something there (the exploitability, the value
     bracket, ``cost_min``/``cost_max``, ...): the message names ``what`` was used, why the game does not
     qualify (its number of players, or that its two players' costs are not opposite) and
     ``alternative``, the form for this game.
+
+    Parameters
+    ----------
+    game : Game
+        Read through ``zero_sum`` and ``names`` only.
+    what : str
+        The name that was used, as the message shows it.
+    alternative : str
+        The form to use instead for this game.
+
+    Raises
+    ------
+    InvalidGameError
+        If ``game`` is not two-player zero-sum.
     """
     if getattr(game, "zero_sum", False):
         return

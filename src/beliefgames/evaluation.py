@@ -20,6 +20,13 @@ from .errors import InvalidGameError, LyapunovError, SolverError, UnboundedGameE
 from .linalg import is_schur_stable, solve_dlyap, spectral_radius, with_blas_threads
 from .strategy import LinearStrategy, initial_state, profile_of
 from .system import faced_system, player_weights
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .game import Game
+    from .strategy import BeliefModel, ProfileLike
+    from .system import FacedSystem
 
 __all__ = ["Evaluation", "NashConv", "Exploitability", "evaluate", "response_costs", "nash_conv", "exploitability",
            "exploitability_from", "closed_loop", "check_horizon", "horizon_seconds", "SECONDS_PER_STAGE"]
@@ -31,7 +38,7 @@ __all__ = ["Evaluation", "NashConv", "Exploitability", "evaluate", "response_cos
 SECONDS_PER_STAGE = 5e-4
 
 
-def check_horizon(game):
+def check_horizon(game: Game) -> None:
     """Refuse, before anything is allocated, a finite horizon that no best response of ``game`` fits in.
 
     The finite-horizon step of the dynamics keeps about 30 arrays of ``T x N x N`` numbers (N its
@@ -41,6 +48,10 @@ def check_horizon(game):
     all, in any mode.  Evaluation, simulation, the perfect-information recursion and the command
     line check this first (a horizon of 10^30 stages would otherwise end in numpy's "maximum allowed
     dimension exceeded", 10^9 in an hours-long loop).
+
+    Parameters
+    ----------
+    game : Game
 
     Raises
     ------
@@ -64,9 +75,20 @@ def check_horizon(game):
             "more), or the stationary game (no horizon)")
 
 
-def horizon_seconds(game, steps):
+def horizon_seconds(game: Game, steps: int) -> float:
     """Rough seconds of ``steps`` finite-horizon best responses of ``game`` (:data:`SECONDS_PER_STAGE`);
-    0 for a stationary game."""
+    0 for a stationary game.
+
+    Parameters
+    ----------
+    game : Game
+    steps : int
+        The number of best responses.
+
+    Returns
+    -------
+    float
+    """
     T = getattr(game, "horizon", None)
     return 0.0 if T is None else SECONDS_PER_STAGE * T * steps
 
@@ -96,34 +118,56 @@ class Evaluation:
     """
 
     stable: bool
-    costs: dict | None
-    spectral_radius: float
+    costs: dict[str, float] | None
+    spectral_radius: float | None
     covariance: np.ndarray | None
-    game: object
+    game: Game
 
     @property
-    def cost(self):
+    def cost(self) -> float | None:
         """``J`` of a two-player zero-sum game (the first player's cost; None if unstable)."""
         return _zero_sum_value(self.game, self.costs)
 
-    def to_dict(self):
-        out = {"stable": self.stable, "costs": self.costs, "spectral_radius": self.spectral_radius}
+    def to_dict(self) -> dict[str, Any]:
+        """The plain form for JSON: ``stable``, ``costs``, ``spectral_radius`` (and ``cost``, zero-sum).
+
+        Returns
+        -------
+        dict
+        """
+        out: dict[str, Any] = {"stable": self.stable, "costs": self.costs, "spectral_radius": self.spectral_radius}
         if self.game.zero_sum:
             out["cost"] = self.cost
         return out
 
 
-def closed_loop(game, profile, *rest):
+def closed_loop(game: Game, profile: ProfileLike, *rest: LinearStrategy) -> tuple[FacedSystem, dict[str, np.ndarray]]:
     """The joint closed loop of a profile on ``[x; xi_1; ...; xi_N]`` driven by ``e = [w; v_1; ...; v_N]``,
-    with every player's stage-cost weight on ``[X; e]``: ``(FacedSystem, {name: weight})``."""
+    with every player's stage-cost weight on ``[X; e]``: ``(FacedSystem, {name: weight})``.
+
+    Parameters
+    ----------
+    game : Game
+    profile : mapping, sequence or LinearStrategy
+        A strategy for every player (as for :func:`evaluate`).
+    *rest : LinearStrategy
+        Further positional strategies.
+
+    Returns
+    -------
+    system : FacedSystem
+        Without a responder.
+    weights : dict of str to ndarray
+        Each player's stage-cost weight on ``[X; e]``.
+    """
     pairs = profile_of(game, profile, rest)
     fixed = [(j, *s.matrices) for j, s in pairs]
     return faced_system(game.data, fixed), player_weights(game.data, fixed)
 
 
 @with_blas_threads
-def evaluate(game, profile, *rest):
-    """Every player's ergodic cost under a profile, from one discrete Lyapunov equation.
+def evaluate(game: Game, profile: ProfileLike, *rest: LinearStrategy) -> Evaluation:
+    """Every player's ergodic cost under a profile, from one discrete Lyapunov equation (DESIGN §5).
 
     ``Sigma_cl = A_cl Sigma_cl A_cl' + N cov N'`` and ``J_i = tr(Q_cl,i Sigma_cl)`` on the
     closed loop of :func:`closed_loop`, plus ``tr(Q_ee,i cov)`` when strategies act on their newest
@@ -135,16 +179,23 @@ def evaluate(game, profile, *rest):
     profile : mapping, sequence or LinearStrategy
         ``{name: LinearStrategy}`` for every player, or the strategies in the order of play
         (``evaluate(game, s_min, s_max)`` for the zero-sum game).
+    *rest : LinearStrategy
+        The further strategies of the positional form.
 
     Returns
     -------
     Evaluation
-        With ``stable=False`` and ``costs=None`` when the closed loop is unstable.
+        With ``stable=False`` and ``costs=None`` when the closed loop is unstable.  With a horizon
+        the costs are the expected totals over the stages (a forward covariance recursion).
 
     Raises
     ------
     LyapunovError
         If the closed loop is stable but the Lyapunov solution fails its residual check.
+    InvalidGameError
+        If a strategy is missing or does not fit its player.
+    ResourceLimitError
+        If the game's horizon is too long to compute (:func:`check_horizon`).
 
     Examples
     --------
@@ -198,7 +249,7 @@ def _evaluate_finite(game, pairs, loop, weights):
 
 
 @with_blas_threads
-def response_costs(game, response):
+def response_costs(game: Game, response: LinearStrategy) -> dict[str, float]:
     """Every player's cost when ``response``, an exact predictor-form best response, plays against the
     strategies it answered (``response.model.fixed``): the same numbers as :func:`evaluate`, cheaper.
 
@@ -208,13 +259,29 @@ def response_costs(game, response):
     large).  With player j's weight ``Phi_j`` on ``[X; u; e]`` (u = K z is independent of the current
     noise e) its cost is ``tr(Phi_XX (Z + Sigma)) + 2 tr(Phi_Xu K Z) + tr(K' Phi_uu K Z) + tr(Phi_ee cov(e))``.
 
+    Parameters
+    ----------
+    game : Game
+    response : LinearStrategy
+        A stationary predictor-form best response, with its :class:`~beliefgames.strategy.BeliefModel`.
+
+    Returns
+    -------
+    dict of str to float
+        Every player's cost.
+
     Raises
+    ------
+    InvalidGameError
+        If the response is of the filter form.
     ------
     LyapunovError
         If the Lyapunov solve fails its checks, or the responder's own cost disagrees with its
         separation value (relative 1e-8): the best response is then not what it claims to be.
     """
     m = response.model
+    if m is None:
+        raise InvalidGameError("response_costs needs a best response (a strategy with its belief model); use evaluate")
     if m.information != "predictor":
         raise InvalidGameError("response_costs is for predictor-form best responses; use evaluate")
     fixed = [(j, *s.matrices) for j, s in m.fixed]
@@ -234,6 +301,12 @@ def response_costs(game, response):
         raise LyapunovError(f"the cost of the best response of player {i!r} from the covariance of its estimate, "
                             f"{costs[i]:.12g}, disagrees with its separation value {m.cost:.12g}", matrix="Z")
     return costs
+
+
+def _model(response: LinearStrategy) -> BeliefModel:
+    """The belief model of a best response (every best response has one)."""
+    assert response.model is not None, "a best response carries its belief model"
+    return response.model
 
 
 @dataclass(frozen=True, eq=False)
@@ -257,25 +330,33 @@ class NashConv:
         ``{name: LinearStrategy}``, the best responses.
     """
 
-    improvements: dict
+    improvements: dict[str, float | None]
     total: float | None
-    costs: dict | None
-    values: dict
-    best_responses: dict
+    costs: dict[str, float] | None
+    values: dict[str, float]
+    best_responses: dict[str, LinearStrategy]
 
     @property
-    def epsilon(self):
+    def epsilon(self) -> float | None:
         """The largest improvement: the profile is an epsilon-Nash equilibrium (None if unknown)."""
         known = [v for v in self.improvements.values() if v is not None]
         return max(known) if len(known) == len(self.improvements) else None
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The plain form for JSON (the best responses left out).
+
+        Returns
+        -------
+        dict
+            ``improvements``, ``nash_conv``, ``epsilon``, ``costs``, ``values``.
+        """
         return {"improvements": dict(self.improvements), "nash_conv": self.total, "epsilon": self.epsilon,
                 "costs": self.costs, "values": dict(self.values)}
 
 
 @with_blas_threads
-def nash_conv(game, profile, *rest, information="predictor"):
+def nash_conv(game: Game, profile: ProfileLike, *rest: LinearStrategy,
+              information: str | Mapping[str, str] = "predictor") -> NashConv:
     """Each player's gain from deviating alone, and the sum (NashConv, DESIGN §8).
 
     Parameters
@@ -283,6 +364,8 @@ def nash_conv(game, profile, *rest, information="predictor"):
     game : Game
     profile : mapping, sequence or LinearStrategy
         A strategy for every player (as for :func:`evaluate`).
+    *rest : LinearStrategy
+        The further strategies of the positional form.
     information : {"predictor", "filter"} or dict
         The class each player deviates in (for all or per player): its best responses act on the
         measurements up to t-1 (the paper's) or up to t.
@@ -290,6 +373,8 @@ def nash_conv(game, profile, *rest, information="predictor"):
     Returns
     -------
     NashConv
+        Each player's improvement ``J_i(profile) - J_i(BR_i, others)`` (OpenSpiel's ``nash_conv``
+        per player) and their sum.
 
     Raises
     ------
@@ -320,13 +405,15 @@ def nash_conv(game, profile, *rest, information="predictor"):
             failures.append(exc)
     if failures:  # an unbounded responder says the most: the profile is infinitely exploitable
         raise next((e for e in failures if isinstance(e, UnboundedGameError)), failures[0])
-    values = {name: br.model.cost for name, br in responses.items()}
+    values = {name: _model(br).cost for name, br in responses.items()}
     costs = evaluate(game, strategies).costs
-    improvements = {name: None if costs is None else costs[name] - values[name] for name in game.names}
+    improvements: dict[str, float | None] = {name: None if costs is None else costs[name] - values[name]
+                                             for name in game.names}
+    total: float | None
     if game.zero_sum:  # J_1 + J_2 = 0, so the sum does not need the profile's own cost
         total = -sum(values.values())
     else:
-        total = None if costs is None else float(sum(improvements.values()))
+        total = None if costs is None else float(sum(costs[name] - values[name] for name in game.names))
     return NashConv(improvements=improvements, total=total, costs=costs, values=values, best_responses=responses)
 
 
@@ -358,14 +445,22 @@ class Exploitability:
     best_response_min: LinearStrategy
     best_response_max: LinearStrategy
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The plain form for JSON (the best responses left out).
+
+        Returns
+        -------
+        dict
+            ``total``, ``min_improvement``, ``max_improvement``, ``value``, ``lower``, ``upper``.
+        """
         return {"total": self.total, "min_improvement": self.min_improvement,
                 "max_improvement": self.max_improvement, "value": self.value,
                 "lower": self.lower, "upper": self.upper}
 
 
 @with_blas_threads
-def exploitability(game, strategy_min, strategy_max=None, information="predictor"):
+def exploitability(game: Game, strategy_min: ProfileLike, strategy_max: LinearStrategy | None = None,
+                   information: str | Mapping[str, str] = "predictor") -> Exploitability:
     """Exact exploitability of an arbitrary strategy pair of a zero-sum game (DESIGN §5):
     :func:`nash_conv` in the two-player words (J is the first player's cost).
 
@@ -378,6 +473,12 @@ def exploitability(game, strategy_min, strategy_max=None, information="predictor
         and ``strategy_max`` left out.
     information : {"predictor", "filter"} or dict
         As for :func:`nash_conv`.
+
+    Returns
+    -------
+    Exploitability
+        The total, each player's improvement and the bracket ``lower <= value <= upper`` of the
+        game's value (paper Section III: the certificate of a strategy pair).
 
     Raises
     ------
@@ -392,11 +493,29 @@ def exploitability(game, strategy_min, strategy_max=None, information="predictor
     return exploitability_from(game, nash_conv(game, *pair, information=information))
 
 
-def exploitability_from(game, nc):
-    """The :class:`Exploitability` of a zero-sum game's :class:`NashConv` (J = the first player's cost)."""
+def exploitability_from(game: Game, nc: NashConv) -> Exploitability:
+    """The :class:`Exploitability` of a zero-sum game's :class:`NashConv` (J = the first player's cost).
+
+    Parameters
+    ----------
+    game : Game
+        Two-player zero-sum.
+    nc : NashConv
+        Of a profile of ``game``.
+
+    Returns
+    -------
+    Exploitability
+
+    Raises
+    ------
+    InvalidGameError
+        If the game is not two-player zero-sum.
+    """
     require_zero_sum(game, "exploitability_from", "the NashConv itself (.improvements, .total)")
     first, second = game.names
     lower, upper = nc.values[first], -nc.values[second]
+    assert nc.total is not None  # a zero-sum game's NashConv is -(sum of the best-response values)
     return Exploitability(
         total=nc.total, min_improvement=nc.improvements[first], max_improvement=nc.improvements[second],
         value=_zero_sum_value(game, nc.costs), lower=lower, upper=upper,

@@ -14,12 +14,15 @@ from .game import Game, LQGame, PlayerSpec
 from .analysis import squared_gain_on_grid
 from .linalg import spectral_radius
 from .validation import check_count, check_tolerance, random_generator
+from collections.abc import Sequence
+from typing import Any
+from numpy.typing import ArrayLike
 
 __all__ = ["paper_game", "pursuit_evasion", "pursuit_evasion_spoofing", "two_pursuers", "defenders", "scalar_game",
            "general_sum", "random_game", "EXAMPLES"]
 
 
-def paper_game(R2=-7.5):
+def paper_game(R2: float = -7.5) -> LQGame:
     """The example of the paper's Section V (n = 2, scalar inputs and outputs).
 
     Parameters
@@ -27,6 +30,10 @@ def paper_game(R2=-7.5):
     R2 : float
         The maximiser's input weight; the paper uses -7.5.  With -0.5 the maximiser's
         best response is unbounded.
+
+    Returns
+    -------
+    LQGame
     """
     return LQGame(
         A=[[-0.3063, -0.3580], [0.5575, -0.5273]],
@@ -44,7 +51,7 @@ def _double_integrators(dt=0.1):
     return A, B, C
 
 
-def pursuit_evasion(R2=-9.3):
+def pursuit_evasion(R2: float = -9.3) -> LQGame:
     """Planar pursuit-evasion in relative coordinates ``x = pursuer - evader``.
 
     Each player is a 2-D double integrator with step 0.1; the state is
@@ -52,6 +59,15 @@ def pursuit_evasion(R2=-9.3):
     ``B1 = [0; 0.1 I]``, the evader (``"max"``) the other way, ``B2 = -B1``.  Both
     measure the relative position with noise ``V = 100 I``; ``W = diag(0, 0, 2, 2)``,
     ``Q = 0.01 I``, ``R1 = I``, ``R2 = -9.3 I``.
+
+    Parameters
+    ----------
+    R2 : float
+        The evader's input weight (times I; negative).
+
+    Returns
+    -------
+    LQGame
     """
     A, B, C = _double_integrators()
     return LQGame(
@@ -61,12 +77,16 @@ def pursuit_evasion(R2=-9.3):
     )
 
 
-def pursuit_evasion_spoofing():
+def pursuit_evasion_spoofing() -> LQGame:
     """Pursuit-evasion where the evader also spoofs the pursuer's position measurement.
 
     The evader has two more inputs that enter only the pursuer's measurement,
     ``y1 = C1 x + D12 u2 + v1`` with ``D12 = [0 I]``; ``B1`` and ``B2`` are padded with two
     zero columns, ``R1 = I4`` and ``R2 = diag(-10, -10, -10, -0.6)`` (spoofing is cheap).
+
+    Returns
+    -------
+    LQGame
     """
     A, B, C = _double_integrators()
     pad = np.zeros((4, 2))
@@ -78,7 +98,7 @@ def pursuit_evasion_spoofing():
     )
 
 
-def two_pursuers(evader_weight=4.0):
+def two_pursuers(evader_weight: float = 4.0) -> Game:
     """Two pursuers and an evader (three players, each with its own cost).
 
     ``x = [d1, d2]``, pursuer i's offset from the evader along its own axis; the offsets relax by a
@@ -93,6 +113,15 @@ def two_pursuers(evader_weight=4.0):
     carries the other two beliefs), so use bounded-order dynamics (``max_order``) beyond a few
     rounds.  With the simultaneous schedule the evader's first best response (against idle pursuers)
     is unbounded: play the sequential schedule, pursuers first.
+
+    Parameters
+    ----------
+    evader_weight : float
+        The evader's weight on its own effort.
+
+    Returns
+    -------
+    Game
     """
     return Game(
         A=0.95 * np.eye(2), W=np.eye(2),
@@ -105,7 +134,7 @@ def two_pursuers(evader_weight=4.0):
     )
 
 
-def defenders(intruder_weight=4.0, jamming_weight=40.0):
+def defenders(intruder_weight: float = 4.0, jamming_weight: float = 40.0) -> Game:
     """Two defenders and an intruder on a 5-state plant (three players, general-sum, with jamming).
 
     ``x = [o1, o2, b]``: ``o1, o2`` are the intruder's planar offsets from defender 1 and defender 2
@@ -120,6 +149,17 @@ def defenders(intruder_weight=4.0, jamming_weight=40.0):
     At full order the belief states grow as 5, 10, 20, 35, 65, 120, ... and a round takes minutes
     from the fifth on; with the belief states kept to round-off (the default) the dynamics converge
     in a few rounds at orders of a few tens.
+
+    Parameters
+    ----------
+    intruder_weight : float
+        The intruder's weight on its movement.
+    jamming_weight : float
+        The intruder's weight on its jamming input.
+
+    Returns
+    -------
+    Game
     """
     I2, Z2, z = np.eye(2), np.zeros((2, 2)), np.zeros((2, 1))
     row = np.zeros((1, 2))
@@ -138,7 +178,8 @@ def defenders(intruder_weight=4.0, jamming_weight=40.0):
     )
 
 
-def scalar_game(a=5.0, V=0.01, q=(1.0, 1.0), r=(1.0, 1.0)):
+def scalar_game(a: float = 5.0, V: float = 0.01, q: Sequence[float] = (1.0, 1.0),
+                r: Sequence[float] = (1.0, 1.0)) -> Game:
     """Two players on one unstable scalar plant, each paying for the state and its own effort.
 
     ``x+ = a x + u1 + u2 + w`` (``W = 1``), ``y_i = x + v_i`` (``V_i = V``), player ``pi`` pays
@@ -147,13 +188,26 @@ def scalar_game(a=5.0, V=0.01, q=(1.0, 1.0), r=(1.0, 1.0)):
     reaches one or the other, depending on who moves first), or both share it equally (the middle
     one, which repels best-response iteration).  With noisy measurements and filter-form strategies
     the three persist for small V (see :func:`beliefgames.equilibrium_search.equilibria`).
+
+    Parameters
+    ----------
+    a : float
+        The plant.
+    V : float
+        Both players' measurement-noise variance.
+    q, r : pair of float
+        The players' state and effort weights.
+
+    Returns
+    -------
+    Game
     """
     players = {f"p{i + 1}": PlayerSpec(B=[[1.0]], C=[[1.0]], V=[[float(V)]], Q=[[float(q[i])]],
                                        R={f"p{i + 1}": [[float(r[i])]]}) for i in range(2)}
     return Game(A=[[float(a)]], W=[[1.0]], players=players)
 
 
-def general_sum():
+def general_sum() -> Game:
     """A general-sum two-player game: two players with their own targets on one stable plant.
 
     ``A = [[0.6, 0.3], [-0.2, 0.7]]``, ``W = I``; player ``a`` pushes and measures the first state
@@ -161,6 +215,10 @@ def general_sum():
     other's sensor (``D_ab = 0.2``, ``D_ba = -0.3``).  ``a`` pays ``x'diag(1, 0.5)x + u_a^2 + 0.5 u_b^2``;
     ``b`` pays ``x'diag(1, -0.3)x + 2 u_b^2 - 0.2 u_a^2`` (an indefinite state weight: it gains from
     a large second state, and from ``a``'s effort).
+
+    Returns
+    -------
+    Game
     """
     return Game(
         A=[[0.6, 0.3], [-0.2, 0.7]], W=np.eye(2),
@@ -173,7 +231,8 @@ def general_sum():
     )
 
 
-def random_game(seed=0, n=2, m1=1, m2=1, p1=1, p2=1, spectral_radius_A=0.9, r2=None, r2_margin=3.0):
+def random_game(seed: Any = 0, n: int = 2, m1: int = 1, m2: int = 1, p1: int = 1, p2: int = 1,
+                spectral_radius_A: float = 0.9, r2: float | ArrayLike | None = None, r2_margin: float = 3.0) -> LQGame:
     """A seeded random game: A, B1, B2, C1, C2 with standard-normal entries.
 
     ``A`` is rescaled to spectral radius ``spectral_radius_A``; ``W``, ``V1``, ``V2``,
@@ -192,8 +251,20 @@ def random_game(seed=0, n=2, m1=1, m2=1, p1=1, p2=1, spectral_radius_A=0.9, r2=N
     spectral_radius_A : float
         Target spectral radius of ``A`` (0 < value; below 1 for a stable game).
     r2 : float or array_like, optional
+        The maximiser's input weight: a negative number (times I) or a matrix.
     r2_margin : float
         Multiple of the threshold used when ``r2`` is None.
+
+    Returns
+    -------
+    LQGame
+
+    Raises
+    ------
+    InvalidGameError
+        On a malformed seed, dimension or weight.
+    ValueError
+        If ``r2`` is None and ``spectral_radius_A >= 1`` (the automatic R2 needs a stable A).
     """
     rng = random_generator(seed)
     n, m1, m2, p1, p2 = (check_count(v, k, 1) for k, v in (("n", n), ("m1", m1), ("m2", m2), ("p1", p1), ("p2", p2)))
@@ -209,7 +280,7 @@ def random_game(seed=0, n=2, m1=1, m2=1, p1=1, p2=1, spectral_radius_A=0.9, r2=N
             raise ValueError("an automatic R2 needs a stable A (spectral_radius_A < 1); pass r2")
         R2 = -r2_margin * squared_gain_on_grid(A, B2, Q, grid=4096) * np.eye(m2)
     elif np.ndim(r2) == 0:
-        R2 = float(r2) * np.eye(m2)
+        R2 = float(r2) * np.eye(m2)  # type: ignore[arg-type]  # np.ndim(r2) == 0: a number
     else:
         R2 = np.asarray(r2, dtype=float)
     return LQGame(A=A, B1=B1, B2=B2, C1=C1, C2=C2, W=np.eye(n), V1=np.eye(p1), V2=np.eye(p2),

@@ -35,6 +35,9 @@ from .validation import check_tolerance as check_tolerance
 from .validation import frozen_matrix as frozen_matrix
 from .validation import random_generator as random_generator
 from .validation import real_array as real_array
+from collections.abc import Iterable
+from typing import Any
+from numpy.typing import ArrayLike
 
 # the MAX_* limits are served by the module __getattr__ below (validation owns them): F822 cannot see that
 __all__ = ["Game", "PlayerSpec", "LQGame", "GameData", "frozen_matrix", "stack_games", "MAX_PLAYERS",  # noqa: F822
@@ -124,24 +127,25 @@ class PlayerSpec:
     :meth:`Game.feedthrough` for the zero defaults).
     """
 
-    B: np.ndarray
-    C: np.ndarray
-    V: np.ndarray
-    Q: np.ndarray
-    R: Mapping = field(default_factory=dict)
-    D: Mapping = field(default_factory=dict)
-    Qf: np.ndarray | None = None
+    # as given (array_like); inside a game: validated, 2-D, read-only ndarrays
+    B: ArrayLike
+    C: ArrayLike
+    V: ArrayLike
+    Q: ArrayLike
+    R: Mapping[str, ArrayLike] = field(default_factory=dict)
+    D: Mapping[str, ArrayLike] = field(default_factory=dict)
+    Qf: ArrayLike | None = None
 
     def __reduce__(self):  # its weight tables may be read-only mapping proxies, which do not pickle
         return (PlayerSpec, (self.B, self.C, self.V, self.Q, dict(self.R), dict(self.D), self.Qf))
 
     @property
-    def m(self):
+    def m(self) -> int:
         """Number of the player's inputs (1 for a flat ``B``, a single input column)."""
         return side(self.B, 1)
 
     @property
-    def p(self):
+    def p(self) -> int:
         """Number of the player's measurements (1 for a flat ``C``, a single measurement row)."""
         return side(self.C, 0)
 
@@ -155,28 +159,38 @@ class GameData:
     ``D[(i, j)]`` holds only the non-zero feedthrough blocks.
     """
 
-    names: tuple
+    names: tuple[str, ...]
     n: int
     A: np.ndarray
     W: np.ndarray
-    B: dict
-    C: dict
-    V: dict
-    Q: dict
-    R: dict
-    D: dict
-    Qf: dict = None
-    horizon: int | None = None
-    x0_mean: np.ndarray = None
-    X0: np.ndarray = None
+    B: dict[str, np.ndarray]
+    C: dict[str, np.ndarray]
+    V: dict[str, np.ndarray]
+    Q: dict[str, np.ndarray]
+    R: dict[tuple[str, str], np.ndarray]
+    D: dict[tuple[str, str], np.ndarray]
+    Qf: dict[str, np.ndarray]  # zeros where a player has no terminal weight
+    horizon: int | None
+    x0_mean: np.ndarray
+    X0: np.ndarray
 
     @property
-    def size(self):
+    def size(self) -> int:
         """Number of games in the stack (1 for a single game)."""
         return self.A.shape[0] if self.A.ndim == 3 else 1
 
-    def take(self, items):
-        """The sub-stack of the given items (a stack only)."""
+    def take(self, items: Any) -> GameData:
+        """The sub-stack of the given items (a stack only).
+
+        Parameters
+        ----------
+        items : index
+            Anything that indexes the leading axis (an array of indices, a boolean mask, a slice).
+
+        Returns
+        -------
+        GameData
+        """
         def pick(table):
             return {key: value[items] for key, value in table.items()}
 
@@ -220,7 +234,8 @@ class Game:
     (('a', 'b'), 1, False)
     """
 
-    def __init__(self, A, W, players, *, horizon=None, x0_mean=None, X0=None):
+    def __init__(self, A: ArrayLike, W: ArrayLike, players: Mapping[str, PlayerSpec], *, horizon: int | None = None,
+                 x0_mean: ArrayLike | None = None, X0: ArrayLike | None = None) -> None:
         self._setup(A, W, players, x0_mean, X0, checked=False, horizon=horizon)
 
     # -- construction --------------------------------------------------------------------
@@ -340,93 +355,178 @@ class Game:
 
     # -- data -----------------------------------------------------------------------------
     @property
-    def A(self):
+    def A(self) -> np.ndarray:
         """State matrix."""
         return self._A
 
     @property
-    def W(self):
+    def W(self) -> np.ndarray:
         """Process-noise covariance."""
         return self._W
 
     @property
-    def n(self):
+    def n(self) -> int:
         """State dimension."""
         return self._n
 
     @property
-    def x0_mean(self):
+    def x0_mean(self) -> np.ndarray:
         """Mean of the initial state."""
         return self._x0_mean
 
     @property
-    def X0(self):
+    def X0(self) -> np.ndarray:
         """Covariance of the initial state."""
         return self._X0
 
     @property
-    def horizon(self):
+    def horizon(self) -> int | None:
         """The finite horizon T, or None for the stationary (average-cost) game."""
         return self._horizon
 
     @property
-    def players(self):
+    def players(self) -> Mapping[str, PlayerSpec]:
         """The validated players, name -> :class:`PlayerSpec`, in the order of play."""
         return self._players
 
     @property
-    def names(self):
+    def names(self) -> tuple[str, ...]:
         """The players' names in the order of play."""
         return self._names
 
     @property
-    def data(self):
+    def data(self) -> GameData:
         """The :class:`GameData` the system builder reads."""
         return self._data
 
     @property
-    def zero_sum(self):
+    def zero_sum(self) -> bool:
         """True for two players whose costs are exact negatives (``Q_2 = -Q_1``, ``R_2j = -R_1j``):
         the first player minimises ``J = J_1`` and the second maximises it, so the two-player
         conveniences (value bracket, exploitability, ``cost_min``/``cost_max``) apply."""
         return self._zero_sum
 
-    def check_player(self, name):
-        """Raise :class:`InvalidGameError` unless ``name`` is one of the players."""
+    def check_player(self, name: str) -> None:
+        """Raise :class:`InvalidGameError` unless ``name`` is one of the players.
+
+        Parameters
+        ----------
+        name : str
+
+        Raises
+        ------
+        InvalidGameError
+            Naming the players.
+        """
         if name not in self._players:
             raise InvalidGameError(f"unknown player {name!r}; the players are {', '.join(map(repr, self._names))}")
 
-    def player(self, name):
-        """The :class:`PlayerSpec` of player ``name``."""
+    def player(self, name: str) -> PlayerSpec:
+        """The :class:`PlayerSpec` of player ``name``.
+
+        Parameters
+        ----------
+        name : str
+
+        Returns
+        -------
+        PlayerSpec
+            Validated (read-only arrays).
+
+        Raises
+        ------
+        InvalidGameError
+            If there is no such player.
+        """
         self.check_player(name)
         return self._players[name]
 
-    def inputs(self, name):
-        """Number of player ``name``'s inputs."""
+    def inputs(self, name: str) -> int:
+        """Number of player ``name``'s inputs.
+
+        Parameters
+        ----------
+        name : str
+
+        Returns
+        -------
+        int
+            ``m``, the columns of its B.
+        """
         self.check_player(name)
         return self._dims[name][0]
 
-    def measurements(self, name):
-        """Number of player ``name``'s measurements."""
+    def measurements(self, name: str) -> int:
+        """Number of player ``name``'s measurements.
+
+        Parameters
+        ----------
+        name : str
+
+        Returns
+        -------
+        int
+            ``p``, the rows of its C.
+        """
         self.check_player(name)
         return self._dims[name][1]
 
-    def weight(self, i, j):
-        """Player i's weight ``R_ij`` on player j's input (zero if the game gives none)."""
+    def weight(self, i: str, j: str) -> np.ndarray:
+        """Player i's weight ``R_ij`` on player j's input (zero if the game gives none).
+
+        Parameters
+        ----------
+        i, j : str
+            The weighting player and the player whose input is weighted.
+
+        Returns
+        -------
+        (m_j, m_j) ndarray
+            Read-only.
+        """
         self.check_player(i)
         self.check_player(j)
         return self._data.R[(i, j)]
 
-    def feedthrough(self, measured_by, acting):
-        """``D_ij``: how player ``acting``'s input enters ``measured_by``'s measurement (zero if none)."""
+    def feedthrough(self, measured_by: str, acting: str) -> np.ndarray:
+        """``D_ij``: how player ``acting``'s input enters ``measured_by``'s measurement (zero if none).
+
+        Parameters
+        ----------
+        measured_by, acting : str
+            Two different players.
+
+        Returns
+        -------
+        (p_i, m_j) ndarray
+
+        Raises
+        ------
+        InvalidGameError
+            If a name is unknown or the two are the same player.
+        """
         self.check_player(measured_by)
         self.check_player(acting)
         if measured_by == acting:
             raise InvalidGameError("a player's input does not enter its own measurement")
         return self._players[measured_by].D.get(acting, np.zeros((self._dims[measured_by][1], self._dims[acting][0])))
 
-    def other(self, name):
-        """The other player of a two-player game."""
+    def other(self, name: str) -> str:
+        """The other player of a two-player game.
+
+        Parameters
+        ----------
+        name : str
+
+        Returns
+        -------
+        str
+
+        Raises
+        ------
+        InvalidGameError
+            If the game does not have two players.
+        """
         self.check_player(name)
         if len(self._names) != 2:
             raise InvalidGameError(f"Game.other ('the other player') needs a two-player game, but this game has "
@@ -444,8 +544,23 @@ class Game:
         checked again and read-only like any other (never a writeable copy of the arrays)."""
         return (_rebuild, (type(self), self._arguments()))
 
-    def replace(self, **changes):
-        """A validated copy with some data changed (``A``, ``W``, ``players``, ``horizon``, ``x0_mean``, ``X0``)."""
+    def replace(self, **changes: Any) -> Game:
+        """A validated copy with some data changed (``A``, ``W``, ``players``, ``horizon``, ``x0_mean``, ``X0``).
+
+        Parameters
+        ----------
+        **changes
+            New values of the constructor's arguments.
+
+        Returns
+        -------
+        Game
+
+        Raises
+        ------
+        InvalidGameError
+            If a name is not an argument of the constructor, or the new game is malformed.
+        """
         data = self._arguments()
         unknown = sorted(set(changes) - set(data))
         if unknown:
@@ -453,7 +568,7 @@ class Game:
         data.update(changes)
         return Game(data.pop("A"), data.pop("W"), data.pop("players"), **data)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         parts = ", ".join(f"{k}: m={m}, p={p}" for k, (m, p) in self._dims.items())
         kind = ", zero-sum" if self._zero_sum else ""
         horizon = "" if self._horizon is None else f", horizon={self._horizon}"
@@ -525,12 +640,15 @@ class LQGame(Game):
     (1, 1, 1, 1, 1, ('min', 'max'), True)
     """
 
-    def __init__(self, A, B1, B2, C1, C2, W, V1, V2, Q, R1, R2, D12=None, D21=None, x0_mean=None, X0=None, Qf=None,
-                 horizon=None):
+    def __init__(self, A: ArrayLike, B1: ArrayLike, B2: ArrayLike, C1: ArrayLike, C2: ArrayLike, W: ArrayLike,
+                 V1: ArrayLike, V2: ArrayLike, Q: ArrayLike, R1: ArrayLike, R2: ArrayLike, D12: ArrayLike | None = None,
+                 D21: ArrayLike | None = None, x0_mean: ArrayLike | None = None, X0: ArrayLike | None = None,
+                 Qf: ArrayLike | None = None, horizon: int | None = None) -> None:
         what = {name: f"{name} ({_LQ_DESCRIPTION[name]})" for name in _LQ_SHAPES}
-        M = {name: real_matrix(value, what[name])
-             for name, value in (("A", A), ("B1", B1), ("B2", B2), ("C1", C1), ("C2", C2), ("W", W), ("V1", V1),
-                                 ("V2", V2), ("Q", Q), ("R1", R1), ("R2", R2))}
+        M: dict[str, Any] = {
+            name: real_matrix(value, what[name])
+            for name, value in (("A", A), ("B1", B1), ("B2", B2), ("C1", C1), ("C2", C2), ("W", W), ("V1", V1),
+                                ("V2", V2), ("Q", Q), ("R1", R1), ("R2", R2))}
         n = side(M["A"], 0)  # the dimensions, read as a game file's are (a flat B is one column, a flat C one row)
         if M["A"].ndim == 2 and M["A"].shape[0] != M["A"].shape[1] or n == 0:
             raise InvalidGameError(f"A (the state matrix) must be square and non-empty, got shape {M['A'].shape}")
@@ -556,7 +674,7 @@ class LQGame(Game):
         self._setup(M["A"], M["W"], players, x0_mean, M["X0"], checked=True, horizon=horizon)
         object.__setattr__(self, "_matrices", {**M, "x0_mean": self._x0_mean, "X0": self._X0, "horizon": self._horizon})
 
-    def __getattr__(self, name):
+    def __getattr__(self, name: str) -> Any:
         # the paper's names: game.B1, game.R2, ... (only reached when normal lookup fails)
         matrices = self.__dict__.get("_matrices")
         if matrices is not None and name in matrices:
@@ -564,27 +682,33 @@ class LQGame(Game):
         raise AttributeError(f"{type(self).__name__!s} has no attribute {name!r}")
 
     @property
-    def m1(self):
+    def m1(self) -> int:
         """Number of the minimiser's inputs."""
         return self._dims["min"][0]
 
     @property
-    def m2(self):
+    def m2(self) -> int:
         """Number of the maximiser's inputs."""
         return self._dims["max"][0]
 
     @property
-    def p1(self):
+    def p1(self) -> int:
         """Number of the minimiser's measurements."""
         return self._dims["min"][1]
 
     @property
-    def p2(self):
+    def p2(self) -> int:
         """Number of the maximiser's measurements."""
         return self._dims["max"][1]
 
-    def matrices(self):
-        """All matrices by their DESIGN §1 names (zero defaults included), e.g. for a game file."""
+    def matrices(self) -> dict[str, Any]:
+        """All matrices by their DESIGN §1 names (zero defaults included), e.g. for a game file.
+
+        Returns
+        -------
+        dict
+            ``{name: ndarray}`` for every key of :data:`LQ_KEYS`, ``horizon`` an int or None.
+        """
         return {name: self._matrices[name] for name in LQ_KEYS}
 
     def _arguments(self):
@@ -593,8 +717,23 @@ class LQGame(Game):
             data["X0"] = None  # the default follows the horizon (0 stationary, I finite)
         return data
 
-    def replace(self, **changes):
-        """A validated copy with some matrices changed, e.g. ``game.replace(R2=[[-0.5]])``."""
+    def replace(self, **changes: Any) -> LQGame:
+        """A validated copy with some matrices changed, e.g. ``game.replace(R2=[[-0.5]])``.
+
+        Parameters
+        ----------
+        **changes
+            New values by their DESIGN §1 names (:data:`LQ_KEYS`).
+
+        Returns
+        -------
+        LQGame
+
+        Raises
+        ------
+        InvalidGameError
+            If a name is not one of :data:`LQ_KEYS`, or the new game is malformed.
+        """
         unknown = sorted(set(changes) - set(LQ_KEYS))
         if unknown:
             raise InvalidGameError(f"unknown matrix name(s) {', '.join(map(repr, unknown))}; "
@@ -603,13 +742,23 @@ class LQGame(Game):
         data.update(changes)
         return LQGame(**data)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         horizon = "" if self.horizon is None else f", horizon={self.horizon}"
         return f"LQGame(n={self.n}, m1={self.m1}, m2={self.m2}, p1={self.p1}, p2={self.p2}{horizon})"
 
 
-def stack_games(games):
+def stack_games(games: Iterable[Game]) -> GameData:
     """The :class:`GameData` of equal-sized games stacked on a leading batch axis.
+
+    Parameters
+    ----------
+    games : iterable of Game
+        At least one.
+
+    Returns
+    -------
+    GameData
+        Every array with a leading axis of ``len(games)``.
 
     Raises
     ------

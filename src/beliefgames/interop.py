@@ -21,6 +21,8 @@ from .errors import InvalidGameError
 from .game import LQGame
 from .strategy import LinearStrategy
 from .validation import check_count, real_array
+from typing import Any
+from numpy.typing import ArrayLike
 
 __all__ = ["to_statespace", "strategy_from_statespace", "game_from_statespace"]
 
@@ -33,8 +35,26 @@ def _control():
     return control
 
 
-def to_statespace(strategy, dt=True):
-    """The strategy as a discrete-time ``control.StateSpace`` from y to u (``dt=True``: unspecified step)."""
+def to_statespace(strategy: LinearStrategy, dt: bool | float = True) -> Any:
+    """The strategy as a discrete-time ``control.StateSpace`` from y to u (``dt=True``: unspecified step).
+
+    Parameters
+    ----------
+    strategy : LinearStrategy
+        Stationary.
+    dt : True or float
+        The sampling time.
+
+    Returns
+    -------
+    control.StateSpace
+        ``ss(F, G, H, J or 0, dt)``.
+
+    Raises
+    ------
+    InvalidGameError
+        If python-control is not installed.
+    """
     control = _control()
     D = strategy.J if strategy.J is not None else np.zeros((strategy.n_controls, strategy.n_measurements))
     return control.ss(strategy.F, strategy.G, strategy.H, D, dt)
@@ -45,15 +65,34 @@ def _discrete(sys, what):
         raise InvalidGameError(f"{what} must be a discrete-time StateSpace (dt != 0); got a continuous-time system")
 
 
-def strategy_from_statespace(sys, player=None):
-    """A :class:`LinearStrategy` from a discrete ``control.StateSpace`` (its D is the feedthrough J)."""
+def strategy_from_statespace(sys: Any, player: str | None = None) -> LinearStrategy:
+    """A :class:`LinearStrategy` from a discrete ``control.StateSpace`` (its D is the feedthrough J).
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        Discrete-time, from the player's measurements to its controls.
+    player : str, optional
+        Whose strategy it is.
+
+    Returns
+    -------
+    LinearStrategy
+
+    Raises
+    ------
+    InvalidGameError
+        For a continuous-time system.
+    """
     _discrete(sys, "a strategy")
     D = np.asarray(sys.D, dtype=float)
     return LinearStrategy(np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C), D if np.any(D) else None,
                           player=player)
 
 
-def game_from_statespace(plant, m1, p1, *, W, V1, V2, Q, R1, R2, x0_mean=None, X0=None):
+def game_from_statespace(plant: Any, m1: int, p1: int, *, W: ArrayLike, V1: ArrayLike, V2: ArrayLike, Q: ArrayLike,
+                         R1: ArrayLike, R2: ArrayLike, x0_mean: ArrayLike | None = None,
+                         X0: ArrayLike | None = None) -> LQGame:
     """An :class:`LQGame` from a discrete plant with inputs ``[u1, u2]`` and outputs ``[y1, y2]``.
 
     Parameters
@@ -64,6 +103,12 @@ def game_from_statespace(plant, m1, p1, *, W, V1, V2, Q, R1, R2, x0_mean=None, X
         Number of the minimiser's inputs and measurements (the first ones).
     W, V1, V2, Q, R1, R2 : array_like
         Noise covariances and cost weights (DESIGN §1).
+    x0_mean, X0 : array_like, optional
+        Mean and covariance of the initial state.
+
+    Returns
+    -------
+    LQGame
 
     Raises
     ------

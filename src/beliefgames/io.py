@@ -35,6 +35,8 @@ import numpy as np
 from .errors import GameFileError, InvalidGameError, ResourceLimitError
 from .game import LQ_KEYS, LQ_REQUIRED, Game, LQGame, PlayerSpec
 from .validation import check_dimensions, check_player_name, check_players
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from typing import IO, Any
 
 __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "write_text",
            "write_atomically", "null_nonfinite", "read_json_object", "naming", "FORMATS", "save_game", "SAVE_FORMATS"]
@@ -42,8 +44,19 @@ __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "wr
 FORMATS = (".toml", ".json", ".npz", ".mat")
 
 
-def load_game(path):
-    """Read a game from a ``.toml``, ``.json``, ``.npz`` or ``.mat`` file.
+def load_game(path: str | os.PathLike) -> Game:
+    """Read a game from a ``.toml``, ``.json``, ``.npz`` or ``.mat`` file (DESIGN §9).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        A game file (its format from the suffix; see :doc:`files`), or a saved result, whose game it
+        reads.
+
+    Returns
+    -------
+    Game
+        An :class:`~beliefgames.LQGame` for the two-player keys of DESIGN §1, else a :class:`Game`.
 
     Raises
     ------
@@ -73,8 +86,14 @@ def load_game(path):
 
 
 @contextlib.contextmanager
-def naming(path):
-    """Errors about a file's content (a malformed entry, a size above a limit) start with its name."""
+def naming(path: str | os.PathLike) -> Iterator[None]:
+    """Errors about a file's content (a malformed entry, a size above a limit) start with its name.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The file, as the messages show it.
+    """
     try:
         yield
     except (InvalidGameError, ResourceLimitError) as exc:
@@ -119,9 +138,24 @@ def _unique_keys(pairs):
 MAX_JSON_DEPTH = 32
 
 
-def read_json_object(path):
+def read_json_object(path: str | os.PathLike) -> Any:
     """A JSON file's content, duplicated keys refused, at most :data:`MAX_JSON_DEPTH` levels deep; any
-    failure a GameFileError naming the file."""
+    failure a GameFileError naming the file.
+
+    Parameters
+    ----------
+    path : str or PathLike
+
+    Returns
+    -------
+    object
+        What the file holds (a dict for every file of this library).
+
+    Raises
+    ------
+    GameFileError
+        If it cannot be read, is not JSON, has a key twice or is nested too deep.
+    """
     too_deep = GameFileError(f"{path}: nested more than {MAX_JSON_DEPTH} levels deep; a game or result file holds "
                              "matrices as lists of rows (about 8 levels in all): this is not one")
     try:
@@ -178,8 +212,21 @@ def _npz_shapes(path):
     return shapes
 
 
-def check_declared(key, shape):
-    """A file's declared array: a matrix (at most 2 dimensions) within MAX_DIMENSION, before it is read."""
+def check_declared(key: str, shape: Sequence[int]) -> None:
+    """A file's declared array: a matrix (at most 2 dimensions) within MAX_DIMENSION, before it is read.
+
+    Parameters
+    ----------
+    key : str
+        The array's name in the file.
+    shape : sequence of int
+        Its declared shape.
+
+    Raises
+    ------
+    InvalidGameError
+        If it is not a matrix or exceeds the limits.
+    """
     if len(shape) > 2:
         raise InvalidGameError(f"key {key!r} must be a matrix, but the file declares an array of shape {tuple(shape)}")
     check_dimensions(shape, f"key {key!r}")
@@ -201,13 +248,22 @@ def _read_mat(path):
     return _mat_mapping(data)
 
 
-def game_from_mapping(mapping):
+def game_from_mapping(mapping: Mapping[str, Any]) -> Game:
     """Build a game from a mapping: an :class:`LQGame` from the DESIGN §1 matrix names, a
     :class:`Game` when the mapping has ``players`` (see the module notes).
 
     The keys and tables are checked here; every value goes unconverted to :class:`LQGame`,
     :class:`PlayerSpec` and :class:`Game`, so a file accepts exactly what Python does (the shorthands
     and the rules of :mod:`beliefgames.validation`).
+
+    Parameters
+    ----------
+    mapping : mapping
+        A game file's ``[game]`` table (with ``players`` for a general game).
+
+    Returns
+    -------
+    Game
 
     Raises
     ------
@@ -280,9 +336,19 @@ def _general_game(mapping):
     return Game(mapping["A"], mapping["W"], specs, **optional)
 
 
-def game_to_dict(game):
+def game_to_dict(game: Game) -> dict[str, Any]:
     """The game's data as nested lists (JSON-ready), zero defaults included: the DESIGN §1 names
-    for an :class:`LQGame`, else ``A``, ``W``, ``x0_mean``, ``X0`` and ``players``."""
+    for an :class:`LQGame`, else ``A``, ``W``, ``x0_mean``, ``X0`` and ``players``.
+
+    Parameters
+    ----------
+    game : Game
+
+    Returns
+    -------
+    dict
+        What :func:`game_from_mapping` reads back (``horizon`` and ``Qf`` with a horizon only).
+    """
     finite = game.horizon is not None  # Qf and horizon only where they mean something
     if isinstance(game, LQGame):
         out = {key: np.asarray(value).tolist() for key, value in game.matrices().items()
@@ -291,7 +357,8 @@ def game_to_dict(game):
             out.update(Qf=game.Qf.tolist(), horizon=game.horizon)
         return out
     players = {}
-    for name, spec in game.players.items():
+    specs: Mapping[str, Any] = game.players  # a game's players hold validated, read-only ndarrays
+    for name, spec in specs.items():
         entry = {"B": spec.B.tolist(), "C": spec.C.tolist(), "V": spec.V.tolist(), "Q": spec.Q.tolist(),
                  "R": {j: M.tolist() for j, M in spec.R.items()}}
         if spec.D:
@@ -323,9 +390,27 @@ def _toml_key(key):
     return key if bare else json.dumps(key, ensure_ascii=False)  # names are printable: no \u escapes needed
 
 
-def game_to_toml(game, comment=None):
+def game_to_toml(game: Game, comment: str | None = None) -> str:
     """A TOML game file that :func:`load_game` reads back exactly (one ``[game]`` table, and one
-    ``[players.NAME]`` table per player for a general game)."""
+    ``[players.NAME]`` table per player for a general game).
+
+    Parameters
+    ----------
+    game : Game
+    comment : str, optional
+        Written first, each line as a ``#`` comment.
+
+    Returns
+    -------
+    str
+        The file's text.
+
+    Examples
+    --------
+    >>> import beliefgames as bg
+    >>> print(bg.game_to_toml(bg.examples.scalar_game()).splitlines()[0])
+    [game]
+    """
     lines = [f"# {line}" for line in (comment or "").splitlines()]
     lines.append("[game]")
     data = game_to_dict(game)
@@ -349,9 +434,24 @@ def _dumps(value, indent=0):
     return json.dumps(value, allow_nan=False)
 
 
-def null_nonfinite(data, reason):
+def null_nonfinite(data: Any, reason: str) -> tuple[Any, dict[str, str]]:
     """``data`` with every non-finite float replaced by None, and ``{path: reason}`` of the replaced
-    ones (JSON has no NaN or infinity; a number is written finite or as null with its reason)."""
+    ones (JSON has no NaN or infinity; a number is written finite or as null with its reason).
+
+    Parameters
+    ----------
+    data : object
+        Nested dicts, lists and numbers.
+    reason : str
+        Why a replaced number is not finite.
+
+    Returns
+    -------
+    data : object
+        A copy with None for every non-finite float.
+    reasons : dict of str to str
+        ``{"a.b[2]": reason}`` per replaced number.
+    """
     reasons = {}
 
     def clean(value, where):
@@ -386,19 +486,31 @@ def _mode_for(path):
     return stat.S_IMODE(st.st_mode) if stat.S_ISREG(st.st_mode) else 0o666 & ~_UMASK
 
 
-def write_atomically(path, write, *, binary=False):
+def write_atomically(path: str | os.PathLike, write: Callable[[IO[Any]], object], *, binary: bool = False) -> Path:
     """Write a file so that ``path`` is never half-written and nothing else is touched.
 
     ``write(fh)`` fills a new temporary file in the target directory, created exclusively under a
     unique name (``O_CREAT | O_EXCL``: a symlink planted there is never followed, two writers never
     share it); it is flushed to disk and then renamed over ``path`` (``os.replace``, which replaces a
     symlink at ``path`` itself, not its target).  On any failure the temporary file is removed.
+
+    Parameters
+    ----------
+    path : str or PathLike
+    write : callable
+        ``write(fh)`` with the open temporary file.
+    binary : bool
+        Open it in binary mode (else text, UTF-8).
+
+    Returns
+    -------
+    Path
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8"})) as fh:
+        with (os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8")) as fh:
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
@@ -411,14 +523,40 @@ def write_atomically(path, write, *, binary=False):
     return path
 
 
-def write_text(path, text):
-    """Write ``text`` to ``path`` atomically (see :func:`write_atomically`)."""
+def write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (see :func:`write_atomically`).
+
+    Parameters
+    ----------
+    path : str or PathLike
+    text : str
+
+    Returns
+    -------
+    Path
+    """
     return write_atomically(path, lambda fh: fh.write(text))
 
 
-def write_json(path, data):
+def write_json(path: str | os.PathLike, data: Any) -> Path:
     """Write ``data`` as JSON atomically (never a half-written file); NaN and infinity are refused
-    (callers write None with a reason instead)."""
+    (callers write None with a reason instead).
+
+    Parameters
+    ----------
+    path : str or PathLike
+    data : object
+        JSON-ready (dicts, lists, strings, finite numbers, None).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ValueError
+        On NaN or infinity (before the file exists).
+    """
     text = _dumps(data) + "\n"  # before the file exists: a refused value leaves nothing behind
     return write_text(path, text)
 
@@ -496,9 +634,25 @@ def save_game(game: Game, path: str | os.PathLike) -> Path:
     return write_or_explain(path, lambda: writers[suffix](game, path))
 
 
-def write_or_explain(path, write):
+def write_or_explain(path: Path, write: Callable[[], object]) -> Path:
     """Run ``write()`` (which writes ``path``), with a directory and an operating-system failure a
-    GameFileError naming the file."""
+    GameFileError naming the file.
+
+    Parameters
+    ----------
+    path : Path
+    write : callable
+        Writes ``path``.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    GameFileError
+        If ``path`` is a directory or cannot be written.
+    """
     if path.is_dir():
         raise GameFileError(f"{path}: is a directory")
     try:
@@ -539,7 +693,7 @@ def _split_game(game):
 
 def _write_npz_game(game, path):
     wide, names, per, pair = _split_game(game)
-    members = {key: (np.array(value) if key == "horizon" else value) for key, value in wide.items()}
+    members: dict[str, Any] = {key: (np.array(value) if key == "horizon" else value) for key, value in wide.items()}
     if names is not None:
         members["players"] = np.array(names, dtype=str)
         for key, column in per.items():
@@ -550,19 +704,46 @@ def _write_npz_game(game, path):
     write_atomically(path, lambda fh: np.savez(fh, **members), binary=True)
 
 
-def mat_text(text, what):
+def mat_text(text: str, what: str) -> str:
     """``text`` for a MAT file's char array: refused (GameFileError naming ``what``) if MATLAB could not
     read it back as written (a character outside the Basic Multilingual Plane takes two UTF-16 units
-    in MATLAB, but scipy declares one)."""
+    in MATLAB, but scipy declares one).
+
+    Parameters
+    ----------
+    text : str
+    what : str
+        What the text is, for the message.
+
+    Returns
+    -------
+    str
+        ``text`` itself.
+
+    Raises
+    ------
+    GameFileError
+        On a character outside the Basic Multilingual Plane.
+    """
     if any(ord(c) > 0xFFFF for c in text):
         raise GameFileError(f"{what} {text!r} has characters outside the Basic Multilingual Plane (e.g. emoji), "
                             "which a MAT file cannot hold for MATLAB; rename it, or use .json")
     return text
 
 
-def mat_cell(items, shape=None):
+def mat_cell(items: Iterable[Any], shape: tuple[int, ...] | None = None) -> np.ndarray:
     """A MATLAB cell array (a numpy object array) of ``items``, 1 x N unless ``shape`` is given; None
-    becomes the empty matrix ``[]``."""
+    becomes the empty matrix ``[]``.
+
+    Parameters
+    ----------
+    items : iterable
+    shape : tuple of int, optional
+
+    Returns
+    -------
+    ndarray of object
+    """
     items = list(items)
     cell = np.empty((1, len(items)) if shape is None else shape, dtype=object)
     for k, item in enumerate(items):
@@ -570,8 +751,14 @@ def mat_cell(items, shape=None):
     return cell
 
 
-def write_mat(path, variables):
-    """Write ``variables`` (valid MATLAB names) as a MATLAB 5 file atomically; vectors as columns."""
+def write_mat(path: str | os.PathLike, variables: Mapping[str, Any]) -> None:
+    """Write ``variables`` (valid MATLAB names) as a MATLAB 5 file atomically; vectors as columns.
+
+    Parameters
+    ----------
+    path : str or PathLike
+    variables : mapping of str to array_like
+    """
     import scipy.io
 
     write_atomically(path, lambda fh: scipy.io.savemat(fh, variables, oned_as="column"), binary=True)
@@ -601,12 +788,12 @@ def _npz_mapping(members):
                                f"an array of dtype {getattr(names, 'dtype', type(names).__name__)}")
     names = distinct([str(name) for name in names], "member 'players'")
     game = {key: members.pop(key) for key in _GAME_WIDE if key in members}
-    tables = {name: {"R": {}, "D": {}} for name in names}
+    tables: dict[str, dict[str, Any]] = {name: {"R": {}, "D": {}} for name in names}
     pattern = re.compile(r"(B|C|V|Q|Qf)\[(\d+)\]|(R|D)\[(\d+),(\d+)\]")
     for key, value in members.items():
         match = pattern.fullmatch(key)
         index = None if match is None else [int(k) for k in match.group(2, 4, 5) if k is not None]
-        if index is None or any(k >= len(names) for k in index):
+        if match is None or index is None or any(k >= len(names) for k in index):
             raise InvalidGameError(
                 f"unknown member {key!r}; an NPZ game file with players has {', '.join(_GAME_WIDE)}, players "
                 f"and, by position i, j in players (0 to {len(names) - 1}), B[i], C[i], V[i], Q[i], Qf[i], "
@@ -637,7 +824,7 @@ def _mat_mapping(variables):
         raise InvalidGameError(f"missing variable(s) {', '.join(map(repr, missing))} (a MAT game file with players "
                                "has the cells B, C, V, Q of 1 x N and R of N x N)")
     N = len(names)
-    tables = {name: {} for name in names}
+    tables: dict[str, dict[str, Any]] = {name: {} for name in names}
     for key in _PER_PLAYER:
         if key in variables:
             for name, value in zip(names, mat_cells(variables.pop(key), key, (N,))):
@@ -651,8 +838,25 @@ def _mat_mapping(variables):
     return {**variables, "players": tables}
 
 
-def distinct(names, what):
-    """``names`` (a file's players by position) if they are valid player names, each once."""
+def distinct(names: list[str], what: str) -> list[str]:
+    """``names`` (a file's players by position) if they are valid player names, each once.
+
+    Parameters
+    ----------
+    names : list of str
+    what : str
+        Where the names come from, for the message.
+
+    Returns
+    -------
+    list of str
+        ``names`` itself.
+
+    Raises
+    ------
+    InvalidGameError
+        On an invalid or repeated name.
+    """
     check_players(names)
     twice = sorted({name for name in names if names.count(name) > 1})
     if twice:
@@ -660,9 +864,25 @@ def distinct(names, what):
     return names
 
 
-def mat_names(value, what):
+def mat_names(value: Any, what: str) -> list[str]:
     """The strings of a MAT file's cell of char (1 x N or N x 1), checked; an InvalidGameError naming
-    ``what`` otherwise."""
+    ``what`` otherwise.
+
+    Parameters
+    ----------
+    value : ndarray of object
+        As scipy.io.loadmat reads a cell.
+    what : str
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    InvalidGameError
+        If it is not a cell of names.
+    """
     items = mat_cells(value, what, None)
     names = []
     for k, item in enumerate(items):
@@ -673,9 +893,25 @@ def mat_names(value, what):
     return names
 
 
-def mat_cells(value, what, shape):
+def mat_cells(value: Any, what: str, shape: tuple[int, ...] | None) -> list[np.ndarray]:
     """A MAT file's cell array as a flat list of its arrays, checked against ``shape``: (N,) accepts a
-    1 x N and an N x 1 cell, None any of them; of an N x N cell, element ``[i * N + j]`` is ``X{i+1, j+1}``."""
+    1 x N and an N x 1 cell, None any of them; of an N x N cell, element ``[i * N + j]`` is ``X{i+1, j+1}``.
+
+    Parameters
+    ----------
+    value : ndarray of object
+    what : str
+    shape : tuple of int or None
+
+    Returns
+    -------
+    list of ndarray
+
+    Raises
+    ------
+    InvalidGameError
+        If it is not such a cell of arrays.
+    """
     if not isinstance(value, np.ndarray) or value.dtype.kind != "O":
         raise InvalidGameError(f"{what} must be a cell array, not an array of dtype "
                                f"{getattr(value, 'dtype', type(value).__name__)}")

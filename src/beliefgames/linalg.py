@@ -35,6 +35,12 @@ import scipy.linalg as sla
 from .errors import InvalidGameError, LyapunovError, NoStabilisingSolutionError, RiccatiError
 from .validation import SYMMETRY_RTOL as SYMMETRY_RTOL  # one tolerance for the games' matrices and the solvers'
 from .validation import check_count, relative_asymmetry
+from collections.abc import Callable, Iterator
+from typing import ParamSpec, TypeVar
+from numpy.typing import ArrayLike
+
+_Arguments = ParamSpec("_Arguments")
+_Returned = TypeVar("_Returned")
 
 __all__ = [
     "RESIDUAL_RTOL",
@@ -74,13 +80,24 @@ _controller = None
 
 
 @contextmanager
-def blas_threads(limit=None):
+def blas_threads(limit: int | None = None) -> Iterator[None]:
     """Limit BLAS/LAPACK threads inside the block (default: ``$BELIEFGAMES_BLAS_THREADS`` or 1).
 
     The solves here are many medium-sized factorisations; on this project's 2-core
     machines one thread was 1.1-2.5x faster than two at every size measured (N = 90 to 840,
     see benchmarks/), because threads contend on small LAPACK kernels and a busy machine.
     ``limit=0`` leaves the BLAS library's own setting untouched.
+
+    Parameters
+    ----------
+    limit : int, optional
+        Threads inside the block; None reads :data:`THREADS_ENV` (:func:`threads_from_environment`),
+        0 leaves BLAS alone.
+
+    Raises
+    ------
+    InvalidGameError
+        If ``limit`` is not a whole number >= 0, or the environment variable is malformed.
     """
     global _controller
     if limit is None:
@@ -102,11 +119,16 @@ def blas_threads(limit=None):
 MAX_BLAS_THREADS = 4096
 
 
-def threads_from_environment():
+def threads_from_environment() -> int:
     """The BLAS threads that :data:`THREADS_ENV` asks for (1 when it is not set; 0 leaves BLAS alone).
 
     Only ASCII digits are a number here ("²" and "٣" are digits to ``str.isdigit`` but not to ``int``),
     at most :data:`MAX_BLAS_THREADS`; the command line checks this before any work.
+
+    Returns
+    -------
+    int
+        The number of threads, from 0 to :data:`MAX_BLAS_THREADS`.
 
     Raises
     ------
@@ -120,11 +142,22 @@ def threads_from_environment():
     return int(text)
 
 
-def with_blas_threads(function):
-    """Decorator: run ``function`` under :func:`blas_threads` (cheap: a few microseconds)."""
+def with_blas_threads(function: Callable[_Arguments, _Returned]) -> Callable[_Arguments, _Returned]:
+    """Decorator: run ``function`` under :func:`blas_threads` (cheap: a few microseconds).
+
+    Parameters
+    ----------
+    function : callable
+        The function to wrap; its signature and annotations are kept (``functools.wraps``).
+
+    Returns
+    -------
+    callable
+        ``function`` run under :func:`blas_threads` with the default limit.
+    """
 
     @functools.wraps(function)
-    def wrapper(*args, **kwargs):
+    def wrapper(*args: _Arguments.args, **kwargs: _Arguments.kwargs) -> _Returned:
         with blas_threads():
             return function(*args, **kwargs)
 
@@ -149,13 +182,20 @@ class FlopCounter:
     the standard operation counts (an N x N product is 2N^3, an LU factorisation 2N^3/3).
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.total = 0.0
 
-    def add(self, amount):
+    def add(self, amount: float) -> None:
+        """Count ``amount`` more operations.
+
+        Parameters
+        ----------
+        amount : float
+        """
         self.total += amount
 
-    def reset(self):
+    def reset(self) -> None:
+        """Start counting from zero."""
         self.total = 0.0
 
 
@@ -163,8 +203,18 @@ class FlopCounter:
 flops = FlopCounter()
 
 
-def spectral_radius(A):
-    """Largest eigenvalue modulus of a square matrix (0 for an empty one)."""
+def spectral_radius(A: ArrayLike) -> float:
+    """Largest eigenvalue modulus of a square matrix (0 for an empty one).
+
+    Parameters
+    ----------
+    A : (N, N) array_like
+
+    Returns
+    -------
+    float
+        ``max |eig(A)|``, from the eigenvalues.
+    """
     A = np.asarray(A, dtype=float)
     if A.size == 0:
         return 0.0
@@ -172,12 +222,23 @@ def spectral_radius(A):
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
-def spectral_radius_bound(A, squarings=10):
+def spectral_radius_bound(A: ArrayLike, squarings: int = 10) -> float:
     """An upper bound on the spectral radius, cheap when ``A`` is comfortably stable.
 
     ``rho(A) <= ||A^(2^j)||_F^(2^-j)`` for every j; the bound is tightened by repeated
     squaring (2N^3 flops each) until it certifies ``rho < 1 - STABILITY_MARGIN``.  If it does
     not within ``squarings`` steps, the exact spectral radius from the eigenvalues is returned.
+
+    Parameters
+    ----------
+    A : (N, N) array_like
+    squarings : int
+        The most squarings tried before the eigenvalues are computed.
+
+    Returns
+    -------
+    float
+        A bound below ``1 - STABILITY_MARGIN``, or else the spectral radius itself.
     """
     A = np.asarray(A, dtype=float)
     if A.size == 0:
@@ -186,19 +247,50 @@ def spectral_radius_bound(A, squarings=10):
     return bound if bound < 1.0 - STABILITY_MARGIN else spectral_radius(A)
 
 
-def is_schur_stable(A, margin=STABILITY_MARGIN):
-    """True when every eigenvalue of ``A`` lies strictly inside the unit circle (by margin)."""
+def is_schur_stable(A: ArrayLike, margin: float = STABILITY_MARGIN) -> bool:
+    """True when every eigenvalue of ``A`` lies strictly inside the unit circle (by margin).
+
+    Parameters
+    ----------
+    A : (N, N) array_like
+    margin : float
+        Every eigenvalue modulus must be below ``1 - margin``.
+
+    Returns
+    -------
+    bool
+    """
     return spectral_radius_bound(A) < 1.0 - margin
 
 
-def symmetrize(X):
-    """The symmetric part ``(X + X')/2`` (of each matrix, for a stack)."""
+def symmetrize(X: np.ndarray) -> np.ndarray:
+    """The symmetric part ``(X + X')/2`` (of each matrix, for a stack).
+
+    Parameters
+    ----------
+    X : (..., N, N) ndarray
+
+    Returns
+    -------
+    (..., N, N) ndarray
+    """
     return 0.5 * (X + np.swapaxes(X, -1, -2))
 
 
-def psd_factor(M):
+def psd_factor(M: ArrayLike) -> np.ndarray:
     """A factor F with ``F F' = M`` for a symmetric positive semidefinite M (eigenvalues
-    clipped at zero, so semidefinite covariances such as a singular W are fine)."""
+    clipped at zero, so semidefinite covariances such as a singular W are fine).
+
+    Parameters
+    ----------
+    M : (N, N) array_like
+        Symmetric positive semidefinite (its symmetric part is used).
+
+    Returns
+    -------
+    (N, N) ndarray
+        ``U sqrt(max(lambda, 0))`` from the eigendecomposition of M.
+    """
     lam, U = np.linalg.eigh(symmetrize(np.asarray(M, dtype=float)))
     return U * np.sqrt(np.clip(lam, 0.0, None))
 
@@ -214,7 +306,7 @@ def _lyapunov_residual(A, Q, X):
     return _fro(X - AXA - Q) / scale if scale > 0 else 0.0
 
 
-def solve_dlyap(A, Q, *, name="X"):
+def solve_dlyap(A: ArrayLike, Q: ArrayLike, *, name: str = "X") -> np.ndarray:
     """Solve the discrete Lyapunov equation ``X = A X A' + Q`` and check the solution.
 
     Parameters
@@ -348,7 +440,8 @@ def _cross_residual(A, B, Q, R, S, X):
     return _bfro(X - (Q + AXA - corr)) / (_bfro(X) + _bfro(Q) + _bfro(AXA) + _bfro(corr) + np.finfo(float).tiny)
 
 
-def solve_control_dare(A, B, Q, R, S=None, *, name="P"):
+def solve_control_dare(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, S: ArrayLike | None = None, *,
+                       name: str = "P") -> DareSolution:
     """Stabilising solution of ``X = Q + A'XA - (A'XB + S)(R + B'XB)^-1 (B'XA + S')``.
 
     ``Q`` and ``R`` may be indefinite (best responses against a maximiser have an
@@ -358,6 +451,25 @@ def solve_control_dare(A, B, Q, R, S=None, *, name="P"):
     The cross term ``S`` (cost ``2 x'S u``; scipy's ``s=``, python-control's ``S=``) is removed
     by the standard substitution ``A - B R^-1 S'``, ``Q - S R^-1 S'``, and the residual is
     checked on the equation with S; the gain is ``K = -(R + B'XB)^-1 (B'XA + S')``.
+
+    Parameters
+    ----------
+    A : (N, N) array_like
+    B : (N, m) array_like
+    Q : (N, N) array_like
+        Symmetric state weight (may be indefinite).
+    R : (m, m) array_like
+        Symmetric input weight (may be indefinite).
+    S : (N, m) array_like, optional
+        Cross weight (cost ``2 x'S u``); None or zero for none.
+    name : str
+        Name of the unknown, used in error messages.
+
+    Returns
+    -------
+    DareSolution
+        X, the gain K of ``u = K x``, ``M = R + B'XB``, the residual and a bound on the closed-loop
+        spectral radius.
 
     Raises
     ------
@@ -445,13 +557,23 @@ def _sda(A, B, Q, R, maxit=80):
 UNIT_CIRCLE_TOL = 1e-6
 
 
-def unit_circle_distance(A, B, Q, R):
+def unit_circle_distance(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> float:
     """Distance to the unit circle of the finite eigenvalues of the DARE's extended pencil.
 
     The pencil ``lambda [[I,0,0],[0,A',0],[0,-B',0]] - [[A,0,B],[-Q,I,0],[0,0,R]]`` (the
     optimality conditions of the LQ problem) has its finite eigenvalues in pairs
     ``(lambda, 1/conj(lambda))``; a stabilising solution exists only when none lies on the
     unit circle.  For a stable A this is the discrete KYP condition.
+
+    Parameters
+    ----------
+    A, B, Q, R : ndarray
+        The DARE's matrices, as in :func:`solve_control_dare`.
+
+    Returns
+    -------
+    float
+        ``min | |lambda| - 1 |`` over the finite eigenvalues (inf when there are none).
     """
     n, m = B.shape
     H = np.zeros((2 * n + m, 2 * n + m))
@@ -539,9 +661,23 @@ def _hewer_step(A, B, Q, R, K, name):
     return solve_dlyap(Acl.T, Q + K.T @ R @ K, name=name)
 
 
-def solve_filter_dare(A, C, W, V, S=None, *, name="Sigma"):
+def solve_filter_dare(A: ArrayLike, C: ArrayLike, W: ArrayLike, V: ArrayLike, S: ArrayLike | None = None, *,
+                      name: str = "Sigma") -> tuple[np.ndarray, np.ndarray, float]:
     """Predictor-form steady-state Kalman filter of ``x+ = A x + w``, ``y = C x + v``,
     with ``cov(w) = W``, ``cov(v) = V`` and cross covariance ``E[w v'] = S`` (default 0).
+
+    Parameters
+    ----------
+    A : (N, N) array_like
+    C : (p, N) array_like
+    W : (N, N) array_like
+        Process-noise covariance.
+    V : (p, p) array_like
+        Measurement-noise covariance.
+    S : (N, p) array_like, optional
+        Cross covariance ``E[w v']``; None for none.
+    name : str
+        Name of the unknown, used in error messages.
 
     Returns
     -------
@@ -564,12 +700,25 @@ def solve_filter_dare(A, C, W, V, S=None, *, name="Sigma"):
     return dual.X, -dual.K.T, dual.residual
 
 
-def gramian_factor(A, B, *, maxit=64):
+def gramian_factor(A: ArrayLike, B: ArrayLike, *, maxit: int = 64) -> np.ndarray:
     """Square factor S (N x N) with ``S S' = sum_k A^k B B' A'^k``.
 
     Square-root Smith doubling: ``S <- R'`` with ``[S, A_j S]' = Q R`` and ``A_j <- A_j^2``.
     Every step is orthogonal, so S is accurate to about ``eps ||S||`` entrywise.  The
     iteration is :func:`batched_gramian_factors` on a stack of one.
+
+    Parameters
+    ----------
+    A : (N, N) array_like
+        Schur stable.
+    B : (N, m) array_like
+    maxit : int
+        The most doublings.
+
+    Returns
+    -------
+    (N, N) ndarray
+        The factor S of the controllability Gramian.
 
     Raises
     ------
@@ -592,8 +741,18 @@ def gramian_factor(A, B, *, maxit=64):
 # Every item is frozen once it has converged, so its arithmetic does not depend on the rest
 # of the batch.
 
-def transpose(X):
-    """The transpose of a matrix, or of each matrix of a stack."""
+def transpose(X: np.ndarray) -> np.ndarray:
+    """The transpose of a matrix, or of each matrix of a stack.
+
+    Parameters
+    ----------
+    X : (..., N, m) ndarray
+
+    Returns
+    -------
+    (..., m, N) ndarray
+        A view.
+    """
     return np.swapaxes(X, -1, -2)
 
 
@@ -604,9 +763,23 @@ def _bfro(X):
     return np.sqrt(np.einsum("...ij,...ij->...", X, X))
 
 
-def batched_sda(A, B, Q, R, maxit=80):
+def batched_sda(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
+                maxit: int = 80) -> tuple[np.ndarray, np.ndarray]:
     """SDA on a stack of DAREs (the algorithm of :func:`_sda`); returns ``(X, ok)``, ``ok``
-    False where an item did not converge.  Converged items are frozen."""
+    False where an item did not converge.  Converged items are frozen.
+
+    Parameters
+    ----------
+    A, B, Q, R : (b, ...) ndarray
+        Stacks of the DARE's matrices (as in :func:`solve_control_dare`).
+    maxit : int
+        The most doubling steps.
+
+    Returns
+    -------
+    X : (b, N, N) ndarray
+    ok : (b,) ndarray of bool
+    """
     b, N, _ = A.shape
     ok = np.zeros(b, dtype=bool)
     try:
@@ -647,9 +820,20 @@ def batched_sda(A, B, Q, R, maxit=80):
             active[idx[stop]] = False
     return H, ok
 
-def batched_radius_bound(A, squarings=10):
+def batched_radius_bound(A: np.ndarray, squarings: int = 10) -> np.ndarray:
     """The squaring bound of :func:`spectral_radius_bound` on a stack, without the eigenvalue
-    fallback (the bound may stay >= 1 where it does not certify)."""
+    fallback (the bound may stay >= 1 where it does not certify).
+
+    Parameters
+    ----------
+    A : (b, N, N) ndarray
+    squarings : int
+
+    Returns
+    -------
+    (b,) ndarray
+        An upper bound of each item's spectral radius.
+    """
     b, N, _ = A.shape
     best = np.full(b, np.inf)
     S = A.copy()
@@ -674,8 +858,24 @@ def _batched_dare_terms(A, B, Q, R, X):
     res = _bfro(X - (Q + AXA + corr)) / (_bfro(X) + _bfro(Q) + _bfro(AXA) + _bfro(corr) + np.finfo(float).tiny)
     return K, M, res
 
-def batched_checked_dare(A, B, Q, R, S=None):
-    """Batched stabilising DARE with every check of linalg.solve_control_dare (cross term S too); ok mask."""
+def batched_checked_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
+                         S: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Batched stabilising DARE with every check of linalg.solve_control_dare (cross term S too); ok mask.
+
+    Parameters
+    ----------
+    A, B, Q, R : (b, ...) ndarray
+        Stacks of the DARE's matrices.
+    S : (b, N, m) ndarray, optional
+        Stacked cross weights.
+
+    Returns
+    -------
+    X, K, M : ndarray
+        Stacks of the solutions, gains and ``R + B'XB`` (as :class:`DareSolution`).
+    ok : (b,) ndarray of bool
+        Where every check passed (the other items' values mean nothing).
+    """
     if S is not None and np.any(S):
         try:
             RS = np.linalg.solve(R, _T(S))
@@ -707,16 +907,32 @@ def _batched_compress(M, N):
     if M.shape[2] == 0:
         return np.zeros((M.shape[0], N, N))
     R = np.linalg.qr(_T(M), mode="r")
-    S = _T(R)
+    S = _T(R)  # type: ignore[arg-type]  # numpy's stubs give every mode QRResult; mode="r" returns R
     if S.shape[2] < N:
         S = np.concatenate([S, np.zeros((S.shape[0], N, N - S.shape[2]))], axis=2)
     return S
 
-def batched_gramian_factors(A, B, maxit=64, stable=None):
+def batched_gramian_factors(A: np.ndarray, B: np.ndarray, maxit: int = 64,
+                            stable: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Square-root Smith doubling (:func:`gramian_factor`) on a stack; ``(S, ok)``.
 
     ``stable`` says which items are Schur stable (default: those the squaring bound certifies;
     the others are not iterated and get ``ok = False``).
+
+    Parameters
+    ----------
+    A : (b, N, N) ndarray
+    B : (b, N, m) ndarray
+    maxit : int
+        The most doublings.
+    stable : (b,) array_like of bool, optional
+
+    Returns
+    -------
+    S : (b, N, N) ndarray
+        The Gramian factors.
+    ok : (b,) ndarray of bool
+        Where the doubling converged.
     """
     b, N, _ = A.shape
     ok = (batched_radius_bound(A) < 1 - STABILITY_MARGIN) if stable is None else np.array(stable, dtype=bool)

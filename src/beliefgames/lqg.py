@@ -33,6 +33,12 @@ from .linalg import (STABILITY_MARGIN, _quiet_overflow, batched_checked_dare, ba
                      solve_control_dare, solve_filter_dare, spectral_radius, symmetrize)
 from .linalg import transpose as _T
 from .validation import INFORMATION, WELL_POSED_RCOND, check_choice
+from typing import TYPE_CHECKING, Any
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from .linalg import DareSolution
+    from .system import FacedSystem
 
 __all__ = ["LQGStack", "FiniteLQG", "solve_lqg", "solve_lqg_finite", "solve_regulator"]
 
@@ -68,14 +74,25 @@ class LQGStack:
     cost: np.ndarray
     F: np.ndarray
     ok: np.ndarray
-    failures: dict
+    failures: dict[int, SolverError]
     G: np.ndarray
     H: np.ndarray
     J: np.ndarray | None = None
     filter_gain: np.ndarray | None = None
 
-    def take(self, keep):
-        """The sub-stack of the items ``keep`` (a boolean mask or indices)."""
+    def take(self, keep: Any) -> LQGStack:
+        """The sub-stack of the items ``keep`` (a boolean mask or indices).
+
+        Parameters
+        ----------
+        keep : index
+            A boolean mask or indices of the leading axis.
+
+        Returns
+        -------
+        LQGStack
+            Without failures.
+        """
         def cut(M):
             return None if M is None else M[keep]
 
@@ -133,7 +150,8 @@ def _check_bounded(M, role):
         f"definite; its smallest eigenvalue is {eig[0]:.6g}", matrix="R + B'PB")
 
 
-def solve_regulator(A, B, Q, R, role=None, S=None, *, name="P"):
+def solve_regulator(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, role: str | None = None,
+                    S: ArrayLike | None = None, *, name: str = "P") -> DareSolution:
     """The regulator half of a best response, with the boundedness classification.
 
     Returns the :class:`~beliefgames.linalg.DareSolution` of ``min sum X'QX + 2X'Su + u'Ru`` (any Q);
@@ -141,6 +159,28 @@ def solve_regulator(A, B, Q, R, role=None, S=None, *, name="P"):
     ``R + B'PB`` not positive definite; or A stable but no stabilising solution (discrete KYP
     lemma: the Popov function is then negative somewhere on the unit circle, so a sinusoidal input
     gains more than it pays); or A unstable while Q is negative semidefinite.
+
+    Parameters
+    ----------
+    A, B, Q, R : array_like
+        The responder's model and stage weights (Q may be indefinite).
+    role : {"min", "max"}, optional
+        The responder's role in a zero-sum game, for the wording of errors only.
+    S : array_like, optional
+        Cross weight (cost ``2 X'S u``).
+    name : str
+        Name of the unknown, used in error messages.
+
+    Returns
+    -------
+    DareSolution
+
+    Raises
+    ------
+    UnboundedGameError
+        If the responder's value is unbounded below (the three cases above).
+    RiccatiError
+        If the Riccati equation has no acceptable stabilising solution otherwise.
     """
     stable = is_schur_stable(A)
     if not stable and _nonpositive(Q):
@@ -178,7 +218,7 @@ def _fast(system, correlated):
     return K, P, M, -_T(Kd), S, ok & ok_f
 
 
-def solve_lqg(system, role=None, information="predictor"):
+def solve_lqg(system: FacedSystem, role: str | None = None, information: str = "predictor") -> LQGStack:
     """Best responses of a stack of faced systems (see the module notes).
 
     Parameters
@@ -206,11 +246,13 @@ def solve_lqg(system, role=None, information="predictor"):
     """
     check_choice(information, "information", INFORMATION)
     A, B, C, D = system.A, system.B, system.C, system.D
+    if B is None or C is None or D is None:
+        raise TypeError("solve_lqg needs the system a responder faces (B and C), not a closed loop")
     b = A.shape[0]
     correlated = system.Que is not None and (np.any(system.S) or np.any(system.Que) or np.any(system.cross_cov))
     if b == 1:  # the per-problem path (its single-matrix SDA was measured to pay, see linalg._sda)
         K = np.zeros(B.shape[:1] + B.shape[2:] + B.shape[1:2])
-        P, M = np.zeros_like(A), np.zeros(B.shape[:1] + (B.shape[2],) * 2)
+        P, M = np.zeros_like(A), np.zeros((B.shape[0], B.shape[2], B.shape[2]))
         L, S, ok = np.zeros_like(_T(C)), np.zeros_like(A), np.zeros(1, dtype=bool)
     else:
         K, P, M, L, S, ok = _fast(system, correlated)
@@ -296,7 +338,17 @@ class FiniteLQG(LQGStack):
 
     xi0: np.ndarray | None = None
 
-    def take(self, keep):
+    def take(self, keep: Any) -> FiniteLQG:
+        """The sub-stack of the items ``keep``, as :meth:`LQGStack.take`.
+
+        Parameters
+        ----------
+        keep : index
+
+        Returns
+        -------
+        FiniteLQG
+        """
         def cut(M):
             return None if M is None else M[keep]
 
@@ -352,7 +404,8 @@ def _finite_item(s, terminal, mean, cov, role, information):
     return K, L, P, Sigma, M, float(cost), F, G, H, J, Lx
 
 
-def solve_lqg_finite(system, horizon, terminal, mean, cov, role=None, information="predictor"):
+def solve_lqg_finite(system: FacedSystem, horizon: int, terminal: np.ndarray, mean: np.ndarray, cov: np.ndarray,
+                     role: str | None = None, information: str = "predictor") -> FiniteLQG:
     """Finite-horizon best responses of a stack of time-varying faced systems (DESIGN §8).
 
     Parameters
@@ -405,8 +458,8 @@ def solve_lqg_finite(system, horizon, terminal, mean, cov, role=None, informatio
     if template is None:
         empty = np.zeros((b, 0))
         return FiniteLQG(*(empty,) * 5, np.zeros(b), empty, ok, failures, empty, empty, None, None, xi0=mean)
-    filled = [r if r is not None else tuple(np.zeros_like(x) if isinstance(x, np.ndarray) else
+    filled: list[Any] = [r if r is not None else tuple(np.zeros_like(x) if isinstance(x, np.ndarray) else
                                             (0.0 if isinstance(x, float) else None) for x in template) for r in rows]
-    K, L, P, Sigma, M, cost, F, G, H, J, Lx = (None if template[i] is None else np.stack([r[i] for r in filled])
-                                               for i in range(11))
+    columns: list[Any] = [None if template[i] is None else np.stack([r[i] for r in filled]) for i in range(11)]
+    K, L, P, Sigma, M, cost, F, G, H, J, Lx = columns
     return FiniteLQG(K, L, P, Sigma, M, cost, F, ok, failures, G, H, J, Lx, xi0=np.asarray(mean))

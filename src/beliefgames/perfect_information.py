@@ -26,6 +26,12 @@ from .errors import NoStabilisingSolutionError, SolverError, UnboundedGameError,
 from .linalg import RESIDUAL_RTOL, solve_control_dare, spectral_radius, with_blas_threads
 from .lqg import solve_regulator
 from .validation import check_count, random_generator
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .game import Game
+    from .linalg import DareSolution
 
 __all__ = ["PerfectInformation", "perfect_information_game", "feedback_nash", "finite_horizon_feedback_nash",
            "FeedbackNashEquilibrium", "feedback_nash_equilibria", "EQUILIBRIUM_RESIDUAL_RTOL", "gain_response"]
@@ -50,12 +56,12 @@ class PerfectInformation:
     game : Game
     """
 
-    values: dict
-    P: dict
-    K: dict
+    values: dict[str, float]
+    P: dict[str, np.ndarray]
+    K: dict[str, np.ndarray]
     residual: float
     sweeps: int
-    game: object
+    game: Game
 
     def _zero_sum(self, what):
         require_zero_sum(self.game, f"PerfectInformation.{what}",
@@ -63,28 +69,46 @@ class PerfectInformation:
         return self.game.names
 
     @property
-    def value(self):
+    def value(self) -> float:
         """``tr(P W)`` of the zero-sum game (the first player's cost)."""
         return self.values[self._zero_sum("value")[0]]
 
     @property
-    def K_min(self):
+    def K_min(self) -> np.ndarray:
         return self.K[self._zero_sum("K_min")[0]]
 
     @property
-    def K_max(self):
+    def K_max(self) -> np.ndarray:
         return self.K[self._zero_sum("K_max")[1]]
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The plain form for JSON.
+
+        Returns
+        -------
+        dict
+            ``values``, ``residual``, ``sweeps``.
+        """
         return {"values": dict(self.values), "residual": self.residual, "sweeps": self.sweeps}
 
 
 @with_blas_threads
-def perfect_information_game(game):
+def perfect_information_game(game: Game) -> PerfectInformation:
     """Solve the perfect-information game and check its conditions.
 
     Two-player zero-sum games get the game Riccati equation and the saddle-point conditions; every
     other game the coupled Riccati equations of the feedback Nash equilibrium (:func:`feedback_nash`).
+
+    Parameters
+    ----------
+    game : Game
+        With a horizon: :func:`finite_horizon_feedback_nash`.
+
+    Returns
+    -------
+    PerfectInformation
+        The values, cost-to-go matrices and gains ``u_i = K_i x`` with full state information (a
+        bound of what the information structure costs).
 
     Raises
     ------
@@ -126,7 +150,7 @@ def perfect_information_game(game):
 def _coupled_residual(game, P, K):
     d = game.data
     Acl = game.A + sum(d.B[j] @ K[j] for j in game.names)
-    worst = 0.0
+    worst: Any = 0.0  # a numpy float after the first player
     for i in game.names:
         rhs = d.Q[i] + sum(K[j].T @ d.R[(i, j)] @ K[j] for j in game.names) + Acl.T @ P[i] @ Acl
         A_i = Acl - d.B[i] @ K[i]
@@ -137,11 +161,22 @@ def _coupled_residual(game, P, K):
     return worst, spectral_radius(Acl)
 
 
-def gain_response(game, player, gains):
+def gain_response(game: Game, player: str, gains: Mapping[str, np.ndarray]) -> DareSolution:
     """Player ``player``'s best response with full state information against the others' gains
     ``{name: K_j}`` (``u_j = K_j x``; its own entry is ignored): the stabilising solution of its Riccati
     equation on ``A + sum_{j != i} B_j K_j`` with weight ``Q_i + sum_{j != i} K_j' R_ij K_j``
     (:func:`~beliefgames.lqg.solve_regulator`; its ``.K`` and ``.X``).
+
+    Parameters
+    ----------
+    game : Game
+    player : str
+    gains : mapping of str to ndarray
+        The others' state-feedback gains.
+
+    Returns
+    -------
+    DareSolution
 
     Raises
     ------
@@ -155,11 +190,24 @@ def gain_response(game, player, gains):
 
 
 @with_blas_threads
-def feedback_nash(game, *, sweeps=500, tol=1e-12):
+def feedback_nash(game: Game, *, sweeps: int = 500, tol: float = 1e-12) -> PerfectInformation:
     """The feedback Nash equilibrium with full state information, by best-response iteration.
 
     Each sweep lets every player in turn solve its LQ problem (one DARE) against the others' current
     gains, from all gains zero, until the gains change by less than ``tol`` (relative).
+
+    Parameters
+    ----------
+    game : Game
+        Stationary.
+    sweeps : int
+        The most sweeps.
+    tol : float
+        Relative change of the gains at which the iteration stops.
+
+    Returns
+    -------
+    PerfectInformation
 
     Raises
     ------
@@ -176,7 +224,7 @@ def feedback_nash(game, *, sweeps=500, tol=1e-12):
     K = {j: np.zeros((d.B[j].shape[1], game.n)) for j in game.names}
     P = {}
     for sweep in range(1, sweeps + 1):
-        change = 0.0
+        change: Any = 0.0  # a numpy float once a gain has moved
         for i in game.names:
             try:
                 sol = gain_response(game, i, K)
@@ -201,7 +249,7 @@ def feedback_nash(game, *, sweeps=500, tol=1e-12):
 
 
 @with_blas_threads
-def finite_horizon_feedback_nash(game):
+def finite_horizon_feedback_nash(game: Game) -> PerfectInformation:
     """The finite-horizon game with full state information, by the backward recursion of the
     feedback Nash equilibrium (for two-player zero-sum games: the saddle point).
 
@@ -213,11 +261,32 @@ def finite_horizon_feedback_nash(game):
     ``x0'P_i,0 x0 + tr(P_i,0 X0) + sum_t tr(P_i,t+1 W)``; ``P`` and ``K`` hold the stage-0 matrices.
     A horizon too long for any best response of the game is refused first
     (:func:`~beliefgames.evaluation.check_horizon`).
+
+    Parameters
+    ----------
+    game : Game
+        With a horizon.
+
+    Returns
+    -------
+    PerfectInformation
+        ``P`` and ``K`` of stage 0; ``values`` the expected totals.
+
+    Raises
+    ------
+    UnboundedGameError
+        If a second-order condition fails at a stage (naming it and the player).
+    ResourceLimitError
+        If the horizon is too long (:func:`~beliefgames.evaluation.check_horizon`).
+    TypeError
+        For a game without a horizon.
     """
     from .evaluation import check_horizon
 
     check_horizon(game)
     d, names, T = game.data, game.names, game.horizon
+    if T is None:
+        raise TypeError("finite_horizon_feedback_nash needs a game with a horizon; use feedback_nash")
     m = {i: d.B[i].shape[1] for i in names}
     off = dict(zip(names, np.cumsum([0] + [m[i] for i in names])[:-1]))
     total_m = sum(m.values())
@@ -279,14 +348,20 @@ class FeedbackNashEquilibrium:
         Which start found it.
     """
 
-    gains: dict
-    costs: dict
-    P: dict
+    gains: dict[str, np.ndarray]
+    costs: dict[str, float]
+    P: dict[str, np.ndarray]
     residual: float
     spectral_radius: float
     start: str
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The plain form for JSON.
+
+        Returns
+        -------
+        dict
+        """
         return {"gains": {k: v.tolist() for k, v in self.gains.items()}, "costs": dict(self.costs),
                 "residual": self.residual, "spectral_radius": self.spectral_radius, "start": self.start}
 
@@ -330,9 +405,9 @@ def _newton_gains(game, K, *, steps=60):
         return None
     for _ in range(steps):
         norm = np.linalg.norm(g)
-        if norm <= 1e-14 * max(1.0, np.linalg.norm(x)):
+        if norm <= 1e-14 * max(1.0, float(np.linalg.norm(x))):
             return _unpack(game, x)
-        h = 1e-7 * max(1.0, np.linalg.norm(x))
+        h = 1e-7 * max(1.0, float(np.linalg.norm(x)))
         J = np.empty((g.size, x.size))
         for c in range(x.size):
             e = np.zeros(x.size)
@@ -350,7 +425,7 @@ def _newton_gains(game, K, *, steps=60):
                 x, g = trial, gt
                 break
         else:
-            return _unpack(game, x) if norm <= 1e-10 * max(1.0, np.linalg.norm(x)) else None
+            return _unpack(game, x) if norm <= 1e-10 * max(1.0, float(np.linalg.norm(x))) else None
     return None
 
 
@@ -358,7 +433,8 @@ def _own_riccati_check(game, K):
     """(residual, P) of each player's own DARE against the others: its stabilising solution's gain
     must be K_i; residual = the largest relative difference (gain and P) over the players."""
     names = game.names
-    worst, P = 0.0, {}
+    worst: Any = 0.0  # a numpy float after the first player
+    P = {}
     for i in names:
         sol = gain_response(game, i, K)
         P[i] = sol.X
@@ -390,7 +466,7 @@ def _random_stabilising_gains(game, rng):
 
 
 @with_blas_threads
-def feedback_nash_equilibria(game, *, starts=16, seed=0):
+def feedback_nash_equilibria(game: Game, *, starts: int = 16, seed: Any = 0) -> list[FeedbackNashEquilibrium]:
     """Every feedback Nash equilibrium of the perfect-information game that the starts find (DESIGN §11).
 
     Each start (best-response iteration on the gains in each order of play, then ``starts`` random
@@ -436,7 +512,7 @@ def feedback_nash_equilibria(game, *, starts=16, seed=0):
             candidates.append((f"random start {s}", _random_stabilising_gains(game, rng)))
         except SolverError:
             pass
-    found = []
+    found: list[FeedbackNashEquilibrium] = []
     for label, K in candidates:
         K = _newton_gains(game, K)
         if K is None:
@@ -447,8 +523,8 @@ def feedback_nash_equilibria(game, *, starts=16, seed=0):
             continue
         if residual > EQUILIBRIUM_RESIDUAL_RTOL:
             continue
-        if any(all(np.linalg.norm(K[i] - e.gains[i]) <= 1e-8 * max(1.0, np.linalg.norm(K[i])) for i in game.names)
-               for e in found):
+        if any(all(np.linalg.norm(K[i] - e.gains[i]) <= 1e-8 * max(1.0, float(np.linalg.norm(K[i])))
+                   for i in game.names) for e in found):
             continue
         d = game.data
         radius = spectral_radius(game.A + sum(d.B[j] @ K[j] for j in game.names))

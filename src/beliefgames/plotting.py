@@ -13,23 +13,48 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import functools
+import os
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from .analysis import BeliefAnalysis
+    from .dynamics import DynamicsResult
+    from .game import Game
+    from .reduction import OrderResult
+    from .results import SavedResult
+    from .simulation import Beliefs, Simulation
+    from .strategy import LinearStrategy
 
 __all__ = ["pyplot", "save", "plot_dynamics", "plot_spectra", "plot_cholesky", "figure_reduce",
            "figure_simulation", "figure_positions", "plain_text", "check_backend"]
 
 
-def plain_text(text):
+def plain_text(text: object) -> str:
     """``text`` (a player name, a file name: data) as matplotlib draws it verbatim.
 
     Matplotlib parses a string with a pair of unescaped ``$`` as mathtext, where ``_``, ``^``, ``{``
     and ``\\`` are commands (and an unbalanced one is an error when the figure is drawn).  Every
     ``$`` is escaped as ``\\$``, which matplotlib shows as ``$``, inside a label that also holds
-    mathtext or not; a non-printable character is shown as its ``repr`` escape (``\\n``, ``\\x1b``)."""
+    mathtext or not; a non-printable character is shown as its ``repr`` escape (``\\n``, ``\\x1b``).
+
+    Parameters
+    ----------
+    text : object
+        Converted with ``str``.
+
+    Returns
+    -------
+    str
+    """
     text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
     return text.replace("$", r"\$")
 
 
-def check_backend():
+def check_backend() -> None:
     """Refuse, before any work, an ``MPLBACKEND`` that matplotlib cannot use here.
 
     Matplotlib reads the variable only when it is imported (a bogus value then fails at the first
@@ -71,9 +96,15 @@ def check_backend():
         os.environ["MPLBACKEND"] = saved
 
 
-def pyplot():
+def pyplot() -> Any:
     """matplotlib.pyplot with the project's style.  The backend is the user's (the command line
-    sets ``MPLBACKEND=Agg`` unless one is set), so figures of the Python API can be shown."""
+    sets ``MPLBACKEND=Agg`` unless one is set), so figures of the Python API can be shown.
+
+    Returns
+    -------
+    module
+        ``matplotlib.pyplot``.
+    """
     import matplotlib.pyplot as plt
 
     plt.rcParams.update({"figure.dpi": 110, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9,
@@ -81,15 +112,28 @@ def pyplot():
     return plt
 
 
-def save(fig, out, name):
-    """Write ``out/name.png`` and ``out/name.pdf`` (atomically) and close the figure; returns both paths."""
+def save(fig: Figure, out: str | os.PathLike, name: str) -> list[Path]:
+    """Write ``out/name.png`` and ``out/name.pdf`` (atomically) and close the figure; returns both paths.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    out : str or PathLike
+        The folder.
+    name : str
+        The files' name without suffix.
+
+    Returns
+    -------
+    list of Path
+    """
     from .io import write_atomically
 
     out = Path(out)
     paths = []
     for ext in ("png", "pdf"):
         path = out / f"{name}.{ext}"
-        write_atomically(path, lambda fh, ext=ext: fig.savefig(fh, format=ext, bbox_inches="tight"), binary=True)
+        write_atomically(path, functools.partial(fig.savefig, format=ext, bbox_inches="tight"), binary=True)
         paths.append(path)
     pyplot().close(fig)
     return paths
@@ -134,7 +178,7 @@ def _orders_axis(ax, all_orders):
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))
 
 
-def plot_dynamics(result, *, title=None):
+def plot_dynamics(result: DynamicsResult | SavedResult | Mapping[str, Any], *, title: str | None = None) -> Figure:
     """The course of a best-response dynamics run: costs, certificate and orders (paper Fig. 1).
 
     Parameters
@@ -246,7 +290,7 @@ def _round_colors(plt, analysis, cmap="viridis"):
     bounds = np.arange(0.5, K + 1.0)  # one band per round: the bar reads whole rounds
     norm = mpl.colors.BoundaryNorm(bounds, plt.get_cmap(cmap).N) if K > 1 else mpl.colors.Normalize(0.5, 1.5)
     mapper = mpl.cm.ScalarMappable(norm=norm, cmap=plt.get_cmap(cmap))
-    return [mapper.to_rgba(k + 1) for k in range(K)], mapper
+    return [mapper.to_rgba(k + 1) for k in range(K)], mapper  # type: ignore[arg-type]  # a scalar is mapped too
 
 
 def _colorbar(fig, mapper, rounds, **where):
@@ -284,7 +328,8 @@ def _semilogy_positive(ax, values, **style):
     ax.semilogy(index + 1, values[index], **style)
 
 
-def plot_spectra(analysis, *, players=None, title=None):
+def plot_spectra(analysis: Sequence[Mapping[str, BeliefAnalysis]], *, players: Sequence[str] | None = None,
+                 title: str | None = None) -> Figure:
     """Gramian eigenvalues and Hankel singular values of every player's belief model (paper Fig. 2a).
 
     Parameters
@@ -346,7 +391,8 @@ def plot_spectra(analysis, *, players=None, title=None):
     return fig
 
 
-def plot_cholesky(analysis, player=None, *, title=None):
+def plot_cholesky(analysis: Sequence[Mapping[str, BeliefAnalysis]], player: str | None = None, *,
+                  title: str | None = None) -> Figure:
     """Cholesky estimates ``delta_l/delta_1`` against the eigenvalue decay ``lambda_l/lambda_1`` of
     one player's controllability Gramian, one pair of curves per round (paper Fig. 2b).
 
@@ -400,14 +446,36 @@ def plot_cholesky(analysis, player=None, *, title=None):
     return fig
 
 
-def figure_reduce(rows, value, game, profile, rounds, out, title=None):
+def figure_reduce(rows: Sequence[OrderResult], value: float, game: Game, profile: Mapping[str, LinearStrategy],
+                  rounds: int, out: str | os.PathLike, title: str | None = None) -> list[Path]:
     """Relative exploitability (zero-sum) or NashConv of reduced profiles against the order
-    (``out/reduce.png`` and ``.pdf``); the full orders and the rounds go into the legend."""
+    (``out/reduce.png`` and ``.pdf``); the full orders and the rounds go into the legend.
+
+    Parameters
+    ----------
+    rows : sequence of OrderResult
+        :func:`~beliefgames.reduction.order_study` of ``profile``.
+    value : float
+        The scale of the relative certificate (the value, or the largest ``|cost|``).
+    game : Game
+    profile : mapping of str to LinearStrategy
+        The full profile that was reduced.
+    rounds : int
+        The rounds of the dynamics that made it.
+    out : str or PathLike
+        The folder.
+    title : str, optional
+
+    Returns
+    -------
+    list of Path
+        The two files written.
+    """
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     zero_sum = game.zero_sum
     word = "exploitability" if zero_sum else "NashConv"
-    ok = [r for r in rows if r.nash_conv is not None and r.nash_conv.total is not None]
+    ok: list[Any] = [r for r in rows if r.nash_conv is not None and r.nash_conv.total is not None]
     full = ", ".join(str(s.order) for s in profile.values())
     ax.semilogy([r.order for r in ok], [max(r.nash_conv.total / abs(value), 1e-17) for r in ok], "o-",
                 label=f"{word} / {'value' if zero_sum else 'largest |cost|'} of the reduced profile "
@@ -427,7 +495,8 @@ def figure_reduce(rows, value, game, profile, rounds, out, title=None):
     return save(fig, out, "reduce")
 
 
-def figure_simulation(sim, beliefs, out, labels=None, shown_steps=200):
+def figure_simulation(sim: Simulation, beliefs: Mapping[str, Beliefs | None], out: str | os.PathLike,
+                      labels: Sequence[str] | None = None, shown_steps: int = 200) -> list[Path]:
     """Run 0's states with every best responder's estimate (±1 sigma), and the running average costs.
 
     ``beliefs`` maps player names to :class:`~beliefgames.simulation.Beliefs` (or None for a strategy
@@ -435,6 +504,21 @@ def figure_simulation(sim, beliefs, out, labels=None, shown_steps=200):
     unreadable at full length); the cost panel shows, after the burn-in, each player's running
     average over the runs with its 95 % band, which converges to the analytic cost (dashed).  For a
     zero-sum game the cost panel shows J; otherwise every player's cost.
+
+    Parameters
+    ----------
+    sim : Simulation
+    beliefs : mapping of str to Beliefs or None
+    out : str or PathLike
+        The folder (``simulation_states.png`` and ``.pdf``).
+    labels : sequence of str, optional
+        The state components' names (default x1, x2, ...).
+    shown_steps : int
+
+    Returns
+    -------
+    list of Path
+        The two files written.
     """
     plt = pyplot()
     game = sim.game
@@ -492,12 +576,29 @@ def _ellipse(ax, center, cov, color, scale=2.0):
     ax.plot(pts[0], pts[1], color=color, lw=0.8, alpha=0.8)
 
 
-def figure_positions(positions, belief_min, belief_max, out, zoom_steps=150):
+def figure_positions(positions: Mapping[str, np.ndarray], belief_min: Beliefs | None, belief_max: Beliefs | None,
+                     out: str | os.PathLike, zoom_steps: int = 150) -> list[Path]:
     """Absolute positions of pursuer and evader (run 0, dots at the start) with each player's
     estimate of the other: the whole run, and the first ``zoom_steps`` steps with 2-sigma covariance
     ellipses (the panels' captions say which).  A player whose strategy has no belief model (a
     compressed or reduced strategy, whose state is not an estimate of x: ``belief_*`` None) has no
-    estimate drawn, and the caption says so."""
+    estimate drawn, and the caption says so.
+
+    Parameters
+    ----------
+    positions : mapping of str to ndarray
+        ``{"pursuer": [run, time, 2], "evader": [run, time, 2]}``.
+    belief_min, belief_max : Beliefs or None
+        The pursuer's and the evader's beliefs.
+    out : str or PathLike
+        The folder (``simulation_positions.png`` and ``.pdf``).
+    zoom_steps : int
+
+    Returns
+    -------
+    list of Path
+        The two files written.
+    """
     plt = pyplot()
     p, e = positions["pursuer"][0], positions["evader"][0]
     estimates = []

@@ -22,6 +22,13 @@ from .linalg import STABILITY_MARGIN, batched_gramian_factors, psd_factor, with_
 from .strategy import LinearStrategy
 from .validation import COMPRESSIONS as COMPRESSIONS  # owned there; `compression=` of the dynamics
 from .validation import check_count, check_tolerance
+from collections.abc import Iterable, Mapping
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .evaluation import Exploitability, NashConv
+    from .game import Game
+    from .strategy import ProfileLike
 
 __all__ = ["ReducedStrategy", "balanced_truncation", "stable_unstable_split", "OrderResult", "order_study",
            "reduced_model_response", "compress", "COMPRESSIONS", "ROUNDOFF_ORDER_RTOL", "lifted_operator",
@@ -62,16 +69,34 @@ class ReducedStrategy:
     error_bound: float
     limited_by_roundoff: bool
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The plain form for JSON (the strategy left out).
+
+        Returns
+        -------
+        dict
+        """
         return {"order": self.order, "original_order": self.original_order,
                 "unstable_order": self.unstable_order, "hsv": self.hsv.tolist(),
                 "error_bound": self.error_bound, "limited_by_roundoff": self.limited_by_roundoff}
 
 
-def stable_unstable_split(F, G, H):
+def stable_unstable_split(F: np.ndarray, G: np.ndarray,
+                          H: np.ndarray) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
     """Similarity transform to ``blockdiag(Fs, Fu)``: Fs Schur stable, Fu the rest.
 
     Returns ``(Fs, Gs, Hs), (Fu, Gu, Hu)`` with the same transfer function as the sum.
+
+    Parameters
+    ----------
+    F : (q, q) ndarray
+    G : (q, p) ndarray
+    H : (m, q) ndarray
+
+    Returns
+    -------
+    stable, unstable : tuple of ndarray
+        ``(Fs, Gs, Hs)`` and ``(Fu, Gu, Hu)``.
     """
     q = F.shape[0]
     T, Z, ns = sla.schur(F, output="real", sort=lambda re, im: np.hypot(re, im) < 1.0 - STABILITY_MARGIN)
@@ -157,12 +182,14 @@ class _Balancing:
 
 
 @with_blas_threads
-def balanced_truncation(strategy, order=None, *, tol=None):
+def balanced_truncation(strategy: LinearStrategy, order: int | None = None, *,
+                        tol: float | None = None) -> ReducedStrategy:
     """Reduce a strategy by balanced truncation of its stable part.
 
     Parameters
     ----------
     strategy : LinearStrategy
+        Stationary.
     order : int, optional
         Target order (at least the number of unstable modes, which are always kept).
     tol : float, optional
@@ -192,7 +219,8 @@ def balanced_truncation(strategy, order=None, *, tol=None):
     return _Balancing(strategy).reduce(order, tol)
 
 
-def compress(strategy, *, max_order=None, rtol=ROUNDOFF_ORDER_RTOL):
+def compress(strategy: LinearStrategy, *, max_order: int | None = None,
+             rtol: float | None = ROUNDOFF_ORDER_RTOL) -> ReducedStrategy:
     """The strategy's realization minimal to round-off (DESIGN §10), at most of order ``max_order``.
 
     Stationary strategies: one balancing of the stable part (:func:`balanced_truncation`'s), truncated
@@ -204,6 +232,7 @@ def compress(strategy, *, max_order=None, rtol=ROUNDOFF_ORDER_RTOL):
     Parameters
     ----------
     strategy : LinearStrategy
+        Stationary or time-varying.
     max_order : int, optional
         Truncate further, to at most this order (its bound is then what it is).
     rtol : float or None
@@ -228,7 +257,7 @@ def _factor(M, size):
     """A ``size x size`` factor S with ``S S' = M M'`` (R factor of a QR of M'; zero columns pad it)."""
     if M.shape[1] == 0:
         return np.zeros((size, size))
-    R = np.linalg.qr(M.T, mode="r").T
+    R = np.linalg.qr(M.T, mode="r").T  # type: ignore[attr-defined]  # numpy's stubs: mode="r" returns R itself
     return R if R.shape[1] == size else np.hstack([R, np.zeros((size, size - R.shape[1]))])
 
 
@@ -250,11 +279,21 @@ def _time_varying_factors(F, G, H, xi0):
     return Rc, Ro
 
 
-def lifted_error_bound(full, reduced):
+def lifted_error_bound(full: LinearStrategy, reduced: LinearStrategy) -> float:
     """Frobenius norm of the difference of the lifted operators (:func:`lifted_operator`) of two
     time-varying strategies, which bounds its 2-norm: from the error system's reachability factor,
     ``sum_t ||H_e,t R_e,t||_F^2`` with ``H_e = [H_t, -Hr_t]`` applied to the factor before squaring, so
-    the difference of the two responses is formed without cancellation of squares."""
+    the difference of the two responses is formed without cancellation of squares.
+
+    Parameters
+    ----------
+    full, reduced : LinearStrategy
+        Time-varying over the same stages, with the same inputs and outputs.
+
+    Returns
+    -------
+    float
+    """
     F, G, H = full.F, full.G, full.H
     Fr, Gr, Hr = reduced.F, reduced.G, reduced.H
     T, q, r = F.shape[0], F.shape[-1], Fr.shape[-1]
@@ -276,10 +315,21 @@ def _xi0(strategy):
     return np.zeros(strategy.order) if strategy.xi0 is None else np.asarray(strategy.xi0, dtype=float)
 
 
-def lifted_operator(strategy):
+def lifted_operator(strategy: LinearStrategy) -> np.ndarray:
     """The lifted matrix of a time-varying strategy over its horizon: ``[u_0; ...; u_{T-1}] = M [s; y_0;
     ...; y_{T-1}]`` for the strategy started at ``s * xi0`` (the first column is the free response).
-    Of size ``T m x (1 + T p)``: for tests and for the norm of short horizons."""
+    Of size ``T m x (1 + T p)``: for tests and for the norm of short horizons.
+
+    Parameters
+    ----------
+    strategy : LinearStrategy
+        Time-varying.
+
+    Returns
+    -------
+    ndarray
+        Of ``T m`` rows and ``1 + T p`` columns.
+    """
     F, G, H = strategy.F, strategy.G, strategy.H
     T, q = F.shape[0], F.shape[-1]
     m, p = H.shape[-2], G.shape[-1]
@@ -375,46 +425,57 @@ class OrderResult:
     """
 
     order: int
-    orders: dict
-    error_bounds: dict
-    nash_conv: object
+    orders: dict[str, int]
+    error_bounds: dict[str, float]
+    nash_conv: NashConv | None
     failure: str | None
-    game: object
-    profile: dict | None = None
+    game: Game
+    profile: dict[str, LinearStrategy] | None = None
 
     def _zero_sum(self, what, alternative, position):
         require_zero_sum(self.game, f"OrderResult.{what}", alternative)
         return self.game.names[position]
 
     @property
-    def order_min(self):
+    def order_min(self) -> int:
+        """The minimiser's reduced order (zero-sum games)."""
         return self.orders[self._zero_sum("order_min", ".orders (by player name)", 0)]
 
     @property
-    def order_max(self):
+    def order_max(self) -> int:
+        """The maximiser's reduced order (zero-sum games)."""
         return self.orders[self._zero_sum("order_max", ".orders (by player name)", 1)]
 
     @property
-    def error_bound_min(self):
+    def error_bound_min(self) -> float:
+        """The minimiser's reduction bound (zero-sum games)."""
         return self.error_bounds[self._zero_sum("error_bound_min", ".error_bounds (by player name)", 0)]
 
     @property
-    def error_bound_max(self):
+    def error_bound_max(self) -> float:
+        """The maximiser's reduction bound (zero-sum games)."""
         return self.error_bounds[self._zero_sum("error_bound_max", ".error_bounds (by player name)", 1)]
 
     @property
-    def exploitability(self):
+    def exploitability(self) -> Exploitability | None:
         """The zero-sum :class:`~beliefgames.evaluation.Exploitability` (None if unbounded)."""
         from .evaluation import exploitability_from
 
         self._zero_sum("exploitability", ".nash_conv (.improvements, .total)", 0)
         return None if self.nash_conv is None else exploitability_from(self.game, self.nash_conv)
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
+        """The order's row of ``reduce.json``.
+
+        Returns
+        -------
+        dict
+        """
         nc = self.nash_conv
-        out = {"order": self.order, "orders": dict(self.orders), "error_bounds": dict(self.error_bounds),
-               "nash_conv": None if nc is None else nc.total, "improvements": None if nc is None else nc.improvements,
-               "failure": self.failure}
+        out: dict[str, Any] = {
+            "order": self.order, "orders": dict(self.orders), "error_bounds": dict(self.error_bounds),
+            "nash_conv": None if nc is None else nc.total, "improvements": None if nc is None else nc.improvements,
+            "failure": self.failure}
         if self.profile is not None:
             out["profile"] = {name: s.to_dict() for name, s in self.profile.items()}
         if self.game.zero_sum:
@@ -429,7 +490,8 @@ class OrderResult:
 
 
 @with_blas_threads
-def order_study(game, profile, orders, *, information="predictor"):
+def order_study(game: Game, profile: ProfileLike, orders: Iterable[int], *,
+                information: str | Mapping[str, str] = "predictor") -> list[OrderResult]:
     """Reduce every strategy of a profile to each order and certify the reduced profile exactly.
 
     Parameters
@@ -438,6 +500,7 @@ def order_study(game, profile, orders, *, information="predictor"):
     profile : mapping or sequence of LinearStrategy
         A strategy for every player (``(s_min, s_max)`` for the zero-sum game).
     orders : iterable of int
+        The orders to reduce every strategy to.
     information : {"predictor", "filter"} or dict
         The class the certifying best responses range over (as in :func:`~beliefgames.nash_conv`).
 
@@ -486,7 +549,7 @@ def order_study(game, profile, orders, *, information="predictor"):
 
 
 @with_blas_threads
-def reduced_model_response(game, player, profile, order):
+def reduced_model_response(game: Game, player: str, profile: ProfileLike, order: int) -> LinearStrategy:
     """Reduce the belief model *before* the LQG step; an order-``order`` response.
 
     The faced system of :func:`~beliefgames.system.faced_system` is balanced on its input channels
@@ -495,6 +558,22 @@ def reduced_model_response(game, player, profile, order):
     strategy (unstable modes kept), and the LQG controller of the reduced model is returned, with
     the signed weight ``Q_r = T' Qbar T``.  It is a strategy for the full game, to be certified by
     :func:`beliefgames.evaluate` or :func:`beliefgames.nash_conv`; it is *not* a best response.
+
+    Parameters
+    ----------
+    game : Game
+        Stationary.
+    player : str
+        The responder.
+    profile : mapping, sequence or LinearStrategy
+        The others' strategies (predictor form, no feedthrough).
+    order : int
+        The reduced model's order.
+
+    Returns
+    -------
+    LinearStrategy
+        Of order ``order`` (at least the model's unstable modes), without a belief model.
 
     Raises
     ------
@@ -510,7 +589,7 @@ def reduced_model_response(game, player, profile, order):
     fixed = profile_of(game, profile, exclude=player)
     if any(s.feedthrough for _, s in fixed):
         raise InvalidGameError("belief-model reduction is written for strategies without feedthrough (predictor form)")
-    system = faced_system(game.data, [(j, *s.matrices) for j, s in fixed], player)
+    system: Any = faced_system(game.data, [(j, *s.matrices) for j, s in fixed], player)  # a responder's: B, C, Q set
     m, p = system.B.shape[1], system.C.shape[0]
     lam, U = np.linalg.eigh(system.Q)
     Qf = np.sqrt(np.abs(lam))[:, None] * U.T

@@ -43,6 +43,20 @@ from .game import Game
 from .io import game_from_mapping, game_to_dict, naming, null_nonfinite, read_json_object, write_json
 from .strategy import LinearStrategy
 from .validation import COMPRESSIONS, check_count
+import os
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .analysis import BeliefAnalysis
+    from .dynamics import DynamicsResult
+    from .equilibrium_search import Equilibrium
+    from .perfect_information import FeedbackNashEquilibrium
+    from .reduction import OrderResult
+    from .simulation import Simulation
+
+#: A path as the readers and writers take it.
+PathLike = str | os.PathLike
 
 __all__ = ["FORMAT_VERSION", "FILE_NAMES", "KINDS", "PROFILE_KINDS", "library_version", "provenance", "run_record",
            "attach_analysis", "reduce_record", "simulation_record", "equilibria_record", "save", "save_run",
@@ -62,14 +76,19 @@ PROFILE_KINDS = ("run", "reduce", "simulate", "equilibria")
 
 
 def library_version() -> str:
-    """The installed beliefgames version (``"0+unknown"`` for a source tree that is not installed)."""
+    """The installed beliefgames version (``"0+unknown"`` for a source tree that is not installed).
+
+    Returns
+    -------
+    str
+    """
     try:
         return version("beliefgames")
     except PackageNotFoundError:
         return "0+unknown"
 
 
-def provenance(kind: str, command: str | None = None) -> dict:
+def provenance(kind: str, command: str | None = None) -> dict[str, Any]:
     """The header of a saved file of ``kind``.
 
     Parameters
@@ -84,6 +103,11 @@ def provenance(kind: str, command: str | None = None) -> dict:
     -------
     dict
         ``kind``, ``format_version``, ``version``, ``created``, ``command``.
+
+    Raises
+    ------
+    InvalidGameError
+        For an unknown kind.
     """
     if kind not in KINDS:
         raise InvalidGameError(f"kind must be one of {', '.join(map(repr, KINDS))}, not {kind!r}")
@@ -95,7 +119,8 @@ def provenance(kind: str, command: str | None = None) -> dict:
 
 # -- writers -----------------------------------------------------------------------------------------
 
-def run_record(result, *, analysis=None, models: bool = True, include_game: bool = True) -> dict:
+def run_record(result: DynamicsResult, *, analysis: Sequence[Mapping[str, BeliefAnalysis]] | None = None,
+               models: bool = True, include_game: bool = True) -> dict[str, Any]:
     """The JSON layout of a run (DESIGN §9): ``players``, ``steps``, ``improvements``, ``nash_conv``,
     ``status`` and the settings for every game, and for a two-player zero-sum game also ``first``,
     ``iterations`` and ``value_bracket``.
@@ -110,6 +135,7 @@ def run_record(result, *, analysis=None, models: bool = True, include_game: bool
         Write each step's belief model (they grow as the cube of the rounds for full-order runs:
         2.3 MB after 20 rounds of the paper's example, 250 MB after 100).
     include_game : bool
+        Include the game's matrices.
 
     Returns
     -------
@@ -118,7 +144,7 @@ def run_record(result, *, analysis=None, models: bool = True, include_game: bool
         stopping test, or ``result.nash_conv`` asked before); without one, ``nash_conv`` is null with
         ``nash_conv_reason``.
     """
-    out = {"game": game_to_dict(result.game)} if include_game else {}
+    out: dict[str, Any] = {"game": game_to_dict(result.game)} if include_game else {}
     nc, reason = result.known_certificate()
     out.update(players=list(result.game.names), order=list(result.order), schedule=result.schedule,
                information=result.information, tol=result.tol, rtol=result.rtol, max_order=result.max_order,
@@ -144,10 +170,23 @@ def run_record(result, *, analysis=None, models: bool = True, include_game: bool
     return out
 
 
-def attach_analysis(data: dict, analysis) -> dict:
+def attach_analysis(data: dict[str, Any], analysis: Sequence[Mapping[str, BeliefAnalysis]]) -> dict[str, Any]:
     """Add :func:`~beliefgames.analysis.analyse_dynamics` to a run's record ``data``, in place:
     ``"analysis"`` = ``{name: {...}}`` on each iteration of a zero-sum game, else on each step (and on
-    the steps of a zero-sum round that was cut short by a failure).  Returns ``data``."""
+    the steps of a zero-sum round that was cut short by a failure).  Returns ``data``.
+
+    Parameters
+    ----------
+    data : dict
+        A run's record (:func:`run_record`).
+    analysis : list of dict
+        One ``{name: BeliefAnalysis}`` per round.
+
+    Returns
+    -------
+    dict
+        ``data`` itself.
+    """
     iterations = data.get("iterations") or []  # zero-sum games only
     for row, extra in zip(iterations, analysis):
         row["analysis"] = {player: part.to_dict() for player, part in extra.items()}
@@ -157,15 +196,17 @@ def attach_analysis(data: dict, analysis) -> dict:
     return data
 
 
-def reduce_record(game, profile, rows, rounds, value) -> dict:
+def reduce_record(game: Game, profile: Mapping[str, LinearStrategy], rows: Sequence[OrderResult], rounds: int,
+                  value: float) -> dict[str, Any]:
     """The layout of ``reduce.json``: the profile that was reduced and one row per order.
 
     Parameters
     ----------
     game : Game
+        The game the profile plays.
     profile : dict
         ``{name: LinearStrategy}``: the full profile.
-    rows : list of OrderStudyRow
+    rows : list of OrderResult
         :func:`beliefgames.reduction.order_study` of the profile.
     rounds : int
         The rounds of the dynamics that made the profile.
@@ -181,7 +222,8 @@ def reduce_record(game, profile, rows, rounds, value) -> dict:
             "profile": {name: s.to_dict() for name, s in profile.items()}, "orders": [r.to_dict() for r in rows]}
 
 
-def simulation_record(sim, *, extra: dict | None = None, include_game: bool = True) -> dict:
+def simulation_record(sim: Simulation, *, extra: Mapping[str, Any] | None = None,
+                      include_game: bool = True) -> dict[str, Any]:
     """The layout of ``simulation.json``: every player's average cost with its 95 % interval and the
     exact (analytic) cost, the run sizes, the seed, the prior mean and the simulated profile; a finite
     horizon's totals; for the zero-sum game also the paper's single-cost names.  A number that
@@ -194,12 +236,13 @@ def simulation_record(sim, *, extra: dict | None = None, include_game: bool = Tr
     extra : dict, optional
         Further keys (the command line adds the rounds of the dynamics and, for positions, the starts).
     include_game : bool
+        Include the game's matrices.
 
     Returns
     -------
     dict
     """
-    out = {"game": game_to_dict(sim.game)} if include_game else {}
+    out: dict[str, Any] = {"game": game_to_dict(sim.game)} if include_game else {}
     out.update(players=list(sim.game.names), average_costs=sim.average_costs,
                ci95={k: list(v) for k, v in sim.ci95s.items()}, analytic_costs=sim.analytic_costs,
                runs=int(sim.runs), steps=int(sim.x.shape[1] - 1), burn_in=sim.burn_in)
@@ -222,16 +265,19 @@ def simulation_record(sim, *, extra: dict | None = None, include_game: bool = Tr
     return out
 
 
-def equilibria_record(game, found, perfect=(), settings=None) -> dict:
+def equilibria_record(game: Game, found: Sequence[Equilibrium], perfect: Sequence[FeedbackNashEquilibrium] = (),
+                      settings: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The layout of ``equilibria.json``: the settings of the search, every certified equilibrium
     (costs, NashConv, orders, start, profile) and the perfect-information feedback Nash equilibria.
 
     Parameters
     ----------
     game : Game
+        The game searched.
     found : list of Equilibrium
         :func:`beliefgames.equilibrium_search.equilibria`.
     perfect : list of FeedbackNashEquilibrium
+        :func:`beliefgames.perfect_information.feedback_nash_equilibria`.
     settings : dict, optional
         The search's options (``starts``, ``seed``, ``tol``, ...).
 
@@ -243,16 +289,19 @@ def equilibria_record(game, found, perfect=(), settings=None) -> dict:
             "perfect_information": [p.to_dict() for p in perfect]}
 
 
-def save(path, kind: str, record: dict, *, command: str | None = None) -> Path:
+def save(path: PathLike, kind: str, record: Mapping[str, Any], *, command: str | None = None) -> Path:
     """Write ``record`` with the provenance of ``kind`` (:func:`provenance`) to ``path`` atomically.
 
     Parameters
     ----------
     path : str or Path
+        The file to write.
     kind : {"run", "reduce", "simulate", "equilibria"}
+        The file's kind (its header, :func:`provenance`).
     record : dict
         The kind's layout (:func:`run_record`, :func:`reduce_record`, ...).
     command : str, optional
+        The command line that made it (default: the running program).
 
     Returns
     -------
@@ -266,22 +315,67 @@ def save(path, kind: str, record: dict, *, command: str | None = None) -> Path:
     return write_json(path, {**provenance(kind, command), **record})
 
 
-def save_run(result, path, *, analysis=None, models: bool = True, extra: dict | None = None,
-             command: str | None = None) -> Path:
+def save_run(result: DynamicsResult, path: PathLike, *, analysis: Sequence[Mapping[str, BeliefAnalysis]] | None = None,
+             models: bool = True, extra: Mapping[str, Any] | None = None, command: str | None = None) -> Path:
     """Write ``result.json`` of a run (:func:`run_record`, and ``extra`` keys), its final
-    certificate computed first if the run does not have one (one best response per player)."""
+    certificate computed first if the run does not have one (one best response per player).
+
+    Parameters
+    ----------
+    result : DynamicsResult
+    path : str or Path
+    analysis, models
+        As for :func:`run_record`.
+    extra : dict, optional
+        Further keys.
+    command : str, optional
+        As for :func:`save`.
+
+    Returns
+    -------
+    Path
+    """
     result.nash_conv  # noqa: B018 - computed and kept by the result, so that the record has it
     return save(path, "run", {**run_record(result, analysis=analysis, models=models), **(extra or {})},
                 command=command)
 
 
-def save_reduce(path, game, profile, rows, rounds, value, *, command: str | None = None) -> Path:
-    """Write ``reduce.json`` (:func:`reduce_record`)."""
+def save_reduce(path: PathLike, game: Game, profile: Mapping[str, LinearStrategy], rows: Sequence[OrderResult],
+                rounds: int, value: float, *, command: str | None = None) -> Path:
+    """Write ``reduce.json`` (:func:`reduce_record`).
+
+    Parameters
+    ----------
+    path : str or Path
+    game, profile, rows, rounds, value
+        As for :func:`reduce_record`.
+    command : str, optional
+        As for :func:`save`.
+
+    Returns
+    -------
+    Path
+    """
     return save(path, "reduce", reduce_record(game, profile, rows, rounds, value), command=command)
 
 
-def save_equilibria(path, game, found, perfect=(), settings=None, *, command: str | None = None) -> Path:
-    """Write ``equilibria.json`` (:func:`equilibria_record`)."""
+def save_equilibria(path: PathLike, game: Game, found: Sequence[Equilibrium],
+                    perfect: Sequence[FeedbackNashEquilibrium] = (), settings: Mapping[str, Any] | None = None, *,
+                    command: str | None = None) -> Path:
+    """Write ``equilibria.json`` (:func:`equilibria_record`).
+
+    Parameters
+    ----------
+    path : str or Path
+    game, found, perfect, settings
+        As for :func:`equilibria_record`.
+    command : str, optional
+        As for :func:`save`.
+
+    Returns
+    -------
+    Path
+    """
     return save(path, "equilibria", equilibria_record(game, found, perfect, settings), command=command)
 
 
@@ -297,12 +391,13 @@ class SavedResult:
     """
 
     game: Game
-    profile: dict
-    data: dict
+    profile: dict[str, LinearStrategy]
+    data: dict[str, Any]
     path: Path | None = None
 
     @property
     def kind(self) -> str:
+        """``"run"``, ``"reduce"``, ``"simulate"`` or ``"equilibria"``: the command that wrote the file."""
         return _kind(self.data)
 
     @property
@@ -311,7 +406,18 @@ class SavedResult:
         return self.data.get("format_version", 0)
 
     def require_run(self, what: str) -> None:
-        """Raise unless this is a run's ``result.json`` (``what`` needs its steps)."""
+        """Raise unless this is a run's ``result.json`` (``what`` needs its steps).
+
+        Parameters
+        ----------
+        what : str
+            What needs the steps, for the message.
+
+        Raises
+        ------
+        InvalidGameError
+            If the file is of another kind.
+        """
         if self.kind != "run":
             raise InvalidGameError(f"{self.path or 'this file'} is the output of `beliefgames {self.kind}`, which has "
                                    f"no dynamics to {what}: give the result.json of `beliefgames run --out DIR`")
@@ -328,13 +434,21 @@ def _kind(data):
     return "equilibria" if "equilibria" in data else "simulate"
 
 
-def check_header(data: dict, path) -> None:
+def check_header(data: Mapping[str, Any], path: PathLike) -> None:
     """Refuse a file of another format: a ``format_version`` newer than :data:`FORMAT_VERSION` (naming
     the version that wrote it), a malformed header, or an unknown ``kind``.
+
+    Parameters
+    ----------
+    data : mapping
+        The file's content.
+    path : str or Path
+        The file, for the messages.
 
     Raises
     ------
     GameFileError
+        On a newer or malformed format version, or an unknown kind.
     """
     fmt = data.get("format_version", 0)
     if isinstance(fmt, bool) or not isinstance(fmt, int) or fmt < 0:
@@ -368,13 +482,14 @@ def _json_file(path, game=True):
     return path, data
 
 
-def load_result(path, order: int | None = None) -> SavedResult:
+def load_result(path: PathLike, order: int | None = None) -> SavedResult:
     """Read a file saved by the command line or by :func:`save`: ``result.json`` (``beliefgames run
     --out``, :meth:`DynamicsResult.save`), ``reduce.json``, ``simulation.json`` or ``equilibria.json``.
 
     Parameters
     ----------
     path : str or Path
+        The saved file.
     order : int, optional
         For a ``reduce.json``: the reduced profile of this order (one of its ``orders``) instead of
         the full profile that was reduced.
@@ -402,7 +517,7 @@ def load_result(path, order: int | None = None) -> SavedResult:
                 profile[name] = LinearStrategy.from_dict(entry)
         if tuple(profile) != game.names:
             raise InvalidGameError(f"the profile has players {', '.join(profile)}, the game {', '.join(game.names)}")
-        saved = SavedResult(game=game, profile=profile, data=data, path=path)
+        saved = SavedResult(game=game, profile=profile, data=data, path=Path(path))
         if saved.kind == "run":
             check_run_layout(data, game)
     return saved
@@ -455,13 +570,21 @@ def _by_player(value, where, names, check):
         check(value[name], f"{where}.{name}")
 
 
-def check_run_layout(data: dict, game: Game) -> None:
+def check_run_layout(data: Mapping[str, Any], game: Game) -> None:
     """Check the dynamics part of a saved ``result.json`` (the layout of :func:`run_record`) that the
     analysis and the figures read; the first defect is raised, naming its place.
+
+    Parameters
+    ----------
+    data : mapping
+        The file's content.
+    game : Game
+        The game it holds.
 
     Raises
     ------
     InvalidGameError
+        Naming the first malformed key.
     """
     names = game.names
     if data.get("players") != list(names):
@@ -510,7 +633,7 @@ def check_run_layout(data: dict, game: Game) -> None:
 
 # -- a summary of any saved file ---------------------------------------------------------------------
 
-def summary(path) -> dict:
+def summary(path: PathLike) -> dict[str, Any]:
     """What ``beliefgames show FILE`` prints: the file's provenance, its game, and its outcome.
 
     Parameters

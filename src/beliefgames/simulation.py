@@ -19,6 +19,13 @@ from .linalg import _quiet_overflow, psd_factor
 from .results import save, simulation_record
 from .strategy import initial_state, profile_of
 from .validation import check_count, random_generator
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from .game import Game
+    from .strategy import LinearStrategy, ProfileLike
 
 __all__ = ["Simulation", "simulate", "initial_state", "Beliefs", "beliefs"]
 
@@ -100,17 +107,17 @@ class Simulation:
     ``cost``, ``average_cost``, ``ci95``, ``analytic_cost``, ...), all about J = the first player's cost.
     """
 
-    game: object
+    game: Game
     x: np.ndarray
-    xi: dict
-    u: dict
-    y: dict
-    costs: dict
+    xi: dict[str, np.ndarray]
+    u: dict[str, np.ndarray]
+    y: dict[str, np.ndarray]
+    costs: dict[str, np.ndarray]
     burn_in: int
-    analytic_costs: dict | None
-    terminal: dict | None = None
-    profile: dict | None = None
-    seed: object = None
+    analytic_costs: dict[str, float] | None
+    terminal: dict[str, np.ndarray] | None = None
+    profile: dict[str, LinearStrategy] | None = None
+    seed: int | None = None
     x0_mean: np.ndarray | None = None
 
     # -- every player ----------------------------------------------------------------------
@@ -119,14 +126,14 @@ class Simulation:
         return total + self.terminal[k] if self.terminal is not None else total
 
     @property
-    def total_costs(self):
+    def total_costs(self) -> dict[str, float]:
         """``{name: mean over runs of the total cost}`` (stages plus the terminal term of a finite horizon)."""
         return {k: float(self._totals(k).mean()) for k in self.costs}
 
     @property
-    def total_ci95s(self):
+    def total_ci95s(self) -> dict[str, tuple[float, float]]:
         """``{name: 95 % confidence interval of its total cost}``."""
-        out = {}
+        out: dict[str, tuple[float, float]] = {}
         for k in self.costs:
             per_run = self._totals(k)
             mean, se = float(per_run.mean()), float(per_run.std(ddof=1) / np.sqrt(self.runs))
@@ -134,18 +141,19 @@ class Simulation:
         return out
 
     @property
-    def runs(self):
+    def runs(self) -> int:
+        """Number of independent runs."""
         return self.x.shape[0]
 
     @property
-    def average_costs(self):
+    def average_costs(self) -> dict[str, float]:
         """``{name: mean over runs of each run's time-average over t >= burn_in}``."""
         return {k: float(c[:, self.burn_in:].mean(axis=1).mean()) for k, c in self.costs.items()}
 
     @property
-    def ci95s(self):
+    def ci95s(self) -> dict[str, tuple[float, float]]:
         """``{name: 95 % confidence interval of its average cost}`` (normal approximation over runs)."""
-        out = {}
+        out: dict[str, tuple[float, float]] = {}
         for k, c in self.costs.items():
             per_run = c[:, self.burn_in:].mean(axis=1)
             mean, se = float(per_run.mean()), float(per_run.std(ddof=1) / np.sqrt(self.runs))
@@ -158,13 +166,13 @@ class Simulation:
         return np.cumsum(tail, axis=1) / np.arange(1, tail.shape[1] + 1)
 
     @property
-    def running_averages(self):
+    def running_averages(self) -> dict[str, np.ndarray]:
         """``{name: [time - burn_in]}``: mean over runs of the running time-average of the stage cost
         from ``t = burn_in`` on; its last entry is ``average_costs[name]``."""
         return {k: self._running(c).mean(axis=0) for k, c in self.costs.items()}
 
     @property
-    def running_ci95s(self):
+    def running_ci95s(self) -> dict[str, np.ndarray]:
         """``{name: [time - burn_in, 2]}``: 95 % confidence band of the running average (across runs);
         its last row is ``ci95s[name]``."""
         out = {}
@@ -198,18 +206,32 @@ class Simulation:
     ci95 = property(lambda self: self._first(self.ci95s, "ci95"))
 
     @property
-    def analytic_cost(self):
+    def analytic_cost(self) -> float | None:
         """``evaluate(...).cost`` of a zero-sum pair (None if unstable)."""
         self._first(self.costs, "analytic_cost")
         return None if self.analytic_costs is None else self.analytic_costs[self.game.names[0]]
 
-    def to_dict(self):
-        """The layout of ``simulation.json`` without the game (:func:`beliefgames.results.simulation_record`)."""
+    def to_dict(self) -> dict[str, Any]:
+        """The layout of ``simulation.json`` without the game (:func:`beliefgames.results.simulation_record`).
+
+        Returns
+        -------
+        dict
+        """
         return simulation_record(self, include_game=False)
 
-    def save(self, path):
+    def save(self, path: str | Path) -> Path:
         """Write the ``simulation.json`` that ``beliefgames simulate --out`` writes (with its provenance,
-        DESIGN §12); returns the path."""
+        DESIGN §12); returns the path.
+
+        Parameters
+        ----------
+        path : str or Path
+
+        Returns
+        -------
+        Path
+        """
         return save(path, "simulate", simulation_record(self))
 
 
@@ -230,7 +252,9 @@ def _check_memory(runs, steps, width):
 
 
 @_quiet_overflow  # a diverging closed loop shows as non-finite averages, written as null with the reason
-def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x0_cov=None, burn_in=None):
+def simulate(game: Game, profile: ProfileLike, *rest: LinearStrategy, steps: int | None = None, runs: int = 100,
+             seed: Any = 0, x0_mean: ArrayLike | None = None, x0_cov: ArrayLike | None = None,
+             burn_in: int | None = None) -> Simulation:
     """Simulate the real closed loop of a profile, batched over runs.
 
     Per time step: draw the measurement noises; the inputs ``u_j = H_j xi_j + J_j y_j`` and the
@@ -243,6 +267,8 @@ def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x
     game : Game
     profile : mapping, sequence or LinearStrategy
         A strategy for every player (``simulate(game, s_min, s_max, ...)`` for the zero-sum game).
+    *rest : LinearStrategy
+        The further strategies of the positional form.
     steps, runs : int
         Time steps (default 1000; a finite-horizon game runs its T stages) and independent runs.
     seed : int
@@ -255,6 +281,14 @@ def simulate(game, profile, *rest, steps=None, runs=100, seed=0, x0_mean=None, x
     Returns
     -------
     Simulation
+
+    Raises
+    ------
+    InvalidGameError
+        On a malformed profile, count, seed or initial distribution, or ``steps`` other than a
+        finite horizon's.
+    ResourceLimitError
+        If the trajectories would exceed :data:`SIMULATION_MEMORY_LIMIT`.
     """
     pairs = profile_of(game, profile, rest)
     if game.horizon is not None:
@@ -342,12 +376,30 @@ class Beliefs:
     opponent_state_cov: np.ndarray | None
 
 
-def beliefs(strategy, xi, x0_cov):
+def beliefs(strategy: LinearStrategy, xi: np.ndarray, x0_cov: ArrayLike) -> Beliefs:
     """What a best-response strategy believes, from its simulated internal states ``xi``.
 
     The error ``e = X - z`` of the predictor ``z+ = Abar z + Bbar u + L (y - Cbar z)`` evolves
     as ``e+ = (Abar - L Cbar) e + N noise - L v``; its covariance starts at
     ``blockdiag(x0_cov, 0)`` (the opponent's initial state is known) and is propagated exactly.
+
+    Parameters
+    ----------
+    strategy : LinearStrategy
+        A best response (with its belief model).
+    xi : (runs, time, q) ndarray
+        Its simulated internal states (``Simulation.xi[name]``).
+    x0_cov : (n, n) array_like
+        The covariance of the simulated initial state.
+
+    Returns
+    -------
+    Beliefs
+
+    Raises
+    ------
+    InvalidGameError
+        If the strategy has no belief model.
     """
     model = strategy.model
     if model is None:
@@ -359,11 +411,12 @@ def beliefs(strategy, xi, x0_cov):
     P = np.zeros((N, N))
     P[:n, :n] = x0_cov
     covs = np.empty((steps, N, N))
+    matrices: tuple[Any, ...] = (model.A, model.L, model.C, model.N, model.Fy)  # a best response's: Fy is set
     for t in range(steps):
         covs[t] = P
         if t == steps - 1:
             break
-        A, L, C, Nn, Fy = ((M[t] if varying else M) for M in (model.A, model.L, model.C, model.N, model.Fy))
+        A, L, C, Nn, Fy = ((M[t] if varying else M) for M in matrices)
         Acl, drive = A - L @ C, Nn - L @ Fy  # the predictor error's noise (the input terms D u cancel)
         P = Acl @ P @ Acl.T + drive @ model.noise_cov @ drive.T
     opp = model.fixed[0][1] if model.fixed else None

@@ -18,6 +18,12 @@ import numpy as np
 
 from .errors import InvalidGameError
 from .validation import check_count, real_array
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, TypeAlias
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from .game import Game
 
 __all__ = ["LinearStrategy", "BeliefModel", "profile_of", "initial_state"]
 
@@ -84,7 +90,7 @@ class BeliefModel:
     P: np.ndarray
     Sigma: np.ndarray
     cost: float
-    fixed: tuple = ()
+    fixed: tuple[tuple[str, LinearStrategy], ...] = ()
     D: np.ndarray | None = None
     Fy: np.ndarray | None = None
     S: np.ndarray | None = None
@@ -92,17 +98,17 @@ class BeliefModel:
     filter_gain: np.ndarray | None = None
 
     @property
-    def process_cov(self):
+    def process_cov(self) -> np.ndarray:
         """Covariance ``N noise_cov N'`` of the augmented process noise."""
         return self.N @ self.noise_cov @ self.N.T
 
     @property
-    def order(self):
+    def order(self) -> int:
         """Dimension of the augmented state (the best response's order)."""
         return self.A.shape[0]
 
     @property
-    def opponent(self):
+    def opponent(self) -> LinearStrategy | None:
         """The single fixed strategy of a two-player game (None for N > 2 or none)."""
         return self.fixed[0][1] if len(self.fixed) == 1 else None
 
@@ -149,7 +155,7 @@ class LinearStrategy:
     model: BeliefModel | None = None
     xi0: np.ndarray | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("F", "G", "H"):
             object.__setattr__(self, name, _frozen_array(getattr(self, name), f"strategy matrix {name}"))
         lead = self.F.shape[:-2]
@@ -183,9 +189,20 @@ class LinearStrategy:
             raise InvalidGameError(f"strategy player must be a player name or None, not {self.player!r}")
 
     @classmethod
-    def from_dict(cls, data):
+    def from_dict(cls, data: Mapping[str, Any]) -> LinearStrategy:
         """The strategy of a :meth:`to_dict` mapping (as in ``result.json``'s ``profile``); the belief
         model is not saved, so a loaded strategy can be evaluated, simulated and reduced, not analysed.
+
+        Parameters
+        ----------
+        data : mapping
+            ``F``, ``G``, ``H`` (nested lists), optionally ``J``, ``xi0``, ``player`` and the sizes
+            ``order``, ``controls``, ``measurements``, ``stages`` that give empty matrices their shapes.
+
+        Returns
+        -------
+        LinearStrategy
+            Without a belief model.
 
         Raises
         ------
@@ -227,58 +244,86 @@ class LinearStrategy:
         return strategy
 
     @classmethod
-    def zero(cls, player, game):
-        """The order-0 strategy ``u = 0`` of ``player`` in ``game``."""
+    def zero(cls, player: str, game: Game) -> LinearStrategy:
+        """The order-0 strategy ``u = 0`` of ``player`` in ``game``.
+
+        Parameters
+        ----------
+        player : str
+        game : Game
+
+        Returns
+        -------
+        LinearStrategy
+            F is 0 x 0, G 0 x p and H m x 0 for the player's m controls and p measurements.
+
+        Raises
+        ------
+        InvalidGameError
+            If ``player`` is not one of the game's players.
+        """
         m, p = game.inputs(player), game.measurements(player)
         return cls(np.zeros((0, 0)), np.zeros((0, p)), np.zeros((m, 0)), player=player)
 
 
     @property
-    def order(self):
+    def order(self) -> int:
         """Dimension q of the internal state."""
         return self.F.shape[-1]
 
     @property
-    def horizon(self):
+    def horizon(self) -> int | None:
         """The number of stages T of a time-varying (finite-horizon) strategy; None if stationary."""
         return self.F.shape[0] if self.F.ndim == 3 else None
 
     @property
-    def feedthrough(self):
+    def feedthrough(self) -> bool:
         """True when the strategy acts on its newest measurement (a non-zero J)."""
         return self.J is not None and bool(np.any(self.J))
 
     @property
-    def matrices(self):
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
         """``(F, G, H, J)`` with ``J`` None without feedthrough: what the system builder reads."""
         return self.F, self.G, self.H, (self.J if self.feedthrough else None)
 
     @property
-    def n_controls(self):
+    def n_controls(self) -> int:
         """Dimension of the player's control u = the strategy's output (rows of H)."""
         return self.H.shape[-2]
 
     @property
-    def n_measurements(self):
+    def n_measurements(self) -> int:
         """Dimension of the measurement y = the strategy's input (columns of G)."""
         return self.G.shape[-1]
 
     @property
-    def n_inputs(self):
+    def n_inputs(self) -> int:
         """Deprecated: the *control* dimension (:attr:`n_controls`), which python-control calls the
         controller's outputs; use :attr:`n_controls` or :attr:`n_measurements`."""
         _renamed("n_inputs", "n_controls")
         return self.n_controls
 
     @property
-    def n_outputs(self):
+    def n_outputs(self) -> int:
         """Deprecated: the *measurement* dimension (:attr:`n_measurements`), which python-control calls
         the controller's inputs; use :attr:`n_measurements` or :attr:`n_controls`."""
         _renamed("n_outputs", "n_measurements")
         return self.n_measurements
 
-    def check_for(self, game, player):
-        """Raise :class:`InvalidGameError` unless this can be ``player``'s strategy in ``game``."""
+    def check_for(self, game: Game, player: str) -> None:
+        """Raise :class:`InvalidGameError` unless this can be ``player``'s strategy in ``game``.
+
+        Parameters
+        ----------
+        game : Game
+        player : str
+
+        Raises
+        ------
+        InvalidGameError
+            If the strategy is another player's, its sizes are not the player's controls and
+            measurements, or its stages are not the game's horizon.
+        """
         if self.player is not None and self.player != player:
             raise InvalidGameError(f"a strategy of player {self.player!r} was given as player {player!r}'s strategy")
         m, p = game.inputs(player), game.measurements(player)
@@ -292,15 +337,33 @@ class LinearStrategy:
                 f"player {player!r}'s strategy is time-varying over {self.horizon} stages but the game's horizon is "
                 f"{game.horizon if game.horizon is not None else 'infinite (stationary)'}")
 
-    def to_statespace(self, dt=True):
-        """This strategy as a discrete ``control.StateSpace`` (needs python-control)."""
+    def to_statespace(self, dt: bool | float = True) -> Any:
+        """This strategy as a discrete ``control.StateSpace`` (needs python-control).
+
+        Parameters
+        ----------
+        dt : True or float
+            The sampling time (True: discrete with an unspecified period).
+
+        Returns
+        -------
+        control.StateSpace
+            See :func:`beliefgames.interop.to_statespace`.
+        """
         from .interop import to_statespace
 
         return to_statespace(self, dt)
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """Plain-list form for JSON, read back by :meth:`from_dict` (the sizes are kept, so that empty
-        matrices, e.g. G of an order-0 strategy, keep their shapes)."""
+        matrices, e.g. G of an order-0 strategy, keep their shapes).
+
+        Returns
+        -------
+        dict
+            ``player``, ``order``, ``controls``, ``measurements`` (``stages`` if time-varying), ``F``,
+            ``G``, ``H`` as nested lists, and ``J`` and ``xi0`` where present.
+        """
         out = {"player": self.player, "order": self.order, "controls": self.n_controls,
                "measurements": self.n_measurements}
         if self.horizon is not None:
@@ -312,12 +375,17 @@ class LinearStrategy:
             out["xi0"] = self.xi0.tolist()
         return out
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         who = f", player={self.player!r}" if self.player else ""
         form = ", feedthrough" if self.feedthrough else ""
         stages = "" if self.horizon is None else f", stages={self.horizon}"
         return (f"LinearStrategy(order={self.order}, controls={self.n_controls}, measurements={self.n_measurements}"
                 f"{form}{stages}{who})")
+
+
+#: What the functions that take a profile accept: ``{name: LinearStrategy}``, the strategies in the order
+#: of play, or one strategy (the other player's in a two-player game, or the first of several positional ones).
+ProfileLike: TypeAlias = Mapping[str, LinearStrategy] | Sequence[LinearStrategy] | LinearStrategy
 
 
 def _renamed(old, new):
@@ -337,13 +405,28 @@ def _frozen_array(value, what):
     return M
 
 
-def profile_of(game, profile, rest=(), *, exclude=None):
+def profile_of(game: Game, profile: ProfileLike, rest: Sequence[LinearStrategy] = (), *,
+               exclude: str | None = None) -> list[tuple[str, LinearStrategy]]:
     """The strategies of a profile as ``[(name, LinearStrategy), ...]`` in the game's order.
 
     ``profile`` is a mapping ``{name: strategy}``, a sequence of strategies in the order of play,
     or (with ``rest``) the first of several positional strategies; for a two-player game with
     ``exclude`` given, a single strategy is the other player's.  Every player except ``exclude``
     needs a strategy (an entry for ``exclude`` itself is ignored).
+
+    Parameters
+    ----------
+    game : Game
+    profile : mapping of str to LinearStrategy, sequence of LinearStrategy, or LinearStrategy
+    rest : sequence of LinearStrategy
+        Further positional strategies (``evaluate(game, s_min, s_max)``).
+    exclude : str, optional
+        The responder, whose strategy is not needed.
+
+    Returns
+    -------
+    list of (str, LinearStrategy)
+        In the order of play, ``exclude`` left out.
 
     Raises
     ------
@@ -352,7 +435,7 @@ def profile_of(game, profile, rest=(), *, exclude=None):
     """
     names = [name for name in game.names if name != exclude]
     if rest:
-        profile = (profile, *rest)
+        profile = (profile, *rest)  # type: ignore[arg-type]  # with rest, profile is the first strategy
     if isinstance(profile, LinearStrategy):
         profile = (profile,)
     if isinstance(profile, Mapping):
@@ -381,7 +464,7 @@ def profile_of(game, profile, rest=(), *, exclude=None):
     return pairs
 
 
-def initial_state(strategy, x0_mean):
+def initial_state(strategy: LinearStrategy, x0_mean: ArrayLike) -> np.ndarray:
     """A strategy's internal state at t = 0, consistent with its structure.
 
     A strategy's own ``xi0`` if it has one (finite-horizon best responses carry theirs).  Otherwise a
@@ -389,6 +472,17 @@ def initial_state(strategy, x0_mean):
     measurement it is the prior mean ``[x0_mean; xi_j_0]``, with the others' initial states obtained
     the same way (each is a deterministic function of the prior).  A strategy without a belief model
     (e.g. a reduced one) starts at zero, which matches the prior only when ``x0_mean = 0``.
+
+    Parameters
+    ----------
+    strategy : LinearStrategy
+    x0_mean : (n,) array_like
+        The mean of the game's initial state.
+
+    Returns
+    -------
+    (q,) ndarray
+        A new array.
     """
     if strategy.xi0 is not None:
         return np.array(strategy.xi0)

@@ -36,6 +36,11 @@ import numpy as np
 from .errors import IllPosedLoopError
 from .linalg import transpose
 from .validation import WELL_POSED_RCOND
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .game import GameData
 
 __all__ = ["FacedSystem", "faced_system", "faced_prior", "player_weights", "block_diag", "WELL_POSED_RCOND"]
 
@@ -79,41 +84,72 @@ class FacedSystem:
     Que: np.ndarray | None
     Qee: np.ndarray | None
     responder: str | None
-    fixed: tuple
+    fixed: tuple[str, ...]
 
     @property
-    def process_cov(self):
+    def process_cov(self) -> np.ndarray:
         """``N noise_cov N'``."""
         return self.N @ self.noise_cov @ transpose(self.N)
 
     @property
-    def V(self):
+    def V(self) -> np.ndarray:
         """The responder's measurement-noise covariance ``F noise_cov F'``."""
-        return self.F @ self.noise_cov @ transpose(self.F)
+        return self._F @ self.noise_cov @ transpose(self._F)
 
     @property
-    def cross_cov(self):
+    def cross_cov(self) -> np.ndarray:
         """``E[(N e)(F e)'] = N noise_cov F'``: zero unless feedthrough strategies are fixed."""
-        return self.N @ self.noise_cov @ transpose(self.F)
+        return self.N @ self.noise_cov @ transpose(self._F)
 
-    def take(self, items):
-        """The sub-stack of the given items."""
+    @property
+    def _F(self) -> np.ndarray:
+        if self.F is None:
+            raise TypeError("a closed loop (no responder) has no measurement-noise map F")
+        return self.F
+
+    def take(self, items: Any) -> FacedSystem:
+        """The sub-stack of the given items.
+
+        Parameters
+        ----------
+        items : index
+            Anything that indexes the leading (batch) axis.
+
+        Returns
+        -------
+        FacedSystem
+        """
         def cut(M):
             return None if M is None else M[items]
 
         return FacedSystem(**{f: cut(getattr(self, f)) for f in _ARRAYS}, responder=self.responder, fixed=self.fixed)
 
-    def stacked(self):
-        """A single system as a stack of one (arrays get a leading axis)."""
+    def stacked(self) -> FacedSystem:
+        """A single system as a stack of one (arrays get a leading axis).
+
+        Returns
+        -------
+        FacedSystem
+        """
         def one(M):
             return None if M is None else M[None]
 
         return FacedSystem(**{f: one(getattr(self, f)) for f in _ARRAYS}, responder=self.responder, fixed=self.fixed)
 
 
-def block_diag(*blocks):
+def block_diag(*blocks: np.ndarray) -> np.ndarray:
     """Block-diagonal matrix of 2-D blocks, or of stacks of them (empty blocks allowed; scipy's
-    is slow for small blocks and has no batch axis)."""
+    is slow for small blocks and has no batch axis).
+
+    Parameters
+    ----------
+    *blocks : (..., r_k, c_k) ndarray
+        Leading axes broadcast.
+
+    Returns
+    -------
+    (..., sum r_k, sum c_k) ndarray
+    """
     lead = np.broadcast_shapes(*(b.shape[:-2] for b in blocks))
     rows = sum(b.shape[-2] for b in blocks)
     cols = sum(b.shape[-1] for b in blocks)
@@ -191,7 +227,7 @@ class _Loop:
                     self.DSi[..., yb, :] = data.D[(j, i)]
                 if (i, j) in data.D:
                     self.DiS[..., :, ub] = data.D[(i, j)]
-            self.Uu = self.Lam @ self.JS @ self.DSi if self.feedthrough else None
+            self.Uu: Any = self.Lam @ self.JS @ self.DSi if self.feedthrough else None  # read with feedthrough only
 
     def _well_posed(self, I_JD, J, data):
         """``(I - J_S D_SS)^-1``, or an IllPosedLoopError naming the players (and the stage, for
@@ -254,14 +290,31 @@ def _fixed(fixed):
     return [tuple(f) if len(f) == 5 else (*f, None) for f in fixed]
 
 
-def player_weights(data, fixed, responder=None):
+def player_weights(data: GameData, fixed: Sequence[tuple[Any, ...]],
+                   responder: str | None = None) -> dict[str, np.ndarray]:
     """Every player's stage-cost weight ``Phi_k`` on ``z = [X; u_responder; e]`` (``[X; e]`` without a
-    responder), ``{name: Phi_k}``; slice it with the sizes of :func:`faced_system`'s result."""
+    responder), ``{name: Phi_k}``; slice it with the sizes of :func:`faced_system`'s result.
+
+    Parameters
+    ----------
+    data, fixed, responder
+        As :func:`faced_system`.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Each player's symmetric weight on z.
+
+    Raises
+    ------
+    IllPosedLoopError
+        As :func:`faced_system`.
+    """
     loop = _Loop(data, _fixed(fixed), responder)
     return {k: loop.weight(data, k, responder) for k in data.names}
 
 
-def faced_system(data, fixed, responder=None):
+def faced_system(data: GameData, fixed: Sequence[tuple[Any, ...]], responder: str | None = None) -> FacedSystem:
     """The system faced by ``responder`` when the players in ``fixed`` play fixed strategies.
 
     Parameters
@@ -313,13 +366,25 @@ def faced_system(data, fixed, responder=None):
                        Phi[..., u, e], Phi[..., e, e], i, names)
 
 
-def faced_prior(data, initial_states, responder):
+def faced_prior(data: GameData, initial_states: Sequence[np.ndarray],
+                responder: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A finite-horizon responder's terminal weight and the prior of ``X_0`` (DESIGN §8).
 
     ``initial_states`` holds the fixed players' initial internal states in the order of ``X``
     (known to everybody: they are functions of the common prior).  Returns
     ``(terminal, mean, cov)``: ``blockdiag(Qf_responder, 0)``, ``[x0_mean; xi_j_0]`` and
     ``blockdiag(X0, 0)``, with the leading axes of ``data``.
+
+    Parameters
+    ----------
+    data : GameData
+    initial_states : sequence of ndarray
+        The fixed players' initial internal states, in the order of X.
+    responder : str
+
+    Returns
+    -------
+    terminal, mean, cov : ndarray
     """
     lead = data.A.shape[:-2]
     q = sum(x.shape[-1] for x in initial_states)

@@ -498,10 +498,11 @@ def check_count(value: Any, what: str, minimum: int = 0) -> int:
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value.item()
     if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real)
-            or not (isinstance(value, numbers.Integral) or math.isfinite(value)) or int(value) != value
+            or not (isinstance(value, numbers.Integral) or math.isfinite(value))
+            or int(value) != value  # type: ignore[call-overload]  # every Real here (float, Fraction, numpy) has it
             or value < minimum):
         raise InvalidGameError(f"{what} must be {count_kind(minimum)}, not {value!r}")
-    return int(value)
+    return int(value)  # type: ignore[call-overload]  # as above
 
 
 def tolerance_kind(positive: bool = False) -> str:
