@@ -154,7 +154,8 @@ MUTANTS = (
            "        reduced = LinearStrategy(sla.block_diag(Ti @ Fs @ T, Fu), np.vstack([Ti @ Gs, Gu]),\n"
            "                                 np.hstack([Hs @ T, Hu]), self.strategy.J, player=self.strategy.player)\n"
            "        return ReducedStrategy(reduced, keep + nu, q, nu, self.hsv, bound, limited)",
-           "        reduced = LinearStrategy(Ti @ Fs @ T, Ti @ Gs, Hs @ T, self.strategy.J, player=self.strategy.player)\n"
+           "        reduced = LinearStrategy(Ti @ Fs @ T, Ti @ Gs, Hs @ T, self.strategy.J, "
+           "player=self.strategy.player)\n"
            "        return ReducedStrategy(reduced, keep, q, nu, self.hsv, bound, limited)",
            "balanced truncation drops the unstable and marginal modes instead of keeping them"),
     Mutant("tv-projection-shifted", "reduction.py",
@@ -166,8 +167,8 @@ MUTANTS = (
            "        total += float(np.vdot(E, E)) ** 2\n",
            "the finite-horizon a-posteriori bound squares the squared errors (far too small: not a bound)"),
     Mutant("full-order-default", "dynamics.py",
-           '                           stop_at_roundoff=True, rtol=None, compression="roundoff", start=None):',
-           '                           stop_at_roundoff=True, rtol=None, compression="none", start=None):',
+           'stop_at_roundoff: bool = True, rtol: float | None = None, compression: str = "roundoff",',
+           'stop_at_roundoff: bool = True, rtol: float | None = None, compression: str = "none",',
            "the dynamics default to the paper's full order instead of belief states kept to round-off"),
     Mutant("table1-last-iteration", "paper/experiments.py",
            '    for model in models:\n        items = list(model["items"])',

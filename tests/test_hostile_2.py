@@ -317,7 +317,8 @@ def test_order_limit_is_a_strict_count(limit):
     (lambda: __import__("beliefgames.perfect_information").perfect_information.feedback_nash_equilibria(
         bg.examples.general_sum(), starts="3"), ["starts", "'3'"]),
     (lambda: bg.linalg.blas_threads(float("nan")).__enter__(), ["BLAS threads", "nan"]),
-    (lambda: __import__("beliefgames.paper.studies").paper.studies.horizon_study(bg.examples.paper_game(), horizons=[1.5]),
+    (lambda: __import__("beliefgames.paper.studies").paper.studies.horizon_study(bg.examples.paper_game(),
+                                                                                 horizons=[1.5]),
      ["horizon", "1.5"]),
 ])
 def test_every_count_of_the_api_is_strict(call, words):

@@ -40,7 +40,8 @@ def _target(node, package):
 
 
 def _relative_imports(tree, package, top_level):
-    body = tree.body if top_level else [n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))]
+    functions = (ast.FunctionDef, ast.AsyncFunctionDef)
+    body = tree.body if top_level else [n for n in ast.walk(tree) if isinstance(n, functions)]
     nodes = [n for n in body if isinstance(n, ast.ImportFrom)] if top_level else \
         [n for f in body for n in ast.walk(f) if isinstance(n, ast.ImportFrom)]
     for node in nodes:

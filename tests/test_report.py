@@ -22,7 +22,7 @@ def _table(deltas, hsv=((0.0, 0.0), (0.0, 0.0)), *, status=None, converged=0, me
     """A Table I (the layout of experiments.table1) at the paper's values plus ``deltas`` (points): one
     pair per Gramian column, ``hsv`` one pair per HSV column; the naive method 1 point below ours."""
     status = {"completed": 2} if status is None else status
-    ours = {name: [PAPER[name][j] + d[j] for j in (0, 1)] for name, d in zip(COLUMNS, [*deltas, *hsv])}
+    ours = {name: [PAPER[name][j] + d[j] for j in (0, 1)] for name, d in zip(COLUMNS, [*deltas, *hsv], strict=True)}
     return {**ours, "naive_method": {name: [v - 1.0 for v in ours[name]] for name in COLUMNS},
             "status": status, "instances": sum(status.values()), "converged": converged,
             "converged_at_median": median, "seconds_wall": 1.5, "missing_gramians": 3,

@@ -110,7 +110,8 @@ def _leaf_problem(value):
     if isinstance(value, (bool, np.bool_)):
         return f"a boolean ({value!r})"
     if isinstance(value, numbers.Integral):  # digits from the bit length: str() of a huge int is refused by Python
-        return None if abs(int(value)) <= MAX_ENTRY else f"an integer of about {int(int(value).bit_length() * 0.30103) + 1} digits"
+        digits = int(int(value).bit_length() * 0.30103) + 1
+        return None if abs(int(value)) <= MAX_ENTRY else f"an integer of about {digits} digits"
     if isinstance(value, numbers.Real):
         return None
     if isinstance(value, numbers.Complex):
@@ -499,10 +500,11 @@ def check_count(value: Any, what: str, minimum: int = 0) -> int:
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value.item()
     if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real)
-            or not (isinstance(value, numbers.Integral) or math.isfinite(value)) or int(value) != value
+            or not (isinstance(value, numbers.Integral) or math.isfinite(value))
+            or int(value) != value  # type: ignore[call-overload]  # every Real here (float, Fraction, numpy) has it
             or value < minimum):
         raise InvalidGameError(f"{what} must be {count_kind(minimum)}, not {value!r}")
-    return int(value)
+    return int(value)  # type: ignore[call-overload]  # as above
 
 
 def tolerance_kind(positive: bool = False) -> str:
