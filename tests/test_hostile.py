@@ -308,7 +308,7 @@ def test_a_game_above_the_dimension_limit_is_refused_at_once(monkeypatch):
     constant (lowered here so that the test is cheap)."""
     import numpy as np
 
-    monkeypatch.setattr(bg.game, "MAX_DIMENSION", 50)
+    monkeypatch.setattr(bg.validation, "MAX_DIMENSION", 50)
     g = bg.examples.random_game(seed=0, n=2)
     with pytest.raises(bg.ResourceLimitError, match="above the limit of 50"):
         g.replace(A=0.5 * np.eye(60))
@@ -319,7 +319,7 @@ def test_the_dimension_limit_does_not_bound_a_horizon(monkeypatch):
     axis) are built as before (the first version of the guard refused them)."""
     import numpy as np
 
-    monkeypatch.setattr(bg.game, "MAX_DIMENSION", 50)
+    monkeypatch.setattr(bg.validation, "MAX_DIMENSION", 50)
     result = bg.best_response_dynamics(bg.examples.paper_game().replace(horizon=60), 1)
     assert result.status == "completed" and result.profile["min"].F.shape[0] == 60
     with pytest.raises(bg.ResourceLimitError, match="51 x 51"):

@@ -20,8 +20,6 @@ import beliefgames as bg
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: Names of ``bg.__all__`` whose module is being moved into a package on another branch (pyproject's
-#: exclusions say the same); the engineer who moves it annotates and documents it there.
 
 
 def _run(*args: str) -> subprocess.CompletedProcess:

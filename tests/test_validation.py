@@ -252,12 +252,11 @@ def test_one_well_posedness_threshold_for_both_algebraic_loops():
     assert system.WELL_POSED_RCOND is validation.WELL_POSED_RCOND
 
 
-def test_a_limit_raised_through_beliefgames_game_reaches_every_check(monkeypatch, tmp_path):
-    """The documented ``beliefgames.game.MAX_DIMENSION = ...`` sets the one constant the checks read
-    (a copy in game.py would have left them at 2000), and a limit set in validation reads back from
-    game too."""
-    monkeypatch.setattr(bg.game, "MAX_DIMENSION", 50)
-    assert validation.MAX_DIMENSION == 50
+def test_a_limit_raised_in_its_one_home_reaches_every_check(monkeypatch, tmp_path):
+    """The documented ``beliefgames.validation.MAX_DIMENSION = ...`` sets the one constant every check
+    reads (Game, the game files); no other module keeps a copy that would stay at 2000."""
+    assert not hasattr(bg.game, "MAX_DIMENSION") and not hasattr(bg.io, "MAX_DIMENSION")
+    monkeypatch.setattr(validation, "MAX_DIMENSION", 50)
     game = bg.examples.random_game(seed=0, n=2)
     with pytest.raises(bg.ResourceLimitError, match="60 x 60, above the limit of 50.*validation.MAX_DIMENSION"):
         game.replace(A=0.5 * np.eye(60))
@@ -266,8 +265,5 @@ def test_a_limit_raised_through_beliefgames_game_reaches_every_check(monkeypatch
     with pytest.raises(bg.ResourceLimitError, match="above the limit of 50"):
         bg.load_game(path)
     monkeypatch.setattr(validation, "MAX_PLAYERS", 1)
-    from beliefgames.game import MAX_PLAYERS
-
-    assert bg.game.MAX_PLAYERS == MAX_PLAYERS == 1
     with pytest.raises(bg.ResourceLimitError, match="2 players is above the limit of 1"):
         bg.examples.general_sum().replace()

@@ -16,15 +16,12 @@ for a vector where the shape makes it unambiguous), and stored read-only.  The l
 
 from __future__ import annotations
 
-import sys
-import types
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from collections.abc import Mapping
 
 import numpy as np
 
-from . import validation
 from .errors import InvalidGameError
 from .validation import check_count as check_count
 from .validation import check_dimensions as check_dimensions
@@ -39,44 +36,14 @@ from collections.abc import Iterable
 from typing import Any
 from numpy.typing import ArrayLike
 
-# the MAX_* limits are served by the module __getattr__ below (validation owns them): F822 cannot see that
-__all__ = ["Game", "PlayerSpec", "LQGame", "GameData", "frozen_matrix", "stack_games", "MAX_PLAYERS",  # noqa: F822
-           "MAX_NAME_LENGTH", "MAX_DIMENSION", "MAX_ENTRY", "MAX_NESTING", "check_players", "check_player_name",  # noqa: F822
+__all__ = ["Game", "PlayerSpec", "LQGame", "GameData", "frozen_matrix", "stack_games", "check_players",
+           "check_player_name",
            "random_generator", "real_array", "check_count", "check_tolerance", "check_dimensions", "LQ_KEYS",
            "LQ_REQUIRED"]
 
 #: Relative tolerance of the test that two players' costs are exact negatives (zero-sum).
 ZERO_SUM_RTOL = 1e-12
 
-#: The input limits, owned by :mod:`beliefgames.validation`, read and set here too: the documented
-#: ``beliefgames.game.MAX_DIMENSION = 5000`` sets the one constant every check reads (a copy here would
-#: leave the checks at the old value).
-_LIMITS = ("MAX_ENTRY", "MAX_DIMENSION", "MAX_PLAYERS", "MAX_NAME_LENGTH", "MAX_NESTING")
-
-
-def __getattr__(name):
-    """``beliefgames.game.MAX_DIMENSION`` and the other limits: the values of :mod:`beliefgames.validation`."""
-    if name in _LIMITS:
-        return getattr(validation, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-class _GameModule(types.ModuleType):
-    """This module, whose limits are set where they are owned (:mod:`beliefgames.validation`)."""
-
-    def __setattr__(self, name, value):
-        if name in _LIMITS:
-            setattr(validation, name, value)
-        else:
-            super().__setattr__(name, value)
-
-    def __delattr__(self, name):
-        if name in _LIMITS:
-            raise AttributeError(f"{name} is a limit of beliefgames.validation; set it, do not delete it")
-        super().__delattr__(name)
-
-
-sys.modules[__name__].__class__ = _GameModule
 
 
 def _frozen(M):

@@ -16,7 +16,7 @@ and nowhere else, so that the same value is accepted or refused the same way wha
   solver's raw output, :func:`relative_asymmetry`) and :data:`WELL_POSED_RCOND`.
 
 The limits are module constants a user may raise, e.g. ``beliefgames.validation.MAX_DIMENSION = 5000``
-(``beliefgames.game.MAX_DIMENSION = 5000``, the older spelling, sets the same constant).  This module
+(their one home: every check reads them here).  This module
 imports only numpy, the standard library and :mod:`beliefgames.errors`, so every module may import it.
 """
 
