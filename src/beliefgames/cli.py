@@ -19,6 +19,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import __version__
 from .analysis import analyse_dynamics
@@ -1208,7 +1209,8 @@ def main(argv=None):
     once after its output is written and flushed (``os._exit``): a thread left inside LAPACK while the
     interpreter shuts down can crash it."""
     code = _main(argv)
-    if any(thread.is_alive() for thread in _WORKERS):
+    own_process = argv is None  # the console script or `python -m beliefgames.cli`: nothing runs after it
+    if any(thread.is_alive() for thread in _WORKERS) or (own_process and _WORKERS and code >= 128):
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)
@@ -1266,8 +1268,13 @@ def _draws(args):
 def _check_environment(args):
     """The environment, before any work: BELIEFGAMES_BLAS_THREADS, and MPLBACKEND for a command that
     draws (figures go to files: Agg unless the user set a backend, which must then load)."""
-    os.environ.setdefault(THREADS_ENV, "1")  # the command line opts in to one BLAS thread (linalg.blas_threads)
-    threads_from_environment()
+    threads = threads_from_environment() if THREADS_ENV in os.environ else 1  # the command line opts in to one
+    if threads:
+        # Once for the whole command, not around every solve: a limit set and restored per call could change
+        # OpenBLAS's threads while a worker thread stopped by a signal is still inside one of its kernels.
+        # The processes the command starts (sweep workers) inherit the same count.
+        threadpool_limits(limits=threads, user_api="blas")
+        os.environ.update({THREADS_ENV: "0", "OPENBLAS_NUM_THREADS": str(threads), "OMP_NUM_THREADS": str(threads)})
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files: no window, no display needed
     if _draws(args):
         from .plotting import check_backend
