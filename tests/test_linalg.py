@@ -138,8 +138,9 @@ def test_blas_threads_setting(monkeypatch):
     outside = blas()
     monkeypatch.setenv(bg.linalg.THREADS_ENV, "0")
     with bg.linalg.blas_threads(2):
-        with bg.linalg.blas_threads():  # "0" leaves BLAS alone: the enclosing limit of 2 stays
-            assert blas() == [min(2, n) for n in outside]
+        enclosing = blas()  # 2, or fewer where BLAS has fewer (whatever an earlier command set outside)
+        with bg.linalg.blas_threads():  # "0" leaves BLAS alone: the enclosing limit stays
+            assert blas() == enclosing
     monkeypatch.setenv(bg.linalg.THREADS_ENV, "1")
     with bg.linalg.blas_threads():
         assert all(n == 1 for n in blas())
