@@ -282,7 +282,7 @@ def test_profile_json_layout_and_refusals(profiles, tmp_path):
     with pytest.raises(bg.InvalidGameError, match="player 'min'.*'max'"):
         bg.save_profile({"min": profile["max"], "max": profile["max"]}, tmp_path / "q.json")
     path.write_text(json.dumps({**data, "format_version": 2}))
-    with pytest.raises(bg.GameFileError, match="version 2.*later beliefgames"):
+    with pytest.raises(bg.GameFileError, match="file format 2.*reads formats up to 1"):
         bg.load_profile(path)
     with pytest.raises(bg.GameFileError, match="not a profile file"):
         bg.load_profile(bg.save_game(game, tmp_path / "g.mat"))

@@ -89,7 +89,7 @@ def test_bad_content_names_the_key(tmp_path, text, words):
         ("g.json", "[1, 2]", ["object of matrices"]),
         ("g.npz", "garbage", ["cannot read NPZ"]),
         ("g.mat", "garbage", ["cannot read MAT"]),
-        ("g.yaml", "A: 1", ["unknown game-file format"]),
+        ("g.yaml", "A: 1", ["cannot read a game file of format '.yaml'", "use one of .toml"]),
     ],
 )
 def test_unreadable_files(tmp_path, name, content, words):

@@ -267,3 +267,66 @@ def test_a_limit_raised_in_its_one_home_reaches_every_check(monkeypatch, tmp_pat
     monkeypatch.setattr(validation, "MAX_PLAYERS", 1)
     with pytest.raises(bg.ResourceLimitError, match="2 players is above the limit of 1"):
         bg.examples.general_sum().replace()
+
+
+# --- the rules the command-line split moved to one owner ------------------------------------------
+
+def test_one_cost_scale_for_every_relative_tolerance(paper):
+    """The largest |cost| had three copies (dynamics, equilibrium search, `reduce`); a copy that took
+    the smallest, or counted an unstable closed loop's None, would scale tolerances differently."""
+    from beliefgames.evaluation import cost_scale
+
+    assert cost_scale({"a": -3.0, "b": None}, None, {"c": 2.0}) == 3.0
+    assert cost_scale() == 1.0 and cost_scale(None, {"a": None}) == 1.0
+    costs = bg.evaluate(paper, bg.best_response_dynamics(paper, 2).profile).costs
+    assert cost_scale(costs) == max(abs(c) for c in costs.values()) > 3.0  # the value, about 3.26
+
+
+def test_one_escape_of_data_for_the_terminal_and_the_figures():
+    """The terminal's escaping and the figures' had two copies; the figures add only mathtext's $."""
+    from beliefgames.plotting import plain_text
+
+    name = "a\x1b[31m\u202eb$_c\n"
+    assert validation.printable(name) == "a\\x1b[31m\\u202eb$_c\\n"
+    assert plain_text(name) == validation.printable(name).replace("$", r"\$")
+
+
+def test_a_restated_failure_keeps_its_type_and_location():
+    """A study that tells a failure in its own words (information pattern, threshold scale, feedback Nash
+    sweep) keeps what the failure was and where: it used to rebuild it by hand in three places."""
+    failure = bg.UnboundedGameError("R2 + B'PB is not negative definite", matrix="R2 + B'PB", player="max",
+                                    iteration=3)
+    told = failure.restated(f"pattern pf: {failure.condition}")
+    assert type(told) is bg.UnboundedGameError and (told.matrix, told.player, told.iteration) == ("R2 + B'PB",
+                                                                                                  "max", 3)
+    assert str(told) == "iteration 3, player 'max': matrix R2 + B'PB: pattern pf: R2 + B'PB is not negative definite"
+    assert failure.restated("x", player="min").player == "min"
+
+
+def test_one_rule_for_a_files_format_by_its_suffix(tmp_path, paper):
+    """Games and profiles, read and written: one message naming the formats (three copies before)."""
+    profile = bg.zero_profile(paper)
+    (tmp_path / "g.yaml").write_text("A: 1")
+    calls = [lambda: bg.load_game(tmp_path / "g.yaml"), lambda: bg.save_game(paper, tmp_path / "h.yaml"),
+             lambda: bg.save_profile(profile, tmp_path / "p.yaml"), lambda: bg.load_profile(tmp_path / "g.yaml")]
+    for call, action in zip(calls, ["read a game file", "write a game file", "write a profile file",
+                                    "read a profile file"], strict=True):
+        with pytest.raises(bg.GameFileError, match=f"cannot {action} of format '.yaml'; use one of .*\\.json"):
+            call()
+    assert not (tmp_path / "h.yaml").exists() and not (tmp_path / "p.yaml").exists()
+
+
+def test_a_profile_files_header_is_checked_as_a_result_files(tmp_path, paper):
+    """Profile files had their own version check; now results.check_header is the one, with its message."""
+    path = bg.save_profile(bg.zero_profile(paper), tmp_path / "p.json")
+    data = json.loads(path.read_text())
+    for version, words in [(2, "in file format 2; this beliefgames .* reads formats up to 1"),
+                           ("1", "must be a whole number >= 1"), (0, "must be a whole number >= 1")]:
+        path.write_text(json.dumps({**data, "format_version": version}))
+        with pytest.raises(bg.GameFileError, match=words):
+            bg.load_profile(path)
+    path.write_text(json.dumps({**data, "format_version": 1.0}))  # a whole float, as MATLAB writes it
+    assert list(bg.load_profile(path)) == list(paper.names)
+    path.write_text(json.dumps({**data, "kind": "run"}))
+    with pytest.raises(bg.GameFileError, match="a file of kind 'run', where 'profile' is read"):
+        bg.load_profile(path)

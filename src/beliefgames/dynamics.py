@@ -22,7 +22,7 @@ import numpy as np
 from . import lqg
 from .best_response import information_of, response_at, role_of
 from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, SolverError, require_zero_sum
-from .evaluation import evaluate, nash_conv, response_costs
+from .evaluation import cost_scale, evaluate, nash_conv, response_costs
 from .game import Game, stack_games
 from .linalg import with_blas_threads
 from .lqg import finite_horizon_bytes, solve_lqg, solve_lqg_finite
@@ -680,11 +680,6 @@ class _Tracker:
         return {name: s.order for name, s in profile.items()}
 
 
-def _scale(steps):
-    """The largest |cost| of a round: the scale of relative tolerances and of round-off."""
-    return max((abs(c) for s in steps for c in (s.costs or {}).values() if c is not None), default=1.0)
-
-
 def _round_converged(game, steps, tol, profile, information):
     """(converged, certificate or None) after a round (see best_response_dynamics)."""
     if game.zero_sum:
@@ -837,7 +832,7 @@ def best_response_dynamics(game: Game, iterations: int | None = None, first: str
                     last = round_steps[-1]
                     round_steps[-1] = replace(last, seconds=last.seconds + time.perf_counter() - begin)
                     report(round_steps)
-                scale = _scale(round_steps)
+                scale = cost_scale(*(s.costs for s in round_steps))  # of relative tolerances and round-off
                 level = ROUNDOFF_RTOL * scale if stop_at_roundoff else -math.inf  # -inf: no round-off test
                 asked = [t for t in (tol, None if rtol is None else rtol * scale) if t is not None]
                 threshold = max(asked + [level])

@@ -30,7 +30,7 @@ from scipy.optimize import least_squares
 from .best_response import information_of, role_of
 from .dynamics import MAX_ROUNDS, best_response_dynamics
 from .errors import InvalidGameError, SolverError
-from .evaluation import nash_conv
+from .evaluation import cost_scale, nash_conv
 from .game import stack_games
 from .linalg import solve_filter_dare, spectral_radius, with_blas_threads
 from .lqg import solve_lqg
@@ -337,10 +337,6 @@ def _starts(game, starts, seed, patterns, profiles):
 
 # -- the search ------------------------------------------------------------------------------------
 
-def _scale(costs):
-    return max((abs(c) for c in costs.values()), default=1.0)
-
-
 def _certified(game, profile, patterns, tol):
     """The NashConv of the profile if it certifies an equilibrium to ``tol`` relative, else None."""
     try:
@@ -349,7 +345,7 @@ def _certified(game, profile, patterns, tol):
         return None
     if nc.costs is None or nc.total is None:
         return None
-    return nc if nc.total <= tol * _scale(nc.costs) and nc.epsilon <= tol * _scale(nc.costs) else None
+    return nc if nc.total <= tol * cost_scale(nc.costs) and nc.epsilon <= tol * cost_scale(nc.costs) else None
 
 
 def _same(a, b, tol):
@@ -358,7 +354,7 @@ def _same(a, b, tol):
     A certified candidate is an epsilon-equilibrium with epsilon ~ ``tol``: its distance to the exact
     one is about ``sqrt(epsilon)`` in the strategies, less in the costs (stationary for each player's
     own strategy), so two certified approximations of one equilibrium differ that much."""
-    scale = max(_scale(a.costs), _scale(b.costs))
+    scale = cost_scale(a.costs, b.costs)
     if any(abs(a.costs[n] - b.costs[n]) > math.sqrt(tol) * scale for n in a.costs):
         return False
     return all(same_strategy(a.profile[n], b.profile[n], tol ** 0.25) for n in a.profile)

@@ -87,6 +87,24 @@ class SolverError(BeliefGamesError):
             self.iteration = iteration
         return self
 
+    def restated(self, condition: str, *, player: str | None = None) -> SolverError:
+        """The same failure (its type, matrix, player and iteration) told in the caller's words.
+
+        Parameters
+        ----------
+        condition : str
+            The new condition, usually saying where the failure happened and quoting ``self.condition``.
+        player : str, optional
+            The player, where the caller knows it better.
+
+        Returns
+        -------
+        SolverError
+            A new error of this error's type.
+        """
+        return type(self)(condition, matrix=self.matrix, player=self.player if player is None else player,
+                          iteration=self.iteration)
+
     def __str__(self) -> str:
         where = []
         if self.iteration is not None:

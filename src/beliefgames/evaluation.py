@@ -31,7 +31,7 @@ if TYPE_CHECKING:
     from .system import FacedSystem
 
 __all__ = ["Evaluation", "NashConv", "Exploitability", "evaluate", "response_costs", "nash_conv", "exploitability",
-           "exploitability_from", "closed_loop", "check_horizon", "horizon_seconds", "SECONDS_PER_STAGE"]
+           "exploitability_from", "closed_loop", "check_horizon", "horizon_seconds", "cost_scale", "SECONDS_PER_STAGE"]
 
 #: Rough seconds per stage of one finite-horizon best response of a small game with the orders of the
 #: default (belief states kept to round-off): its Riccati and Kalman recursions, the compression and
@@ -518,3 +518,21 @@ def exploitability_from(game: Game, nc: NashConv) -> Exploitability:
         value=_zero_sum_value(game, nc.costs), lower=lower, upper=upper,
         best_response_min=nc.best_responses[first], best_response_max=nc.best_responses[second],
     )
+
+
+def cost_scale(*costs: Mapping[str, float | None] | None) -> float:
+    """The largest absolute cost in the mappings ``costs`` (player -> cost): the scale of every relative
+    tolerance and certificate of the library and the command line (1.0 when there is no cost, a
+    mapping or a value being None where a closed loop was unstable).
+
+    Parameters
+    ----------
+    *costs : mapping of str to float or None, or None
+        Costs by player, e.g. of every step of a round.
+
+    Returns
+    -------
+    float
+        ``max(abs(c))`` over every cost given, 1.0 without any.
+    """
+    return max((abs(c) for group in costs for c in (group or {}).values() if c is not None), default=1.0)

@@ -14,7 +14,7 @@ from .game import Game, LQGame, PlayerSpec
 from .analysis import squared_gain_on_grid
 from .linalg import spectral_radius
 from .validation import check_count, check_tolerance, random_generator
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 from numpy.typing import ArrayLike
 
@@ -287,7 +287,8 @@ def random_game(seed: Any = 0, n: int = 2, m1: int = 1, m2: int = 1, p1: int = 1
                   Q=Q, R1=np.eye(m1), R2=R2)
 
 
-EXAMPLES = {
+#: The built-in games by the name ``beliefgames ... --example NAME`` takes; each is made with its defaults.
+EXAMPLES: dict[str, Callable[[], Game]] = {
     "paper": paper_game,
     "pursuit-evasion": pursuit_evasion,
     "spoofing": pursuit_evasion_spoofing,

@@ -39,9 +39,41 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from typing import IO, Any
 
 __all__ = ["load_game", "game_from_mapping", "game_to_dict", "game_to_toml", "write_json", "write_text",
-           "write_atomically", "null_nonfinite", "read_json_object", "naming", "FORMATS", "save_game", "SAVE_FORMATS"]
+           "write_atomically", "null_nonfinite", "read_json_object", "naming", "FORMATS", "save_game", "SAVE_FORMATS",
+           "file_format"]
 
 FORMATS = (".toml", ".json", ".npz", ".mat")
+
+
+def file_format(path: Path, formats: Iterable[str], action: str) -> str:
+    """The format of a file by its suffix (lower case), refused with the accepted ones unless in ``formats``.
+
+    The one rule of every reader and writer of the library's files (games, profiles).
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+    formats : iterable of str
+        The suffixes accepted, with their dot (``".json"``).
+    action : str
+        What is done, for the message (``"read a game file"``).
+
+    Returns
+    -------
+    str
+        The suffix.
+
+    Raises
+    ------
+    GameFileError
+        For another suffix, or none.
+    """
+    suffix, accepted = path.suffix.lower(), tuple(formats)
+    if suffix not in accepted:
+        raise GameFileError(f"{path}: cannot {action} of format {suffix or '(no suffix)'!r}; use one of "
+                            f"{', '.join(accepted)}")
+    return suffix
 
 
 def load_game(path: str | os.PathLike) -> Game:
@@ -71,10 +103,8 @@ def load_game(path: str | os.PathLike) -> Game:
         raise GameFileError(f"{path}: is a directory, not a game file")
     if not path.is_file():
         raise GameFileError(f"{path}: no such file")
-    suffix = path.suffix.lower()
     readers = {".toml": _read_toml, ".json": _read_json, ".npz": _read_npz, ".mat": _read_mat}
-    if suffix not in readers:
-        raise GameFileError(f"{path}: unknown game-file format {suffix!r}; use one of {', '.join(FORMATS)}")
+    suffix = file_format(path, readers, "read a game file")
     with naming(path):
         try:
             mapping = readers[suffix](path)
@@ -625,12 +655,9 @@ def save_game(game: Game, path: str | os.PathLike) -> Path:
     if not isinstance(game, Game):
         raise InvalidGameError(f"save_game needs a Game, not {type(game).__name__}")
     path = Path(path)
-    suffix = path.suffix.lower()
     writers = {".toml": _write_toml_game, ".json": _write_json_game, ".npz": _write_npz_game,
                ".mat": _write_mat_game}
-    if suffix not in writers:
-        raise GameFileError(f"{path}: cannot write a game file of format {suffix or '(no suffix)'!r}; "
-                            f"use one of {', '.join(SAVE_FORMATS)}")
+    suffix = file_format(path, writers, "write a game file")
     return write_or_explain(path, lambda: writers[suffix](game, path))
 
 

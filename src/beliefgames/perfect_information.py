@@ -232,9 +232,9 @@ def feedback_nash(game: Game, *, sweeps: int = 500, tol: float = 1e-12) -> Perfe
             try:
                 sol = gain_response(game, i, K)
             except SolverError as exc:
-                raise type(exc)(f"the coupled Riccati equations of the feedback Nash equilibrium: sweep {sweep}, "
-                                f"with full information against the others' current gains: {exc.condition}",
-                                matrix=exc.matrix, player=i) from None
+                raise exc.restated(f"the coupled Riccati equations of the feedback Nash equilibrium: sweep {sweep}, "
+                                   f"with full information against the others' current gains: {exc.condition}",
+                                   player=i) from None
             change = max(change, np.linalg.norm(sol.K - K[i]) / max(np.linalg.norm(sol.K), np.finfo(float).tiny))
             K[i], P[i] = sol.K, sol.X
         if change <= tol:

@@ -10,13 +10,15 @@ and ``simulate``.
 
 from __future__ import annotations
 
-from pathlib import Path
-
-import numpy as np
 import functools
 import os
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .validation import printable
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -50,8 +52,7 @@ def plain_text(text: object) -> str:
     -------
     str
     """
-    text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
-    return text.replace("$", r"\$")
+    return printable(text).replace("$", r"\$")
 
 
 def check_backend() -> None:

@@ -25,9 +25,9 @@ import numpy as np
 
 from .errors import GameFileError, InvalidGameError, ResourceLimitError
 from .validation import check_players
-from .io import (check_declared, distinct, mat_cell, mat_cells, mat_names, mat_text, naming, read_json_object,
-                 write_json, write_mat, write_or_explain)
-from .results import FORMAT_VERSION, provenance
+from .io import (check_declared, distinct, file_format, mat_cell, mat_cells, mat_names, mat_text, naming,
+                 read_json_object, write_json, write_mat, write_or_explain)
+from .results import FORMAT_VERSION, PROVENANCE_KEYS, check_header, provenance
 from .strategy import LinearStrategy
 
 __all__ = ["save_profile", "load_profile", "PROFILE_FORMATS", "PROFILE_FORMAT_VERSION"]
@@ -36,16 +36,7 @@ __all__ = ["save_profile", "load_profile", "PROFILE_FORMATS", "PROFILE_FORMAT_VE
 PROFILE_FORMATS = (".json", ".mat")
 #: The layout version written; files of a later version are refused.
 PROFILE_FORMAT_VERSION = FORMAT_VERSION  # one format version for every saved file (beliefgames.results)
-_PROVENANCE = ("kind", "format_version", "version", "created", "command")
 _MATRICES = ("F", "G", "H", "J", "xi0")
-
-
-def _suffix(path, verb):
-    suffix = path.suffix.lower()
-    if suffix not in PROFILE_FORMATS:
-        raise GameFileError(f"{path}: cannot {verb} a profile file of format {suffix or '(no suffix)'!r}; "
-                            f"use one of {', '.join(PROFILE_FORMATS)}")
-    return suffix
 
 
 def _provenance():
@@ -107,7 +98,7 @@ def save_profile(profile: Mapping[str, LinearStrategy], path: str | os.PathLike)
     """
 
     path = Path(path)
-    suffix = _suffix(path, "write")
+    suffix = file_format(path, PROFILE_FORMATS, "write a profile file")
     names = _checked_profile(profile)
     if suffix == ".json":
         data = {**_provenance(), "players": names, "profile": {name: profile[name].to_dict() for name in names}}
@@ -163,7 +154,7 @@ def load_profile(path: str | os.PathLike) -> dict[str, LinearStrategy]:
     """
 
     path = Path(path)
-    suffix = _suffix(path, "read")
+    suffix = file_format(path, PROFILE_FORMATS, "read a profile file")
     if path.is_dir():
         raise GameFileError(f"{path}: is a directory, not a profile file")
     if not path.is_file():
@@ -172,12 +163,13 @@ def load_profile(path: str | os.PathLike) -> dict[str, LinearStrategy]:
         return _read_json(path) if suffix == ".json" else _read_mat(path)
 
 
-def _check_version(path, version):
-    if isinstance(version, bool) or not isinstance(version, (int, float)) or version != int(version) or version < 1:
-        raise GameFileError(f"{path}: not a profile file (format_version {version!r})")
-    if version > PROFILE_FORMAT_VERSION:
-        raise GameFileError(f"{path}: a profile file of format version {int(version)}, written by a later beliefgames "
-                            f"(this one reads version {PROFILE_FORMAT_VERSION}); upgrade beliefgames")
+def _check_header(path, data):
+    """The header of a profile file (:func:`beliefgames.results.check_header`, the one check of saved headers)."""
+    header = {key: data.get(key) for key in ("format_version", "version", "kind")}
+    for key, value in header.items():  # MATLAB's 1x1 double and 1xL char arrays
+        if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "fiuU":
+            header[key] = value.item()
+    check_header(header, path, kinds=("profile",))
 
 
 def _named(strategy, name):
@@ -193,8 +185,8 @@ def _read_json(path):
     if not isinstance(data, dict) or "profile" not in data or "format_version" not in data:
         hint = " (a result file: use bg.load_result(path).profile)" if isinstance(data, dict) and "game" in data else ""
         raise GameFileError(f"{path}: not a profile file (no \"format_version\" and \"profile\"){hint}")
-    _check_version(path, data["format_version"])
-    unknown = sorted(set(data) - {*_PROVENANCE, "players", "profile"})
+    _check_header(path, data)
+    unknown = sorted(set(data) - {*PROVENANCE_KEYS, "players", "profile"})
     if unknown:
         raise GameFileError(f"{path}: unknown key(s) {', '.join(map(repr, unknown))} in a profile file")
     entries, names = data["profile"], data.get("players")
@@ -227,10 +219,8 @@ def _read_mat(path):
     data = {key: value for key, value in data.items() if not key.startswith("__")}
     if "players" not in data or "format_version" not in data:
         raise GameFileError(f"{path}: not a profile file (no variables format_version and players)")
-    version = data["format_version"]
-    _check_version(path, version.item() if isinstance(version, np.ndarray) and version.size == 1
-                   and version.dtype.kind in "fiu" else version)
-    known = {*_PROVENANCE, "players", "stages", *_MATRICES}
+    _check_header(path, data)
+    known = {*PROVENANCE_KEYS, "players", "stages", *_MATRICES}
     unknown = sorted(set(data) - known)
     if unknown:
         raise GameFileError(f"{path}: unknown variable(s) {', '.join(map(repr, unknown))} in a profile file; it has "

@@ -464,9 +464,10 @@ def _kind(data):
     return "equilibria" if "equilibria" in data else "simulate"
 
 
-def check_header(data: Mapping[str, Any], path: PathLike) -> None:
+def check_header(data: Mapping[str, Any], path: PathLike, kinds: Sequence[str] | None = None) -> None:
     """Refuse a file of another format: a ``format_version`` newer than :data:`FORMAT_VERSION` (naming
-    the version that wrote it), a malformed header, or an unknown ``kind``.
+    the version that wrote it), a malformed header, or an unknown ``kind``.  The one check of every
+    saved file's header, result files and profile files (:mod:`beliefgames.profiles`) alike.
 
     Parameters
     ----------
@@ -474,6 +475,10 @@ def check_header(data: Mapping[str, Any], path: PathLike) -> None:
         The file's content.
     path : str or Path
         The file, for the messages.
+    kinds : sequence of str, optional
+        The kinds the reader takes (default: the result files of :data:`FILE_NAMES`, where a file
+        without a header is format 0 and its kind is read from its keys).  Other readers need the
+        header (format 1 or later).
 
     Raises
     ------
@@ -481,13 +486,21 @@ def check_header(data: Mapping[str, Any], path: PathLike) -> None:
         On a newer or malformed format version, or an unknown kind.
     """
     fmt = data.get("format_version", 0)
-    if isinstance(fmt, bool) or not isinstance(fmt, int) or fmt < 0:
-        raise GameFileError(f"{path}: \"format_version\" must be a whole number, not {fmt!r}")
+    if isinstance(fmt, float) and fmt.is_integer():  # a MATLAB double, or 1.0 in JSON
+        fmt = int(fmt)
+    first = 0 if kinds is None else 1
+    if isinstance(fmt, bool) or not isinstance(fmt, int) or fmt < first:
+        raise GameFileError(f"{path}: \"format_version\" must be a whole number >= {first}, not {fmt!r}")
     if fmt > FORMAT_VERSION:
         wrote = data.get("version")
         by = f"beliefgames {wrote}" if isinstance(wrote, str) else "a newer beliefgames"
         raise GameFileError(f"{path}: written by {by!r} in file format {fmt}; this beliefgames "
                             f"({library_version()}) reads formats up to {FORMAT_VERSION}: upgrade it to read the file")
+    if kinds is not None:
+        if data.get("kind") not in kinds:
+            raise GameFileError(f"{path}: a file of kind {data.get('kind')!r}, where {' or '.join(map(repr, kinds))} "
+                                "is read")
+        return
     kind = data.get("kind", _kind(data))
     if kind not in FILE_NAMES:
         hint = " (a profile file: read it with bg.load_profile)" if kind == "profile" else ""

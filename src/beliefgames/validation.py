@@ -35,7 +35,7 @@ __all__ = ["MAX_ENTRY", "MAX_DIMENSION", "MAX_PLAYERS", "MAX_NAME_LENGTH", "MAX_
            "WELL_POSED_RCOND", "INFORMATION", "SCHEDULES", "COMPRESSIONS", "real_array", "real_matrix", "matrix",
            "frozen_matrix", "side", "relative_asymmetry", "check_symmetric", "check_dimensions", "check_count",
            "count_kind", "check_tolerance", "tolerance_kind", "check_horizon_value", "check_choice",
-           "random_generator", "check_players", "check_player_name"]
+           "random_generator", "check_players", "check_player_name", "printable"]
 
 # --- limits ---------------------------------------------------------------------------------------
 
@@ -695,3 +695,23 @@ def check_player_name(name: Any) -> str:
         raise InvalidGameError(f"player name {name!r} has the non-printable character {bad!r} (U+{ord(bad):04X}); "
                                "names may hold printable characters only (letters, digits, punctuation, spaces)")
     return name
+
+
+def printable(text: object) -> str:
+    """``text`` (a message or a name that may carry data from a file) with every character that is not
+    printable (ESC, BEL, a newline, U+202E, ...) as its ``repr`` escape.
+
+    The one rule for showing data: one message stays one line, and nothing in it reaches the terminal
+    (or a figure, :func:`beliefgames.plotting.plain_text`) as a control sequence.
+
+    Parameters
+    ----------
+    text : object
+        Converted with ``str``.
+
+    Returns
+    -------
+    str
+        The text, printable characters kept as they are.
+    """
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))

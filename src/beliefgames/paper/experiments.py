@@ -39,7 +39,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
+from collections.abc import Iterator
 
 import numpy as np
 from tqdm import tqdm
@@ -229,8 +230,8 @@ def _add(total, part):
 
 def _spectra_counts(models, rows):
     """Per row (instance position), counts of Table I values over all iterations and players."""
-    counts = {r: {name: {} for name, _, _ in SPECTRA} for r in rows}
-    naive = {r: {name: {} for name, _, _ in SPECTRA} for r in rows}
+    counts: dict[Any, dict[str, dict[str, float]]] = {r: {name: {} for name, _, _ in SPECTRA} for r in rows}
+    naive: dict[Any, dict[str, dict[str, int]]] = {r: {name: {} for name, _, _ in SPECTRA} for r in rows}
     floors = {r: {name: 0.0 for name, _, _ in SPECTRA} for r in rows}
     unreliable = {r: {name: 0 for name, _, _ in SPECTRA} for r in rows}
     missing = {r: 0 for r in rows}
@@ -259,7 +260,8 @@ def _spectra_counts(models, rows):
                             continue
                         _add(counts[r][name], _counts(np.abs(v), fl))
                         floors[r][name] = max(floors[r][name], float(fl))
-                        _add(naive[r][name], {k: v2 for k, v2 in _counts(np.abs(nv), 0.0).items() if k != "below_floor"})
+                        _add(naive[r][name], {k: v2 for k, v2 in _counts(np.abs(nv), 0.0).items()
+                                              if k != "below_floor"})
     for r in rows:
         for name in counts[r]:
             counts[r][name]["floor_max"] = floors[r][name]
@@ -712,13 +714,17 @@ def table1(records: list[dict[str, Any]], settings: SweepSettings) -> dict[str, 
         ``ill_conditioned``, ``converged``, ``converged_at_median``, ``settings``, ``thresholds`` and
         ``round_off``.
     """
-    status = {}
+    status: dict[str, int] = {}
     for r in records:
         status[r["status"]] = status.get(r["status"], 0) + 1
     completed = [r for r in records if r["status"] == "completed"]
-    out, counts, naive = {}, {}, {}
+    out: dict[str, Any] = {}
+    counts: dict[str, dict[str, Any]] = {}
+    naive: dict[str, list[float | None]] = {}
     for name, _, _ in SPECTRA:
-        total, nv, floor_max = {}, {}, 0.0
+        total: dict[str, Any] = {}
+        nv: dict[str, Any] = {}
+        floor_max = 0.0
         for r in completed:
             part = dict(r["spectra"][name])
             floor_max = max(floor_max, part.pop("floor_max", 0.0))

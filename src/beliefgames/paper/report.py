@@ -14,7 +14,8 @@ from __future__ import annotations
 import os
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 
@@ -241,7 +242,7 @@ def _worst_column(table):
     d = deviations_from_paper(table)
     if d is None:
         return None
-    name, j = max(d, key=d.get)
+    name, j = max(d, key=lambda column: d[column])
     return {"column": name, "threshold": THRESHOLDS[j]}
 
 
@@ -333,9 +334,10 @@ def _margins(margin_tables, sensitivity, settings, paired):
     ours = {seed: t for (k, seed), t in sorted(sensitivity.items()) if k == settings.iterations}
     theirs = {0: margin_tables.get(runner), **runner_tables}
     seeds = [seed for seed in sorted(theirs) if seed in ours and theirs[seed] is not None]
-    pairs = {seed: (paper_deviation(ours[seed]), paper_deviation(theirs[seed])) for seed in seeds}
+    deviations = {seed: (paper_deviation(ours[seed]), paper_deviation(theirs[seed])) for seed in seeds}
+    pairs = {seed: (a, b) for seed, (a, b) in deviations.items() if a is not None and b is not None}
     seed_rows, worst = [], None
-    if runner is not None and len(seeds) > 1 and all(None not in d for d in pairs.values()):
+    if runner is not None and len(seeds) > 1 and len(pairs) == len(seeds):
         seed_rows = [{"seed": seed, "default": [pairs[seed][0], _mean_deviation(ours[seed])],
                       "runner_up": [pairs[seed][1], _mean_deviation(theirs[seed])],
                       "default_closer": pairs[seed][0] < pairs[seed][1]} for seed in seeds]
@@ -469,7 +471,8 @@ def render_table1(rows: list[dict[str, Any]], *, markdown: bool = True) -> list[
             (a, b), (pa, pb) = row["ours"], row["paper"]
             lines.append(f"{row['column']:10} {_percent(a):>9} {_percent(b):>9}   {'':7}{pa:>7.2f}% {pb:>8.2f}%")
         return lines
-    lines = ["| | ours <= 1e-5 | ours <= 1e-10 | paper <= 1e-5 | paper <= 1e-10 | naive sqrt(eig) <= 1e-5 | naive <= 1e-10 |",
+    lines = ["| | ours <= 1e-5 | ours <= 1e-10 | paper <= 1e-5 | paper <= 1e-10 | naive sqrt(eig) <= 1e-5 | "
+             "naive <= 1e-10 |",
              "|---|---|---|---|---|---|---|"]
     for row in rows:
         cells = [*row["ours"], *row["paper"], *row["naive"]]
@@ -538,7 +541,8 @@ def _margin_section(margins, settings):
                  f"games, K = 10; this run has {settings['instances']} games, K = {settings['iterations']}.")
     runner, seeds, seed_rows = margins["runner_up"], margins["seeds"], []
     if seeds:
-        seed_rows = [f"| seed | margin {default:g}: largest / mean deviation | margin {runner:g}: largest / mean deviation |",
+        seed_rows = [f"| seed | margin {default:g}: largest / mean deviation | margin {runner:g}: largest / mean "
+                     "deviation |",
                      "|---|---|---|"]
         seed_rows += [f"| {row['seed']} | {_points(row['default'][0])} / {_points(row['default'][1])} | "
                       f"{_points(row['runner_up'][0])} / {_points(row['runner_up'][1])} |" for row in seeds]
@@ -571,7 +575,8 @@ def _margin_section(margins, settings):
         hsv_text += (f"; ours at the default margin are {_fmt(h_min)} % and {_fmt(h_max)} % "
                      f"beside Gramian columns of {g_low:.2f} % to {g_high:.2f} %")
     hsv_text += (". The naive `sqrt(|eig(Wc Wo)|)` count (last column) is set by where that formula's round-off "
-                 "floor (about 1e-8 of the largest HSV) falls, not by the belief dynamics, so no margin is chosen on it.")
+                 "floor (about 1e-8 of the largest HSV) falls, not by the belief dynamics, so no margin is chosen "
+                 "on it.")
     lines += ["", text, ""]
     if seed_rows:
         lines += seed_rows + [""]
@@ -641,7 +646,8 @@ def render(summary: dict[str, Any]) -> str:
         "transform `Ac = (A - I)(A + I)^-1`, `Bc = sqrt(2)(A + I)^-1 B`; the printed pair",
         "`(I + A)(A - I)`, `sqrt(2)(A + I)B` does not preserve the Gramian (a test shows it).",
         "",
-        "| k | player | order | kappa_inf(X) | Theorem 1 holds for every l | bound / error (min, median) | max |diag(Delta) - delta| / delta_1 |",
+        "| k | player | order | kappa_inf(X) | Theorem 1 holds for every l | bound / error (min, median) | "
+        "max |diag(Delta) - delta| / delta_1 |",
         "|---|---|---|---|---|---|---|",
     ]
     holds = {True: "yes", False: "NO", None: "n/a (A defective)"}
@@ -670,7 +676,8 @@ def render(summary: dict[str, Any]) -> str:
         f"Instances: {', '.join(f'{k}: {v}' for k, v in table['status'].items())}. Wall time of this sweep: "
         f"{table['seconds_wall']:.1f} s.",
         f"Belief models without Gramians (not Schur stable, so the Gramian is infinite): "
-        f"{table['missing_gramians']} of {table['gramian_systems']}; they are left out of the percentages and counted here.",
+        f"{table['missing_gramians']} of {table['gramian_systems']}; they are left out of the percentages and "
+        "counted here.",
         "Belief models that are stable but so close to instability that a spectrum's round-off floor",
         "exceeds 1e-11 (its values cannot be classified against 1e-10) are left out of that column: "
         + ", ".join(f"{k} {v}" for k, v in table["unreliable_systems"].items())
@@ -681,7 +688,8 @@ def render(summary: dict[str, Any]) -> str:
         f"rescaled to spectral radius {settings['spectral_radius']} when larger; W, V1, V2, Q, R1 are 1;",
         "R2 = -margin × r with r the least value on the grid `10^(j/10)` for which every best response of all K",
         "iterations is bounded (found by scanning up from the k = 1 threshold, the squared H-infinity norm",
-        f"of the maximiser's first model) and margin {settings['r2_margin']:g}, the default (see \"Table I as a function",
+        f"of the maximiser's first model) and margin {settings['r2_margin']:g}, the default (see \"Table I as a "
+        "function",
         "of the R2 margin\" below).",
         "",
         "**Round-off.** Percentages count magnitudes as in the paper. Ours use the square-root method",
@@ -728,7 +736,8 @@ def render(summary: dict[str, Any]) -> str:
         "A game counts as converged when its relative gap `(cost_max - cost_min)/max(1, |cost_max|)` falls",
         f"below {settings['convergence_tol']:g} within K = {settings['iterations']}.",
         "",
-        "| margin | completed | converged within K | median k of convergence | median final relative gap | 95th percentile |",
+        "| margin | completed | converged within K | median k of convergence | median final relative gap | "
+        "95th percentile |",
         "|---|---|---|---|---|---|",
     ]
     for row in convergence:

@@ -23,10 +23,14 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from collections.abc import Iterable, Sequence
+from typing import Any
 
-from ..dynamics import best_response_dynamics
-from ..errors import InvalidGameError, ResourceLimitError, UnboundedGameError, require_zero_sum
+import numpy as np
+
+from ..dynamics import DynamicsResult, best_response_dynamics
+from ..errors import (BeliefGamesError, InvalidGameError, ResourceLimitError, SolverError, UnboundedGameError,
+                      require_zero_sum)
 from ..evaluation import SECONDS_PER_STAGE, check_horizon
 from ..game import Game, LQGame
 from ..plotting import plain_text, pyplot, save
@@ -34,7 +38,7 @@ from ..validation import check_count, check_horizon_value, check_tolerance
 
 __all__ = ["PATTERNS", "InformationStudy", "information_study", "figure_information", "HorizonStudy",
            "horizon_study", "figure_horizons", "BoundednessThreshold", "boundedness_threshold", "check_horizon_study",
-           "HORIZON_STUDY_LIMIT", "check_information_study"]
+           "HORIZON_STUDY_LIMIT", "check_information_study", "bounding_scales"]
 
 #: label -> (minimiser's pattern, maximiser's pattern)
 PATTERNS = {"pp": ("predictor", "predictor"), "ff": ("filter", "filter"),
@@ -151,10 +155,11 @@ def information_study(game: Game, name: str = "game", *, iterations: int = 40, t
     for label, (a, b) in PATTERNS.items():
         result = best_response_dynamics(game, iterations, tol=tol, rtol=rtol, information={first: a, second: b},
                                         throw=False, compression=compression)
-        if result.failure is not None:
-            raise type(result.failure)(f"pattern {label} ({first} {a}, {second} {b}): {result.failure.condition}",
-                                       matrix=result.failure.matrix, player=result.failure.player,
-                                       iteration=result.failure.iteration)
+        failure = result.failure
+        if isinstance(failure, SolverError):
+            raise failure.restated(f"pattern {label} ({first} {a}, {second} {b}): {failure.condition}")
+        if failure is not None:
+            raise failure
         brackets[label], done[label], status[label] = result.value_bracket, len(result.iterations), result.status
     return InformationStudy(name, brackets, done, status)
 
@@ -211,11 +216,11 @@ class HorizonStudy:
     """
 
     name: str
-    horizons: tuple
-    brackets: tuple
-    stationary: tuple
-    iterations: tuple
-    seconds: tuple
+    horizons: tuple[int, ...]
+    brackets: tuple[tuple[float, float], ...]
+    stationary: tuple[float, float]
+    iterations: tuple[int, ...]
+    seconds: tuple[float, ...]
 
     @property
     def per_stage(self) -> tuple[tuple[float, float], ...]:
@@ -341,10 +346,17 @@ def horizon_study(game: Game, name: str = "game", horizons: Iterable[Any] = (1, 
         result = best_response_dynamics(game.replace(horizon=int(T)), iterations, tol=None if tol is None else tol * T,
                                         rtol=rtol, compression=compression)
         seconds.append(time.perf_counter() - start)
-        brackets.append(result.value_bracket)
+        brackets.append(_bracket(result, f"horizon {T}"))
         done.append(len(result.iterations))
-    return HorizonStudy(name, tuple(int(T) for T in horizons), tuple(brackets), base.value_bracket, tuple(done),
-                        tuple(seconds))
+    return HorizonStudy(name, tuple(int(T) for T in horizons), tuple(brackets), _bracket(base, "the stationary game"),
+                        tuple(done), tuple(seconds))
+
+
+def _bracket(result: DynamicsResult, what: str) -> tuple[float, float]:
+    """The certified value bracket of a study's run (the runs raise on failure, so it has one)."""
+    if result.value_bracket is None:
+        raise SolverError(f"{what}: the dynamics finished no iteration, so there is no value bracket")
+    return result.value_bracket
 
 
 def figure_horizons(studies: Sequence[HorizonStudy], out: str | os.PathLike[str]) -> list[Path]:
@@ -406,8 +418,8 @@ class BoundednessThreshold:
 
     scale: float
     unbounded_scale: float | None
-    failure: object
-    R2: object
+    failure: UnboundedGameError | None
+    R2: np.ndarray
     iterations: int
 
     def to_dict(self) -> dict[str, Any]:
@@ -419,7 +431,7 @@ class BoundednessThreshold:
                                                               "message": str(self.failure)}}
 
 
-def boundedness_threshold(game: LQGame, iterations: int, *, rtol: float = 1e-3, first: str | None = None,
+def boundedness_threshold(game: Game, iterations: int, *, rtol: float = 1e-3, first: str | None = None,
                           information: Any = "predictor", horizon: int | None = None,
                           compression: str = "roundoff") -> BoundednessThreshold:
     """The least scale s of R2 (``R2 -> s R2``) for which the first ``iterations`` best responses of a
@@ -441,8 +453,8 @@ def boundedness_threshold(game: LQGame, iterations: int, *, rtol: float = 1e-3, 
 
     Parameters
     ----------
-    game : LQGame
-        Two-player zero-sum.
+    game : Game
+        A two-player zero-sum :class:`~beliefgames.game.LQGame`.
     iterations : int
         The iterations that must stay bounded.
     rtol : float
@@ -485,12 +497,13 @@ def boundedness_threshold(game: LQGame, iterations: int, *, rtol: float = 1e-3, 
                                         information=information, stop_at_roundoff=False, compression=compression)
         failure = result.failure
         if failure is not None and not isinstance(failure, UnboundedGameError):
+            if not isinstance(failure, SolverError):
+                raise failure
             # neither bounded nor unbounded is known at this scale: say where the search was
             known = ", ".join(f"{what} at s = {s:.6g}" for what, s in bracket.items() if s is not None)
-            raise type(failure)(f"the threshold search stopped at R2 scale s = {scale:.6g} (R2 -> s R2), where a "
-                                f"solver failed, so boundedness there is unknown ({failure.condition})"
-                                + (f"; so far {known}" if known else ""), matrix=failure.matrix,
-                                player=failure.player, iteration=failure.iteration)
+            raise failure.restated(f"the threshold search stopped at R2 scale s = {scale:.6g} (R2 -> s R2), where "
+                                   f"a solver failed, so boundedness there is unknown ({failure.condition})"
+                                   + (f"; so far {known}" if known else ""))
         bracket["unbounded" if failure is not None else "bounded"] = scale
         return failure
 
@@ -522,3 +535,38 @@ def boundedness_threshold(game: LQGame, iterations: int, *, rtol: float = 1e-3, 
         else:
             low, low_failure = middle, failure
     return BoundednessThreshold(high, low, low_failure, high * R2, iterations)
+
+
+def bounding_scales(game: Game, iterations: int | None, *, rtol: float = 1e-2, first: str | None = None,
+                    information: Any = "predictor", compression: str = "roundoff") -> tuple[float, float] | None:
+    """The scales of R2 (``R2 -> s R2``) that bound the first iteration and the first ``iterations``
+    of a zero-sum game's dynamics (:func:`boundedness_threshold`, to ``rtol``): how far an unbounded
+    run's R2 is from a bounded one, with the run's own ``first``, ``information`` and ``compression``
+    (the game carries its horizon).
+
+    Parameters
+    ----------
+    game : Game
+        The game whose dynamics were unbounded.
+    iterations : int or None
+        The iteration that was unbounded (None: not known).
+    rtol : float
+        Relative width of the brackets.
+    first, information, compression
+        Those of the unbounded dynamics.
+
+    Returns
+    -------
+    tuple of float, or None
+        ``(s_1, s_k)``, equal for ``iterations = 1``; None for a game that is not a two-player
+        zero-sum :class:`~beliefgames.game.LQGame`, an unknown iteration, or a search that fails.
+    """
+    if not isinstance(game, LQGame) or iterations is None:
+        return None
+    same = {"rtol": rtol, "first": first, "information": information, "compression": compression}
+    try:
+        one = boundedness_threshold(game, 1, **same).scale
+        upto = one if iterations == 1 else boundedness_threshold(game, iterations, **same).scale
+    except BeliefGamesError:
+        return None
+    return one, upto
