@@ -14,6 +14,8 @@ import pytest
 
 import beliefgames as bg
 from beliefgames import cli
+from beliefgames.cli import process
+from beliefgames.cli import run as cli_run
 from beliefgames.io import game_to_dict, write_json
 from beliefgames.reduction import balanced_truncation, order_study
 from beliefgames.simulation import simulate
@@ -130,7 +132,7 @@ def test_an_interrupted_analysis_keeps_the_iterations(tmp_path, monkeypatch, cap
     def interrupted(result):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "analyse_dynamics", interrupted)
+    monkeypatch.setattr(cli_run, "analyse_dynamics", interrupted)
     code = cli.main(["run", "--example", "paper", "-k", "3", "--analyse", "--out", str(tmp_path), "-q"])
     assert code == 130
     data = json.loads((tmp_path / "result.json").read_text())
@@ -181,9 +183,9 @@ def test_stop_signal_handlers_are_restored():
 
 
 def test_stopped_is_a_keyboard_interrupt_naming_the_signal():
-    exc = cli.Stopped(signal.SIGHUP)
-    assert isinstance(exc, KeyboardInterrupt) and str(exc) == "SIGHUP" and cli._exit_code(exc) == 129
-    assert cli._exit_code(KeyboardInterrupt()) == 130
+    exc = process.Stopped(signal.SIGHUP)
+    assert isinstance(exc, KeyboardInterrupt) and str(exc) == "SIGHUP" and process.exit_code(exc) == 129
+    assert process.exit_code(KeyboardInterrupt()) == 130
 
 
 # --- strict types at the boundary ----------------------------------------------------------------
@@ -543,7 +545,7 @@ def test_an_interrupted_study_writes_the_finished_sources(tmp_path, monkeypatch,
     def second_stops(game, name, **kwargs):
         calls.append(name)
         if len(calls) == 2:
-            raise cli.Stopped(signal.SIGTERM)
+            raise process.Stopped(signal.SIGTERM)
         return real(game, name, **kwargs)
 
     monkeypatch.setattr(studies, "information_study", second_stops)

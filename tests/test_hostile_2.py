@@ -20,6 +20,8 @@ import pytest
 
 import beliefgames as bg
 from beliefgames import cli, results
+from beliefgames.cli import process
+from beliefgames.cli import run as cli_run
 from beliefgames.io import game_to_dict, write_json
 
 # a refusal "at once" takes milliseconds; this bound only catches a hang (or work done before the check)
@@ -222,7 +224,7 @@ def test_a_signal_while_drawing_keeps_the_simulation(tmp_path, monkeypatch, caps
     import beliefgames.plotting as plotting
 
     def stopped(*args, **kwargs):
-        raise cli.Stopped(signal.SIGHUP)
+        raise process.Stopped(signal.SIGHUP)
 
     monkeypatch.setattr(plotting, "figure_simulation", stopped)
     code, _, err = _main(["simulate", "--example", "paper", "-k", 1, "--steps", 20, "--runs", 3, "--out", tmp_path],
@@ -252,7 +254,7 @@ def test_an_output_file_taken_by_a_directory_is_found_before_any_work(tmp_path, 
     """Before: a directory where a command writes its file (DIR/reduce.json) was found at the end,
     when the rename failed after the whole computation.  Now every output name is checked first."""
     (tmp_path / "reduce.json").mkdir()
-    monkeypatch.setattr(cli, "best_response_dynamics", _no_work)
+    monkeypatch.setattr(cli_run, "best_response_dynamics", _no_work)
     code, _, err = _main(["reduce", "--example", "paper", "-k", 2, "--out", tmp_path], capsys)
     assert code == 2 and "reduce.json is a directory" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["reduce.json"]
@@ -435,7 +437,7 @@ def test_a_bogus_mplbackend_is_refused_before_any_work(tmp_path, monkeypatch, ca
     simulation.json (written after the figures) was lost.  Now a command that draws checks the
     variable first (plotting.check_backend)."""
     monkeypatch.setenv("MPLBACKEND", backend)
-    monkeypatch.setattr(cli, "best_response_dynamics", _no_work)
+    monkeypatch.setattr(cli_run, "best_response_dynamics", _no_work)
     code, _, err = _main(["simulate", "--example", "paper", "-k", 1, "--out", tmp_path / "sim"], capsys)
     assert code == 2 and f"MPLBACKEND={backend!r}" in err and words in err
     assert not (tmp_path / "sim").exists()
@@ -461,7 +463,7 @@ def test_a_horizon_of_1e30_in_a_game_file_is_refused(tmp_path, monkeypatch, caps
     dimension exceeded" traceback.  Now the horizon is checked against the memory of the first best
     response (evaluation.check_horizon, with lqg.FINITE_MEMORY_LIMIT) before anything runs."""
     data = {**game_to_dict(bg.examples.paper_game()), "horizon": 10**30}
-    monkeypatch.setattr(cli, "best_response_dynamics", _no_work)
+    monkeypatch.setattr(cli_run, "best_response_dynamics", _no_work)
     code, _, err = _main(["run", _json(tmp_path, data), "-k", 1, "--out", tmp_path / "out"], capsys)
     assert code == 2 and f"a horizon of {10**30} stages is too long" in err and "use at most about" in err
     assert not (tmp_path / "out").exists()
@@ -533,7 +535,7 @@ def test_a_horizon_of_a_billion_stages_is_refused_up_front(tmp_path, monkeypatch
     import beliefgames.paper.studies as studies
 
     path = _json(tmp_path, {**game_to_dict(bg.examples.paper_game()), "horizon": 10**9})
-    monkeypatch.setattr(cli, "best_response_dynamics", _no_work)
+    monkeypatch.setattr(cli_run, "best_response_dynamics", _no_work)
     monkeypatch.setattr(studies, "best_response_dynamics", _no_work)
     code, _, err = _main([path if a == "FILE" else a for a in args] + ["--out", tmp_path / "out"], capsys)
     assert code == 2 and "a horizon of 1000000000 stages is too long" in err and "use at most about" in err
@@ -542,7 +544,7 @@ def test_a_horizon_of_a_billion_stages_is_refused_up_front(tmp_path, monkeypatch
 
 def test_a_long_horizon_that_fits_is_announced_with_its_time(tmp_path, monkeypatch, capsys):
     """A horizon that fits in memory but takes long is announced with a rough time before it runs."""
-    monkeypatch.setattr(cli, "best_response_dynamics", _no_work)
+    monkeypatch.setattr(cli_run, "best_response_dynamics", _no_work)
     with pytest.raises(AssertionError, match="computation ran"):
         cli.main(["run", "--example", "paper", "-k", "3", "--horizon", "1000000"])
     assert "note: a horizon of 1000000 stages takes roughly" in capsys.readouterr().out

@@ -1,0 +1,123 @@
+"""The ``beliefgames`` command line.
+
+One module per group of sub-commands, each with an ``add_<command>`` that declares its options, its
+outputs and its handler: :mod:`~beliefgames.cli.run` (run, reduce, simulate),
+:mod:`~beliefgames.cli.studies` (information, horizon, threshold, equilibria),
+:mod:`~beliefgames.cli.paper` (sweep, paper) and :mod:`~beliefgames.cli.files` (example, show).
+Handlers parse, call the library and print; the words they share are in
+:mod:`~beliefgames.cli.options`, and how a command runs in its process (signals, worker threads,
+final writes, the environment) in :mod:`~beliefgames.cli.process`.
+
+Exit codes: 0 success; 1 the game failed numerically or is unbounded (the iterations
+finished before the failure are still printed and written); 2 bad usage or bad input;
+128 + the signal's number when interrupted by SIGINT (Ctrl-C, 130), SIGTERM (143) or SIGHUP (129):
+every command ends the same way, and what finished is written; 141 the output pipe was closed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+from collections.abc import Sequence
+
+from .. import __version__
+from ..errors import BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError
+from ..paper.experiments import SweepStoreError
+from .files import add_example, add_show, check_output, output_dir, outputs
+from .paper import add_paper, add_sweep
+from .process import (EXIT_BROKEN_PIPE, EXIT_FAILED, EXIT_USAGE, WORKERS, check_environment, error, exit_code,
+                      restore_streams, signal_name, stop_signals_raise, tolerant_streams)
+from .run import add_reduce, add_run, add_simulate
+from .studies import add_equilibria, add_horizon, add_information_study, add_threshold
+
+__all__ = ["build_parser", "main"]
+
+#: The sub-commands in the order of ``beliefgames --help``.
+COMMANDS = (add_run, add_reduce, add_simulate, add_sweep, add_paper, add_information_study, add_horizon,
+            add_threshold, add_equilibria, add_example, add_show)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of every sub-command (the documentation's command-line reference is generated from it).
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        Each sub-command's namespace carries its ``handler``, the names it writes (``outputs``) and
+        whether it draws figures when it writes (``draws_with_out``).
+    """
+    parser = argparse.ArgumentParser(
+        prog="beliefgames",
+        description="Best-response dynamics for stochastic LQ games in which each player sees only its "
+                    "own noisy measurements: N players with their own costs, and the paper's two-player "
+                    "zero-sum game as a special case.",
+    )
+    parser.add_argument("--version", action="version", version=f"beliefgames {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for add in COMMANDS:
+        add(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``beliefgames`` command; returns the exit code.
+
+    A command stopped by a signal while a worker thread is inside a long solve ends the process at
+    once after its output is written and flushed (``os._exit``): a thread left inside LAPACK while the
+    interpreter shuts down can crash it.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after ``beliefgames`` (default: ``sys.argv[1:]``, the command's own process).
+
+    Returns
+    -------
+    int
+        The exit code (see the module's documentation).
+    """
+    changed = tolerant_streams()  # printing never fails on the terminal's encoding
+    try:
+        code = _command(argv)
+    finally:
+        restore_streams(changed)
+    own_process = argv is None  # the console script or `python -m beliefgames.cli`: nothing runs after it
+    if any(thread.is_alive() for thread in WORKERS) or (own_process and WORKERS and code >= 128):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+def _draws(args: argparse.Namespace) -> bool:
+    """Whether the command draws figures (and so needs a usable MPLBACKEND)."""
+    return bool(getattr(args, "plot", False) or (args.draws_with_out and output_dir(args) is not None))
+
+
+def _command(argv: Sequence[str] | None) -> int:
+    args = build_parser().parse_args(None if argv is None else [str(a) for a in argv])
+    args.command_line = shlex.join(["beliefgames", *(sys.argv[1:] if argv is None else map(str, argv))])
+    args.__dict__.setdefault("draws_with_out", False)
+    with stop_signals_raise():
+        try:
+            check_environment(_draws(args))
+            check_output(output_dir(args), outputs(args))
+            return args.handler(args)
+        except (InvalidGameError, GameFileError, SweepStoreError, ResourceLimitError) as exc:  # refused before work
+            error(exc)
+            return EXIT_USAGE
+        except BeliefGamesError as exc:  # SolverError and anything else the library detects
+            error(exc)
+            return EXIT_FAILED
+        except KeyboardInterrupt as exc:
+            print(f"beliefgames: interrupted ({signal_name(exc)})", file=sys.stderr)
+            return exit_code(exc)
+        except BrokenPipeError:  # e.g. "beliefgames example paper | head": stop quietly, like other tools
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return EXIT_BROKEN_PIPE
+        except OSError as exc:
+            error(exc)
+            return EXIT_USAGE

@@ -1,0 +1,7 @@
+"""``python -m beliefgames.cli``: the ``beliefgames`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

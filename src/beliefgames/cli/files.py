@@ -1,0 +1,163 @@
+"""Sub-commands about files (`example`, `show`) and the output directory every command writes into,
+checked before any work."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..examples import EXAMPLES
+from ..errors import InvalidGameError
+from ..io import game_to_toml
+from ..results import FILE_NAMES, summary
+from ..validation import printable
+from .options import EXAMPLE_HELP
+from .process import quoted
+
+__all__ = ["add_example", "add_show", "check_output", "output_dir", "outputs"]
+
+
+def output_dir(args: argparse.Namespace) -> Path | None:
+    """The command's output directory: --out, or the command's default (`paper`); None when nothing is
+    written."""
+    out = getattr(args, "out", None)
+    return getattr(args, "default_out", None) if out is None else out
+
+
+def outputs(args: argparse.Namespace) -> tuple[str, ...]:
+    """What the command writes into its output directory (files, and directories ending in "/"), as its
+    ``add_<command>`` declared it (``set_defaults(outputs=...)``); `run` without --plot writes the first."""
+    names = getattr(args, "outputs", ())
+    return names if getattr(args, "plot", True) else names[:1]
+
+
+def check_output(out: Path | None, names: tuple[str, ...] = ()) -> None:
+    """Check an output directory before any computation: it is a directory (created if missing)
+    in which this process may create files, and no name the command writes (``names``) is taken by
+    something it cannot replace (a directory where a file goes, a file where a directory goes)."""
+    if out is None:
+        return
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InvalidGameError(f"--out {out}: exists and is not a directory; give a directory for the outputs")
+    existing = out  # the directory is created at the first write; here only whether it can be
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise InvalidGameError(f"--out {out}: {existing} is not a directory")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise InvalidGameError(f"--out {out}: {existing} is not writable")
+    for name in names:
+        path = out / name
+        if name.endswith("/") and (path.is_symlink() or (path.exists() and not path.is_dir())):
+            raise InvalidGameError(f"--out {out}: {path} must be a directory (the command writes into it), and it "
+                                   "is a file or a symbolic link; remove it or give another directory")
+        if not name.endswith("/") and path.is_dir() and not path.is_symlink():
+            raise InvalidGameError(f"--out {out}: {path} is a directory, where the command writes a file; remove it "
+                                   "or give another directory")
+        if path.exists() and not os.access(path.parent, os.W_OK | os.X_OK):
+            raise InvalidGameError(f"--out {out}: {path.parent} is not writable")
+
+
+# --- example --------------------------------------------------------------------------------------
+
+def add_example(sub: Any) -> None:
+    """`beliefgames example [NAME]`."""
+    example = sub.add_parser(
+        "example", help="print a built-in example as a TOML game file",
+        description="Print a built-in game as TOML, a template for your own game files. "
+                    "Without NAME, list the examples.",
+    )
+    example.add_argument("name", nargs="?", choices=list(EXAMPLES), metavar="NAME",
+                         help=f"one of: {EXAMPLE_HELP}")
+    example.set_defaults(handler=example_command)
+
+
+def _summary_line(function: Any) -> str:
+    return (function.__doc__ or "").strip().splitlines()[0].replace("``", "")
+
+
+def example_command(args: argparse.Namespace) -> int:
+    """List the examples, or print one as TOML."""
+    if args.name is None:
+        for name, make in EXAMPLES.items():
+            print(f"{name:16} {_summary_line(make)}")
+        return 0
+    game = EXAMPLES[args.name]()
+    comment = f"beliefgames example '{args.name}': {_summary_line(EXAMPLES[args.name])}"
+    sys.stdout.write(game_to_toml(game, comment=comment))
+    return 0
+
+
+# --- show -----------------------------------------------------------------------------------------
+
+def add_show(sub: Any) -> None:
+    """`beliefgames show FILE [--json]`."""
+    show = sub.add_parser(
+        "show", help="summarise a saved file: game, players, status, final costs, NashConv, orders, provenance",
+        description="Summarise any file beliefgames saves (result.json of run, reduce.json, simulation.json, "
+                    "equilibria.json): which command and version wrote it and when, the game and its players, "
+                    "and the outcome (a run's status, rounds, final costs, NashConv and value bracket; a "
+                    "reduction's NashConv by order; a simulation's average costs; the equilibria's costs). "
+                    "The file is checked as `--from FILE` checks it.",
+    )
+    show.add_argument("file", type=Path, metavar="FILE", help="a saved result file")
+    show.add_argument("--json", action="store_true", help="print the summary as JSON instead of text")
+    show.set_defaults(handler=show_command)
+
+
+def show_command(args: argparse.Namespace) -> int:
+    """Print :func:`beliefgames.results.summary` of the file, as text or JSON; names from the file escaped."""
+    info = summary(args.file)
+    if args.json:
+        print(json.dumps(info, indent=2, ensure_ascii=True))  # ASCII escapes: names from the file stay data
+        return 0
+    fmt = info["format_version"]
+    written = (f"format {fmt}, written by beliefgames {printable(info['version'])} on {printable(info['created'])}"
+               if fmt else "format 0 (written before saved files carried their provenance)")
+    print(f"{printable(info['path'])}: {FILE_NAMES[info['kind']]} of `beliefgames {info['kind']}`, {written}")
+    if info.get("command"):
+        print(f"  command: {printable(info['command'])}")
+    if "keys" in info:  # a study's file
+        print(f"  holds: {', '.join(printable(key) for key in info['keys'])}")
+        return 0
+    game = info["game"]
+    players = ", ".join(quoted(name) for name in game["players"])
+    kind = "zero-sum" if game["zero_sum"] else "general-sum"
+    horizon = "stationary" if game["horizon"] is None else f"horizon {game['horizon']} stages"
+    print(f"  game: {game['n']} state(s), {len(game['players'])} players ({players}), {kind}, {horizon}")
+    _show_outcome(info)
+    print(f"  saved profile orders: {_by_player(info['profile_orders'])}")
+    return 0
+
+
+def _show_outcome(info: dict[str, Any]) -> None:
+    if info["kind"] == "run":
+        print(f"  status: {printable(info['status'])} after {info['rounds']} round(s)")
+        if info["costs"]:
+            print(f"  final costs: {_by_player(info['costs'])}")
+        nc = info["nash_conv"]
+        print(f"  NashConv: {nc:.3e}" if nc is not None else
+              f"  NashConv: not known ({printable(info.get('nash_conv_reason'))})")
+        if info.get("value_bracket"):
+            low, high = info["value_bracket"]
+            print(f"  value bracket: [{low:.12g}, {high:.12g}]")
+    elif info["kind"] == "reduce":
+        rows = ", ".join(f"{order}: {'unbounded' if v is None else f'{v:.2e}'}" for order, v in info["orders"].items())
+        print(f"  NashConv by order: {rows}")
+    elif info["kind"] == "simulate":
+        print(f"  {info['runs']} runs of {info['steps']} steps; average costs {_by_player(info['average_costs'])}")
+    else:
+        print(f"  {info['count']} certified equilibri{'um' if info['count'] == 1 else 'a'}")
+        for k, (costs, nc) in enumerate(zip(info["costs"], info["nash_conv"]), 1):
+            print(f"    #{k}: costs {_by_player(costs)}; NashConv {nc:.2e}")
+
+
+def _by_player(values: dict[str, Any] | None) -> str:
+    """``{name: number}`` from a file as one line: names quoted, numbers to 10 digits (None as null)."""
+    return ", ".join(f"{quoted(k)} {v:.10g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else
+                     f"{quoted(k)} {printable(v)}" for k, v in (values or {}).items())

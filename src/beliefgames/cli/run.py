@@ -1,0 +1,532 @@
+"""The sub-commands about one game's best-response dynamics: `run` (the dynamics and their
+certificate), `reduce` (reduced-order strategies against the order) and `simulate` (Monte Carlo of
+the final profile).  Each handler parses, calls the library and prints."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analysis import analyse_dynamics
+from ..dynamics import MAX_ROUNDS, DynamicsResult, Iteration, Step, best_response_dynamics, full_order_plan, \
+    interrupted_result
+from ..errors import BeliefGamesError, InvalidGameError, UnboundedGameError
+from ..evaluation import check_horizon, cost_scale, evaluate, horizon_seconds
+from ..examples import PLANAR_POSITIONS
+from ..game import Game
+from ..paper.studies import bounding_scales
+from ..perfect_information import price_of_partial_information
+from ..results import attach_analysis, load_result, run_record, save_reduce, simulation_record, without_provenance
+from ..validation import SCHEDULES, printable
+from .options import (EXAMPLE_HELP, add_dynamics_options, add_game_source, add_information, compression, game_of,
+                      horizon, nonnegative_int, orders, pair, positive_int, refuse_with_from, tolerances)
+from .process import EXIT_FAILED, exit_code, in_worker, quoted, signal_name, signals_deferred, write_final
+
+__all__ = ["add_reduce", "add_run", "add_simulate"]
+
+#: A full-order run estimated to take longer than this is announced (seconds).
+LONG_RUN_SECONDS = 60.0
+
+_FROM_PROFILE = ("the game and strategies saved by `beliefgames run --out DIR` (DIR/result.json: the final "
+                 "profile), `reduce --out DIR` (DIR/reduce.json: the full profile{order}) or `simulate --out DIR` "
+                 "(DIR/simulation.json), instead of running the dynamics again (so without -k, --tol, "
+                 "--absolute-tol, --max-order and --information)")
+_FROM_RUN = ("a `beliefgames run --out DIR` (DIR/result.json) to analyse (--analyse) or plot (--plot) again, "
+             "without running the dynamics again")
+
+#: Options that set up the dynamics, so have no meaning with --from FILE (argparse dest -> flag).
+_DYNAMICS_ONLY = {"iterations": "-k", "tol": "--tol", "absolute_tol": "--absolute-tol", "max_order": "--max-order",
+                  "information": "--information", "full_order": "--full-order"}
+#: `run`'s, a superset.
+_RUN_ONLY = {**_DYNAMICS_ONLY, "first": "--first", "horizon": "--horizon", "all_iterations": "--all-iterations",
+             "schedule": "--schedule", "no_models": "--no-models"}
+
+
+class DynamicsFailed(BeliefGamesError):
+    """The dynamics that `reduce` or `simulate` ran failed: exit 1, like a failed `run`."""
+
+
+# --- run ------------------------------------------------------------------------------------------
+
+def add_run(sub: Any) -> None:
+    """`beliefgames run`."""
+    run = sub.add_parser(
+        "run", help="run best-response dynamics on a game and certify how close it is to equilibrium",
+        description="LQG best responses in rounds (for the paper's zero-sum game its alternation). For a "
+                    "two-player zero-sum game it prints one row per iteration: the orders of both strategies, "
+                    "both best-response values, their gap (the exploitability of the pair, which brackets the "
+                    "game's value) and the time. For any other game one row per best response: the responder, "
+                    "the orders, every player's cost after the step and what the responder gained. At the end "
+                    "the final profile is certified exactly: each player's gain from deviating alone (NashConv).",
+        epilog=f"Game files: .toml ([game] table, and [players.NAME] tables for a general game), .json, .npz, "
+               f".mat; templates: 'beliefgames example paper', 'beliefgames example two-pursuers'. "
+               f"Built-in examples: {EXAMPLE_HELP}.",
+    )
+    add_game_source(run, saved=_FROM_RUN)
+    add_dynamics_options(run)
+    run.add_argument("--first", default=None, metavar="PLAYER",
+                     help="who responds first in each round (default: the game's first player; in the zero-sum "
+                          "game 'max' needs a stable A)")
+    run.add_argument("--horizon", type=horizon, default=None, metavar="T",
+                     help="a finite horizon of T stages (costs become expected totals; the game file's own "
+                          "'horizon' otherwise, stationary without one)")
+    run.add_argument("--schedule", choices=SCHEDULES, default="sequential",
+                     help="sequential: players respond in turn, each to the newest strategies of all others (the "
+                          "paper's alternation); simultaneous: all respond to the previous round (default sequential)")
+    add_information(run)
+    run.add_argument("--all-iterations", action="store_true",
+                     help="run all K iterations even when the certificate has reached round-off (by default the "
+                          "run stops there as converged: further iterations only compute noise)")
+    run.add_argument("--out", type=Path, default=None, metavar="DIR",
+                     help="write DIR/result.json (nothing is written without --out)")
+    run.add_argument("--analyse", action="store_true",
+                     help="add to each iteration (zero-sum game) or step (other games) of result.json the Gramian "
+                          "eigenvalues, Hankel singular values, Cholesky estimates and Theorem 1 check of the "
+                          "players' belief models")
+    run.add_argument("--no-models", action="store_true",
+                     help="leave the belief models of the steps out of result.json (they let `run --from` analyse "
+                          "the run later, but grow as the cube of the rounds in full-order runs: 2.3 MB after 20 "
+                          "rounds of the paper's example, 250 MB after 100)")
+    run.add_argument("--plot", action="store_true",
+                     help="also draw DIR/dynamics.png/.pdf (costs, certificate and orders against the round) and, "
+                          "with --analyse, DIR/spectra (Gramian eigenvalues and Hankel singular values of every "
+                          "player's belief models) and DIR/cholesky (Cholesky estimates of the first player's)")
+    run.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
+    run.set_defaults(handler=run_command, draws_with_out=False,
+                     outputs=("result.json", "dynamics.png", "dynamics.pdf", "spectra.png", "spectra.pdf",
+                              "cholesky.png", "cholesky.pdf"))
+
+
+_HEADER = f"{'k':>3} {'order_min':>9} {'order_max':>9} {'cost_min':>18} {'cost_max':>18} {'gap':>11} {'seconds':>8}"
+
+
+def _row(it: Iteration) -> str:
+    return (f"{it.k:>3} {it.order_min:>9} {it.order_max:>9} {it.cost_min:>18.12g} "
+            f"{it.cost_max:>18.12g} {it.gap:>11.3e} {it.seconds:>8.3f}")
+
+
+def _step_header(game: Game) -> str:
+    costs = " ".join(f"{'J_' + name:>14}" for name in game.names)
+    return f"{'k':>3} {'player':>8} {'orders':>16} {costs} {'improvement':>12} {'seconds':>8}"
+
+
+def _step_row(step: Step) -> str:
+    orders = "/".join(str(step.orders[name]) for name in step.orders)
+    costs = " ".join(f"{'unstable':>14}" if step.costs is None else f"{step.costs[name]:>14.9g}"
+                     for name in step.orders)
+    gain = "n/a" if step.improvement is None else f"{step.improvement:.3e}"
+    return f"{step.k:>3} {step.player:>8} {orders:>16} {costs} {gain:>12} {step.seconds:>8.3f}"
+
+
+def _printer(game: Game, quiet: bool) -> Any:
+    """callback(step) printing the zero-sum iterations or the steps of a general game as they finish."""
+    pending: list[Step] = []
+
+    def show(step: Step) -> None:
+        if quiet:
+            return
+        if not game.zero_sum:
+            print(_step_row(step), flush=True)
+            return
+        pending.append(step)
+        if len(pending) == 2:
+            print(_row(Iteration.from_steps(game, pending)), flush=True)
+            pending.clear()
+
+    return show
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """`run`: the dynamics, printed as they go, certified at the end, written to DIR/result.json."""
+    if args.plot and args.out is None:
+        raise InvalidGameError("--plot draws into the output directory: give --out DIR")
+    if args.saved is not None:
+        return _run_saved(args)
+    game = game_of(args)
+    if args.horizon is not None:
+        game = game.replace(horizon=args.horizon)
+    check_horizon(game)
+    if game.horizon is not None and args.analyse:
+        raise InvalidGameError("--analyse is for stationary games (Gramians of time-invariant belief models); "
+                               f"this game has a horizon of {game.horizon} stages")
+    if args.first is not None:
+        game.check_player(args.first)
+    tol, rtol = tolerances(args)
+    settings = dict(first=args.first, tol=tol, rtol=rtol, schedule=args.schedule, max_order=args.max_order,
+                    information=args.information, compression=compression(args))
+    if args.analyse and not args.full_order:
+        print("note: --analyse counts the eigenvalues of the full belief models, so the dynamics run at full order "
+              "(the paper's algorithm, as with --full-order)")
+    if settings["compression"] == "none" and args.max_order is None:
+        _say_full_order_cost(game, args)
+    _say_horizon_cost(game, args.iterations)
+    if not args.quiet:
+        print(_HEADER if game.zero_sum else _step_header(game), flush=True)
+    done: list[Step] = []
+    stopping = threading.Event()
+    show = _printer(game, args.quiet)
+
+    def record(step: Step) -> None:  # in the worker thread
+        if stopping.is_set():  # the main thread has stopped: end the worker quietly
+            raise KeyboardInterrupt
+        done.append(step)
+        show(step)
+
+    interrupted: BaseException | None = None
+    certificate = True
+    try:
+        result = in_worker(lambda: best_response_dynamics(game, args.iterations, throw=False, callback=record,
+                                                          stop_at_roundoff=not args.all_iterations, **settings))
+    except KeyboardInterrupt as exc:  # at once, also during a long step: keep the steps that finished
+        stopping.set()
+        interrupted = exc
+        result = interrupted_result(game, tuple(done), **settings)
+    try:
+        _summarise(result)
+        result.nash_conv  # noqa: B018 - the final certificate, kept by the result for result.json
+        extra, analysis = _perfect_information(result), None
+        if args.analyse and args.out is not None and interrupted is None:
+            analysis = analyse_dynamics(result)
+    except KeyboardInterrupt as exc:  # the iterations are finished: write them without what was cut short
+        interrupted, certificate, extra = interrupted or exc, False, {}
+    if args.out is not None:
+        if args.analyse and analysis is None:
+            extra.update(analysis=None, analysis_skipped="interrupted before the belief analysis finished")
+        data = {**run_record(result, analysis=analysis, models=not args.no_models), **extra}
+        if not certificate and data["nash_conv"] is None:
+            data["nash_conv_reason"] = "not computed: the command was stopped"
+        write_final(args.out / "result.json", "run", data, args.command_line)
+        print(f"wrote {args.out / 'result.json'}")
+        if args.plot and interrupted is None:
+            _plot_run(data, analysis, args.out)
+    if result.failure is not None:
+        hint = _threshold_hint(game, result.failure, args) if isinstance(result.failure, UnboundedGameError) else None
+        print(f"beliefgames: error: {printable(result.failure)}" + (f"; {hint}" if hint else ""), file=sys.stderr)
+        return EXIT_FAILED
+    if interrupted is not None:
+        print(f"beliefgames: interrupted ({signal_name(interrupted)}); the finished iterations are kept",
+              file=sys.stderr)
+        return exit_code(interrupted)
+    return 0
+
+
+def _say_full_order_cost(game: Game, args: argparse.Namespace) -> None:
+    """Before a full-order run: say when it would be refused (ORDER_LIMIT, memory) or take long."""
+    rounds = MAX_ROUNDS if args.iterations is None else args.iterations
+    plan = full_order_plan(game, rounds, first=args.first, schedule=args.schedule)
+    avoid = "the default (belief states kept to round-off) or --max-order R keeps the orders small"
+    upto = "" if args.iterations is not None else f" (if it has not converged earlier; at most {MAX_ROUNDS} rounds)"
+    if plan.refused is not None:
+        k, player, why = plan.refused
+        print(f"note: at full order the run stops in round {k}{upto}: the best response of {quoted(player)} would "
+              f"have {why}; {avoid}")
+    elif plan.seconds > LONG_RUN_SECONDS:
+        largest = max(size for _, _, size in plan.orders)
+        print(f"note: at full order this run takes roughly {plan.seconds / 60:.0f} min{upto} (orders up to "
+              f"{largest}); {avoid}")
+
+
+def _say_horizon_cost(game: Game, rounds: int | None) -> None:
+    """Before a finite-horizon run: say when it takes long (a round is one best response per player over
+    the T stages, :func:`~beliefgames.evaluation.horizon_seconds`); the memory was checked already."""
+    per_round = horizon_seconds(game, len(game.names))
+    if per_round * (rounds or 1) > LONG_RUN_SECONDS:
+        total = "" if rounds is None else f", about {per_round * rounds / 60:.0f} min for {rounds} round(s)"
+        print(f"note: a horizon of {game.horizon} stages takes roughly {per_round:.0f} s per round{total}; a "
+              "shorter horizon, or the stationary game, is faster")
+
+
+def _run_saved(args: argparse.Namespace) -> int:
+    """`run --from RESULT.json --analyse/--plot --out DIR`: analyse or plot a saved run again."""
+    refuse_with_from(args, _RUN_ONLY, "the saved run's settings are kept; run the game itself to change them")
+    if not (args.analyse or args.plot) or args.out is None:
+        raise InvalidGameError("run --from RESULT.json analyses (--analyse) or plots (--plot) a saved run again: "
+                               "give one or both, and --out DIR")
+    saved = load_result(args.saved)
+    saved.require_run("analyse or plot")
+    if not saved.data["steps"]:
+        raise InvalidGameError(f"{args.saved}: the saved run has no completed step to analyse or plot")
+    _note_failed(saved)
+    data, analysis = saved.data, None
+    if args.analyse:
+        analysis = analyse_dynamics(saved)
+        attach_analysis(data, analysis)
+        write_final(args.out / "result.json", "run", without_provenance(data), args.command_line)
+        print(f"wrote {args.out / 'result.json'} (the saved run with the belief analysis)")
+    if args.plot:
+        _plot_run(data, analysis, args.out)
+    return 0
+
+
+def _plot_run(data: dict[str, Any], analysis: Any, out: Path) -> None:
+    from ..plotting import plot_cholesky, plot_dynamics, plot_spectra, save
+
+    paths, skipped = save(plot_dynamics(data), out, "dynamics"), ""
+    if analysis:
+        paths += save(plot_spectra(analysis), out, "spectra")
+        stable = [name for name in data["players"] if any(
+            name in part and part[name].cholesky is not None for part in analysis)]
+        if stable:  # the first player with a Schur-stable model (pursuit-evasion: the evader)
+            paths += save(plot_cholesky(analysis, stable[0]), out, "cholesky")
+        else:
+            skipped = "; no cholesky figure: no player has a Schur-stable belief model"
+    else:
+        skipped = " (--analyse adds the spectra and Cholesky figures)"
+    print("wrote " + ", ".join(str(p) for p in paths if p.suffix == ".png") + " (and .pdf)" + skipped)
+
+
+def _perfect_information(result: DynamicsResult) -> dict[str, Any]:
+    """Print the perfect-information value(s) and the price of partial information; returns what result.json
+    holds of them."""
+    found = price_of_partial_information(result)
+    game, exc = result.game, found.error
+    if exc is not None:
+        what = f"no saddle point ({exc.condition})" if game.zero_sum else f"no feedback Nash equilibrium found ({exc})"
+        print(f"perfect-information game: {printable(what)}")
+    elif not game.zero_sum:
+        costs = ", ".join(f"{k} {v:.9g}" for k, v in (found.values or {}).items())
+        line = f"perfect-information (feedback Nash) costs {costs}"
+        if isinstance(found.price, dict):
+            line += "; price of partial information " + ", ".join(f"{k} {v:.6g}" for k, v in found.price.items())
+        print(line)
+    elif found.value is not None:
+        line = f"perfect-information value {found.value:.12g}" + ("" if game.horizon is None else
+                                                                   " (total over the horizon)")
+        if isinstance(found.price, tuple):
+            line += f"; price of partial information in [{found.price[0]:.6g}, {found.price[1]:.6g}]"
+        print(line)
+    return found.to_dict()
+
+
+def _summarise(result: DynamicsResult) -> None:
+    game = result.game
+    if game.zero_sum:
+        bracket = result.value_bracket
+        if bracket is not None:
+            low, high = bracket
+            crossed = ": negative, the bounds meet to round-off" if high < low else ""
+            print(f"value bracket after {len(result.iterations)} iteration(s): [{low:.12g}, {high:.12g}] "
+                  f"(width {high - low:.3e}{crossed})")
+            if game.horizon is not None:
+                T = game.horizon
+                print(f"horizon {T}: total costs; per stage [{low / T:.12g}, {high / T:.12g}]")
+    elif result.steps and result.status != "failed":
+        nc = result.nash_conv
+        if nc is None:
+            print(f"final profile: no certificate ({result.known_certificate()[1]})")
+        else:
+            gains = ", ".join(f"{k} {v:.3e}" for k, v in nc.improvements.items()) if nc.costs else "unstable"
+            total = "n/a" if nc.total is None else f"{nc.total:.3e}"
+            print(f"final profile after {result.rounds} round(s): NashConv {total} (gains from deviating alone: "
+                  f"{gains})")
+    why = {"round-off": " (the certificate reached round-off; --all-iterations runs every iteration)",
+           "tol": " (the certificate met its tolerance)"}.get(result.stopped_by or "", "")
+    print(f"status: {result.status}{why}")
+
+
+def _threshold_hint(game: Game, failure: UnboundedGameError, args: argparse.Namespace) -> str | None:
+    """For an unbounded zero-sum run: how far R2 is from bounding the iterations up to the failing one
+    (:func:`beliefgames.paper.studies.bounding_scales`, with the run's own settings)."""
+    scales = bounding_scales(game, failure.iteration, first=args.first, information=args.information,
+                             compression=compression(args))
+    if scales is None:
+        return None
+    first, upto = scales
+    if failure.iteration == 1:
+        what = f"by at least {first:.3g} for the first iteration to be bounded"
+    else:
+        what = (f"by at least {first:.3g} for the first iteration to be bounded and by {upto:.3g} for "
+                f"{failure.iteration} iterations")
+    return (f"hint: R2 must be scaled (R2 -> s R2) {what}; `beliefgames threshold ... -k K` finds it for the K "
+            "you need")
+
+
+# --- the final profile of reduce and simulate -----------------------------------------------------
+
+def _profile(args: argparse.Namespace) -> tuple[Game, dict[str, Any], Any, int]:
+    """(game, final profile, information, rounds) of the command: from --from FILE, or by running the dynamics."""
+    if getattr(args, "saved", None) is not None:
+        return _profile_from_file(args)
+    if getattr(args, "order", None) is not None:
+        raise InvalidGameError("--order picks a reduced profile of a saved reduce.json: use it with --from")
+    game = game_of(args)
+    check_horizon(game)
+    tol, rtol = tolerances(args)
+    rounds = args.iterations
+    if rounds is None and args.tol is None and args.default_rounds is not None:  # simulate: a quick look
+        rounds, tol, rtol = args.default_rounds, None, None
+    result = in_worker(lambda: best_response_dynamics(game, rounds, tol=tol, rtol=rtol, information=args.information,
+                                                      max_order=args.max_order, throw=False,
+                                                      compression=compression(args)))
+    if result.failure is not None:
+        raise DynamicsFailed(f"the dynamics failed: {result.failure}")
+    if result.status == "not_converged":
+        print(f"dynamics: not converged within {result.rounds} round(s) (--tol); using the final profile")
+    return game, result.profile, result.information, result.rounds
+
+
+def _profile_from_file(args: argparse.Namespace) -> tuple[Game, dict[str, Any], Any, int]:
+    """(game, profile, information, rounds) of --from FILE: the strategies as they were saved."""
+    refuse_with_from(args, _DYNAMICS_ONLY, "the saved strategies are used as they are")
+    saved = load_result(args.saved, order=getattr(args, "order", None))
+    check_horizon(saved.game)
+    _note_failed(saved)
+    return saved.game, saved.profile, saved.data.get("information"), saved.rounds
+
+
+def _note_failed(saved: Any) -> None:
+    failure = saved.data.get("failure") if saved.kind == "run" else None
+    if isinstance(failure, dict):
+        print(f"note: the saved run failed ({printable(failure.get('message'))}); its strategies are those of the "
+              "steps before the failure")
+
+
+# --- reduce ---------------------------------------------------------------------------------------
+
+def add_reduce(sub: Any) -> None:
+    """`beliefgames reduce`."""
+    reduce = sub.add_parser(
+        "reduce", help="exploitability of reduced-order strategies against the order",
+        description="Runs the dynamics (K rounds, or until converged) or reads saved strategies (--from), "
+                    "reduces every strategy of the final profile to each order by balanced "
+                    "truncation of its stable part (unstable modes are kept) and certifies each reduced "
+                    "profile exactly against true best responses in the full game: its exploitability (zero-sum "
+                    "game) or NashConv (any other game).",
+    )
+    add_game_source(reduce, saved=_FROM_PROFILE.format(order=""), metavar="FILE.json")
+    add_dynamics_options(reduce, whose="the dynamics whose final profile is reduced")
+    add_information(reduce)
+    reduce.add_argument("--orders", type=orders, default=[1, 2, 4, 8, 16, 32], metavar="R1,R2,...",
+                        help="orders to reduce to (default 1,2,4,8,16,32)")
+    reduce.add_argument("--out", type=Path, default=None, metavar="DIR",
+                        help="write DIR/reduce.json and DIR/reduce.png/.pdf")
+    reduce.set_defaults(handler=reduce_command, draws_with_out=True,
+                        outputs=("reduce.json", "reduce.png", "reduce.pdf"))
+
+
+def reduce_command(args: argparse.Namespace) -> int:
+    """`reduce`: the certificate of the final profile reduced to each order."""
+    from ..reduction import order_study
+
+    game, profile, information, rounds = _profile(args)
+    rows = in_worker(lambda: order_study(game, profile, args.orders, information=information or "predictor"))
+    full = "/".join(str(s.order) for s in profile.values())
+    costs = evaluate(game, profile).costs
+    if costs is None:  # order_study refused it already
+        raise InvalidGameError("the profile to reduce has an unstable closed loop")
+    if game.zero_sum:
+        first, second = game.names
+        value = costs[first]
+        print(f"pair of iteration {rounds}: orders {profile[first].order} and {profile[second].order}, "
+              f"value about {value:.10g}")
+        print(f"{'order':>5} {'min':>4} {'max':>4} {'exploitability':>15} {'relative':>10} {'bound min':>10} "
+              f"{'bound max':>10}")
+    else:
+        value = cost_scale(costs)
+        print(f"profile after {rounds} round(s): orders {full}; relative to the largest |cost| {value:.6g}")
+        print(f"{'order':>5} {'orders':>16} {'NashConv':>15} {'relative':>10} {'largest bound':>14}")
+    for r in rows:
+        print(_reduce_row(game, r, value))
+    if any(r.nash_conv is None for r in rows):
+        print("unbounded: a best response against the reduced strategies drives its cost to minus infinity "
+              "(reason in reduce.json)")
+    if args.out is not None:
+        with signals_deferred():
+            save_reduce(args.out / "reduce.json", game, profile, rows, rounds, value, command=args.command_line)
+        from ..plotting import figure_reduce
+
+        figure_reduce(rows, value, game, profile, rounds, args.out)
+        print(f"wrote {args.out / 'reduce.json'} and {args.out / 'reduce.png'}")
+    return 0
+
+
+def _reduce_row(game: Game, r: Any, value: float) -> str:
+    if game.zero_sum:
+        ex = r.exploitability
+        cells = (f"{ex.total:>15.4e} {ex.total / abs(value):>10.2e}" if ex is not None
+                 else f"{'unbounded':>15} {'':>10}")
+        return (f"{r.order:>5} {r.order_min:>4} {r.order_max:>4} {cells} {r.error_bound_min:>10.2e} "
+                f"{r.error_bound_max:>10.2e}")
+    nc = r.nash_conv
+    total = None if nc is None else nc.total
+    cells = (f"{total:>15.4e} {total / abs(value):>10.2e}" if total is not None
+             else f"{'unbounded' if nc is None else 'unstable':>15} {'':>10}")
+    orders_of = "/".join(str(o) for o in r.orders.values())
+    return f"{r.order:>5} {orders_of:>16} {cells} {max(r.error_bounds.values()):>14.2e}"
+
+
+# --- simulate -------------------------------------------------------------------------------------
+
+def add_simulate(sub: Any) -> None:
+    """`beliefgames simulate`."""
+    simulate = sub.add_parser(
+        "simulate", help="Monte Carlo simulation of the final profile, with beliefs and plots",
+        description="Runs best-response dynamics (K rounds, or until converged) or reads saved strategies "
+                    "(--from), simulates the final profile on the real "
+                    "game (state, every player's filter, all noises) and writes DIR/simulation.json "
+                    "(average_costs, ci95, analytic_costs per player; for the zero-sum game also average_cost, "
+                    "analytic_cost of J), a time plot of states and beliefs with the running average costs, and "
+                    "for a relative double-integrator game (pursuit-evasion) the absolute positions, each "
+                    "player's estimate of the other and covariance ellipses.",
+    )
+    add_game_source(simulate, saved=_FROM_PROFILE.format(order=", or with --order R a reduced one"),
+                    metavar="FILE.json")
+    add_dynamics_options(simulate, whose="the dynamics whose final profile is simulated", default_rounds=6)
+    simulate.add_argument("--order", type=nonnegative_int, default=None, metavar="R",
+                          help="with --from DIR/reduce.json: simulate the profile reduced to order R")
+    add_information(simulate)
+    simulate.add_argument("--steps", type=positive_int, default=1000, metavar="T", help="time steps (default 1000)")
+    simulate.add_argument("--runs", type=positive_int, default=200, metavar="R", help="independent runs (default 200)")
+    simulate.add_argument("--seed", type=nonnegative_int, default=0, metavar="S")
+    simulate.add_argument("--positions", action="store_true",
+                          help="plot absolute positions: the state is [px, py, vx, vy] = pursuer - evader (on by "
+                               "default for the pursuit-evasion examples)")
+    simulate.add_argument("--pursuer-start", type=pair, default=(0.0, 0.0), metavar="X,Y", help="default 0,0")
+    simulate.add_argument("--evader-start", type=pair, default=(100.0, 0.0), metavar="X,Y", help="default 100,0")
+    simulate.add_argument("--out", type=Path, required=True, metavar="DIR")
+    simulate.set_defaults(handler=simulate_command, draws_with_out=True,
+                          outputs=("simulation.json", "simulation_states.png", "simulation_states.pdf",
+                                   "simulation_positions.png", "simulation_positions.pdf"))
+
+
+def simulate_command(args: argparse.Namespace) -> int:
+    """`simulate`: Monte Carlo of the final profile, written before its figures."""
+    from ..plotting import figure_positions, figure_simulation
+    from ..simulation import absolute_positions, beliefs, relative_start, simulate
+
+    game, profile, _, rounds = _profile(args)
+    positions = args.positions or args.example in PLANAR_POSITIONS
+    if positions and (game.n != 4 or not game.zero_sum):
+        raise InvalidGameError("--positions needs a two-player zero-sum game with state [px, py, vx, vy] (n = 4)")
+    x0_mean = game.x0_mean
+    if positions and not np.any(x0_mean):
+        x0_mean = relative_start(args.pursuer_start, args.evader_start)
+    sim = in_worker(lambda: simulate(game, profile, steps=args.steps, runs=args.runs, seed=args.seed,
+                                     x0_mean=x0_mean))
+    believed = {name: beliefs(s, sim.xi[name], game.X0) if s.model is not None else None for name, s in profile.items()}
+    labels = ["px", "py", "vx", "vy"] if positions else None
+    extra: dict[str, Any] = {"iterations": rounds}
+    if positions:
+        extra.update(pursuer_start=list(args.pursuer_start), evader_start=list(args.evader_start),
+                     noise_assigned_to="evader")
+    # before the figures: a figure never costs the simulation
+    write_final(args.out / "simulation.json", "simulate", simulation_record(sim, extra=extra), args.command_line)
+    figure_simulation(sim, believed, args.out, labels)
+    if positions:
+        first, second = game.names
+        abs_pos = absolute_positions(game, sim, args.pursuer_start)
+        figure_positions(abs_pos, believed[first], believed[second], args.out)
+    for name in (game.names[:1] if game.zero_sum else game.names):
+        lo, hi = sim.ci95s[name]
+        exact = sim.analytic_costs
+        analytic = "unstable closed loop" if exact is None else f"{exact[name]:.6g}"
+        who = "" if game.zero_sum else f" of player {quoted(name)}"
+        print(f"average cost{who} over {args.runs} runs of {args.steps} steps (after {sim.burn_in}): "
+              f"{sim.average_costs[name]:.6g}, 95% CI [{lo:.6g}, {hi:.6g}]; analytic {analytic}")
+    print(f"wrote {args.out / 'simulation.json'} and figures in {args.out}")
+    return 0

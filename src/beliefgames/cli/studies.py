@@ -1,0 +1,274 @@
+"""The sub-commands that study a game beyond one run: `information` (what the newest measurement is
+worth), `horizon` (finite horizons against the stationary game), `threshold` (how negative R2 must
+be) and `equilibria` (every equilibrium the starts find).  Each handler parses, calls the library
+and prints."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InvalidGameError, SolverError
+from ..examples import EXAMPLES
+from ..game import Game
+from ..io import load_game
+from ..results import load_result, save_equilibria
+from .options import (add_full_order, add_game_source, add_information, add_study_sources, add_tolerance,
+                      compression, game_of, horizon, nonnegative_float, nonnegative_int, orders, positive_float,
+                      positive_int, study_sources, study_tolerance)
+from .process import EXIT_FAILED, exit_code, in_worker, quoted, signal_name, signals_deferred, write_final
+
+__all__ = ["add_equilibria", "add_horizon", "add_information_study", "add_threshold"]
+
+
+def _each_study(sources: list[tuple[str, Game]], study_of: Callable[[str, Game], Any],
+                show: Callable[[str, Game, Any], None]) -> tuple[list[Any], BaseException | None]:
+    """Run ``study_of(name, game)`` for each source and ``show`` it; a stop signal ends the loop and
+    returns the finished studies with the interrupt, so that they are still written."""
+    studies: list[Any] = []
+    try:
+        for name, game in sources:
+            study = in_worker(lambda: study_of(name, game))  # noqa: B023 - run at once; a stop is handled at once
+            studies.append(study)
+            show(name, game, study)
+    except KeyboardInterrupt as exc:
+        return studies, exc
+    return studies, None
+
+
+def _write_studies(args: argparse.Namespace, stem: str, kind: str, studies: list[Any],
+                   figure: Callable[[list[Any], Path], Any]) -> None:
+    """With --out: DIR/<stem>.json (the finished studies, even of a stopped command) and its figure."""
+    if args.out is None or not studies:
+        return
+    write_final(args.out / f"{stem}.json", kind, {"studies": [s.to_dict() for s in studies]}, args.command_line)
+    figure(studies, args.out)
+    print(f"wrote {args.out / f'{stem}.json'} and {args.out / f'{stem}.png'}")
+
+
+def _study_exit(stopped: BaseException | None, studies: list[Any]) -> int:
+    if stopped is None:
+        return 0
+    print(f"beliefgames: interrupted ({signal_name(stopped)}); {len(studies)} finished stud"
+          f"{'y is' if len(studies) == 1 else 'ies are'} kept", file=sys.stderr)
+    return exit_code(stopped)
+
+
+# --- information ----------------------------------------------------------------------------------
+
+def add_information_study(sub: Any) -> None:
+    """`beliefgames information`."""
+    info = sub.add_parser(
+        "information", help="what the newest measurement is worth: value brackets under each information pattern",
+        description="For two-player zero-sum games, runs the best-response dynamics with both players in "
+                    "predictor form (u_t uses y up to t-1, the paper's class), both in filter form (u_t uses y_t "
+                    "too), and one of each, each to a certified value bracket, and reports what each player gains "
+                    "from acting on its newest measurement. Default games: paper and pursuit-evasion.",
+    )
+    add_study_sources(info)
+    add_full_order(info)
+    info.add_argument("--iterations", "-k", type=positive_int, default=40, metavar="K",
+                      help="largest number of iterations per pattern (default 40)")
+    add_tolerance(info, 1e-9, "stop each run once its gap is at most EPS times the largest |cost|")
+    info.add_argument("--out", type=Path, default=None, metavar="DIR",
+                      help="write DIR/information.json and DIR/information.png/.pdf")
+    info.set_defaults(handler=information_command, draws_with_out=True,
+                      outputs=("information.json", "information.png", "information.pdf"))
+
+
+def information_command(args: argparse.Namespace) -> int:
+    """`information`: value brackets by information pattern for each game."""
+    from ..paper.studies import PATTERNS, check_information_study, figure_information, information_study
+
+    def show(name: str, game: Game, study: Any) -> None:
+        first, second = game.names
+        print(f"{name}: value brackets by information pattern ({first} / {second})")
+        for label, (low, high) in study.brackets.items():
+            a, b = PATTERNS[label]
+            print(f"  {a:>9} / {b:<9} [{low:.10f}, {high:.10f}]  ({study.iterations[label]} iterations, "
+                  f"{study.status[label]})")
+        for what, (lo, hi) in study.gains.items():
+            print(f"  gain of the newest measurement, {what}: {lo:.6g} to {hi:.6g}")
+
+    sources = study_sources(args)
+    for _, game in sources:  # every refusal before the first study runs
+        check_information_study(game)
+    studies, stopped = _each_study(sources, lambda name, game: information_study(
+        game, name, iterations=args.iterations, **study_tolerance(args), compression=compression(args)), show)
+    _write_studies(args, "information", "information", studies, figure_information)
+    return _study_exit(stopped, studies)
+
+
+# --- horizon --------------------------------------------------------------------------------------
+
+def add_horizon(sub: Any) -> None:
+    """`beliefgames horizon`."""
+    hz = sub.add_parser(
+        "horizon", help="the value of finite-horizon games against the horizon T, and the stationary limit",
+        description="For two-player zero-sum games, brackets the value of the T-stage game (expected total "
+                    "cost, prior and terminal weight included) for a range of horizons and compares the value "
+                    "per stage with the stationary game's average cost. Default games: paper and pursuit-evasion.",
+    )
+    add_study_sources(hz)
+    add_full_order(hz)
+    hz.add_argument("--horizons", type=orders, default=[1, 2, 5, 10, 20, 50, 100, 200, 500], metavar="T1,T2,...",
+                    help="horizons to bracket (default 1,2,5,10,20,50,100,200,500)")
+    hz.add_argument("--iterations", "-k", type=positive_int, default=20, metavar="K",
+                    help="largest number of iterations per horizon (default 20)")
+    add_tolerance(hz, 1e-7, "stop each run once its gap is at most EPS times the largest |cost| (the same "
+                            "relative accuracy per stage; with --absolute-tol: a gap per stage of at most EPS)")
+    hz.add_argument("--out", type=Path, default=None, metavar="DIR", help="write DIR/horizons.json and the figure")
+    hz.set_defaults(handler=horizon_command, draws_with_out=True,
+                    outputs=("horizons.json", "horizons.png", "horizons.pdf"))
+
+
+def horizon_command(args: argparse.Namespace) -> int:
+    """`horizon`: the T-stage values against T and the stationary value, for each game."""
+    from ..paper.studies import check_horizon_study, figure_horizons, horizon_study
+
+    sources = study_sources(args)
+    for _, game in sources:  # every refusal before the first study runs
+        check_horizon_study(game, args.horizons, args.iterations)
+
+    def show(name: str, game: Game, study: Any) -> None:
+        lo, hi = study.stationary
+        print(f"{name}: stationary value (average cost per stage) in [{lo:.10f}, {hi:.10f}]")
+        print(f"  {'T':>6} {'value bracket (total)':>38} {'per stage':>14} {'minus stationary':>17} {'k':>3} "
+              f"{'seconds':>8}")
+        for T, (a, b), mid, gap, k, sec in zip(study.horizons, study.brackets, study.value_per_stage,
+                                               study.difference_from_stationary, study.iterations, study.seconds):
+            print(f"  {T:>6} [{a:>17.10g}, {b:>17.10g}] {mid:>14.9f} {gap:>17.3e} {k:>3} {sec:>8.2f}")
+
+    studies, stopped = _each_study(sources, lambda name, game: horizon_study(
+        game, name, args.horizons, iterations=args.iterations, **study_tolerance(args),
+        compression=compression(args)), show)
+    _write_studies(args, "horizons", "horizon", studies, figure_horizons)
+    return _study_exit(stopped, studies)
+
+
+# --- threshold ------------------------------------------------------------------------------------
+
+def add_threshold(sub: Any) -> None:
+    """`beliefgames threshold`."""
+    th = sub.add_parser(
+        "threshold", help="how negative R2 must be for the first K iterations of a zero-sum game to be bounded",
+        description="Finds the least scale s such that R2 -> s R2 keeps every best response of the first K "
+                    "iterations bounded (the paper's condition R2 + B'PB < 0, Section III-B), by bracketing and "
+                    "bisection; both ends of the bracket are checked by running the dynamics. The threshold "
+                    "tightens with K: give the K you intend to run.",
+    )
+    add_game_source(th)
+    th.add_argument("--iterations", "-k", type=positive_int, default=10, metavar="K",
+                    help="iterations that must stay bounded (default 10)")
+    th.add_argument("--tol", "--rtol", dest="rtol", type=positive_float, default=1e-3, metavar="EPS",
+                    help="relative width of the bracket on s (default 1e-3; the search also ends when the bracket "
+                         "is two adjacent floating-point numbers); --rtol is the former name")
+    th.add_argument("--first", default=None, metavar="PLAYER",
+                    help="who responds first in each round, as in `run --first` (default: the game's first player)")
+    th.add_argument("--horizon", type=horizon, default=None, metavar="T",
+                    help="a finite horizon of T stages, as in `run --horizon`")
+    add_information(th)
+    add_full_order(th)
+    th.add_argument("--out", type=Path, default=None, metavar="DIR", help="write DIR/threshold.json")
+    th.set_defaults(handler=threshold_command, draws_with_out=False, outputs=("threshold.json",))
+
+
+def threshold_command(args: argparse.Namespace) -> int:
+    """`threshold`: the least scale of R2 that bounds the first K iterations."""
+    from ..paper.studies import boundedness_threshold
+
+    game = game_of(args)
+    found = in_worker(lambda: boundedness_threshold(game, args.iterations, rtol=args.rtol, first=args.first,
+                                                    information=args.information, horizon=args.horizon,
+                                                    compression=compression(args)))
+    R2 = np.array2string(found.R2, precision=6, separator=", ")
+    print(f"the first {args.iterations} iteration(s) are bounded for R2 scaled by s >= {found.scale:.6g}: R2 = {R2}")
+    f = found.failure
+    if found.unbounded_scale is not None and f is not None:
+        print(f"at s = {found.unbounded_scale:.6g} the best response of player {quoted(f.player)} in iteration "
+              f"{f.iteration} is unbounded")
+    if args.out is not None:
+        write_final(args.out / "threshold.json", "threshold", found.to_dict(), args.command_line)
+        print(f"wrote {args.out / 'threshold.json'}")
+    return 0
+
+
+# --- equilibria -----------------------------------------------------------------------------------
+
+def add_equilibria(sub: Any) -> None:
+    """`beliefgames equilibria`."""
+    eq = sub.add_parser(
+        "equilibria", help="every Nash equilibrium the starts find, repelling ones included, each certified",
+        description="Solves the equilibrium conditions (every strategy equal to its best response, compared by "
+                    "frequency responses) by a Newton-type method from several starts: plain best-response "
+                    "dynamics from zero in each order of play, the certainty-equivalent profiles of the "
+                    "perfect-information feedback Nash equilibria, random stable profiles and a saved profile "
+                    "(--from). Lists only equilibria whose exact NashConv is at most --tol times the largest "
+                    "|cost|, and says for each which start found it and whether plain best-response dynamics "
+                    "from that start converge to it. Exit 1 when none is found.",
+    )
+    add_game_source(eq, saved="a result.json (or reduce.json, simulation.json) whose profile is a further start")
+    eq.add_argument("--starts", type=nonnegative_int, default=8, metavar="N", help="random starts (default 8)")
+    eq.add_argument("--seed", type=nonnegative_int, default=0, metavar="S", help="seed of the random starts")
+    eq.add_argument("--max-order", type=nonnegative_int, default=None, metavar="R",
+                    help="bound the strategies' orders (default: kept to round-off)")
+    eq.add_argument("--tol", type=nonnegative_float, default=1e-10, metavar="EPS",
+                    help="certify an equilibrium when its NashConv is at most EPS times the largest |cost| "
+                         "(default 1e-10)")
+    add_information(eq)
+    eq.add_argument("--out", type=Path, default=None, metavar="DIR",
+                    help="write DIR/equilibria.json and DIR/equilibria.png/.pdf")
+    eq.set_defaults(handler=equilibria_command, draws_with_out=True,
+                    outputs=("equilibria.json", "equilibria.png", "equilibria.pdf"))
+
+
+def _costs(costs: dict[str, float]) -> str:
+    return ", ".join(f"{quoted(name)} {c:.10g}" for name, c in costs.items())
+
+
+def equilibria_command(args: argparse.Namespace) -> int:
+    """`equilibria`: every certified equilibrium the starts find, and the perfect-information ones."""
+    from ..equilibrium_search import equilibria, figure_equilibria
+    from ..perfect_information import feedback_nash_equilibria
+
+    game = EXAMPLES[args.example]() if args.example else (load_game(args.game_file) if args.game_file else None)
+    profiles = []
+    if args.saved is not None:
+        saved = load_result(args.saved)
+        game = game or saved.game
+        profiles.append(saved.profile)
+    if game is None:
+        raise InvalidGameError("give a game file, --example NAME, or --from RESULT.json")
+    found = equilibria(game, starts=args.starts, seed=args.seed, max_order=args.max_order,
+                       information=args.information, tol=args.tol, profiles=profiles)
+    try:
+        perfect = feedback_nash_equilibria(game, seed=args.seed) if game.horizon is None else []
+    except SolverError:
+        perfect = []
+    tried = (f"{len(game.names)} dynamics start(s), {len(perfect)} perfect-information start(s), {args.starts} "
+             f"random start(s){', the saved profile' if profiles else ''}")
+    if not found:
+        print(f"beliefgames: error: no equilibrium certified to --tol {args.tol:g} from {tried}", file=sys.stderr)
+        return EXIT_FAILED
+    print(f"{len(found)} equilibri{'um' if len(found) == 1 else 'a'} certified (from {tried}):")
+    for k, e in enumerate(found, 1):
+        orders_of = "/".join(str(o) for o in e.orders.values())
+        reach = {True: "attracting", False: "not reached by the dynamics from its start", None: ""}[e.attracting]
+        print(f"  #{k}: costs {_costs(e.costs)}; NashConv {e.nash_conv.total:.2e}; orders {orders_of}; found by "
+              f"{e.start} ({e.method}, {e.iterations} refinement(s)){'; ' + reach if reach else ''}")
+    if perfect:
+        print(f"perfect information: {len(perfect)} feedback Nash equilibri{'um' if len(perfect) == 1 else 'a'}: " +
+              "; ".join(_costs(p.costs) for p in perfect))
+    if args.out is not None:
+        settings = {"information": args.information, "tol": args.tol, "starts": args.starts, "seed": args.seed,
+                    "max_order": args.max_order}
+        with signals_deferred():
+            save_equilibria(args.out / "equilibria.json", game, found, perfect, settings, command=args.command_line)
+        figure_equilibria(found, game, args.out, perfect)
+        print(f"wrote {args.out / 'equilibria.json'} and {args.out / 'equilibria.png'}")
+    return 0
