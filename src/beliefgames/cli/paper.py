@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..paper.experiments import DEFAULT_R2_MARGIN
+from .files import output_dir
 from .options import nonnegative_int, positive_float, positive_int
 from .process import exit_code, write_final
 
@@ -104,7 +105,7 @@ def paper_command(args: argparse.Namespace) -> int:
     """`paper`: the whole study into DIR (default ./paper-study), resumable."""
     from ..paper.report import run_paper_study
 
-    out = PAPER_OUT if args.out is None else args.out
+    out = output_dir(args) or PAPER_OUT
     print(f"writing the study to {out.resolve()}" + ("" if args.out is not None else " (choose with --out DIR)"))
     try:
         path = run_paper_study(out, instances=args.instances, iterations=args.iterations,
