@@ -599,15 +599,25 @@ def _interrupts_held() -> Iterator[None]:
     leaves SIGINT to the parent) only after its interpreter has started and imported beliefgames, and a
     Ctrl-C in that first second raised KeyboardInterrupt there, with a traceback.  The signal mask is
     inherited by the workers, so they start with SIGINT blocked until :func:`_worker_start` ignores it;
-    here it is delivered when the block ends, and the parent stops the pool as for any interrupt."""
+    here it is delivered when the block ends, and the parent stops the pool as for any interrupt.
+
+    The mask is this thread's only: threads that Python does not start (OpenBLAS's) still take the
+    signal, and Python would then raise it here, between starting a worker and sending it its task
+    (the worker then died of "EOFError: Ran out of input" with a traceback).  So the handler also
+    only notes a SIGINT inside the block, and the signal is raised again once the block has ended."""
     if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
         yield
         return
+    noted = []
+    handler = signal.signal(signal.SIGINT, lambda signum, frame: noted.append(signum))
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        signal.signal(signal.SIGINT, handler)
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)  # a SIGINT still pending is delivered here
+    if noted:
+        signal.raise_signal(signal.SIGINT)
 
 
 def _worker_start(parent):
