@@ -119,10 +119,15 @@ def test_table1_layout_and_counts(reference_store):
     assert t["instances"] == SMALL.instances and sum(t["status"].values()) == SMALL.instances
 
 
+#: Games of the interrupted sweeps: the signal comes once 3 are stored, so 150 leave ample room to cut
+#: the sweep short (a full one takes about 20 s here).
+SWEEP_INSTANCES = 150
+
+
 def _sweep_cmd(out, *extra):
     # margin 1: one pass per game (resuming at other margins: tests/test_table1_margin.py), so that the
     # three sweeps of each test below stay quick
-    return [sys.executable, "-m", "beliefgames.cli", "sweep", "--instances", "300", "--iterations", "8",
+    return [sys.executable, "-m", "beliefgames.cli", "sweep", "--instances", str(SWEEP_INSTANCES), "--iterations", "8",
             "--seed", "3", "--chunk-size", "3", "--workers", "1", "--no-progress", "--margin", "1",
             "--out", str(out), *extra]
 
@@ -160,9 +165,9 @@ def test_interrupted_sweep_resumes_to_the_same_store(tmp_path, sig, uninterrupte
     for attempt in range(3):  # a run that finishes before the signal lands proves nothing: retry
         cut = tmp_path / f"cut{attempt}"
         partial, code, err = _interrupt(cut, sig)
-        if partial < 300:
+        if partial < SWEEP_INSTANCES:
             break
-    assert 0 < partial < 300, "the sweep finished before it could be interrupted, three times"
+    assert 0 < partial < SWEEP_INSTANCES, "the sweep finished before it could be interrupted, three times"
     if sig == signal.SIGINT:
         assert code == 130 and b"run the same command to resume" in err and b"Traceback" not in err
     else:
