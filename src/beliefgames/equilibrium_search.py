@@ -345,7 +345,8 @@ def _certified(game, profile, patterns, tol):
         return None
     if nc.costs is None or nc.total is None:
         return None
-    return nc if nc.total <= tol * cost_scale(nc.costs) and nc.epsilon <= tol * cost_scale(nc.costs) else None
+    bound = tol * cost_scale(nc.costs)
+    return nc if nc.total <= bound and nc.epsilon <= bound else None
 
 
 def _same(a, b, tol):

@@ -94,13 +94,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _draws(args: argparse.Namespace) -> bool:
     """Whether the command draws figures (and so needs a usable MPLBACKEND)."""
-    return bool(getattr(args, "plot", False) or (args.draws_with_out and output_dir(args) is not None))
+    return bool(getattr(args, "plot", False) or (getattr(args, "draws_with_out", False) and
+                                                 output_dir(args) is not None))
 
 
 def _command(argv: Sequence[str] | None) -> int:
-    args = build_parser().parse_args(None if argv is None else [str(a) for a in argv])
-    args.command_line = shlex.join(["beliefgames", *(sys.argv[1:] if argv is None else map(str, argv))])
-    args.__dict__.setdefault("draws_with_out", False)
+    words = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    args = build_parser().parse_args(words)
+    args.command_line = shlex.join(["beliefgames", *words])  # saved files say it
     with stop_signals_raise():
         try:
             check_environment(_draws(args))

@@ -26,32 +26,29 @@ from .process import EXIT_FAILED, exit_code, in_worker, quoted, signal_name, sig
 __all__ = ["add_equilibria", "add_horizon", "add_information_study", "add_threshold"]
 
 
-def _each_study(sources: list[tuple[str, Game]], study_of: Callable[[str, Game], Any],
-                show: Callable[[str, Game, Any], None]) -> tuple[list[Any], BaseException | None]:
-    """Run ``study_of(name, game)`` for each source and ``show`` it; a stop signal ends the loop and
-    returns the finished studies with the interrupt, so that they are still written."""
+def _run_studies(args: argparse.Namespace, check: Callable[[Game], Any], study_of: Callable[[str, Game], Any],
+                 show: Callable[[str, Game, Any], None], stem: str, kind: str,
+                 figure: Callable[[list[Any], Path], Any]) -> int:
+    """A study of each game given (:func:`~beliefgames.cli.options.study_sources`): every game is
+    ``check``-ed before the first study runs; each ``study_of(name, game)`` runs in the worker and is
+    ``show``-n; with --out, DIR/<stem>.json and the ``figure`` hold the finished studies, also when a
+    stop signal ended the loop (the command then exits 128 + signal)."""
+    sources = study_sources(args)
+    for _, game in sources:  # every refusal before the first study runs
+        check(game)
     studies: list[Any] = []
+    stopped: BaseException | None = None
     try:
         for name, game in sources:
             study = in_worker(lambda: study_of(name, game))  # noqa: B023 - run at once; a stop is handled at once
             studies.append(study)
             show(name, game, study)
     except KeyboardInterrupt as exc:
-        return studies, exc
-    return studies, None
-
-
-def _write_studies(args: argparse.Namespace, stem: str, kind: str, studies: list[Any],
-                   figure: Callable[[list[Any], Path], Any]) -> None:
-    """With --out: DIR/<stem>.json (the finished studies, even of a stopped command) and its figure."""
-    if args.out is None or not studies:
-        return
-    write_final(args.out / f"{stem}.json", kind, {"studies": [s.to_dict() for s in studies]}, args.command_line)
-    figure(studies, args.out)
-    print(f"wrote {args.out / f'{stem}.json'} and {args.out / f'{stem}.png'}")
-
-
-def _study_exit(stopped: BaseException | None, studies: list[Any]) -> int:
+        stopped = exc
+    if args.out is not None and studies:
+        write_final(args.out / f"{stem}.json", kind, {"studies": [s.to_dict() for s in studies]}, args.command_line)
+        figure(studies, args.out)
+        print(f"wrote {args.out / f'{stem}.json'} and {args.out / f'{stem}.png'}")
     if stopped is None:
         return 0
     print(f"beliefgames: interrupted ({signal_name(stopped)}); {len(studies)} finished stud"
@@ -95,13 +92,9 @@ def information_command(args: argparse.Namespace) -> int:
         for what, (lo, hi) in study.gains.items():
             print(f"  gain of the newest measurement, {what}: {lo:.6g} to {hi:.6g}")
 
-    sources = study_sources(args)
-    for _, game in sources:  # every refusal before the first study runs
-        check_information_study(game)
-    studies, stopped = _each_study(sources, lambda name, game: information_study(
-        game, name, iterations=args.iterations, **study_tolerance(args), compression=compression(args)), show)
-    _write_studies(args, "information", "information", studies, figure_information)
-    return _study_exit(stopped, studies)
+    return _run_studies(args, check_information_study, lambda name, game: information_study(
+        game, name, iterations=args.iterations, **study_tolerance(args), compression=compression(args)), show,
+        "information", "information", figure_information)
 
 
 # --- horizon --------------------------------------------------------------------------------------
@@ -131,10 +124,6 @@ def horizon_command(args: argparse.Namespace) -> int:
     """`horizon`: the T-stage values against T and the stationary value, for each game."""
     from ..paper.studies import check_horizon_study, figure_horizons, horizon_study
 
-    sources = study_sources(args)
-    for _, game in sources:  # every refusal before the first study runs
-        check_horizon_study(game, args.horizons, args.iterations)
-
     def show(name: str, game: Game, study: Any) -> None:
         lo, hi = study.stationary
         print(f"{name}: stationary value (average cost per stage) in [{lo:.10f}, {hi:.10f}]")
@@ -144,11 +133,10 @@ def horizon_command(args: argparse.Namespace) -> int:
                                                study.difference_from_stationary, study.iterations, study.seconds):
             print(f"  {T:>6} [{a:>17.10g}, {b:>17.10g}] {mid:>14.9f} {gap:>17.3e} {k:>3} {sec:>8.2f}")
 
-    studies, stopped = _each_study(sources, lambda name, game: horizon_study(
-        game, name, args.horizons, iterations=args.iterations, **study_tolerance(args),
-        compression=compression(args)), show)
-    _write_studies(args, "horizons", "horizon", studies, figure_horizons)
-    return _study_exit(stopped, studies)
+    return _run_studies(args, lambda game: check_horizon_study(game, args.horizons, args.iterations),
+                        lambda name, game: horizon_study(game, name, args.horizons, iterations=args.iterations,
+                                                         **study_tolerance(args), compression=compression(args)),
+                        show, "horizons", "horizon", figure_horizons)
 
 
 # --- threshold ------------------------------------------------------------------------------------
