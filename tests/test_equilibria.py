@@ -16,7 +16,13 @@ from reference.nplayer import reference_best_response, reference_costs, referenc
 
 import beliefgames as bg
 from beliefgames import equilibrium_search as eq
-from beliefgames.perfect_information import EQUILIBRIUM_RESIDUAL_RTOL, feedback_nash_equilibria
+from beliefgames.perfect_information import (
+    EQUILIBRIUM_RESIDUAL_RTOL,
+    feedback_nash_equilibria,
+    feedback_nash_residual,
+    feedback_nash_search,
+    gain_scales,
+)
 
 
 # --- the scalar game, closed form -----------------------------------------------------------------
@@ -73,6 +79,67 @@ def test_all_three_feedback_nash_equilibria_match_the_closed_form():
         assert e.costs["p1"] == pytest.approx((1 + k1 ** 2) / (1 - c ** 2), rel=1e-10)
 
 
+@pytest.mark.parametrize("q", [(1.0, 1.0), (1.0, 2.0)], ids=["q=r=1", "q=(1,2)"])
+def test_three_feedback_nash_equilibria_of_both_weightings_and_an_escaped_start_not_listed(q):
+    """Bug caught: a certificate fooled by scale.  With q = (1, 2), r = (1, 1) a Newton start runs off
+    to infinity along K1 = -K2 (there each best response nearly cancels the other's gain, so the
+    conditions K_i = BR_i(K_-i) tend to zero relative to the gains); its last iterate, gains about
+    +-1.3e5 and costs 1.7e10, had K1 - BR1(K2) = 7.6e-6, which passed the residual taken relative to
+    the gains themselves (6e-11), and was listed as a fourth equilibrium (seed 3 here, seed 0 on
+    another machine).  Now: exactly the closed form's three, to 1e-10, none far out, and that start is
+    reported as escaped."""
+    a, r = 5.0, (1.0, 1.0)
+    game = bg.examples.scalar_game(a=a, q=q, r=r)
+    want = sorted(closed_form_equilibria(a, q, r))
+    assert len(want) == 3
+    for seed in (0, 3):
+        found = feedback_nash_equilibria(game, seed=seed)
+        assert len(found) == 3
+        got = sorted((float(e.gains["p1"][0, 0]), float(e.gains["p2"][0, 0])) for e in found)
+        for (k1, k2), (g1, g2) in zip(want, got, strict=True):
+            assert abs(k1 - g1) <= 1e-10 * abs(k1) and abs(k2 - g2) <= 1e-10 * abs(k2)
+        assert max(abs(k) for pair in got for k in pair) <= 100
+        assert all(e.residual <= EQUILIBRIUM_RESIDUAL_RTOL and e.spectral_radius < 1 for e in found)
+    if q == (1.0, 2.0):
+        for seed in (0, 3):  # each has one start that runs off (random start 5, random start 0)
+            search = feedback_nash_search(game, seed=seed)
+            assert len(search.outcomes) == 2 + 16
+            assert [o.outcome for o in search.outcomes].count("certified") == 3
+            assert {e.start for e in search.equilibria} == {o.start for o in search.outcomes
+                                                            if o.outcome == "certified"}
+            escaped = [o for o in search.outcomes if o.outcome == "escaped"]
+            assert escaped and all("times its gain scale" in o.reason for o in escaped)
+
+
+def test_gains_off_the_equilibrium_by_1e_6_gain_scales_have_a_residual_above_the_limit():
+    """Bug caught: a residual that does not see gains which are not best responses.  The middle
+    equilibrium of the closed form has a residual at round-off; the same profile with the first gain
+    moved by 1e-6 of its gain scale has a residual of that order, far above EQUILIBRIUM_RESIDUAL_RTOL."""
+    a, q, r = 5.0, (1.0, 1.0), (1.0, 1.0)
+    game = bg.examples.scalar_game(a=a, q=q, r=r)
+    scale = gain_scales(game)
+    assert scale == {"p1": 5.0, "p2": 5.0}  # max(1, |a|) / |b_i|
+    k1, k2 = sorted(closed_form_equilibria(a, q, r))[1]
+    exact = {"p1": np.array([[k1]]), "p2": np.array([[k2]])}
+    assert feedback_nash_residual(game, exact) <= EQUILIBRIUM_RESIDUAL_RTOL
+    off = {"p1": np.array([[k1 + 1e-6 * scale["p1"]]]), "p2": np.array([[k2]])}
+    assert feedback_nash_residual(game, off) > 1e3 * EQUILIBRIUM_RESIDUAL_RTOL
+
+
+def test_a_far_out_point_has_a_residual_on_the_games_scale_not_its_own():
+    """Bug caught: a residual relative to the candidate's own gains.  Far out along K1 = -K2 (K1 =
+    3e5, K2 = BR2(K1) exactly, from the closed form), K1 - BR1(K2) is about 7e-6: 2e-11 of the gains,
+    under the limit, but 1e-6 of the game's gain scale (5), so the point is no equilibrium."""
+    a, q, r = 5.0, (1.0, 2.0), (1.0, 1.0)
+    game = bg.examples.scalar_game(a=a, q=q, r=r)
+    k1 = 3e5
+    k2 = scalar_best_response(a, k1, q[1], r[1])
+    miss = abs(k1 - scalar_best_response(a, k2, q[0], r[0]))
+    assert abs(k2) > 1e5 and miss / abs(k1) < EQUILIBRIUM_RESIDUAL_RTOL < miss / 5.0
+    far = {"p1": np.array([[k1]]), "p2": np.array([[k2]])}
+    assert feedback_nash_residual(game, far) > 1e3 * EQUILIBRIUM_RESIDUAL_RTOL
+
+
 def test_best_response_iteration_reaches_an_outer_equilibrium_by_who_moves_first():
     """The middle equilibrium repels best-response iteration: from zero, the first mover does nearly all
     the work (the outer equilibrium of its own), never the middle one (slope of the round map > 1)."""
@@ -126,8 +193,9 @@ def test_a_perturbed_start_converges_back(scalar_filter):
     rng = np.random.default_rng(0)
     perturbed = {n: bg.LinearStrategy(s.F + 1e-3 * rng.standard_normal(s.F.shape), s.G, s.H, s.J, player=n)
                  for n, s in middle.profile.items()}
-    again = eq._search(game, "perturbed", perturbed, None, {n: "filter" for n in game.names}, None, 1e-10, 4, False)
-    assert again is not None and eq._same(again, middle, 1e-10)
+    (outcome, _, _, _), again = eq._search(game, eq._Start("perturbed", "profile", perturbed),
+                                           {n: "filter" for n in game.names}, None, 1e-10, 4, [])
+    assert outcome == eq.Outcome.CERTIFIED and again is not None and eq._same(again, middle, 1e-10)
 
 
 def test_two_realizations_of_one_profile_are_one_point(scalar_filter):
@@ -152,7 +220,7 @@ def test_the_paper_has_one_equilibrium_at_the_value():
     value bracket closes on (1e-9 relative), and the independent reference confirms its NashConv."""
     game = bg.examples.paper_game()
     found = bg.equilibria(game, starts=1, refinements=1)
-    assert len(found) == 1
+    assert len(found) == 1 and len(bg.equilibria(game, starts=0, tol=1e-4)) == 1  # one at a loose tol too
     e = found[0]
     low, high = bg.best_response_dynamics(game, None, rtol=1e-11).value_bracket
     assert abs(e.costs["min"] - 0.5 * (low + high)) <= 1e-9 * abs(low)
@@ -182,5 +250,5 @@ def test_no_equilibrium_is_an_error_that_says_what_was_tried(tmp_path, capsys):
     path.write_text(bg.game_to_toml(bg.examples.paper_game(R2=-1.0)))
     assert bg.cli.main(["equilibria", str(path), "--starts", "1", "--out", str(tmp_path / "o")]) == 1
     err = capsys.readouterr().err
-    assert "no equilibrium certified" in err and "random start" in err and "dynamics start" in err
+    assert "no equilibrium certified" in err and "outcomes: unbounded" in err and "dynamics from zero" in err
     assert not (tmp_path / "o" / "equilibria.json").exists()

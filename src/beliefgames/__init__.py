@@ -18,6 +18,7 @@ from .dynamics import Step as Step
 from .dynamics import best_response_dynamics as best_response_dynamics
 from .equilibrium_search import Equilibrium as Equilibrium
 from .equilibrium_search import equilibria as equilibria
+from .equilibrium_search import EquilibriumSearch as EquilibriumSearch
 from .errors import BeliefGamesError as BeliefGamesError
 from .errors import GameFileError as GameFileError
 from .errors import IllPosedLoopError as IllPosedLoopError
@@ -75,7 +76,8 @@ __version__ = _library_version()  # "0+unknown" for a source tree that is not in
 __all__ = [
     "Game", "PlayerSpec", "LQGame", "LinearStrategy", "BeliefModel", "zero_profile", "best_response", "evaluate",
     "nash_conv", "exploitability", "Evaluation", "NashConv", "Exploitability", "best_response_dynamics",
-    "DynamicsResult", "Status", "SavedResult", "Step", "Iteration", "equilibria", "Equilibrium", "load_game",
+    "DynamicsResult", "Status", "SavedResult", "Step", "Iteration", "equilibria", "Equilibrium", "EquilibriumSearch",
+    "load_game",
     "load_result", "save_game", "save_profile", "load_profile", "boundedness_threshold", "game_to_toml", "examples",
     "BeliefGamesError",
     "InvalidGameError", "GameFileError", "ResourceLimitError", "IllPosedLoopError", "SolverError", "RiccatiError",

@@ -1,58 +1,81 @@
 """Equilibria, not only dynamics: every equilibrium the starts find, repelling ones included (DESIGN §11).
 
 Best-response dynamics reach at most one equilibrium per start and order of play, none where they
-cycle or diverge, and never a repelling one.  :func:`equilibria` solves the equilibrium conditions
-instead: every player's strategy equals its best response against the others::
+cycle or diverge, and never a repelling one.  :func:`equilibrium_search` solves the equilibrium
+conditions instead: every player's strategy equals its best response against the others::
 
     K_i(z) = BR_i(K_-i)(z)      for every player i and every z on the unit circle,
 
 written on transfer functions (frequency responses ``K(z) = H (zI - F)^-1 G + J`` on a grid of the
-unit circle), so that two realizations of one strategy are the same point.  From each start the
-profile is refined by a Newton-type solve (Levenberg-Marquardt on the realization parameters of
-each strategy at a fixed order, the residual being the frequency-response mismatch), alternated
-with one best-response round whose best responses are kept to round-off (DESIGN §10) or bounded by
-``max_order``, which sets the orders.  A candidate is listed only when it is certified: its exact
-NashConv against full-order deviations (:func:`~beliefgames.evaluation.nash_conv`) is at most
-``tol`` times the largest ``|cost|``.  Two candidates are one equilibrium when their costs and their
-strategies' frequency responses agree (:func:`_same`: ``sqrt(tol)`` on costs, ``tol**0.25`` on
-frequency responses, relative: the distance of certified epsilon-equilibria to the exact one).
+unit circle), so that two realizations of one strategy are the same point, and scaled by the game's
+own size of a strategy (:func:`strategy_scale`), never by the candidate's.  From each start the
+profile is refined by Levenberg-Marquardt in minimal local coordinates of each strategy (its
+realization moved across the similarity orbit only: ``q(m + p)`` unknowns for a strategy of order q,
+not ``q^2``; the Jacobian by forward differences, one batched Riccati solve per pair of players),
+alternated with one best-response round whose best responses are kept to round-off (DESIGN §10) or
+bounded by ``max_order``, which sets the orders.  A start stops as soon as its iterate comes within
+the merge distance of an equilibrium already certified, or escapes to infinity (:data:`ESCAPE_FACTOR`).
+
+A candidate is listed only when it is certified: its exact NashConv against full-order deviations
+(:func:`~beliefgames.evaluation.nash_conv`) is at most ``tol`` times the largest ``|cost|``.  Each
+listed equilibrium carries the largest scaled condition after a final Newton polish (how far it can
+be from an exact equilibrium) and the spectral radius of the linearised round of best responses at it
+(below 1: the dynamics converge to it from near it).  Two candidates are one equilibrium when their
+costs and their strategies' frequency responses agree (:func:`_same`: ``sqrt(tol)`` on costs,
+``tol**0.25`` on frequency responses, relative: the distance of certified epsilon-equilibria to the
+exact one).
 """
 
 from __future__ import annotations
 
+import enum
 import math
-import warnings
+import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from .best_response import information_of, role_of
 from .dynamics import MAX_ROUNDS, best_response_dynamics
-from .errors import InvalidGameError, SolverError
+from .errors import InvalidGameError, SolverError, UnboundedGameError
 from .evaluation import cost_scale, nash_conv
-from .game import stack_games
+from .game import Game, stack_games
 from .linalg import solve_filter_dare, spectral_radius, with_blas_threads
 from .lqg import solve_lqg
 from .perfect_information import feedback_nash_equilibria, gain_response
 from .plotting import plain_text, pyplot, save
+from .results import equilibria_record
+from .results import save as save_result
 from .strategy import LinearStrategy, profile_of
 from .system import FixedStrategy, faced_system
 from .validation import check_count, check_tolerance, random_generator
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 from numpy.typing import ArrayLike
 
 if TYPE_CHECKING:
     from .evaluation import NashConv
-    from .game import Game
     from .perfect_information import FeedbackNashEquilibrium
 
-__all__ = ["Equilibrium", "equilibria", "frequency_response", "same_strategy", "GRID_POINTS", "figure_equilibria"]
+__all__ = ["Equilibrium", "EquilibriumSearch", "Outcome", "StartOutcome", "equilibria", "equilibrium_search",
+           "frequency_response", "same_strategy", "strategy_scale", "GRID_POINTS", "ESCAPE_FACTOR",
+           "DYNAMICS_ROUNDS", "figure_equilibria"]
 
 #: Points of the unit-circle grid on which strategies are compared (the upper half circle, both ends).
 GRID_POINTS = 48
+#: Points of the grid of the Newton-type solves (every other point of the comparison grid).
+NEWTON_POINTS = GRID_POINTS // 2
+#: Levenberg-Marquardt steps of one Newton-type solve (it stops earlier when the conditions stop decreasing).
+NEWTON_STEPS = 12
+#: The largest scaled condition that counts as round-off (a solve stops there).
+ROUNDOFF_RESIDUAL = 1e-13
+#: A strategy whose frequency response exceeds this many times the game's scale (:func:`strategy_scale`) has
+#: escaped to infinity: its start ends, and nothing there is listed.
+ESCAPE_FACTOR = 1e6
+#: Rounds of plain best-response dynamics from zero (at most; they stop when converged) before their profile is
+#: refined by Newton.
+DYNAMICS_ROUNDS = MAX_ROUNDS
 
 
 def _grid(points=GRID_POINTS):
@@ -117,9 +140,16 @@ class Equilibrium:
     iterations : int
         Newton-type refinements (outer rounds) it took from that start.
     method : str
-        ``"dynamics"`` (plain best-response dynamics converged to it) or ``"newton"``.
+        ``"dynamics"`` (plain best-response dynamics converged to it; then polished by Newton) or ``"newton"``.
     attracting : bool or None
-        Whether plain best-response dynamics from the start converge to it (None: not tried).
+        Whether best-response dynamics in play order converge to it from near it: ``round_map_radius < 1``
+        (None: the radius could not be computed).
+    round_map_radius : float or None
+        The spectral radius of the linearised round of sequential best responses (in play order) at it.
+    residual : float or None
+        The largest equilibrium condition ``|K_i(z) - BR_i(K_-i)(z)|`` on the grid, in units of the game's
+        scale (:func:`strategy_scale`), after the final Newton polish: how far the listed profile is from
+        an exact equilibrium (round-off is about 1e-12; a strategy of too low an order stays above).
     """
 
     profile: dict[str, LinearStrategy]
@@ -129,6 +159,8 @@ class Equilibrium:
     iterations: int
     method: str
     attracting: bool | None = None
+    round_map_radius: float | None = None
+    residual: float | None = None
 
     @property
     def orders(self) -> dict[str, int]:
@@ -145,21 +177,25 @@ class Equilibrium:
         nc = self.nash_conv
         return {"costs": dict(self.costs), "nash_conv": nc.total, "improvements": dict(nc.improvements),
                 "orders": self.orders, "start": self.start, "iterations": self.iterations, "method": self.method,
-                "attracting": self.attracting, "profile": {k: s.to_dict() for k, s in self.profile.items()}}
+                "attracting": self.attracting, "round_map_radius": self.round_map_radius,
+                "residual": self.residual, "profile": {k: s.to_dict() for k, s in self.profile.items()}}
 
 
-# -- the equilibrium conditions on transfer functions ----------------------------------------------
+# -- a profile as local coordinates ------------------------------------------------------------------
 
 class _Parametrization:
-    """A profile as one real vector: every strategy's (F, G, H[, J]) at fixed orders."""
+    """A profile as one real vector: every strategy's (F, G, H[, J]) at fixed orders, row-major."""
 
     def __init__(self, profile, names, feedthrough):
         self.names, self.feedthrough = names, feedthrough
-        self.shapes = {}
-        for name in names:
-            s = profile[name]
-            q, p, m = s.order, s.n_measurements, s.n_controls
-            self.shapes[name] = (q, p, m)
+        self.shapes = {name: (profile[name].order, profile[name].n_measurements, profile[name].n_controls)
+                       for name in names}
+        sizes = [self.size(name) for name in names]
+        self.offsets = dict(zip(names, np.cumsum([0] + sizes)[:-1].tolist(), strict=True))
+
+    def size(self, name):
+        q, p, m = self.shapes[name]
+        return q * q + q * p + m * q + (m * p if self.feedthrough[name] else 0)
 
     def vector(self, profile):
         parts = []
@@ -173,10 +209,10 @@ class _Parametrization:
     def stacked(self, X: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]]:
         """``{name: (F, G, H, J or None)}`` stacked over the rows of X."""
         out: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]] = {}
-        at, b = 0, X.shape[0]
+        b = X.shape[0]
         for name in self.names:
             q, p, m = self.shapes[name]
-            take = []
+            at, take = self.offsets[name], []
             for rows, cols in ((q, q), (q, p), (m, q)) + (((m, p),) if self.feedthrough[name] else ()):
                 take.append(X[:, at:at + rows * cols].reshape(b, rows, cols))
                 at += rows * cols
@@ -184,17 +220,59 @@ class _Parametrization:
         return out
 
     def profile(self, x):
-        out, at = {}, 0
-        for name in self.names:
-            q, p, m = self.shapes[name]
-            take = []
-            for rows, cols in ((q, q), (q, p), (m, q)) + (((m, p),) if self.feedthrough[name] else ()):
-                take.append(x[at:at + rows * cols].reshape(rows, cols))
-                at += rows * cols
-            F, G, H = take[:3]
-            out[name] = LinearStrategy(F, G, H, take[3] if len(take) > 3 else None, player=name)
-        return out
+        return {name: LinearStrategy(F[0], G[0], H[0], None if J is None else J[0], player=name)
+                for name, (F, G, H, J) in self.stacked(np.asarray(x)[None]).items()}
 
+
+def _orbit_complement(strategy, feedthrough):
+    """An orthonormal basis of the directions of (F, G, H[, J]) across the similarity orbit: the complement
+    of the tangents ``(TF - FT, TG, -HT, 0)`` of ``xi -> T xi``, which leave the transfer function as it
+    is.  For a minimal realization of order q it has ``q(m + p)`` (plus ``mp``) columns instead of
+    ``q^2 + q(m + p)``: the Newton unknowns of one strategy."""
+    F, G, H = (np.asarray(M, dtype=float) for M in (strategy.F, strategy.G, strategy.H))
+    q, p, m = F.shape[0], G.shape[1], H.shape[0]
+    size = q * q + q * p + m * q + (m * p if feedthrough else 0)
+    if q == 0:
+        return np.eye(size)
+    E = np.eye(q * q).reshape(q * q, q, q)  # every T = e_k e_l'
+    tangents = np.hstack([(E @ F - F @ E).reshape(q * q, -1), (E @ G).reshape(q * q, -1),
+                          (-H @ E).reshape(q * q, -1), np.zeros((q * q, size - q * q - q * p - m * q))])
+    U, sv, _ = np.linalg.svd(tangents.T, full_matrices=True)
+    rank = int(np.sum(sv > 1e-10 * sv[0])) if sv.size and sv[0] > 0 else 0
+    return U[:, rank:]
+
+
+class _Chart:
+    """Local coordinates ``theta`` of the profiles near one profile, at its orders: ``x = x0 + N theta``
+    with N block-diagonal over the players (:func:`_orbit_complement`)."""
+
+    def __init__(self, profile, names, feedthrough):
+        self.par = _Parametrization(profile, names, feedthrough)
+        self.x0 = self.par.vector(profile)
+        self.blocks = {name: _orbit_complement(profile[name], feedthrough[name]) for name in names}
+        widths = [self.blocks[name].shape[1] for name in names]
+        self.columns = {name: slice(int(a), int(a + w)) for name, a, w
+                        in zip(names, np.cumsum([0] + widths)[:-1], widths, strict=True)}
+        self.width = int(sum(widths))
+
+    def rows(self, name):
+        at = self.par.offsets[name]
+        return slice(at, at + self.par.size(name))
+
+    def moved(self, name, steps):
+        """Parameter vectors with player ``name``'s coordinates moved by the rows of ``steps``."""
+        X = np.repeat(self.x0[None], steps.shape[0], axis=0)
+        X[:, self.rows(name)] += steps @ self.blocks[name].T
+        return X
+
+    def point(self, theta):
+        x = self.x0.copy()
+        for name, cols in self.columns.items():
+            x[self.rows(name)] += self.blocks[name] @ theta[cols]
+        return x
+
+
+# -- the equilibrium conditions on transfer functions ------------------------------------------------
 
 def _frequency_stack(F, G, H, J, z):
     """``H (zI - F)^-1 G + J`` for stacks ``(b, ...)`` of realizations at the points z: ``(b, len(z), m, p)``."""
@@ -208,70 +286,184 @@ def _frequency_stack(F, G, H, J, z):
     return out
 
 
-def _mismatches(game, par, X, patterns, z):
-    """``K_i(z) - BR_i(K_-i)(z)`` of every player for each row of X (parameter vectors), scaled by the
-    largest |BR_i|, as stacked real numbers ``(b, r)``; rows whose best responses fail are NaN.  All
-    rows are solved as one stack (the batched Riccati solvers of the dynamics)."""
-    b = X.shape[0]
-    data = stack_games([game] * b)
+def _real(K):
+    flat = K.reshape(K.shape[0], -1)
+    return np.hstack([flat.real, flat.imag])
+
+
+def _responses(game, par, X, patterns, z, player):
+    """The frequency responses of player ``player``'s best responses to the others' strategies of each row of
+    X, as real rows ``(b, 2 len(z) m p)``, and which rows were solved (the rest are unbounded or have no
+    stabilising solution: NaN)."""
     strategies = par.stacked(X)
-    parts, ok = [], np.ones(b, dtype=bool)
-    for i in game.names:
-        fixed = [FixedStrategy(j, *strategies[j]) for j in game.names if j != i]
-        try:
-            solution = solve_lqg(faced_system(data, fixed, i), role_of(game, i), patterns[i])
-        except SolverError:  # an ill-posed loop of the fixed strategies: every row
-            return np.full((b, 1), np.nan)
-        ok &= solution.ok
-        K_br = _frequency_stack(solution.F, solution.G, solution.H, solution.J, z)
-        F, G, H, J = strategies[i]
-        K = _frequency_stack(F, G, H, J, z)
-        scale = np.maximum(np.abs(K_br).reshape(b, -1).max(axis=1), 1e-12)
-        d = (K - K_br).reshape(b, -1) / scale[:, None]
-        parts += [d.real, d.imag]
-    out = np.hstack(parts)
-    out[~ok] = np.nan
-    return out
+    fixed = [FixedStrategy(j, *strategies[j]) for j in game.names if j != player]
+    try:
+        solution = solve_lqg(faced_system(stack_games([game] * X.shape[0]), fixed, player), role_of(game, player),
+                             patterns[player])
+    except SolverError:  # an ill-posed loop of the fixed strategies: every row
+        return None, np.zeros(X.shape[0], dtype=bool)
+    with np.errstate(all="ignore"):  # the failed rows' matrices are meaningless; they are marked, not used
+        rows = _real(_frequency_stack(solution.F, solution.G, solution.H, solution.J, z))
+    rows[~solution.ok] = np.nan
+    return rows, solution.ok
 
 
-def _mismatch(game, profile, patterns, z):
-    """The scaled frequency-response mismatch of one profile (see _mismatches); None if a best response fails."""
-    feed = {name: patterns[name] == "filter" for name in game.names}
-    par = _Parametrization(profile, game.names, feed)
-    r = _mismatches(game, par, par.vector(profile)[None], patterns, z)[0]
-    return None if np.isnan(r).any() else r
+def _own(par, X, player, z):
+    F, G, H, J = par.stacked(X)[player]
+    return _real(_frequency_stack(F, G, H, J, z))
 
 
-def _newton(game, profile, patterns, *, max_nfev):
-    """Levenberg-Marquardt (trust-region reflective) on the realization parameters of the profile at its
-    orders, minimising the frequency-response mismatch, with a forward-difference Jacobian whose
-    columns are solved as one stack; the refined profile (or the start when nothing improved)."""
-    feed = {name: patterns[name] == "filter" for name in game.names}
-    par = _Parametrization(profile, game.names, feed)
-    x0 = par.vector(profile)
-    z = _grid(GRID_POINTS // 2)
-    base = _mismatches(game, par, x0[None], patterns, z)[0]
-    if np.isnan(base).any() or np.abs(base).max() <= 1e-13:
-        return profile
-    penalty = 1e3 * np.ones_like(base)
+def strategy_scale(game: Game, player: str) -> float:
+    """The size of a strategy of ``player`` in the game's own units: ``max(1, ||A||) / (||B_i|| ||C_i||)``, the
+    gain from a measurement to an input that cancels the plant.  Equilibrium conditions are compared with it
+    (never with the candidate's own size, which grows with a point escaping to infinity).
 
-    def residual(x):
-        r = _mismatches(game, par, x[None], patterns, z)[0]
-        return penalty if np.isnan(r).any() else r
+    Parameters
+    ----------
+    game : Game
+    player : str
 
-    def jacobian(x):
-        h = 1e-7 * np.maximum(1.0, np.abs(x))
-        rows = _mismatches(game, par, np.vstack([x, x + np.diag(h)]), patterns, z)
-        r0 = rows[0] if not np.isnan(rows[0]).any() else penalty
-        J = (rows[1:] - r0) / h[:, None]
-        return np.nan_to_num(J, nan=0.0).T
-
-    sol = least_squares(residual, x0, jac=jacobian, method="trf", x_scale="jac", max_nfev=max_nfev,
-                        xtol=1e-12, ftol=1e-14, gtol=1e-14)
-    return par.profile(sol.x) if sol.cost < 0.5 * float(base @ base) else profile
+    Returns
+    -------
+    float
+    """
+    d = game.data
+    B, C = np.linalg.norm(d.B[player], 2), np.linalg.norm(d.C[player], 2)
+    return max(1.0, float(np.linalg.norm(game.A, 2))) / max(float(B * C), np.finfo(float).tiny)
 
 
-def _round(game, profile, patterns, max_order, schedule="sequential"):
+class _Conditions:
+    """The equilibrium conditions at one profile, in the local coordinates of :class:`_Chart`:
+    ``r_i = (K_i - BR_i(K_-i)) / s_i`` on the grid, ``s_i`` = :func:`strategy_scale`."""
+
+    def __init__(self, game, profile, patterns, z):
+        self.game, self.patterns, self.z = game, patterns, z
+        self.feed = {name: patterns[name] == "filter" for name in game.names}
+        self.chart = _Chart(profile, game.names, self.feed)
+        self.scale = {name: strategy_scale(game, name) for name in game.names}
+        x0 = self.chart.x0[None]
+        self.own = {i: _own(self.chart.par, x0, i, z)[0] for i in game.names}
+        self.response, ok = {}, True
+        for i in game.names:
+            rows, solved = _responses(game, self.chart.par, x0, patterns, z, i)
+            ok = ok and bool(solved.all())
+            self.response[i] = None if rows is None else rows[0]
+        self.ok = ok
+
+    def residual(self, x=None):
+        """The stacked scaled conditions at the chart's profile (or at the parameter vector x); None where a
+        best response fails."""
+        if x is None:
+            if not self.ok:
+                return None
+            return np.concatenate([(self.own[i] - self.response[i]) / self.scale[i] for i in self.game.names])
+        parts = []
+        for i in self.game.names:
+            rows, solved = _responses(self.game, self.chart.par, x[None], self.patterns, self.z, i)
+            if not solved.all():
+                return None
+            parts.append((_own(self.chart.par, x[None], i, self.z)[0] - rows[0]) / self.scale[i])
+        return np.concatenate(parts)
+
+    def derivatives(self, h=1e-7):
+        """Forward differences along every chart coordinate, one batched solve per pair of players:
+        ``E[j]`` (player j's own response to its coordinates) and ``D[i, j]`` (player i's best response to
+        player j's coordinates), both scaled by ``s_i``; None where a perturbed best response fails."""
+        names, chart = self.game.names, self.chart
+        E, D = {}, {}
+        for j in names:
+            width = chart.blocks[j].shape[1]
+            step = h * max(1.0, float(np.abs(chart.x0[chart.rows(j)]).max(initial=0.0)))
+            X = chart.moved(j, step * np.eye(width))
+            E[j] = (_own(chart.par, X, j, self.z) - self.own[j]).T / (step * self.scale[j])
+            for i in names:
+                if i == j:
+                    continue
+                rows, solved = _responses(self.game, chart.par, X, self.patterns, self.z, i)
+                if not solved.all():
+                    return None
+                D[i, j] = (rows - self.response[i]).T / (step * self.scale[i])
+        return E, D
+
+    def jacobian(self, E, D):
+        names, cols = self.game.names, self.chart.columns
+        blocks = []
+        for i in names:
+            row = []
+            for j in names:
+                row.append(E[j] if i == j else -D[i, j])
+            blocks.append(np.hstack(row))
+        out = np.vstack(blocks)
+        assert out.shape[1] == self.chart.width and all(cols[n].stop <= out.shape[1] for n in names)
+        return out
+
+
+def _newton(game, profile, patterns, *, steps=NEWTON_STEPS):
+    """Levenberg-Marquardt on the equilibrium conditions in the local coordinates of each iterate (re-charted
+    every step), until they stop decreasing; ``(profile, residual, conditions)`` with the residual the
+    largest scaled condition (``inf`` where a best response fails) and the conditions of the last
+    profile (for :func:`_round_map_radius`), or None for them when it failed."""
+    z = _grid(NEWTON_POINTS)
+    best, slow = None, 0
+    for _ in range(steps):
+        cond = _Conditions(game, profile, patterns, z)
+        r0 = cond.residual()
+        if r0 is None:
+            return profile, math.inf, None
+        norm = float(np.linalg.norm(r0))
+        best = (profile, float(np.abs(r0).max()), cond)
+        if best[1] <= ROUNDOFF_RESIDUAL:
+            break
+        derivatives = cond.derivatives()
+        if derivatives is None:
+            break
+        U, sv, Vt = np.linalg.svd(cond.jacobian(*derivatives), full_matrices=False)
+        g = U.T @ r0
+        for damping in (1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 1e-1, 1.0):
+            lam = damping * sv[0]
+            x = cond.chart.point(-Vt.T @ (sv * g / (sv ** 2 + lam ** 2)))
+            r = cond.residual(x)
+            if r is not None and np.linalg.norm(r) < norm:
+                break
+        else:
+            break  # no step decreases the conditions: stagnated (or at round-off)
+        profile = cond.chart.par.profile(x)
+        slow = slow + 1 if np.linalg.norm(r) > 0.5 * norm else 0
+        if slow >= 3:
+            break
+    final = _Conditions(game, profile, patterns, z)
+    r = final.residual()
+    if r is not None and float(np.abs(r).max()) <= (best[1] if best else math.inf):
+        return profile, float(np.abs(r).max()), final
+    return best if best is not None else (profile, math.inf, None)
+
+
+def _round_map_radius(game, cond):
+    """The spectral radius of the linearised round of sequential best responses (in play order) at the
+    profile of ``cond``: with ``M_ij = E_i^+ D_ij`` (player i's best response to a move of player j, in
+    player i's coordinates), a round maps ``theta`` to ``(I - L)^-1 U theta`` (L, U the blocks of M below and
+    above the diagonal: each player answers the newest strategies): below 1 the dynamics converge to the
+    equilibrium from near it, above 1 they leave it.  None when a derivative fails."""
+    derivatives = cond.derivatives()
+    if derivatives is None:
+        return None
+    E, D = derivatives
+    names, cols = game.names, cond.chart.columns
+    M = np.zeros((cond.chart.width, cond.chart.width))
+    for i in names:
+        inverse = np.linalg.pinv(E[i], rcond=1e-9)
+        for j in names:
+            if i != j:
+                M[cols[i], cols[j]] = inverse @ D[i, j]
+    lower = np.zeros_like(M)
+    for a, i in enumerate(names):
+        for j in names[:a]:
+            lower[cols[i], cols[j]] = M[cols[i], cols[j]]
+    T = np.linalg.solve(np.eye(M.shape[0]) - lower, M - lower)
+    return float(spectral_radius(T)) if T.size else 0.0
+
+
+def _round(game, profile, patterns, max_order, schedule):
     """One best-response round from ``profile`` (best responses kept to round-off or to max_order)."""
     result = best_response_dynamics(game, 1, start=profile, max_order=max_order, information=patterns,
                                     throw=True, stop_at_roundoff=False, schedule=schedule)
@@ -281,61 +473,197 @@ def _round(game, profile, patterns, max_order, schedule="sequential"):
 # -- starts --------------------------------------------------------------------------------------
 
 def _certainty_equivalent(game, gains, patterns):
-    """Observer-based strategies from full-state gains: player i estimates x with its own steady-state
-    predictor for the closed loop ``A + sum_j B_j K_j`` and plays ``u_i = K_i xhat``."""
+    """Observer-based strategies from full-state gains: player i runs the steady-state Kalman predictor of the
+    plant (the inputs known through the gains, each player's estimate taken as everyone's) and plays
+    ``u_i = K_i xhat``; in filter form ``K_i`` acts on the current estimate ``xhat_{t|t}``."""
     d = game.data
-    Acl = game.A + sum(d.B[j] @ gains[j] for j in game.names)
+    closed = game.A + sum(d.B[j] @ gains[j] for j in game.names)
     out = {}
     for i in game.names:
-        _, L, _ = solve_filter_dare(Acl, d.C[i], game.W, d.V[i], name=f"Sigma_{i}")
-        F = Acl - L @ d.C[i]
-        J = np.zeros((d.B[i].shape[1], d.C[i].shape[0])) if patterns[i] == "filter" else None
-        out[i] = LinearStrategy(F, L, gains[i], J, player=i)
+        C = d.C[i] + sum(d.D[(i, j)] @ gains[j] for j in game.names if (i, j) in d.D)
+        Sigma, L, _ = solve_filter_dare(game.A, d.C[i], game.W, d.V[i], name=f"Sigma_{i}")
+        if patterns[i] == "predictor":
+            out[i] = LinearStrategy(closed - L @ C, L, gains[i], None, player=i)
+            continue
+        M = Sigma @ d.C[i].T @ np.linalg.inv(d.C[i] @ Sigma @ d.C[i].T + d.V[i])  # xhat_{t|t} = (I - MC) xi + My
+        E = np.eye(game.n) - M @ C
+        out[i] = LinearStrategy(closed @ E, closed @ M, gains[i] @ E, gains[i] @ M, player=i)
     return out
 
 
 def _random_profile(game, rng, patterns):
-    """Random stable strategies of order n with small gains."""
+    """Random stable strategies of order n with small gains (in the game's units, :func:`strategy_scale`)."""
     d, n = game.data, game.n
     out = {}
     for i in game.names:
+        s = strategy_scale(game, i)
         F = rng.standard_normal((n, n))
         F *= 0.5 / max(spectral_radius(F), 1e-12)
         G = 0.3 * rng.standard_normal((n, d.C[i].shape[0]))
-        H = 0.3 * rng.standard_normal((d.B[i].shape[1], n))
-        J = 0.1 * rng.standard_normal((d.B[i].shape[1], d.C[i].shape[0])) if patterns[i] == "filter" else None
+        H = 0.3 * s * rng.standard_normal((d.B[i].shape[1], n))
+        J = 0.1 * s * rng.standard_normal((d.B[i].shape[1], d.C[i].shape[0])) if patterns[i] == "filter" else None
         out[i] = LinearStrategy(F, G, H, J, player=i)
     return out
 
 
-def _starts(game, starts, seed, patterns, profiles):
-    """(label, profile or None, settings of plain dynamics or None)."""
-    out: list[tuple[str, Any, Any]] = []
-    for k in range(len(game.names)):
-        first = game.names[k]
-        out.append((f"dynamics from zero, {first!r} first", None, dict(first=first)))
+@dataclass(frozen=True)
+class _Start:
+    label: str
+    kind: str  # "dynamics" | "profile"
+    profile: Any = None
+    settings: Any = None
+
+
+def _starts(game, starts, seed, patterns, profiles, perfect):
+    """The starts, made one at a time (a large ``starts`` costs nothing before its turn)."""
+    for first in game.names:
+        yield _Start(f"dynamics from zero, {first!r} first", "dynamics", settings=dict(first=first))
     if len(game.names) > 2:
-        out.append(("dynamics from zero, simultaneous", None, dict(schedule="simultaneous")))
+        yield _Start("dynamics from zero, simultaneous", "dynamics", settings=dict(schedule="simultaneous"))
     for j, profile in enumerate(profiles):
-        out.append((f"given profile {j}", dict(profile_of(game, profile)), None))
-    if game.horizon is None:
+        yield _Start(f"given profile {j}", "profile", dict(profile_of(game, profile)))
+    for j, e in enumerate(perfect):
+        label = f"perfect-information equilibrium {j}, certainty equivalent"
         try:
-            full = feedback_nash_equilibria(game, seed=seed)
-        except SolverError:
-            full = []
-        for j, e in enumerate(full):
-            try:
-                out.append((f"perfect-information equilibrium {j}, certainty equivalent",
-                            _certainty_equivalent(game, e.gains, patterns), None))
-            except SolverError:
-                pass
+            yield _Start(label, "profile", _certainty_equivalent(game, e.gains, patterns))
+        except SolverError as exc:
+            yield _Start(label, "failed", settings=str(exc))
     rng = random_generator(seed)
     for j in range(starts):
-        out.append((f"random stable profile {j}", _random_profile(game, rng, patterns), None))
-    return out
+        yield _Start(f"random stable profile {j}", "profile", _random_profile(game, rng, patterns))
 
 
 # -- the search ------------------------------------------------------------------------------------
+
+class Outcome(enum.StrEnum):
+    """What became of one start of :func:`equilibrium_search` (the values are the strings of ``equilibria.json``)."""
+
+    CERTIFIED = "certified"  #: led to a new certified equilibrium
+    SAME = "same"  #: came within the merge distance of one already certified (``StartOutcome.equilibrium``)
+    ESCAPED = "escaped"  #: its strategies grew beyond ``ESCAPE_FACTOR`` times the game's scale
+    UNBOUNDED = "unbounded"  #: a best response on the way had no bounded value
+    NOT_CONVERGED = "not converged"  #: the refinements ended without a certificate
+    FAILED = "failed"  #: a solver failed on the way (the reason says which)
+
+
+@dataclass(frozen=True)
+class StartOutcome:
+    """One start of :func:`equilibrium_search` and what became of it.
+
+    Attributes
+    ----------
+    start : str
+        Its label (e.g. ``"random stable profile 3"``).
+    outcome : Outcome
+    reason : str
+        In words: the certificate, the equilibrium it joined, or why it ended.
+    equilibrium : int or None
+        For ``certified`` and ``same``: the index of the equilibrium in ``EquilibriumSearch.equilibria``
+        (in the order found; the list is sorted at the end, see :meth:`EquilibriumSearch.number`).
+    refinements : int
+        Newton solves it took.
+    seconds : float
+    """
+
+    start: str
+    outcome: Outcome
+    reason: str
+    equilibrium: int | None = None
+    refinements: int = 0
+    seconds: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """The start's entry of ``equilibria.json``.
+
+        Returns
+        -------
+        dict
+        """
+        return {"start": self.start, "outcome": str(self.outcome), "reason": self.reason,
+                "equilibrium": self.equilibrium, "refinements": self.refinements, "seconds": self.seconds}
+
+
+@dataclass(frozen=True, eq=False)
+class EquilibriumSearch:
+    """What :func:`equilibrium_search` found: the certified equilibria and what became of every start.
+
+    Attributes
+    ----------
+    game : Game
+    equilibria : list of Equilibrium
+        Distinct, in the order found.
+    outcomes : list of StartOutcome
+        One per start tried, in order.
+    perfect : list of FeedbackNashEquilibrium
+        The perfect-information feedback Nash equilibria (their certainty-equivalent profiles were starts).
+    settings : dict
+        The search's options (``information``, ``tol``, ``starts``, ``seed``, ``max_order``, ``refinements``).
+    stopped_by : str or None
+        Why the search ended before its last start (e.g. ``"SIGINT"``), None when it tried them all.
+    """
+
+    game: Game
+    equilibria: list[Equilibrium]
+    outcomes: list[StartOutcome]
+    perfect: list[FeedbackNashEquilibrium]
+    settings: dict[str, Any]
+    stopped_by: str | None = None
+
+    @property
+    def sorted(self) -> list[Equilibrium]:
+        """The equilibria sorted by the first player's cost (what :func:`equilibria` returns)."""
+        first = self.game.names[0]
+        return sorted(self.equilibria, key=lambda e: e.costs[first])
+
+    @property
+    def costs(self) -> list[dict[str, float]]:
+        """Every equilibrium's costs, in the order of :attr:`sorted`."""
+        return [dict(e.costs) for e in self.sorted]
+
+    def number(self, index: int) -> int:
+        """The 1-based number in :attr:`sorted` of the equilibrium found ``index``-th.
+
+        Parameters
+        ----------
+        index : int
+
+        Returns
+        -------
+        int
+        """
+        return 1 + self.sorted.index(self.equilibria[index])
+
+    def to_dict(self) -> dict[str, Any]:
+        """The layout of ``equilibria.json`` (:func:`~beliefgames.results.equilibria_record`).
+
+        Returns
+        -------
+        dict
+        """
+        return equilibria_record(self.game, self.sorted, self.perfect, self.settings,
+                                 outcomes=[self._numbered(o) for o in self.outcomes], stopped_by=self.stopped_by)
+
+    def _numbered(self, outcome):
+        d = outcome.to_dict()
+        if outcome.equilibrium is not None:
+            d["equilibrium"] = self.number(outcome.equilibrium)
+        return d
+
+    def save(self, path: str | Path, *, command: str | None = None) -> Path:
+        """Write ``equilibria.json``: exactly the file ``beliefgames equilibria --out`` writes.
+
+        Parameters
+        ----------
+        path : str or Path
+        command : str, optional
+            The command line to record (default: the running program).
+
+        Returns
+        -------
+        Path
+        """
+        return save_result(path, "equilibria", self.to_dict(), command=command)
+
 
 def _certified(game, profile, patterns, tol):
     """The NashConv of the profile if it certifies an equilibrium to ``tol`` relative, else None."""
@@ -361,12 +689,116 @@ def _same(a, b, tol):
     return all(same_strategy(a.profile[n], b.profile[n], tol ** 0.25) for n in a.profile)
 
 
+def _joins(profile, found, tol):
+    """The index of a certified equilibrium within the merge distance of ``profile`` (every strategy's
+    frequency response within ``tol**0.25``, relative), or None."""
+    for k, e in enumerate(found):
+        if all(same_strategy(profile[n], e.profile[n], tol ** 0.25) for n in e.profile):
+            return k
+    return None
+
+
+def _escaped(game, profile):
+    """A reason when a strategy's frequency response exceeds ``ESCAPE_FACTOR`` times the game's scale."""
+    for name, s in profile.items():
+        size = float(np.abs(frequency_response(s, _grid(NEWTON_POINTS))).max(initial=0.0))
+        if not size <= ESCAPE_FACTOR * strategy_scale(game, name):
+            return (f"player {name!r}'s strategy grew to {size:.3g}, beyond {ESCAPE_FACTOR:g} times the game's "
+                    f"scale {strategy_scale(game, name):.3g}: a point escaping to infinity, not an equilibrium")
+    return None
+
+
+def _equilibrium(game, profile, nc, label, refinements, method, patterns, polish):
+    """The listed equilibrium: polished by Newton (kept when still certified), with its residual and the
+    round map's radius at it."""
+    residual, cond = math.inf, None
+    if polish:
+        polished, residual, cond = _newton(game, profile, patterns)
+        again = _certified(game, polished, patterns, 1.0) if cond is not None else None
+        if again is not None and again.total <= max(nc.total, 0.0) + 1e-13 * cost_scale(again.costs):
+            profile, nc = polished, again
+        elif cond is not None:
+            cond, residual = _Conditions(game, profile, patterns, _grid(NEWTON_POINTS)), math.inf
+    if cond is None:
+        cond = _Conditions(game, profile, patterns, _grid(NEWTON_POINTS))
+    if math.isinf(residual) and cond.ok:
+        residual = float(np.abs(cond.residual()).max())
+    radius = _round_map_radius(game, cond) if cond.ok else None
+    return Equilibrium(profile, nc.costs, nc, label, refinements, method, None if radius is None else radius < 1,
+                       radius, residual)
+
+
+def _search(game, start, patterns, max_order, tol, refinements, found):
+    """``(StartOutcome pieces, Equilibrium or None)`` of one start."""
+    if start.kind == "failed":
+        return (Outcome.FAILED, f"no start: {start.settings}", None, 0), None
+    schedule, method = "simultaneous", "newton"
+    if start.kind == "dynamics":
+        try:
+            run = best_response_dynamics(game, DYNAMICS_ROUNDS, rtol=tol, max_order=max_order, information=patterns,
+                                         throw=False, **start.settings)
+        except SolverError as exc:
+            return (Outcome.FAILED, f"the dynamics failed: {exc}", None, 0), None
+        if run.failure is not None:
+            kind = Outcome.UNBOUNDED if isinstance(run.failure, UnboundedGameError) else Outcome.FAILED
+            return (kind, f"the dynamics failed: {run.failure}", None, 0), None
+        profile, schedule = run.profile, start.settings.get("schedule", "sequential")
+        nc = _certified(game, profile, patterns, tol)
+        if nc is not None:
+            k = _joins(profile, found, tol)
+            if k is not None:
+                return (Outcome.SAME, "the dynamics converged to it", k, 0), None
+            return (Outcome.CERTIFIED, "the dynamics converged", None, 0), _equilibrium(
+                game, profile, nc, start.label, 0, "dynamics", patterns, polish=True)
+    else:
+        profile = start.profile
+    residual = math.inf
+    for k in range(1, refinements + 1):
+        profile, residual, cond = _newton(game, profile, patterns)
+        joined = _joins(profile, found, tol)
+        if joined is not None:
+            return (Outcome.SAME, f"refinement {k} came within the merge distance", joined, k), None
+        why = _escaped(game, profile)
+        if why is not None:
+            return (Outcome.ESCAPED, f"refinement {k}: {why}", None, k), None
+        nc = _certified(game, profile, patterns, tol) if cond is not None else None
+        if nc is not None:
+            return (Outcome.CERTIFIED, f"refinement {k}: certified", None, k), _equilibrium(
+                game, profile, nc, start.label, k, method, patterns, polish=False)
+        try:  # the best responses set the orders of the next solve
+            profile = _round(game, profile, patterns, max_order, schedule)
+        except UnboundedGameError as exc:
+            return (Outcome.UNBOUNDED, f"refinement {k}: {exc}", None, k), None
+        except SolverError as exc:
+            return (Outcome.FAILED, f"refinement {k}: {exc}", None, k), None
+    return (Outcome.NOT_CONVERGED, f"{refinements} refinement(s) without a certificate (largest condition "
+                                   f"{residual:.2e} of the game's scale)", None, refinements), None
+
+
+def _perfect_starts(game):
+    if game.horizon is not None:
+        return [], None
+    try:
+        return feedback_nash_equilibria(game), None
+    except SolverError as exc:
+        return [], str(exc)
+
+
 @with_blas_threads
-def equilibria(game: Game, *, starts: int = 8, seed: Any = 0, max_order: int | None = None,
-               information: str | Mapping[str, str] = "predictor", tol: float = 1e-10,
-               profiles: Sequence[Mapping[str, LinearStrategy]] = (), refinements: int = 4,
-               attracting: bool = True) -> list[Equilibrium]:
-    """Every Nash equilibrium of a game that the starts find, certified exactly (DESIGN §11).
+def equilibrium_search(game: Game, *, starts: int = 8, seed: Any = 0, max_order: int | None = None,
+                       information: str | Mapping[str, str] = "predictor", tol: float = 1e-10,
+                       profiles: Sequence[Mapping[str, LinearStrategy]] = (), refinements: int = 6,
+                       callback: Callable[[StartOutcome, EquilibriumSearch], None] | None = None) -> EquilibriumSearch:
+    """Every Nash equilibrium of a game that the starts find, certified exactly, and what became of every
+    start (DESIGN §11).
+
+    Each start is refined by Newton-type solves of the equilibrium conditions ``K_i = BR_i(K_-i)`` on the
+    unit circle (Levenberg-Marquardt in minimal local coordinates of each strategy, :class:`_Chart`; the
+    Jacobian by forward differences, every column of one pair of players in one batched solve), each
+    followed by a best-response round that sets the orders of the next (kept to round-off, DESIGN §10, or
+    bounded by ``max_order``).  A start stops as soon as its iterate comes within the merge distance of an
+    equilibrium already certified, or escapes to infinity.  Candidates of the dynamics are polished by
+    Newton too.
 
     Parameters
     ----------
@@ -374,9 +806,9 @@ def equilibria(game: Game, *, starts: int = 8, seed: Any = 0, max_order: int | N
         Stationary.
     starts : int
         Random stable profiles to start from, besides plain best-response dynamics from zero in each
-        order of play (and, for three players or more, the simultaneous schedule), the
+        order of play (and, for three players or more, the simultaneous schedule), ``profiles``, and the
         certainty-equivalent profiles of the perfect-information feedback Nash equilibria
-        (:func:`~beliefgames.perfect_information.feedback_nash_equilibria`), and ``profiles``.
+        (:func:`~beliefgames.perfect_information.feedback_nash_equilibria`).
     seed : int or numpy.random.Generator
         Of the random starts (:func:`~beliefgames.validation.random_generator`).
     max_order : int, optional
@@ -388,10 +820,75 @@ def equilibria(game: Game, *, starts: int = 8, seed: Any = 0, max_order: int | N
     profiles : sequence of dict
         Further starts ``{name: LinearStrategy}`` (e.g. a saved run's profile).
     refinements : int
-        Newton-type refinements (each a Levenberg-Marquardt solve and a best-response round) per start.
-    attracting : bool
-        Also run plain best-response dynamics from each Newton start and say whether they converge to
-        the equilibrium it found (``Equilibrium.attracting``).
+        Newton solves (each followed by a best-response round) per start.
+    callback : callable, optional
+        Called after every start with its :class:`StartOutcome` and the search so far (an
+        :class:`EquilibriumSearch`, e.g. to save when interrupted).
+
+    Returns
+    -------
+    EquilibriumSearch
+
+    Raises
+    ------
+    InvalidGameError
+        For a finite horizon or malformed arguments.
+
+    See Also
+    --------
+    equilibria : the certified equilibria only.
+    beliefgames.perfect_information.feedback_nash_equilibria : with full state information.
+    """
+    if not isinstance(game, Game):
+        raise InvalidGameError(f"equilibria need a Game (bg.Game, bg.LQGame or bg.load_game(...)), not "
+                               f"{type(game).__name__}")
+    if game.horizon is not None:
+        raise InvalidGameError("equilibria are searched for stationary games (strategies compared by their "
+                               "frequency responses); this game has a finite horizon")
+    starts = check_count(starts, "starts", 0)
+    refinements = check_count(refinements, "refinements", 0)
+    tol = check_tolerance(tol, "tol")
+    if not tol > 0:
+        raise InvalidGameError("tol must be positive: a certificate of NashConv 0 cannot be met in floating point "
+                               "(1e-10, the default, is round-off for most games)")
+    random_generator(seed)  # refused here, before any work, not after the dynamics
+    if max_order is not None:
+        max_order = check_count(max_order, "max_order", 0)
+    patterns = information_of(game, information)
+    settings = {"information": information if isinstance(information, str) else dict(patterns), "tol": tol,
+                "starts": starts, "seed": seed if isinstance(seed, int) else None, "max_order": max_order,
+                "refinements": refinements}
+    perfect, why = _perfect_starts(game)
+    if why is not None:
+        settings["perfect_information_error"] = why
+    found: list[Equilibrium] = []
+    outcomes: list[StartOutcome] = []
+    for start in _starts(game, starts, seed, patterns, profiles, perfect):
+        clock = time.perf_counter()
+        (outcome, reason, joined, k), candidate = _search(game, start, patterns, max_order, tol, refinements, found)
+        if candidate is not None:
+            joined = next((j for j, e in enumerate(found) if _same(candidate, e, tol)), None)
+            if joined is None:
+                found.append(candidate)
+                joined = len(found) - 1
+            else:
+                outcome, reason = Outcome.SAME, f"{reason}, the same as one found before"
+        outcomes.append(StartOutcome(start.label, outcome, reason, joined, k, time.perf_counter() - clock))
+        if callback is not None:
+            callback(outcomes[-1], EquilibriumSearch(game, list(found), list(outcomes), perfect, dict(settings)))
+    return EquilibriumSearch(game, found, outcomes, perfect, settings)
+
+
+def equilibria(game: Game, *, starts: int = 8, seed: Any = 0, max_order: int | None = None,
+               information: str | Mapping[str, str] = "predictor", tol: float = 1e-10,
+               profiles: Sequence[Mapping[str, LinearStrategy]] = (), refinements: int = 6) -> list[Equilibrium]:
+    """Every Nash equilibrium of a game that the starts find, certified exactly (DESIGN §11): the
+    equilibria of :func:`equilibrium_search`, sorted by the first player's cost.
+
+    Parameters
+    ----------
+    game, starts, seed, max_order, information, tol, profiles, refinements
+        As for :func:`equilibrium_search`.
 
     Returns
     -------
@@ -403,65 +900,8 @@ def equilibria(game: Game, *, starts: int = 8, seed: Any = 0, max_order: int | N
     InvalidGameError
         For a finite horizon or malformed arguments.
     """
-    if game.horizon is not None:
-        raise InvalidGameError("equilibria are searched for stationary games (strategies compared by their "
-                               "frequency responses); this game has a finite horizon")
-    starts = check_count(starts, "starts", 0)
-    refinements = check_count(refinements, "refinements", 0)
-    tol = check_tolerance(tol, "tol")
-    random_generator(seed)  # refused here, before any work, not after the dynamics
-    if max_order is not None:
-        max_order = check_count(max_order, "max_order", 0)
-    patterns = information_of(game, information)
-    found: list[Equilibrium] = []
-    with warnings.catch_warnings():  # starts far from an equilibrium visit ill-conditioned profiles; each
-        warnings.simplefilter("ignore")  # failure there is a typed error caught below, not a result
-        for label, start, settings in _starts(game, starts, seed, patterns, profiles):
-            candidate = _search(game, label, start, settings, patterns, max_order, tol, refinements, attracting)
-            if candidate is not None and not any(_same(candidate, e, tol) for e in found):
-                found.append(candidate)
-    return sorted(found, key=lambda e: e.costs[game.names[0]])
-
-
-def _search(game, label, start, settings, patterns, max_order, tol, refinements, attracting):
-    """The certified equilibrium one start leads to, or None."""
-    if settings is not None:  # plain dynamics from zero
-        try:
-            run = best_response_dynamics(game, None, rtol=tol, max_order=max_order, information=patterns,
-                                         throw=False, **settings)
-        except SolverError:
-            return None
-        if run.failure is not None:
-            return None
-        nc = _certified(game, run.profile, patterns, tol)
-        if nc is not None:
-            return Equilibrium(run.profile, nc.costs, nc, label, 0, "dynamics", True)
-        start = run.profile  # not converged: refine from where it stopped
-    profile = start
-    for k in range(1, refinements + 1):
-        profile = _newton(game, profile, patterns, max_nfev=25)
-        nc = _certified(game, profile, patterns, tol)
-        if nc is not None:
-            reach = _attracts(game, start, profile, patterns, max_order, tol) if attracting else None
-            return Equilibrium(profile, nc.costs, nc, label, k, "newton", reach)
-        try:  # the best responses set the orders of the next solve
-            profile = _round(game, profile, patterns, max_order)
-        except SolverError:
-            return None
-    return None
-
-
-def _attracts(game, start, profile, patterns, max_order, tol):
-    """Whether plain best-response dynamics from ``start`` converge to the equilibrium ``profile``."""
-    try:
-        run = best_response_dynamics(game, MAX_ROUNDS, start=start, rtol=tol, max_order=max_order,
-                                     information=patterns, throw=False)
-    except SolverError:
-        return False
-    if run.failure is not None or run.status != "converged":
-        return False
-    return all(same_strategy(run.profile[n], profile[n], math.sqrt(tol)) for n in game.names)
-
+    return equilibrium_search(game, starts=starts, seed=seed, max_order=max_order, information=information,
+                              tol=tol, profiles=profiles, refinements=refinements).sorted
 
 
 def figure_equilibria(found: Sequence[Equilibrium], game: Game, out: str | Path | None = None,
@@ -488,15 +928,25 @@ def figure_equilibria(found: Sequence[Equilibrium], game: Game, out: str | Path 
     """
     plt = pyplot()
     scalar = game.n == 1 and len(game.names) == 2 and all(game.data.B[i].shape[1] == 1 for i in game.names)
-    fig, axes = plt.subplots(1, 2 if scalar else 1, figsize=(11 if scalar else 6, 4), squeeze=False)
+    fig, axes = plt.subplots(1, 2 if scalar else 1, figsize=(12 if scalar else 7, 4.5), squeeze=False)
     ax = axes[0][0]
     width = 0.8 / max(len(game.names), 1)
+    bars = list(found) + list(perfect)
+    at = np.arange(len(bars)) + np.where(np.arange(len(bars)) >= len(found), 0.5, 0.0)  # a gap before perfect info
     for j, name in enumerate(game.names):
-        ax.bar(np.arange(len(found)) + j * width, [e.costs[name] for e in found], width,
+        ax.bar(at[:len(found)] + j * width, [e.costs[name] for e in found], width, color=f"C{j}",
                label=plain_text(name))
-    ax.set_xticks(np.arange(len(found)) + 0.4 - width / 2, [f"#{k + 1}" for k in range(len(found))])
-    ax.set_xlabel("equilibrium (certified)")
+        ax.bar(at[len(found):] + j * width, [p.costs[name] for p in perfect], width, color=f"C{j}", hatch="//",
+               edgecolor="white")
+    labels = []
+    for k, e in enumerate(found):
+        radius = "" if e.round_map_radius is None else f"\nρ {e.round_map_radius:.2f}"
+        labels.append(f"#{k + 1}\nNashConv\n{e.nash_conv.total:.0e}{radius}")
+    labels += [f"perfect\ninfo. {k + 1}" for k in range(len(perfect))]
+    ax.set_xticks(at + width * (len(game.names) - 1) / 2, labels, fontsize=7)
     ax.set_ylabel("cost")
+    ax.set_title("certified equilibria, their NashConv and round map's radius ρ (ρ < 1: the dynamics\n"
+                 "converge to it); hatched: the same game with perfect information", fontsize=9)
     ax.legend(loc="best")
     if scalar:
         _best_response_curves(axes[0][1], game, perfect)

@@ -19,7 +19,7 @@ The *price of partial information* is a player's cost under partial information 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -37,6 +37,8 @@ if TYPE_CHECKING:
 
 __all__ = ["PerfectInformation", "perfect_information_game", "feedback_nash", "finite_horizon_feedback_nash",
            "FeedbackNashEquilibrium", "feedback_nash_equilibria", "EQUILIBRIUM_RESIDUAL_RTOL", "gain_response",
+           "FeedbackNashSearch", "StartOutcome", "feedback_nash_search", "feedback_nash_residual", "gain_scales",
+           "ESCAPE_FACTOR",
            "PriceOfInformation", "price_of_partial_information"]
 
 
@@ -341,8 +343,9 @@ class FeedbackNashEquilibrium:
     P : dict
         ``{name: P_i}``, each player's cost-to-go matrix.
     residual : float
-        Largest relative residual of the players' own Riccati equations at the solution (each
-        player's gain is the stabilising solution's gain of its own DARE against the others).
+        :func:`feedback_nash_residual` at the solution: how far each player's gain is from the
+        stabilising solution's gain of its own DARE against the others, and each ``P_i`` from its
+        coupled equation, on the game's gain and weight scales (not the solution's own).
     spectral_radius : float
         Of the closed loop ``A + sum_j B_j K_j``.
     start : str
@@ -367,24 +370,128 @@ class FeedbackNashEquilibrium:
                 "residual": self.residual, "spectral_radius": self.spectral_radius, "start": self.start}
 
 
-#: A solution's own-Riccati residual must be at most this (relative) to be listed.
+#: A solution is listed only if its residual (:func:`feedback_nash_residual`: the equilibrium
+#: conditions measured on the game's scales, not on the solution's own) is at most this.
 EQUILIBRIUM_RESIDUAL_RTOL = 1e-10
 
+#: Newton stops, and the start counts as escaped (never listed), once a player's gain exceeds this
+#: multiple of its gain scale (:func:`gain_scales`: the gain that cancels the plant through its input
+#: alone).  The scalar game's equilibrium conditions tend to zero along ``K_1 = -K_2 -> infinity``
+#: (each best response nearly cancels the other's gain), a root at infinity that Newton follows,
+#: doubling the gains at every step until round-off stalls it 1e4 to 2e4 gain scales out (a limit of
+#: 1e6 would never be reached: the start would only be "not converged").  The equilibria of the
+#: examples have gains of at most about one gain scale; and gains of r gain scales have a round-off
+#: residual of about ``r eps cond`` on the game's scale, so an equilibrium beyond some 1e4 to 1e5
+#: gain scales could not be certified to :data:`EQUILIBRIUM_RESIDUAL_RTOL` anyway.
+ESCAPE_FACTOR = 1e3
 
-def _stationarity(game, K):
-    """The equilibrium conditions ``K_i - BR_i(K_-i)`` of every player, ``BR_i`` the gain of the
-    stabilising solution of player i's own Riccati equation against the others' gains; None where a
-    best response fails (no stabilising solution, unbounded)."""
-    names = game.names
-    out, P = [], {}
+#: Newton's stopping test: the stationarity residual on the game's gain scales.
+_NEWTON_STOP = 1e-14
+
+#: What became of a start of :func:`feedback_nash_search`.
+Outcome = Literal["certified", "same", "escaped", "not converged", "failed"]
+
+
+def gain_scales(game: Game) -> dict[str, float]:
+    """The size of each player's gain in the game's own terms: ``max(1, ||A||_2) / sigma_min(B_i)``.
+
+    A gain that cancels the plant through player i's input alone (``B_i K_i = -A`` on the range of
+    ``B_i``, a deadbeat gain) has least norm at most ``||A||_2 / sigma_min(B_i)``, ``sigma_min`` the
+    smallest nonzero singular value of ``B_i``; the equilibrium gains of the examples are of that
+    order or below (the scalar game's at ``a = 5``: at most 4.7 against 5).  The floor 1 keeps the
+    scale from vanishing with the plant (``A = 0`` has the gains 0; their round-off is then measured
+    against a unit plant).  The scale depends on the game only, so a candidate cannot make its own
+    residual small by being large.  A weakly controllable game can have larger equilibrium gains;
+    their residuals are then measured strictly, never leniently.
+
+    Parameters
+    ----------
+    game : Game
+
+    Returns
+    -------
+    dict of str to float
+        ``{name: scale}``, positive.
+    """
+    plant = max(1.0, float(np.linalg.norm(game.A, 2)))
+    out = {}
+    for i in game.names:
+        s = np.linalg.svd(game.data.B[i], compute_uv=False)
+        nonzero = s[s > max(game.data.B[i].shape) * np.finfo(float).eps * s[0]] if s.size and s[0] > 0 else s[:0]
+        out[i] = plant / float(nonzero[-1]) if nonzero.size else plant
+    return out
+
+
+def _weight_scales(game, scales):
+    """Each player's stage weight with every gain at its scale, ``||Q_i|| + sum_j ||R_ij|| g_j^2``: the
+    size of ``P_i`` (up to the closed loop's ``1 / (1 - rho^2)``) in the game's own terms."""
+    d = game.data
+    return {i: max(float(np.linalg.norm(d.Q[i], 2))
+                   + sum(float(np.linalg.norm(d.R[(i, j)], 2)) * scales[j] ** 2 for j in game.names),
+                   np.finfo(float).tiny) for i in game.names}
+
+
+def _certificate(game, K, scales):
+    """(residual, P) of the gains K: :func:`feedback_nash_residual` and each player's cost-to-go.
+
+    Raises SolverError when a best response fails."""
+    d, names = game.data, game.names
+    weights = _weight_scales(game, scales)
+    Acl = game.A + sum(d.B[j] @ K[j] for j in names)
+    worst, P = 0.0, {}
     for i in names:
+        sol = gain_response(game, i, K)
+        P[i] = sol.X
+        lyapunov = P[i] - _stage_weight(d, i, K, names) - Acl.T @ P[i] @ Acl
+        worst = max(worst, float(np.linalg.norm(K[i] - sol.K)) / scales[i],
+                    float(np.linalg.norm(lyapunov)) / weights[i])
+    return worst, P
+
+
+def feedback_nash_residual(game: Game, gains: Mapping[str, np.ndarray]) -> float:
+    """How far the gains ``{name: K_i}`` (``u_i = K_i x``) are from a feedback Nash equilibrium, on the
+    game's scales.
+
+    The largest over the players of ``||K_i - BR_i(K_-i)||_F / g_i`` (``BR_i`` the gain of the
+    stabilising solution ``P_i`` of player i's own Riccati equation against the others' gains,
+    :func:`gain_response`; ``g_i`` its gain scale, :func:`gain_scales`) and of the residual of the
+    coupled equation ``P_i = Q_i + sum_j K_j'R_ij K_j + A_cl'P_i A_cl``, in the Frobenius norm, over
+    the weight scale ``||Q_i||_2 + sum_j ||R_ij||_2 g_j^2``.  Both scales are the game's, not the
+    gains': a profile far out, whose conditions hold only relative to its own size, has a large
+    residual.  A listed equilibrium has at most :data:`EQUILIBRIUM_RESIDUAL_RTOL` (round-off).
+
+    Parameters
+    ----------
+    game : Game
+        Stationary.
+    gains : mapping of str to ndarray
+        Every player's state-feedback gain.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    SolverError
+        If a player's best response against the others fails (no stabilising solution, unbounded:
+        :func:`gain_response`).
+    """
+    return _certificate(game, gains, gain_scales(game))[0]
+
+
+def _stationarity(game, K, scales):
+    """The equilibrium conditions ``(K_i - BR_i(K_-i)) / g_i`` of every player, stacked, ``BR_i`` the
+    gain of the stabilising solution of player i's own Riccati equation against the others' gains and
+    ``g_i`` its gain scale; None where a best response fails (no stabilising solution, unbounded)."""
+    out = []
+    for i in game.names:
         try:
             sol = gain_response(game, i, K)
         except SolverError:
-            return None, None
-        P[i] = sol.X
-        out.append((K[i] - sol.K).ravel())
-    return np.concatenate(out), P
+            return None
+        out.append((K[i] - sol.K).ravel() / scales[i])
+    return np.concatenate(out)
 
 
 def _unpack(game, vector):
@@ -396,52 +503,56 @@ def _unpack(game, vector):
     return out
 
 
-def _newton_gains(game, K, *, steps=60):
-    """Damped Newton on the stationarity conditions from the gains K (finite-difference Jacobian);
-    the gains it ends at, or None when it leaves the stabilising set or does not converge."""
+def _escape_ratio(game, K, scales):
+    """The largest ``||K_i||_2 / g_i``."""
+    return max(float(np.linalg.norm(K[i], 2)) / scales[i] for i in game.names)
+
+
+def _newton_gains(game, K, scales, *, steps=60):
+    """Damped Newton on the stationarity conditions from the gains K (finite-difference Jacobian), on
+    the game's gain scales: ``(gains, None)`` where it converges, else ``(None, (outcome, reason))``
+    (it escapes beyond ESCAPE_FACTOR gain scales, stalls or runs out of steps above the tolerance, or
+    leaves the set where every best response exists)."""
     names = game.names
     x = np.concatenate([K[i].ravel() for i in names])
-    g, _ = _stationarity(game, _unpack(game, x))
+    g = _stationarity(game, _unpack(game, x), scales)
     if g is None:
-        return None
-    for _ in range(steps):
-        norm = np.linalg.norm(g)
-        if norm <= 1e-14 * max(1.0, float(np.linalg.norm(x))):
-            return _unpack(game, x)
-        h = 1e-7 * max(1.0, float(np.linalg.norm(x)))
+        return None, ("failed", "a best response against the start fails (no stabilising solution, or unbounded)")
+    smallest = min(scales.values())
+    for k in range(steps):
+        ratio = _escape_ratio(game, _unpack(game, x), scales)
+        if ratio > ESCAPE_FACTOR:
+            return None, ("escaped", f"after {k} Newton steps a gain is {ratio:.1e} times its gain scale "
+                                     f"(beyond ESCAPE_FACTOR = {ESCAPE_FACTOR:.0e}): the iterate runs off to infinity")
+        norm = float(np.linalg.norm(g))
+        if norm <= _NEWTON_STOP:
+            return _unpack(game, x), None
+        h = 1e-7 * max(smallest, float(np.linalg.norm(x)))  # resolves x + h at the iterate's size
         J = np.empty((g.size, x.size))
         for c in range(x.size):
             e = np.zeros(x.size)
             e[c] = h
-            gp, _ = _stationarity(game, _unpack(game, x + e))
-            gm, _ = _stationarity(game, _unpack(game, x - e))
+            gp = _stationarity(game, _unpack(game, x + e), scales)
+            gm = _stationarity(game, _unpack(game, x - e), scales)
             if gp is None or gm is None:
-                return None
+                return None, ("failed", f"Newton step {k + 1}: a best response fails beside the iterate (it is at "
+                                        "the edge of the profiles every best response of which exists)")
             J[:, c] = (gp - gm) / (2 * h)
         step = np.linalg.lstsq(J, -g, rcond=None)[0]
         for damping in (1.0, 0.5, 0.25, 0.125, 0.0625):
             trial = x + damping * step
-            gt, _ = _stationarity(game, _unpack(game, trial))
+            gt = _stationarity(game, _unpack(game, trial), scales)
             if gt is not None and np.linalg.norm(gt) < norm:
                 x, g = trial, gt
                 break
-        else:
-            return _unpack(game, x) if norm <= 1e-10 * max(1.0, float(np.linalg.norm(x))) else None
-    return None
-
-
-def _own_riccati_check(game, K):
-    """(residual, P) of each player's own DARE against the others: its stabilising solution's gain
-    must be K_i; residual = the largest relative difference (gain and P) over the players."""
-    names = game.names
-    worst: Any = 0.0  # a numpy float after the first player
-    P = {}
-    for i in names:
-        sol = gain_response(game, i, K)
-        P[i] = sol.X
-        worst = max(worst, np.linalg.norm(sol.K - K[i]) / max(np.linalg.norm(sol.K), np.finfo(float).tiny),
-                    sol.residual)
-    return worst, P
+        else:  # no decrease: round-off, or a local minimum of the residual that is no root
+            if norm <= EQUILIBRIUM_RESIDUAL_RTOL:
+                return _unpack(game, x), None
+            return None, ("not converged", f"Newton stalled at step {k + 1} (no damped step decreases the residual): "
+                                           f"residual {norm:.1e} on the game's gain scales, a gain {ratio:.1e} times "
+                                           "its gain scale")
+    return None, ("not converged", f"{steps} Newton steps end at residual {float(np.linalg.norm(g)):.1e} (on the "
+                                   "game's gain scales)")
 
 
 def _random_stabilising_gains(game, rng):
@@ -466,18 +577,168 @@ def _random_stabilising_gains(game, rng):
     return out
 
 
+@dataclass(frozen=True)
+class StartOutcome:
+    """What became of one start of :func:`feedback_nash_search`.
+
+    Attributes
+    ----------
+    start : str
+        Which start (as :attr:`FeedbackNashEquilibrium.start`).
+    outcome : str
+        ``"certified"`` (a new equilibrium, listed), ``"same"`` (certified, but one already listed),
+        ``"escaped"`` (Newton's gains grew beyond :data:`ESCAPE_FACTOR` gain scales), ``"not
+        converged"`` (Newton stalled or ran out of steps above the tolerance) or ``"failed"`` (no
+        start, a best response failed, or the point Newton stopped at is not certified).
+    reason : str
+        In words, with the numbers.
+    """
+
+    start: str
+    outcome: Outcome
+    reason: str
+
+    def to_dict(self) -> dict[str, str]:
+        """The plain form for JSON.
+
+        Returns
+        -------
+        dict
+            ``start``, ``outcome``, ``reason``.
+        """
+        return {"start": self.start, "outcome": self.outcome, "reason": self.reason}
+
+
+@dataclass(frozen=True, eq=False)
+class FeedbackNashSearch:
+    """The feedback Nash equilibria a search found, and what became of every start.
+
+    Attributes
+    ----------
+    equilibria : list of FeedbackNashEquilibrium
+        As :func:`feedback_nash_equilibria` returns them.
+    outcomes : tuple of StartOutcome
+        One per start, in the order they were tried.
+    """
+
+    equilibria: list[FeedbackNashEquilibrium]
+    outcomes: tuple[StartOutcome, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The plain form for JSON.
+
+        Returns
+        -------
+        dict
+            ``equilibria`` and ``outcomes``, each a list of plain dicts.
+        """
+        return {"equilibria": [e.to_dict() for e in self.equilibria],
+                "outcomes": [o.to_dict() for o in self.outcomes]}
+
+
 @with_blas_threads
-def feedback_nash_equilibria(game: Game, *, starts: int = 16, seed: Any = 0) -> list[FeedbackNashEquilibrium]:
-    """Every feedback Nash equilibrium of the perfect-information game that the starts find (DESIGN §11).
+def feedback_nash_search(game: Game, *, starts: int = 16, seed: Any = 0) -> FeedbackNashSearch:
+    """Every feedback Nash equilibrium of the perfect-information game that the starts find, and what
+    became of each start (DESIGN §11).
 
     Each start (best-response iteration on the gains in each order of play, then ``starts`` random
     stabilising profiles with a random split of the control effort) is refined by damped Newton on
     the equilibrium conditions ``K_i = BR_i(K_-i)`` (``BR_i`` the gain of the stabilising solution of
     player i's own Riccati equation against the others' gains; finite-difference Jacobian), which
-    converges to repelling equilibria as well as attracting ones.  A solution is listed only when it
-    is stabilising and every player's gain is the stabilising solution's gain of its own Riccati
-    equation against the others, to
-    :data:`EQUILIBRIUM_RESIDUAL_RTOL`; solutions whose gains agree to 1e-8 are one.
+    converges to repelling equilibria as well as attracting ones.  The conditions are measured on the
+    game's gain scales (:func:`gain_scales`), and an iterate with a gain beyond :data:`ESCAPE_FACTOR`
+    gain scales is stopped (escaped: never listed).  A solution is listed only when it is stabilising
+    and its residual (:func:`feedback_nash_residual`: each player's gain its own Riccati equation's,
+    and each ``P_i`` its coupled equation's, on the game's scales) is at most
+    :data:`EQUILIBRIUM_RESIDUAL_RTOL`; solutions whose gains agree to 1e-8 gain scales are one.
+
+    Parameters
+    ----------
+    game : Game
+        Stationary.
+    starts : int
+        Random starts (besides the best-response iterations).
+    seed : int
+        Of the random starts.
+
+    Returns
+    -------
+    FeedbackNashSearch
+        ``.equilibria`` sorted by the first player's gain norm (possibly empty: no equilibrium
+        found); ``.outcomes`` one per start.
+
+    Raises
+    ------
+    InvalidGameError
+        For a game with a horizon, or a ``starts`` or ``seed`` that is not a count or seed.
+    """
+    if game.horizon is not None:
+        raise InvalidGameError("feedback_nash_equilibria is for stationary games; a finite horizon has one "
+                               "feedback Nash equilibrium, finite_horizon_feedback_nash")
+    starts = check_count(starts, "starts", 0)
+    rng = random_generator(seed)
+    scales = gain_scales(game)
+    candidates: list[tuple[str, Any]] = []  # (label, gains or the SolverError that prevented them)
+    for k in range(len(game.names)):  # best-response iteration in each order of play
+        order = game.names[k:] + game.names[:k]
+        label = f"best-response iteration, {order[0]!r} first"
+        try:
+            candidates.append((label, _best_response_gains(game, order)))
+        except SolverError as exc:
+            candidates.append((label, exc))
+    for s in range(starts):
+        try:
+            candidates.append((f"random start {s}", _random_stabilising_gains(game, rng)))
+        except SolverError as exc:
+            candidates.append((f"random start {s}", exc))
+    found: list[FeedbackNashEquilibrium] = []
+    outcomes: list[StartOutcome] = []
+    d = game.data
+    for label, start in candidates:
+        if isinstance(start, SolverError):
+            outcomes.append(StartOutcome(label, "failed", f"no start: {start.condition}"))
+            continue
+        K, stopped = _newton_gains(game, start, scales)
+        if K is None:
+            outcome, reason = stopped
+            outcomes.append(StartOutcome(label, outcome, reason))
+            continue
+        try:
+            residual, P = _certificate(game, K, scales)
+        except SolverError as exc:
+            outcomes.append(StartOutcome(label, "failed", f"Newton converged, but a best response fails there: "
+                                                          f"{exc.condition}"))
+            continue
+        radius = float(spectral_radius(game.A + sum(d.B[j] @ K[j] for j in game.names)))
+        if not residual <= EQUILIBRIUM_RESIDUAL_RTOL or not radius < 1:
+            outcomes.append(StartOutcome(label, "failed", f"Newton converged to a point that is not certified: "
+                                                          f"residual {residual:.1e} (limit "
+                                                          f"{EQUILIBRIUM_RESIDUAL_RTOL:.0e}), closed-loop spectral "
+                                                          f"radius {radius:.6g}"))
+            continue
+        twin = next((e for e in found if all(np.linalg.norm(K[i] - e.gains[i]) <= 1e-8 * scales[i]
+                                             for i in game.names)), None)
+        if twin is not None:
+            outcomes.append(StartOutcome(label, "same", f"the equilibrium of {twin.start} (residual {residual:.1e})"))
+            continue
+        costs = {i: float(np.sum(P[i] * game.W)) for i in game.names}
+        found.append(FeedbackNashEquilibrium(gains=K, costs=costs, P=P, residual=residual,
+                                             spectral_radius=radius, start=label))
+        outcomes.append(StartOutcome(label, "certified", f"residual {residual:.1e}, closed-loop spectral radius "
+                                                         f"{radius:.6g}"))
+    first = game.names[0]
+    return FeedbackNashSearch(equilibria=sorted(found, key=lambda e: float(np.linalg.norm(e.gains[first]))),
+                              outcomes=tuple(outcomes))
+
+
+@with_blas_threads
+def feedback_nash_equilibria(game: Game, *, starts: int = 16, seed: Any = 0) -> list[FeedbackNashEquilibrium]:
+    """Every feedback Nash equilibrium of the perfect-information game that the starts find (DESIGN §11).
+
+    ``feedback_nash_search(game, starts=starts, seed=seed).equilibria``: see :func:`feedback_nash_search`
+    for the starts, the Newton refinement and the certificate (each listed solution stabilising, its
+    residual :func:`feedback_nash_residual`, on the game's scales, at most
+    :data:`EQUILIBRIUM_RESIDUAL_RTOL`), and for what became of each start.
 
     Parameters
     ----------
@@ -492,46 +753,13 @@ def feedback_nash_equilibria(game: Game, *, starts: int = 16, seed: Any = 0) -> 
     -------
     list of FeedbackNashEquilibrium
         Sorted by the first player's gain norm (possibly empty: no equilibrium found).
+
+    Raises
+    ------
+    InvalidGameError
+        For a game with a horizon, or a ``starts`` or ``seed`` that is not a count or seed.
     """
-    if game.horizon is not None:
-        raise InvalidGameError("feedback_nash_equilibria is for stationary games; a finite horizon has one "
-                               "feedback Nash equilibrium, finite_horizon_feedback_nash")
-    starts = check_count(starts, "starts", 0)
-    rng = random_generator(seed)
-    candidates = []
-    for k in range(len(game.names)):  # best-response iteration in each order of play
-        order = game.names[k:] + game.names[:k]
-        try:
-            candidates.append((f"best-response iteration, {order[0]!r} first",
-                               _best_response_gains(game, order)))
-        except SolverError:
-            pass
-    for s in range(starts):
-        try:
-            candidates.append((f"random start {s}", _random_stabilising_gains(game, rng)))
-        except SolverError:
-            pass
-    found: list[FeedbackNashEquilibrium] = []
-    for label, K in candidates:
-        K = _newton_gains(game, K)
-        if K is None:
-            continue
-        try:
-            residual, P = _own_riccati_check(game, K)
-        except SolverError:
-            continue
-        if residual > EQUILIBRIUM_RESIDUAL_RTOL:
-            continue
-        if any(all(np.linalg.norm(K[i] - e.gains[i]) <= 1e-8 * max(1.0, float(np.linalg.norm(K[i])))
-                   for i in game.names) for e in found):
-            continue
-        d = game.data
-        radius = spectral_radius(game.A + sum(d.B[j] @ K[j] for j in game.names))
-        costs = {i: float(np.sum(P[i] * game.W)) for i in game.names}
-        found.append(FeedbackNashEquilibrium(gains=K, costs=costs, P=P, residual=residual,
-                                             spectral_radius=float(radius), start=label))
-    first = game.names[0]
-    return sorted(found, key=lambda e: float(np.linalg.norm(e.gains[first])))
+    return feedback_nash_search(game, starts=starts, seed=seed).equilibria
 
 
 def _best_response_gains(game, order, sweeps=60):

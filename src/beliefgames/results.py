@@ -287,9 +287,11 @@ def simulation_record(sim: Simulation, *, extra: Mapping[str, Any] | None = None
 
 
 def equilibria_record(game: Game, found: Sequence[Equilibrium], perfect: Sequence[FeedbackNashEquilibrium] = (),
-                      settings: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                      settings: Mapping[str, Any] | None = None, *, outcomes: Sequence[Mapping[str, Any]] = (),
+                      stopped_by: str | None = None) -> dict[str, Any]:
     """The layout of ``equilibria.json``: the settings of the search, every certified equilibrium
-    (costs, NashConv, orders, start, profile) and the perfect-information feedback Nash equilibria.
+    (costs, NashConv, residual, round map's radius, orders, start, profile), what became of every start,
+    the perfect-information feedback Nash equilibria, and what stopped the search early.
 
     Parameters
     ----------
@@ -301,12 +303,17 @@ def equilibria_record(game: Game, found: Sequence[Equilibrium], perfect: Sequenc
         :func:`beliefgames.perfect_information.feedback_nash_equilibria`.
     settings : dict, optional
         The search's options (``starts``, ``seed``, ``tol``, ...).
+    outcomes : list of dict
+        One per start (:meth:`beliefgames.equilibrium_search.StartOutcome.to_dict`).
+    stopped_by : str, optional
+        The signal that ended the search before its last start.
 
     Returns
     -------
     dict
     """
     return {"game": game_to_dict(game), **(settings or {}), "equilibria": [e.to_dict() for e in found],
+            "starts_tried": [dict(o) for o in outcomes], "stopped_by": stopped_by,
             "perfect_information": [p.to_dict() for p in perfect]}
 
 
@@ -693,7 +700,8 @@ def summary(path: PathLike) -> dict[str, Any]:
         (``{name: order}`` of the saved profile), and by kind: a run's ``status``, ``rounds``,
         ``costs`` (of the final profile), ``nash_conv`` (or ``nash_conv_reason``) and
         ``value_bracket``; a reduction's ``orders`` (order -> NashConv); a simulation's ``runs``,
-        ``steps`` and ``average_costs``; equilibria's ``count`` and ``costs`` of each.
+        ``steps`` and ``average_costs``; equilibria's ``count``, ``costs`` and ``nash_conv`` of each,
+        ``starts`` (outcome -> how many starts) and ``stopped_by``.
 
     Raises
     ------
@@ -725,6 +733,8 @@ def summary(path: PathLike) -> dict[str, Any]:
         out.update(runs=data.get("runs"), steps=data.get("steps"), average_costs=data.get("average_costs"))
     else:
         rows = [row for row in data.get("equilibria", []) if isinstance(row, dict)]
+        tried = [row.get("outcome") for row in data.get("starts_tried") or [] if isinstance(row, dict)]
         out.update(count=len(rows), costs=[row.get("costs") for row in rows],
-                   nash_conv=[row.get("nash_conv") for row in rows])
+                   nash_conv=[row.get("nash_conv") for row in rows],
+                   starts={str(o): tried.count(o) for o in dict.fromkeys(tried)}, stopped_by=data.get("stopped_by"))
     return out

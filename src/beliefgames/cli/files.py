@@ -155,6 +155,9 @@ def _show_outcome(info: dict[str, Any]) -> None:
         print(f"  {info['count']} certified equilibri{'um' if info['count'] == 1 else 'a'}")
         for k, (costs, nc) in enumerate(zip(info["costs"], info["nash_conv"]), 1):
             print(f"    #{k}: costs {_by_player(costs)}; NashConv {nc:.2e}")
+        if info.get("starts"):
+            print(f"  starts: {_by_player(info['starts'])}" + (
+                f"; stopped by {printable(info['stopped_by'])}" if info.get("stopped_by") else ""))
 
 
 def _by_player(values: dict[str, Any] | None) -> str:

@@ -6,18 +6,21 @@ and prints."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidGameError, SolverError
+from ..errors import InvalidGameError
 from ..examples import EXAMPLES
 from ..game import Game
 from ..io import load_game
-from ..results import load_result, save_equilibria
+from ..results import load_result
+from ..validation import printable
 from .options import (add_full_order, add_game_source, add_information, add_study_sources, add_tolerance,
                       compression, game_of, horizon, nonnegative_float, nonnegative_int, orders, positive_float,
                       positive_int, study_sources, study_tolerance)
@@ -219,10 +222,18 @@ def _costs(costs: dict[str, float]) -> str:
     return ", ".join(f"{quoted(name)} {c:.10g}" for name, c in costs.items())
 
 
+def _say_start(number: int, outcome: Any) -> None:
+    """One progress line per start, as the search goes (the worker thread)."""
+    joined = "" if outcome.equilibrium is None else (  # numbered as found; the final list is sorted by cost
+        f" [found {outcome.equilibrium + 1}]" if outcome.outcome == "certified" else
+        f" [as found {outcome.equilibrium + 1}]")
+    print(f"  start {number}: {outcome.start}: {outcome.outcome}{joined} ({outcome.seconds:.1f} s): "
+          f"{printable(outcome.reason)}", flush=True)
+
+
 def equilibria_command(args: argparse.Namespace) -> int:
     """`equilibria`: every certified equilibrium the starts find, and the perfect-information ones."""
-    from ..equilibrium_search import equilibria, figure_equilibria
-    from ..perfect_information import feedback_nash_equilibria
+    from ..equilibrium_search import equilibrium_search, figure_equilibria
 
     game = EXAMPLES[args.example]() if args.example else (load_game(args.game_file) if args.game_file else None)
     profiles = []
@@ -232,31 +243,60 @@ def equilibria_command(args: argparse.Namespace) -> int:
         profiles.append(saved.profile)
     if game is None:
         raise InvalidGameError("give a game file, --example NAME, or --from RESULT.json")
-    found = equilibria(game, starts=args.starts, seed=args.seed, max_order=args.max_order,
-                       information=args.information, tol=args.tol, profiles=profiles)
+    latest: dict[str, Any] = {}
+    stopping = threading.Event()
+
+    def record(outcome: Any, search: Any) -> None:  # in the worker thread
+        if stopping.is_set():  # the main thread has stopped: end the worker quietly
+            raise KeyboardInterrupt
+        latest["search"] = search
+        _say_start(len(search.outcomes), outcome)
+
+    print(f"searching for equilibria ({args.information} form, certified to --tol {args.tol:g}):", flush=True)
+    interrupted: BaseException | None = None
+    search: Any = None
     try:
-        perfect = feedback_nash_equilibria(game, seed=args.seed) if game.horizon is None else []
-    except SolverError:
-        perfect = []
-    tried = (f"{len(game.names)} dynamics start(s), {len(perfect)} perfect-information start(s), {args.starts} "
-             f"random start(s){', the saved profile' if profiles else ''}")
+        search = in_worker(lambda: equilibrium_search(
+            game, starts=args.starts, seed=args.seed, max_order=args.max_order, information=args.information,
+            tol=args.tol, profiles=profiles, callback=record))
+    except KeyboardInterrupt as exc:  # keep every start that finished and what it certified
+        stopping.set()
+        interrupted = exc
+        search = latest.get("search")
+        if search is not None:
+            search = dataclasses.replace(search, stopped_by=signal_name(exc))
+    if search is not None and search.equilibria and args.out is not None:  # a file holds at least one
+        with signals_deferred():
+            search.save(args.out / "equilibria.json", command=args.command_line)
+        if interrupted is None:
+            figure_equilibria(search.sorted, game, args.out, search.perfect)
+            print(f"wrote {args.out / 'equilibria.json'} and {args.out / 'equilibria.png'}")
+        else:
+            print(f"wrote {args.out / 'equilibria.json'}")
+    if interrupted is not None:
+        kept = 0 if search is None else len(search.equilibria)
+        print(f"beliefgames: interrupted ({signal_name(interrupted)}); {kept} certified equilibri"
+              f"{'um' if kept == 1 else 'a'} kept", file=sys.stderr)
+        return exit_code(interrupted)
+    assert search is not None
+    found, perfect = search.sorted, search.perfect
+    tried = f"{len(search.outcomes)} start(s)"
     if not found:
-        print(f"beliefgames: error: no equilibrium certified to --tol {args.tol:g} from {tried}", file=sys.stderr)
+        kinds = sorted({str(o.outcome) for o in search.outcomes})
+        reasons = "; ".join(f"{o.start}: {printable(o.reason)}" for o in search.outcomes
+                            if o.outcome == "unbounded")[:600]
+        print(f"beliefgames: error: no equilibrium certified to --tol {args.tol:g} from {tried} "
+              f"(outcomes: {', '.join(kinds)}){'; ' + reasons if reasons else ''}", file=sys.stderr)
         return EXIT_FAILED
     print(f"{len(found)} equilibri{'um' if len(found) == 1 else 'a'} certified (from {tried}):")
     for k, e in enumerate(found, 1):
         orders_of = "/".join(str(o) for o in e.orders.values())
-        reach = {True: "attracting", False: "not reached by the dynamics from its start", None: ""}[e.attracting]
-        print(f"  #{k}: costs {_costs(e.costs)}; NashConv {e.nash_conv.total:.2e}; orders {orders_of}; found by "
-              f"{e.start} ({e.method}, {e.iterations} refinement(s)){'; ' + reach if reach else ''}")
+        radius = "" if e.round_map_radius is None else (
+            f"; {'attracting' if e.attracting else 'repelling'} (round map's radius {e.round_map_radius:.3g})")
+        residual = "" if e.residual is None else f"; conditions {e.residual:.1e}"
+        print(f"  #{k}: costs {_costs(e.costs)}; NashConv {e.nash_conv.total:.2e}{residual}; orders {orders_of}; "
+              f"found by {e.start} ({e.method}, {e.iterations} refinement(s)){radius}")
     if perfect:
         print(f"perfect information: {len(perfect)} feedback Nash equilibri{'um' if len(perfect) == 1 else 'a'}: " +
               "; ".join(_costs(p.costs) for p in perfect))
-    if args.out is not None:
-        settings = {"information": args.information, "tol": args.tol, "starts": args.starts, "seed": args.seed,
-                    "max_order": args.max_order}
-        with signals_deferred():
-            save_equilibria(args.out / "equilibria.json", game, found, perfect, settings, command=args.command_line)
-        figure_equilibria(found, game, args.out, perfect)
-        print(f"wrote {args.out / 'equilibria.json'} and {args.out / 'equilibria.png'}")
     return 0

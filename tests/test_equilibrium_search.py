@@ -1,0 +1,192 @@
+"""The equilibrium search's own claims (DESIGN §11): the round map's radius, merging, escapes, what a start
+became, the saved file and the command line's interruption.
+
+Independent checks: the radius against the rate at which plain best-response dynamics actually approach
+the equilibrium (distances of frequency responses round by round); the saved file against the command
+line's; the certificate against a fresh exact NashConv.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import beliefgames as bg
+from beliefgames import equilibrium_search as eq
+from beliefgames.errors import InvalidGameError
+from beliefgames.perfect_information import feedback_nash_equilibria
+
+FILTER = {"p1": "filter", "p2": "filter"}
+
+
+@pytest.fixture(scope="module")
+def search():
+    """The scalar game (a = 5, V = 0.01) in filter form from the deterministic starts: three equilibria."""
+    game = bg.examples.scalar_game(V=0.01)
+    return game, eq.equilibrium_search(game, starts=0, information="filter")
+
+
+def _distance(profile, target):
+    return max(float(np.abs(eq.frequency_response(profile[n]) - eq.frequency_response(target[n])).max())
+               for n in target)
+
+
+def test_the_round_maps_radius_is_the_rate_the_dynamics_approach_at(search):
+    """Catches a radius of the wrong round (Jacobi for Gauss-Seidel, or the transpose of a block): from zero
+    with 'p1' first the dynamics approach the outer equilibrium that p1 works in; the distance of their
+    frequency responses shrinks each round by the round map's radius (0.60), to 3 %."""
+    game, s = search
+    e = next(e for e in s.equilibria if e.start == "dynamics from zero, 'p1' first")
+    assert e.attracting is True and 0.3 < e.round_map_radius < 0.9
+    run = bg.best_response_dynamics(game, 14, information="filter", rtol=0.0, stop_at_roundoff=False)
+    last = {}
+    distances = []
+    for step in run.steps:
+        last[step.player] = step.strategy
+        if step.player == "p2":
+            distances.append(_distance(last, e.profile))
+    rates = [b / a for a, b in zip(distances[6:-1], distances[7:], strict=True)]
+    assert np.median(rates) == pytest.approx(e.round_map_radius, rel=0.03)
+
+
+def test_the_middle_equilibrium_repels_and_the_outer_ones_attract(search):
+    """Catches `attracting` decided by anything but the radius: the middle (symmetric) equilibrium has a radius
+    above 1 and is the one Newton found; both outer ones are below 1."""
+    game, s = search
+    found = s.sorted
+    assert len(found) == 3
+    assert found[1].round_map_radius > 1 and found[1].attracting is False and found[1].method == "newton"
+    assert all(e.round_map_radius < 1 and e.attracting for e in (found[0], found[2]))
+    for e in found:  # the listed conditions are at round-off of the game's scale after the final polish
+        assert e.residual < 1e-8
+        fresh = bg.nash_conv(game, e.profile, information="filter")
+        assert fresh.total <= 1e-10 * max(abs(c) for c in fresh.costs.values())
+
+
+def test_an_attracting_equilibrium_found_by_newton_is_attracting(search):
+    """Catches a flag that says 'not reached' for every Newton result: Newton from the certainty-equivalent
+    start of the outer perfect-information equilibrium certifies the equilibrium the dynamics reach, and
+    calls it attracting (radius below 1)."""
+    game, s = search
+    outer = min(feedback_nash_equilibria(game), key=lambda p: float(p.gains["p1"][0, 0]))  # p1 does the work
+    start = eq._Start("certainty equivalent", "profile", eq._certainty_equivalent(game, outer.gains, FILTER))
+    (outcome, _, _, _), found = eq._search(game, start, FILTER, None, 1e-10, 4, [])
+    assert outcome == eq.Outcome.CERTIFIED and found.method == "newton"
+    assert found.attracting is True and found.round_map_radius < 1
+    assert any(eq._same(found, e, 1e-10) for e in s.equilibria)
+
+
+def test_equal_costs_but_another_strategy_stay_two(search):
+    """Catches merging by costs alone: the same costs with one player's strategy moved are another point."""
+    game, s = search
+    e = s.sorted[0]
+    moved = dict(e.profile)
+    J = np.asarray(moved["p2"].J) + 0.05 * float(np.abs(eq.frequency_response(moved["p2"])).max())
+    moved["p2"] = bg.LinearStrategy(moved["p2"].F, moved["p2"].G, moved["p2"].H, J, player="p2")
+    twin = bg.Equilibrium(moved, dict(e.costs), e.nash_conv, "moved", 0, "newton")
+    assert not eq._same(twin, e, 1e-10) and eq._joins(moved, [e], 1e-10) is None
+    assert eq._joins(e.profile, [e], 1e-10) == 0
+
+
+def test_strategies_that_are_not_best_responses_fail_the_conditions(search):
+    """Catches conditions scaled by the candidate: moving one gain by 1e-6 of the game's scale gives
+    conditions of that size, far above those at the equilibrium."""
+    game, s = search
+    e = s.sorted[0]
+    z = eq._grid(eq.NEWTON_POINTS)
+    at = eq._Conditions(game, e.profile, FILTER, z).residual()
+    moved = dict(e.profile)
+    s1 = moved["p1"]
+    moved["p1"] = bg.LinearStrategy(s1.F, s1.G, s1.H, np.asarray(s1.J) + 1e-6 * eq.strategy_scale(game, "p1"),
+                                    player="p1")
+    off = eq._Conditions(game, moved, FILTER, z).residual()
+    assert np.abs(at).max() < 1e-9 and np.abs(off).max() > 3e-7
+
+
+def test_a_start_escaping_to_infinity_is_reported_not_listed():
+    """Catches a point at infinity listed as an equilibrium: a given start whose gains are 1e9 times the game's
+    scale is reported as escaped."""
+    game = bg.examples.scalar_game(V=0.01)
+    huge = {n: bg.LinearStrategy([[0.1]], [[1.0]], [[1e9 * eq.strategy_scale(game, n)]], [[0.0]], player=n)
+            for n in game.names}
+    assert eq._escaped(game, huge) is not None
+    assert eq._escaped(game, eq._certainty_equivalent(game, feedback_nash_equilibria(game)[0].gains, FILTER)) is None
+
+
+def test_refusals_before_any_work():
+    """tol 0 can never be certified (it would run for minutes); a game that is not a Game is named."""
+    game = bg.examples.scalar_game()
+    with pytest.raises(InvalidGameError, match="tol must be positive"):
+        bg.equilibria(game, tol=0)
+    for bad in ({}, None):
+        with pytest.raises(InvalidGameError, match="need a Game"):
+            bg.equilibria(bad)
+
+
+def test_starts_are_made_one_at_a_time():
+    """Catches building every start before the first runs: with 10^8 random starts the search is ended by its
+    callback after the first start, at once."""
+    class Enough(Exception):
+        pass
+
+    def stop(outcome, search):
+        raise Enough
+
+    clock = time.perf_counter()
+    with pytest.raises(Enough):
+        eq.equilibrium_search(bg.examples.scalar_game(V=0.01), starts=10**8, information="filter", callback=stop)
+    assert time.perf_counter() - clock < 30
+
+
+def test_the_command_writes_what_python_saves(tmp_path, search, capsys):
+    """Catches a command line that forwards --information or --tol differently from Python, or adds keys of
+    its own: the command's equilibria.json is the search's save(), less the time and the command."""
+    game, _ = search
+    assert bg.cli.main(["equilibria", "--example", "scalar-game", "--information", "filter", "--starts", "0",
+                        "--tol", "1e-8", "--out", str(tmp_path / "cli")]) == 0
+    out = capsys.readouterr().out
+    assert "3 equilibria certified" in out and "repelling (round map's radius" in out and "start 1:" in out
+    python = eq.equilibrium_search(game, starts=0, information="filter", tol=1e-8)
+    python.save(tmp_path / "py.json")
+    written = json.loads((tmp_path / "cli" / "equilibria.json").read_text())
+    saved = json.loads((tmp_path / "py.json").read_text())
+    for data in (written, saved):
+        for key in ("created", "command"):
+            data.pop(key)
+        for row in data["starts_tried"]:
+            row.pop("seconds")
+    assert written == saved
+    assert written["tol"] == 1e-8 and written["information"] == "filter" and len(written["equilibria"]) == 3
+    assert bg.cli.main(["equilibria", "--example", "scalar-game", "--tol", "0"]) == 2
+
+
+def test_an_interrupted_search_writes_what_it_certified(tmp_path):
+    """Ctrl-C during a long search (10^6 random starts) ends it within seconds, exit 130, with every
+    equilibrium certified so far in equilibria.json and stopped_by SIGINT."""
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "beliefgames.cli", "equilibria", "--example", "scalar-game",
+                             "--information", "filter", "--starts", "1000000", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    try:
+        for line in proc.stdout:
+            if "random stable profile 0" in line:  # the deterministic starts have ended
+                break
+        proc.send_signal(signal.SIGINT)
+        stop = time.perf_counter()
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert time.perf_counter() - stop < 30
+    assert proc.returncode == 130, err
+    assert "interrupted (SIGINT)" in err and "kept" in err
+    data = json.loads((out / "equilibria.json").read_text())
+    assert data["stopped_by"] == "SIGINT" and len(data["equilibria"]) == 3
+    assert len(data["starts_tried"]) >= 5 and data["kind"] == "equilibria"
