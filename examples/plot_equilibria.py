@@ -10,7 +10,7 @@ middle one). This tutorial finds all three, with full state information and with
 measurements, certifies each by its exact NashConv, and shows why the dynamics never reach the
 middle one (DESIGN §11).
 
-Run it on its own with ``python examples/plot_equilibria.py`` (about half a minute).
+Run it on its own with ``python examples/plot_equilibria.py`` (a few seconds).
 """
 
 # %%
