@@ -42,7 +42,7 @@ from .evaluation import cost_scale, nash_conv
 from .game import Game, stack_games
 from .linalg import solve_filter_dare, spectral_radius, with_blas_threads
 from .lqg import solve_lqg
-from .perfect_information import feedback_nash_equilibria, gain_response
+from .perfect_information import feedback_nash_equilibria, gain_response, gain_scales
 from .plotting import plain_text, pyplot, save
 from .results import equilibria_record
 from .results import save as save_result
@@ -314,9 +314,10 @@ def _own(par, X, player, z):
 
 
 def strategy_scale(game: Game, player: str) -> float:
-    """The size of a strategy of ``player`` in the game's own units: ``max(1, ||A||) / (||B_i|| ||C_i||)``, the
-    gain from a measurement to an input that cancels the plant.  Equilibrium conditions are compared with it
-    (never with the candidate's own size, which grows with a point escaping to infinity).
+    """The size of a strategy of ``player`` in the game's own units: the gain scale of its state feedback
+    (:func:`~beliefgames.perfect_information.gain_scales`, ``max(1, ||A||) / sigma_min(B_i)``: a gain that
+    cancels the plant) over ``||C_i||`` (from a measurement to the state).  Equilibrium conditions are
+    compared with it, never with the candidate's own size, which grows with a point escaping to infinity.
 
     Parameters
     ----------
@@ -327,9 +328,8 @@ def strategy_scale(game: Game, player: str) -> float:
     -------
     float
     """
-    d = game.data
-    B, C = np.linalg.norm(d.B[player], 2), np.linalg.norm(d.C[player], 2)
-    return max(1.0, float(np.linalg.norm(game.A, 2))) / max(float(B * C), np.finfo(float).tiny)
+    C = float(np.linalg.norm(game.data.C[player], 2))
+    return gain_scales(game)[player] / max(C, np.finfo(float).tiny)
 
 
 class _Conditions:
