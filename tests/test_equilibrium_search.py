@@ -190,3 +190,49 @@ def test_an_interrupted_search_writes_what_it_certified(tmp_path):
     data = json.loads((out / "equilibria.json").read_text())
     assert data["stopped_by"] == "SIGINT" and len(data["equilibria"]) == 3
     assert len(data["starts_tried"]) >= 5 and data["kind"] == "equilibria"
+
+
+def _parallel(a, b, weight):
+    """(1 - weight) a + weight b as one strategy (a parallel connection), realized minimal to round-off."""
+    F = np.block([[a.F, np.zeros((a.order, b.order))], [np.zeros((b.order, a.order)), b.F]])
+    G = np.vstack([a.G, b.G])
+    H = np.hstack([(1 - weight) * np.asarray(a.H), weight * np.asarray(b.H)])
+    J = (1 - weight) * np.asarray(a.J) + weight * np.asarray(b.J)
+    both = bg.LinearStrategy(F, G, H, J, player=a.player)
+    return bg.reduction.balanced_truncation(both, tol=1e-13 * max(1.0, float(np.abs(J).max()))).strategy
+
+
+def test_the_repelling_equilibrium_is_the_limit_of_damped_symmetric_best_responses(search):
+    """An independent method for the middle equilibrium: from the symmetric profile of zero strategies, both
+    players answer the same profile and the strategies move only part of the way, sigma <- 0.7 sigma +
+    0.3 BR(sigma) (a convex combination of transfer functions); this damped map contracts where plain
+    best responses repel, and its limit is the middle equilibrium Newton found, to 1e-9 in the costs."""
+    game, s = search
+    middle = s.sorted[1]
+    profile = {n: bg.best_response(game, n, bg.zero_profile(game), "filter") for n in game.names}
+    for _ in range(40):
+        answers = {n: bg.best_response(game, n, profile, "filter") for n in game.names}
+        profile = {n: _parallel(profile[n], answers[n], 0.3) for n in game.names}
+    costs = bg.evaluate(game, profile).costs
+    for n in game.names:
+        assert costs[n] == pytest.approx(middle.costs[n], rel=1e-9)
+        assert eq.same_strategy(profile[n], middle.profile[n], 1e-6)
+
+
+def test_the_default_predictor_form_certifies_the_outer_equilibria():
+    """Catches a search that gives up on the paper's information pattern (it certified none): with noisy
+    measurements (V = 0.01) and predictor strategies the dynamics from zero converge slowly (the round map's
+    radius is about 0.99), and the search follows them to two certified equilibria, mirror images of each
+    other (one player does the work), each attracting; what became of the other starts is reported."""
+    game = bg.examples.scalar_game(V=0.01)
+    s = eq.equilibrium_search(game, starts=0)
+    outer = s.sorted
+    assert len(outer) >= 2
+    low, high = outer[0], outer[-1]
+    assert low.costs["p1"] == pytest.approx(high.costs["p2"], rel=1e-7)
+    assert low.costs["p2"] == pytest.approx(high.costs["p1"], rel=1e-7)
+    for e in (low, high):
+        fresh = bg.nash_conv(game, e.profile)
+        assert fresh.total <= 1e-10 * max(abs(c) for c in fresh.costs.values())
+        assert e.attracting is True and 0.95 < e.round_map_radius < 1
+    assert len(s.outcomes) == 5 and all(o.reason for o in s.outcomes)

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .best_response import information_of, role_of
-from .dynamics import MAX_ROUNDS, best_response_dynamics
+from .dynamics import best_response_dynamics
 from .errors import InvalidGameError, SolverError, UnboundedGameError
 from .evaluation import cost_scale, nash_conv
 from .game import Game, stack_games
@@ -73,9 +73,10 @@ ROUNDOFF_RESIDUAL = 1e-13
 #: A strategy whose frequency response exceeds this many times the game's scale (:func:`strategy_scale`) has
 #: escaped to infinity: its start ends, and nothing there is listed.
 ESCAPE_FACTOR = 1e6
-#: Rounds of plain best-response dynamics from zero (at most; they stop when converged) before their profile is
-#: refined by Newton.
-DYNAMICS_ROUNDS = MAX_ROUNDS
+#: Rounds of plain best-response dynamics from zero in one chunk (they stop when converged), and the chunks at
+#: most: the dynamics go on while NashConv at least halves per chunk, then their profile is refined by Newton.
+DYNAMICS_ROUNDS = 50
+DYNAMICS_CHUNKS = 20
 
 
 def _grid(points=GRID_POINTS):
@@ -451,7 +452,7 @@ def _round_map_radius(game, cond):
     names, cols = game.names, cond.chart.columns
     M = np.zeros((cond.chart.width, cond.chart.width))
     for i in names:
-        inverse = np.linalg.pinv(E[i], rcond=1e-9)
+        inverse = np.linalg.pinv(E[i], rcond=1e-6)  # below: the nearly non-minimal states, contracting anyway
         for j in names:
             if i != j:
                 M[cols[i], cols[j]] = inverse @ D[i, j]
@@ -735,8 +736,7 @@ def _search(game, start, patterns, max_order, tol, refinements, found):
     schedule, method = "simultaneous", "newton"
     if start.kind == "dynamics":
         try:
-            run = best_response_dynamics(game, DYNAMICS_ROUNDS, rtol=tol, max_order=max_order, information=patterns,
-                                         throw=False, **start.settings)
+            run = _converging_dynamics(game, start.settings, patterns, max_order, tol)
         except SolverError as exc:
             return (Outcome.FAILED, f"the dynamics failed: {exc}", None, 0), None
         if run.failure is not None:
@@ -773,6 +773,25 @@ def _search(game, start, patterns, max_order, tol, refinements, found):
             return (Outcome.FAILED, f"refinement {k}: {exc}", None, k), None
     return (Outcome.NOT_CONVERGED, f"{refinements} refinement(s) without a certificate (largest condition "
                                    f"{residual:.2e} of the game's scale)", None, refinements), None
+
+
+def _converging_dynamics(game, settings, patterns, max_order, tol):
+    """Plain best-response dynamics from zero in chunks of :data:`DYNAMICS_ROUNDS` rounds, continued while
+    they converge at least as fast as NashConv halving per chunk (slowly converging dynamics, common in
+    predictor form, reach the certificate this way), at most :data:`DYNAMICS_CHUNKS` chunks; the last
+    run (its profile continues from the previous one's)."""
+    profile, previous = None, math.inf
+    for _ in range(DYNAMICS_CHUNKS):
+        run = best_response_dynamics(game, DYNAMICS_ROUNDS, rtol=tol, max_order=max_order, information=patterns,
+                                     throw=False, start=profile, **settings)
+        if run.failure is not None or run.status == "converged":
+            return run
+        nc = run.nash_conv
+        total = math.inf if nc is None or nc.total is None else nc.total / cost_scale(nc.costs)
+        if not total <= 0.5 * previous:
+            return run
+        profile, previous = run.profile, total
+    return run
 
 
 def _perfect_starts(game):

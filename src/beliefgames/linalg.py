@@ -379,8 +379,13 @@ def _smith_doubling(A, Q, maxit=64):
 
 
 def _refined_lyapunov(A, Q, name):
-    """scipy's Bartels-Stewart solver with iterative refinement (the robust fallback)."""
-    X = sla.solve_discrete_lyapunov(A, Q, method="bilinear" if A.shape[0] > 10 else "direct")
+    """scipy's Bartels-Stewart solver with iterative refinement (the robust fallback).  Its direct method
+    warns (LinAlgWarning) when the Kronecker system is ill-conditioned (eigenvalues of A nearly reciprocal);
+    the refined solution's residual is checked by the caller, which is the test that counts, so that
+    warning is silenced here, around this one step."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sla.LinAlgWarning)
+        X = sla.solve_discrete_lyapunov(A, Q, method="bilinear" if A.shape[0] > 10 else "direct")
     if not np.all(np.isfinite(X)):
         raise LyapunovError("the Lyapunov solver returned non-finite entries", matrix=name)
     X = symmetrize(X)
