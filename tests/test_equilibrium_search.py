@@ -236,3 +236,29 @@ def test_the_default_predictor_form_certifies_the_outer_equilibria():
         assert fresh.total <= 1e-10 * max(abs(c) for c in fresh.costs.values())
         assert e.attracting is True and 0.95 < e.round_map_radius < 1
     assert len(s.outcomes) == 5 and all(o.reason for o in s.outcomes)
+
+
+def test_a_start_with_a_pole_on_the_unit_circle_fails_alone():
+    """A given profile whose strategies have a pole at z = 1 (a singular frequency response) is one failed
+    start with its reason, not a traceback that loses the equilibria the other starts certified."""
+    game = bg.examples.scalar_game(V=0.01)
+    pole = {n: bg.LinearStrategy([[1.0]], [[1.0]], [[-0.1]], [[0.0]], player=n) for n in game.names}
+    s = eq.equilibrium_search(game, starts=0, information="filter", profiles=[pole])
+    given = next(o for o in s.outcomes if o.start == "given profile 0")
+    assert given.outcome == eq.Outcome.FAILED and "unit circle" in given.reason
+    assert len(s.equilibria) == 3
+
+
+def test_from_a_run_without_steps_is_refused_and_writes_nothing(tmp_path, capsys):
+    """A saved run whose "steps" were removed: one message naming the key, exit 2, nothing written (it was a
+    KeyError traceback)."""
+    assert bg.cli.main(["run", "--example", "scalar-game", "-k", "2", "--out", str(tmp_path / "run")]) == 0
+    data = json.loads((tmp_path / "run" / "result.json").read_text())
+    del data["steps"]
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    capsys.readouterr()
+    code = bg.cli.main(["equilibria", "--from", str(tmp_path / "bad.json"), "--starts", "0", "--out",
+                        str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and '"steps" must be the list' in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())

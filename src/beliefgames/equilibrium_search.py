@@ -884,7 +884,13 @@ def equilibrium_search(game: Game, *, starts: int = 8, seed: Any = 0, max_order:
     outcomes: list[StartOutcome] = []
     for start in _starts(game, starts, seed, patterns, profiles, perfect):
         clock = time.perf_counter()
-        (outcome, reason, joined, k), candidate = _search(game, start, patterns, max_order, tol, refinements, found)
+        try:
+            (outcome, reason, joined, k), candidate = _search(game, start, patterns, max_order, tol, refinements,
+                                                              found)
+        except np.linalg.LinAlgError as exc:  # e.g. a given strategy with a pole on the unit circle
+            (outcome, reason, joined, k), candidate = (Outcome.FAILED, f"a frequency response or a solve is "
+                                                       f"singular ({exc}): a strategy with a pole on the unit "
+                                                       "circle?", None, 0), None
         if candidate is not None:
             joined = next((j for j, e in enumerate(found) if _same(candidate, e, tol)), None)
             if joined is None:

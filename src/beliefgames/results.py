@@ -642,7 +642,10 @@ def check_run_layout(data: Mapping[str, Any], game: Game) -> None:
     if data.get("compression", "none") not in COMPRESSIONS:  # runs saved before compression existed: full order
         raise InvalidGameError(f"\"compression\" must be one of {', '.join(map(repr, COMPRESSIONS))}, not "
                                f"{data.get('compression')!r}")
-    steps, seen = data["steps"], set()
+    steps, seen = data.get("steps"), set()
+    if not isinstance(steps, list):
+        raise InvalidGameError(f"\"steps\" must be the list of the run's best responses, not "
+                               f"{'missing' if steps is None else type(steps).__name__}")
     for i, row in enumerate(steps):
         where = f"steps[{i}]"
         if not isinstance(row, dict):
