@@ -101,12 +101,12 @@ def test_strategies_that_are_not_best_responses_fail_the_conditions(search):
     game, s = search
     e = s.sorted[0]
     z = eq._grid(eq.NEWTON_POINTS)
-    at = eq._Conditions(game, e.profile, FILTER, z).residual()
+    at = eq._conditions(game, e.profile, FILTER, z).residual()
     moved = dict(e.profile)
     s1 = moved["p1"]
     moved["p1"] = bg.LinearStrategy(s1.F, s1.G, s1.H, np.asarray(s1.J) + 1e-6 * eq.strategy_scale(game, "p1"),
                                     player="p1")
-    off = eq._Conditions(game, moved, FILTER, z).residual()
+    off = eq._conditions(game, moved, FILTER, z).residual()
     assert np.abs(at).max() < 1e-9 and np.abs(off).max() > 3e-7
 
 

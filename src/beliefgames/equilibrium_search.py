@@ -51,7 +51,7 @@ from .system import FixedStrategy, faced_system
 from .validation import check_count, check_tolerance, random_generator
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 from numpy.typing import ArrayLike
 
 if TYPE_CHECKING:
@@ -66,8 +66,10 @@ __all__ = ["Equilibrium", "EquilibriumSearch", "Outcome", "StartOutcome", "equil
 GRID_POINTS = 48
 #: Points of the grid of the Newton-type solves (every other point of the comparison grid).
 NEWTON_POINTS = GRID_POINTS // 2
-#: Levenberg-Marquardt steps of one Newton-type solve (it stops earlier when the conditions stop decreasing).
+#: Levenberg-Marquardt steps of one Newton-type solve (it stops earlier when the conditions stop decreasing),
+#: and of the final polish of a certified candidate.
 NEWTON_STEPS = 12
+POLISH_STEPS = 3
 #: The largest scaled condition that counts as round-off (a solve stops there).
 ROUNDOFF_RESIDUAL = 1e-13
 #: A strategy whose frequency response exceeds this many times the game's scale (:func:`strategy_scale`) has
@@ -260,14 +262,15 @@ class _Chart:
         at = self.par.offsets[name]
         return slice(at, at + self.par.size(name))
 
-    def moved(self, name, steps):
-        """Parameter vectors with player ``name``'s coordinates moved by the rows of ``steps``."""
-        X = np.repeat(self.x0[None], steps.shape[0], axis=0)
+    def moved(self, name, steps, base):
+        """Parameter vectors: ``base`` with player ``name``'s coordinates moved by the rows of ``steps``."""
+        X = np.repeat(base[None], steps.shape[0], axis=0)
         X[:, self.rows(name)] += steps @ self.blocks[name].T
         return X
 
-    def point(self, theta):
-        x = self.x0.copy()
+    def step(self, base, theta):
+        """``base`` moved by the coordinates ``theta``."""
+        x = base.copy()
         for name, cols in self.columns.items():
             x[self.rows(name)] += self.blocks[name] @ theta[cols]
         return x
@@ -334,26 +337,28 @@ def strategy_scale(game: Game, player: str) -> float:
 
 
 class _Conditions:
-    """The equilibrium conditions at one profile, in the local coordinates of :class:`_Chart`:
+    """The equilibrium conditions at the parameter vector ``x`` of a chart (:class:`_Chart`):
     ``r_i = (K_i - BR_i(K_-i)) / s_i`` on the grid, ``s_i`` = :func:`strategy_scale`."""
 
-    def __init__(self, game, profile, patterns, z):
-        self.game, self.patterns, self.z = game, patterns, z
-        self.feed = {name: patterns[name] == "filter" for name in game.names}
-        self.chart = _Chart(profile, game.names, self.feed)
+    def __init__(self, game, chart, patterns, z, x=None):
+        self.game, self.chart, self.patterns, self.z = game, chart, patterns, z
+        self.x = chart.x0 if x is None else x
         self.scale = {name: strategy_scale(game, name) for name in game.names}
-        x0 = self.chart.x0[None]
-        self.own = {i: _own(self.chart.par, x0, i, z)[0] for i in game.names}
+        self.own = {i: _own(chart.par, self.x[None], i, z)[0] for i in game.names}
         self.response, ok = {}, True
         for i in game.names:
-            rows, solved = _responses(game, self.chart.par, x0, patterns, z, i)
+            rows, solved = _responses(game, chart.par, self.x[None], patterns, z, i)
             ok = ok and bool(solved.all())
             self.response[i] = None if rows is None else rows[0]
         self.ok = ok
 
+    @property
+    def profile(self):
+        return self.chart.par.profile(self.x)
+
     def residual(self, x=None):
-        """The stacked scaled conditions at the chart's profile (or at the parameter vector x); None where a
-        best response fails."""
+        """The stacked scaled conditions at ``self.x`` (or at the parameter vector x); None where a best
+        response fails."""
         if x is None:
             if not self.ok:
                 return None
@@ -374,8 +379,8 @@ class _Conditions:
         E, D = {}, {}
         for j in names:
             width = chart.blocks[j].shape[1]
-            step = h * max(1.0, float(np.abs(chart.x0[chart.rows(j)]).max(initial=0.0)))
-            X = chart.moved(j, step * np.eye(width))
+            step = h * max(1.0, float(np.abs(self.x[chart.rows(j)]).max(initial=0.0)))
+            X = chart.moved(j, step * np.eye(width), self.x)
             E[j] = (_own(chart.par, X, j, self.z) - self.own[j]).T / (step * self.scale[j])
             for i in names:
                 if i == j:
@@ -387,65 +392,72 @@ class _Conditions:
         return E, D
 
     def jacobian(self, E, D):
-        names, cols = self.game.names, self.chart.columns
-        blocks = []
-        for i in names:
-            row = []
-            for j in names:
-                row.append(E[j] if i == j else -D[i, j])
-            blocks.append(np.hstack(row))
-        out = np.vstack(blocks)
-        assert out.shape[1] == self.chart.width and all(cols[n].stop <= out.shape[1] for n in names)
-        return out
+        """The conditions' Jacobian in the chart's coordinates: ``E_j`` on the diagonal, ``-D_ij`` off it."""
+        names = self.game.names
+        return np.vstack([np.hstack([E[j] if i == j else -D[i, j] for j in names]) for i in names])
+
+
+def _conditions(game, profile, patterns, z):
+    """The conditions at a profile, in a chart of its own."""
+    return _Conditions(game, _Chart(profile, game.names, {n: patterns[n] == "filter" for n in game.names}),
+                       patterns, z)
+
+
+class _Solve(NamedTuple):
+    """What one Newton-type solve ends with: the profile, its largest scaled condition (``inf`` where a best
+    response fails), its conditions (None then) and the last derivatives computed (for the radius)."""
+
+    profile: dict[str, LinearStrategy]
+    residual: float
+    conditions: _Conditions | None
+    derivatives: tuple[dict, dict] | None
 
 
 def _newton(game, profile, patterns, *, steps=NEWTON_STEPS):
-    """Levenberg-Marquardt on the equilibrium conditions in the local coordinates of each iterate (re-charted
-    every step), until they stop decreasing; ``(profile, residual, conditions)`` with the residual the
-    largest scaled condition (``inf`` where a best response fails) and the conditions of the last
-    profile (for :func:`_round_map_radius`), or None for them when it failed."""
+    """Levenberg-Marquardt on the equilibrium conditions in one chart of the starting profile (the
+    orbit's complement is computed once), until they stop decreasing or reach round-off."""
     z = _grid(NEWTON_POINTS)
-    best, slow = None, 0
+    chart = _Chart(profile, game.names, {n: patterns[n] == "filter" for n in game.names})
+    x, slow, last = chart.x0, 0, None
     for _ in range(steps):
-        cond = _Conditions(game, profile, patterns, z)
+        cond = _Conditions(game, chart, patterns, z, x)
         r0 = cond.residual()
         if r0 is None:
-            return profile, math.inf, None
+            return _Solve(cond.profile, math.inf, None, None)
         norm = float(np.linalg.norm(r0))
-        best = (profile, float(np.abs(r0).max()), cond)
-        if best[1] <= ROUNDOFF_RESIDUAL:
-            break
-        derivatives = cond.derivatives()
-        if derivatives is None:
-            break
-        U, sv, Vt = np.linalg.svd(cond.jacobian(*derivatives), full_matrices=False)
+        if float(np.abs(r0).max()) <= ROUNDOFF_RESIDUAL:
+            return _Solve(cond.profile, float(np.abs(r0).max()), cond, last)
+        last = cond.derivatives()
+        if last is None:
+            return _Solve(cond.profile, float(np.abs(r0).max()), cond, None)
+        U, sv, Vt = np.linalg.svd(cond.jacobian(*last), full_matrices=False)
         g = U.T @ r0
         for damping in (1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 1e-1, 1.0):
             lam = damping * sv[0]
-            x = cond.chart.point(-Vt.T @ (sv * g / (sv ** 2 + lam ** 2)))
-            r = cond.residual(x)
+            trial = chart.step(x, -Vt.T @ (sv * g / (sv ** 2 + lam ** 2)))
+            r = cond.residual(trial)
             if r is not None and np.linalg.norm(r) < norm:
                 break
         else:
-            break  # no step decreases the conditions: stagnated (or at round-off)
-        profile = cond.chart.par.profile(x)
+            return _Solve(cond.profile, float(np.abs(r0).max()), cond, last)  # no step decreases them
+        x = trial
         slow = slow + 1 if np.linalg.norm(r) > 0.5 * norm else 0
         if slow >= 3:
             break
-    final = _Conditions(game, profile, patterns, z)
+    final = _Conditions(game, chart, patterns, z, x)
     r = final.residual()
-    if r is not None and float(np.abs(r).max()) <= (best[1] if best else math.inf):
-        return profile, float(np.abs(r).max()), final
-    return best if best is not None else (profile, math.inf, None)
+    return _Solve(final.profile, math.inf if r is None else float(np.abs(r).max()), final if r is not None else None,
+                  last)
 
 
-def _round_map_radius(game, cond):
+def _round_map_radius(game, cond, derivatives=None):
     """The spectral radius of the linearised round of sequential best responses (in play order) at the
     profile of ``cond``: with ``M_ij = E_i^+ D_ij`` (player i's best response to a move of player j, in
     player i's coordinates), a round maps ``theta`` to ``(I - L)^-1 U theta`` (L, U the blocks of M below and
     above the diagonal: each player answers the newest strategies): below 1 the dynamics converge to the
-    equilibrium from near it, above 1 they leave it.  None when a derivative fails."""
-    derivatives = cond.derivatives()
+    equilibrium from near it, above 1 they leave it (``derivatives``: those of a solve that ended there, else
+    computed).  None when a derivative fails."""
+    derivatives = derivatives or cond.derivatives()
     if derivatives is None:
         return None
     E, D = derivatives
@@ -709,24 +721,20 @@ def _escaped(game, profile):
     return None
 
 
-def _equilibrium(game, profile, nc, label, refinements, method, patterns, polish):
-    """The listed equilibrium: polished by Newton (kept when still certified), with its residual and the
-    round map's radius at it."""
-    residual, cond = math.inf, None
+def _equilibrium(game, solve, nc, label, refinements, method, patterns, polish):
+    """The listed equilibrium: polished by a short Newton-type solve (kept when still certified), with its
+    residual and the round map's radius at it."""
     if polish:
-        polished, residual, cond = _newton(game, profile, patterns)
-        again = _certified(game, polished, patterns, 1.0) if cond is not None else None
-        if again is not None and again.total <= max(nc.total, 0.0) + 1e-13 * cost_scale(again.costs):
-            profile, nc = polished, again
-        elif cond is not None:
-            cond, residual = _Conditions(game, profile, patterns, _grid(NEWTON_POINTS)), math.inf
-    if cond is None:
-        cond = _Conditions(game, profile, patterns, _grid(NEWTON_POINTS))
-    if math.isinf(residual) and cond.ok:
-        residual = float(np.abs(cond.residual()).max())
-    radius = _round_map_radius(game, cond) if cond.ok else None
-    return Equilibrium(profile, nc.costs, nc, label, refinements, method, None if radius is None else radius < 1,
-                       radius, residual)
+        again = _newton(game, solve.profile, patterns, steps=POLISH_STEPS)
+        better = _certified(game, again.profile, patterns, 1.0) if again.conditions is not None else None
+        if better is not None and better.total <= max(nc.total, 0.0) + 1e-13 * cost_scale(better.costs):
+            solve, nc = again, better
+    cond = solve.conditions or _conditions(game, solve.profile, patterns, _grid(NEWTON_POINTS))
+    residual = solve.residual if solve.conditions is not None else (
+        float(np.abs(cond.residual()).max()) if cond.ok else None)
+    radius = _round_map_radius(game, cond, solve.derivatives) if cond.ok else None
+    return Equilibrium(solve.profile, nc.costs, nc, label, refinements, method,
+                       None if radius is None else radius < 1, radius, residual)
 
 
 def _search(game, start, patterns, max_order, tol, refinements, found):
@@ -749,28 +757,32 @@ def _search(game, start, patterns, max_order, tol, refinements, found):
             if k is not None:
                 return (Outcome.SAME, "the dynamics converged to it", k, 0), None
             return (Outcome.CERTIFIED, "the dynamics converged", None, 0), _equilibrium(
-                game, profile, nc, start.label, 0, "dynamics", patterns, polish=True)
+                game, _Solve(profile, math.inf, None, None), nc, start.label, 0, "dynamics", patterns, polish=True)
     else:
         profile = start.profile
     residual = math.inf
     for k in range(1, refinements + 1):
-        profile, residual, cond = _newton(game, profile, patterns)
+        solve = _newton(game, profile, patterns)
+        profile, residual = solve.profile, solve.residual
         joined = _joins(profile, found, tol)
         if joined is not None:
             return (Outcome.SAME, f"refinement {k} came within the merge distance", joined, k), None
         why = _escaped(game, profile)
         if why is not None:
             return (Outcome.ESCAPED, f"refinement {k}: {why}", None, k), None
-        nc = _certified(game, profile, patterns, tol) if cond is not None else None
+        nc = _certified(game, profile, patterns, tol) if solve.conditions is not None else None
         if nc is not None:
             return (Outcome.CERTIFIED, f"refinement {k}: certified", None, k), _equilibrium(
-                game, profile, nc, start.label, k, method, patterns, polish=False)
+                game, solve, nc, start.label, k, method, patterns, polish=False)
         try:  # the best responses set the orders of the next solve
             profile = _round(game, profile, patterns, max_order, schedule)
         except UnboundedGameError as exc:
             return (Outcome.UNBOUNDED, f"refinement {k}: {exc}", None, k), None
         except SolverError as exc:
             return (Outcome.FAILED, f"refinement {k}: {exc}", None, k), None
+        joined = _joins(profile, found, tol)  # the round may have brought it there: no solve at its orders
+        if joined is not None:
+            return (Outcome.SAME, f"the round after refinement {k} came within the merge distance", joined, k), None
     return (Outcome.NOT_CONVERGED, f"{refinements} refinement(s) without a certificate (largest condition "
                                    f"{residual:.2e} of the game's scale)", None, refinements), None
 
