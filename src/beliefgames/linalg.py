@@ -858,13 +858,17 @@ def batched_radius_bound(A: np.ndarray, squarings: int = 10) -> np.ndarray:
     return best
 
 def _batched_dare_terms(A, B, Q, R, X):
+    """Gains, ``R + B'XB`` and relative residuals of a stack of DARE solutions.  An item whose doubling ended
+    on huge entries overflows here: its residual is then inf or NaN, which fails every check downstream, so
+    the overflow is not warned about (only for this step)."""
     flops.add(4.0 * A.shape[1] ** 3 * A.shape[0])
-    AXB = _T(A) @ X @ B
-    M = symmetrize(R + _T(B) @ X @ B)
-    K = -np.linalg.solve(M, _T(AXB))
-    AXA = _T(A) @ X @ A
-    corr = AXB @ K
-    res = _bfro(X - (Q + AXA + corr)) / (_bfro(X) + _bfro(Q) + _bfro(AXA) + _bfro(corr) + np.finfo(float).tiny)
+    with np.errstate(over="ignore", invalid="ignore"):
+        AXB = _T(A) @ X @ B
+        M = symmetrize(R + _T(B) @ X @ B)
+        K = -np.linalg.solve(M, _T(AXB))
+        AXA = _T(A) @ X @ A
+        corr = AXB @ K
+        res = _bfro(X - (Q + AXA + corr)) / (_bfro(X) + _bfro(Q) + _bfro(AXA) + _bfro(corr) + np.finfo(float).tiny)
     return K, M, res
 
 def batched_checked_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
