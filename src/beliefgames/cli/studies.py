@@ -41,11 +41,16 @@ def _run_studies(args: argparse.Namespace, check: Callable[[Game], Any], study_o
         check(game)
     studies: list[Any] = []
     stopped: BaseException | None = None
+    failed = 0
     try:
         for name, game in sources:
             study = in_worker(lambda: study_of(name, game))  # noqa: B023 - run at once; a stop is handled at once
             studies.append(study)
             show(name, game, study)
+            if getattr(study, "failure", None) is not None:  # what finished is kept, the failure named
+                failed += 1
+                print(f"beliefgames: error: {name}: {printable(study.failure)}; the {len(study.horizons)} "
+                      f"horizon(s) before it are kept", file=sys.stderr)
     except KeyboardInterrupt as exc:
         stopped = exc
     if args.out is not None and studies:
@@ -53,7 +58,7 @@ def _run_studies(args: argparse.Namespace, check: Callable[[Game], Any], study_o
         figure(studies, args.out)
         print(f"wrote {args.out / f'{stem}.json'} and {args.out / f'{stem}.png'}")
     if stopped is None:
-        return 0
+        return EXIT_FAILED if failed else 0
     print(f"beliefgames: interrupted ({signal_name(stopped)}); {len(studies)} finished stud"
           f"{'y is' if len(studies) == 1 else 'ies are'} kept", file=sys.stderr)
     return exit_code(stopped)
@@ -118,6 +123,9 @@ def add_horizon(sub: Any) -> None:
                     help="largest number of iterations per horizon (default 20)")
     add_tolerance(hz, 1e-7, "stop each run once its gap is at most EPS times the largest |cost| (the same "
                             "relative accuracy per stage; with --absolute-tol: a gap per stage of at most EPS)")
+    hz.add_argument("--X0", dest="X0", type=nonnegative_float, default=None, metavar="S",
+                    help="the prior of every T-stage game: x0 ~ N(x0_mean, S I) (default: the game's X0, or the "
+                         "identity when it gives none, as for any finite horizon; printed and saved)")
     hz.add_argument("--out", type=Path, default=None, metavar="DIR", help="write DIR/horizons.json and the figure")
     hz.set_defaults(handler=horizon_command, draws_with_out=True,
                     outputs=("horizons.json", "horizons.png", "horizons.pdf"))
@@ -125,21 +133,36 @@ def add_horizon(sub: Any) -> None:
 
 def horizon_command(args: argparse.Namespace) -> int:
     """`horizon`: the T-stage values against T and the stationary value, for each game."""
-    from ..paper.studies import check_horizon_study, figure_horizons, horizon_study
+    from ..paper.studies import check_horizon_study, figure_horizons, horizon_prior, horizon_study
+
+    def check(game: Game) -> None:
+        check_horizon_study(game, args.horizons, args.iterations)
+        horizon_prior(game, args.X0)
 
     def show(name: str, game: Game, study: Any) -> None:
         lo, hi = study.stationary
         print(f"{name}: stationary value (average cost per stage) in [{lo:.10f}, {hi:.10f}]")
+        print(f"  every T-stage game starts from x0 ~ N(x0_mean, X0), {_prior(study.X0)}")
         print(f"  {'T':>6} {'value bracket (total)':>38} {'per stage':>14} {'minus stationary':>17} {'k':>3} "
               f"{'seconds':>8}")
         for T, (a, b), mid, gap, k, sec in zip(study.horizons, study.brackets, study.value_per_stage,
                                                study.difference_from_stationary, study.iterations, study.seconds):
             print(f"  {T:>6} [{a:>17.10g}, {b:>17.10g}] {mid:>14.9f} {gap:>17.3e} {k:>3} {sec:>8.2f}")
 
-    return _run_studies(args, lambda game: check_horizon_study(game, args.horizons, args.iterations),
+    return _run_studies(args, check,
                         lambda name, game: horizon_study(game, name, args.horizons, iterations=args.iterations,
-                                                         **study_tolerance(args), compression=compression(args)),
+                                                         **study_tolerance(args), compression=compression(args),
+                                                         X0=args.X0, throw=False),
                         show, "horizons", "horizon", figure_horizons)
+
+
+def _prior(X0: np.ndarray) -> str:
+    """The prior's covariance for the terminal: ``X0 = s I``, else its eigenvalues' range."""
+    s = float(X0[0, 0]) if X0.size else 0.0
+    if np.array_equal(X0, s * np.eye(X0.shape[0])):
+        return f"X0 = {s:g} I"
+    w = np.linalg.eigvalsh(X0)
+    return f"X0 with eigenvalues in [{w[0]:.3g}, {w[-1]:.3g}]"
 
 
 # --- threshold ------------------------------------------------------------------------------------

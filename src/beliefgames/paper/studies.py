@@ -38,7 +38,7 @@ from ..validation import check_count, check_horizon_value, check_tolerance
 
 __all__ = ["PATTERNS", "InformationStudy", "information_study", "figure_information", "HorizonStudy",
            "horizon_study", "figure_horizons", "BoundednessThreshold", "boundedness_threshold", "check_horizon_study",
-           "HORIZON_STUDY_LIMIT", "check_information_study", "bounding_scales"]
+           "HORIZON_STUDY_LIMIT", "check_information_study", "bounding_scales", "horizon_prior"]
 
 #: label -> (minimiser's pattern, maximiser's pattern)
 PATTERNS = {"pp": ("predictor", "predictor"), "ff": ("filter", "filter"),
@@ -213,6 +213,12 @@ class HorizonStudy:
         The stationary game's bracket (average cost per stage).
     iterations : tuple of int
     seconds : tuple of float
+    X0 : ndarray or None
+        The covariance of the initial state every T-stage game starts from (its mean is the game's
+        ``x0_mean``).
+    failure : SolverError or None
+        Why the first horizon that failed failed (naming it and the prior); the horizons before it are
+        the ones listed.  None when every horizon finished.
     """
 
     name: str
@@ -221,6 +227,8 @@ class HorizonStudy:
     stationary: tuple[float, float]
     iterations: tuple[int, ...]
     seconds: tuple[float, ...]
+    X0: np.ndarray | None = None
+    failure: SolverError | None = None
 
     @property
     def per_stage(self) -> tuple[tuple[float, float], ...]:
@@ -247,7 +255,9 @@ class HorizonStudy:
         """The study as ``horizons.json`` holds it (brackets in total and per stage, the stationary one)."""
         return {"name": self.name, "horizons": list(self.horizons), "brackets": [list(b) for b in self.brackets],
                 "per_stage": [list(b) for b in self.per_stage], "stationary": list(self.stationary),
-                "iterations": list(self.iterations), "seconds": list(self.seconds)}
+                "iterations": list(self.iterations), "seconds": list(self.seconds),
+                "X0": None if self.X0 is None else np.asarray(self.X0).tolist(),
+                "failure": None if self.failure is None else str(self.failure)}
 
 
 #: Most work a horizon study may ask for, in stage-iterations: the sum of its horizons times the
@@ -301,9 +311,34 @@ def check_horizon_study(game: Game, horizons: Iterable[Any], iterations: Any) ->
     return horizons, iterations
 
 
+def horizon_prior(game: Game, X0: Any = None) -> np.ndarray:
+    """The covariance of the initial state of a horizon study's T-stage games: ``X0`` (a matrix, or a number
+    s for ``s I``) when given, else the game's own ``X0`` for a finite horizon (the identity when the game
+    gives none: a stationary game's ``X0`` of 0 becomes I when a horizon is set).
+
+    Parameters
+    ----------
+    game : Game
+    X0 : array_like or float, optional
+
+    Returns
+    -------
+    (n, n) ndarray
+
+    Raises
+    ------
+    InvalidGameError
+        For an ``X0`` that is not a covariance of the game's size.
+    """
+    if X0 is None:
+        return game.replace(horizon=1).X0
+    X0 = np.asarray(X0, dtype=float)
+    return game.replace(horizon=1, X0=X0 * np.eye(game.n) if X0.ndim == 0 else X0).X0
+
+
 def horizon_study(game: Game, name: str = "game", horizons: Iterable[Any] = (1, 2, 5, 10, 20, 50, 100, 200, 500),
                   *, iterations: int = 20, tol: float | None = None, rtol: float | None = 1e-7,
-                  compression: str = "roundoff") -> HorizonStudy:
+                  compression: str = "roundoff", X0: Any = None, throw: bool = True) -> HorizonStudy:
     """Certified value brackets of the T-stage game for each T, and of the stationary game.
 
     Parameters
@@ -321,6 +356,12 @@ def horizon_study(game: Game, name: str = "game", horizons: Iterable[Any] = (1, 
         most ``tol`` times its horizon (``tol`` per stage; the stationary run: ``tol``).
     compression : {"roundoff", "none"}
         As in :func:`~beliefgames.dynamics.best_response_dynamics`.
+    X0 : array_like or float, optional
+        The covariance of the initial state of every T-stage game (:func:`horizon_prior`; default the
+        game's, the identity when it gives none).
+    throw : bool
+        Raise the first failure (naming the horizon and the prior); with False return the horizons that
+        finished, with ``failure`` set.
 
     Returns
     -------
@@ -334,22 +375,43 @@ def horizon_study(game: Game, name: str = "game", horizons: Iterable[Any] = (1, 
         (:func:`~beliefgames.evaluation.check_horizon`), and a study above
         :data:`HORIZON_STUDY_LIMIT` stage-iterations.
     SolverError
-        If a run's dynamics fail.
+        If a run's dynamics fail (with ``throw``): the stationary game's, or the first horizon's that fails,
+        the message naming it and the prior.
     """
     horizons, iterations = check_horizon_study(game, horizons, iterations)
     tol = None if tol is None else check_tolerance(tol, "tol")
-    stationary = game.replace(horizon=None)
-    base = best_response_dynamics(stationary, iterations, tol=tol, rtol=rtol, compression=compression)
-    brackets, done, seconds = [], [], []
+    prior = horizon_prior(game, X0)
+    try:
+        base = best_response_dynamics(game.replace(horizon=None), iterations, tol=tol, rtol=rtol,
+                                      compression=compression)
+    except SolverError as exc:
+        raise exc.restated(f"the stationary game (the study's reference): {exc.condition}") from None
+    brackets, done, seconds, failure = [], [], [], None
     for T in horizons:
         start = time.perf_counter()
-        result = best_response_dynamics(game.replace(horizon=int(T)), iterations, tol=None if tol is None else tol * T,
-                                        rtol=rtol, compression=compression)
+        try:
+            result = best_response_dynamics(game.replace(horizon=int(T), X0=prior), iterations,
+                                            tol=None if tol is None else tol * T, rtol=rtol, compression=compression)
+            bracket = _bracket(result, f"horizon {T}")
+        except SolverError as exc:
+            failure = exc.restated(f"horizon T = {T}, from the prior x0 ~ N(x0_mean, X0) with {_prior_words(prior)}: "
+                                   f"{exc.condition}")
+            if throw:
+                raise failure from None
+            break
         seconds.append(time.perf_counter() - start)
-        brackets.append(_bracket(result, f"horizon {T}"))
+        brackets.append(bracket)
         done.append(len(result.iterations))
-    return HorizonStudy(name, tuple(int(T) for T in horizons), tuple(brackets), _bracket(base, "the stationary game"),
-                        tuple(done), tuple(seconds))
+    return HorizonStudy(name, tuple(int(T) for T in horizons[:len(brackets)]), tuple(brackets),
+                        _bracket(base, "the stationary game"), tuple(done), tuple(seconds), prior, failure)
+
+
+def _prior_words(X0: np.ndarray) -> str:
+    """``X0`` in words: ``X0 = s I`` when it is a multiple of the identity, else its largest eigenvalue."""
+    s = float(X0[0, 0]) if X0.size else 0.0
+    if np.array_equal(X0, s * np.eye(X0.shape[0])):
+        return f"X0 = {s:g} I" + (" (the finite-horizon default: the game gives no X0)" if s == 1.0 else "")
+    return f"X0 of largest eigenvalue {float(np.linalg.eigvalsh(X0)[-1]):.3g}"
 
 
 def _bracket(result: DynamicsResult, what: str) -> tuple[float, float]:
