@@ -45,7 +45,8 @@ if TYPE_CHECKING:
 
 __all__ = ["Step", "Iteration", "DynamicsResult", "best_response_dynamics", "moves", "Move", "ROUNDOFF_RTOL",
            "ORDER_LIMIT", "SCHEDULES", "MAX_ROUNDS", "COMPRESSIONS", "ROUNDOFF_ORDER_RTOL", "interrupted_result",
-           "CHEAP_CERTIFICATE_ORDER", "full_order_plan", "FullOrderPlan", "Status", "DEFAULT_RTOL"]
+           "CHEAP_CERTIFICATE_ORDER", "full_order_plan", "FullOrderPlan", "Status", "DEFAULT_RTOL",
+           "check_bounded_horizon"]
 
 #: Rounds of an until-converged run (``iterations=None``) at the most.
 MAX_ROUNDS = 100
@@ -605,8 +606,38 @@ def _check_arguments(game, iterations, first, tol, schedule, max_order, rtol=Non
         check_tolerance(rtol, "rtol")
     if max_order is not None:
         check_count(max_order, "max_order", 0)
+        check_bounded_horizon(game, max_order)
     check_count(order_limit, "order_limit", 1)
     check_choice(compression, "compression", COMPRESSIONS)
+
+
+def check_bounded_horizon(game: Game, max_order: int) -> None:
+    """With ``max_order`` R a best response has order at most ``n + (N - 1) R``: over a finite horizon, refuse
+    before any work a run one of whose best responses could not fit in memory (it was refused at that step,
+    after the steps before it had run).
+
+    Parameters
+    ----------
+    game : Game
+    max_order : int
+
+    Raises
+    ------
+    ResourceLimitError
+        If such a best response over the game's horizon needs more than
+        :data:`~beliefgames.lqg.FINITE_MEMORY_LIMIT`.
+    """
+    T = game.horizon
+    if T is None:
+        return
+    size = game.n + (len(game.names) - 1) * max_order
+    need = finite_horizon_bytes(T, size)
+    if need > lqg.FINITE_MEMORY_LIMIT:
+        raise ResourceLimitError(
+            f"with max_order {max_order} a best response reaches order {size} (n = {game.n} plus {max_order} for each "
+            f"of the {len(game.names) - 1} others), which over {T} stages needs about {need / 2**30:.1f} GiB, above "
+            f"the limit of {lqg.FINITE_MEMORY_LIMIT / 2**30:.0f} GiB (beliefgames.lqg.FINITE_MEMORY_LIMIT); a "
+            "shorter horizon or a smaller max_order fits")
 
 
 class _Tracker:

@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 
 from ..analysis import analyse_dynamics
-from ..dynamics import MAX_ROUNDS, DynamicsResult, Iteration, Step, best_response_dynamics, full_order_plan, \
-    interrupted_result
-from ..errors import BeliefGamesError, InvalidGameError, UnboundedGameError
+from ..dynamics import MAX_ROUNDS, DynamicsResult, Iteration, Step, best_response_dynamics, check_bounded_horizon, \
+    full_order_plan, interrupted_result
+from ..errors import BeliefGamesError, InvalidGameError, ResourceLimitError, UnboundedGameError
 from ..evaluation import check_horizon, cost_scale, evaluate, horizon_seconds
 from ..examples import PLANAR_POSITIONS
 from ..game import Game
@@ -162,6 +162,8 @@ def run_command(args: argparse.Namespace) -> int:
     if args.analyse and not args.full_order:
         print("note: --analyse counts the eigenvalues of the full belief models, so the dynamics run at full order "
               "(the paper's algorithm, as with --full-order)")
+    if args.max_order is not None:
+        check_bounded_horizon(game, args.max_order)  # every best response's memory, before any note or work
     if settings["compression"] == "none" and args.max_order is None:
         _say_full_order_cost(game, args)
     _say_horizon_cost(game, args.iterations)
@@ -186,14 +188,19 @@ def run_command(args: argparse.Namespace) -> int:
         stopping.set()
         interrupted = exc
         result = interrupted_result(game, tuple(done), **settings)
-    try:
-        _summarise(result)
-        result.nash_conv  # noqa: B018 - the final certificate, kept by the result for result.json
-        extra, analysis = _perfect_information(result), None
-        if args.analyse and args.out is not None and interrupted is None:
-            analysis = analyse_dynamics(result)
-    except KeyboardInterrupt as exc:  # the iterations are finished: write them without what was cut short
-        interrupted, certificate, extra = interrupted or exc, False, {}
+    extra, analysis = {}, None
+    if interrupted is not None:  # the certificate would be more long work (a best response per player): not now
+        certificate = False
+        _summarise(result, certificate=False)
+    else:
+        try:
+            _summarise(result)
+            result.nash_conv  # noqa: B018 - the final certificate, kept by the result for result.json
+            extra = _perfect_information(result)
+            if args.analyse and args.out is not None:
+                analysis = analyse_dynamics(result)
+        except KeyboardInterrupt as exc:  # the iterations are finished: write them without what was cut short
+            interrupted, certificate, extra = exc, False, {}
     if args.out is not None:
         if args.analyse and analysis is None:
             extra.update(analysis=None, analysis_skipped="interrupted before the belief analysis finished")
@@ -216,11 +223,20 @@ def run_command(args: argparse.Namespace) -> int:
 
 
 def _say_full_order_cost(game: Game, args: argparse.Namespace) -> None:
-    """Before a full-order run: say when it would be refused (ORDER_LIMIT, memory) or take long."""
+    """Before a full-order run: refuse one that -k dooms (a step ORDER_LIMIT or the memory refuses, known
+    before any work: full orders do not depend on the numbers), naming the largest -k that fits and its
+    time; say when one without -k would stop, or when it takes long."""
     rounds = MAX_ROUNDS if args.iterations is None else args.iterations
     plan = full_order_plan(game, rounds, first=args.first, schedule=args.schedule)
     avoid = "the default (belief states kept to round-off) or --max-order R keeps the orders small"
     upto = "" if args.iterations is not None else f" (if it has not converged earlier; at most {MAX_ROUNDS} rounds)"
+    if plan.refused is not None and args.iterations is not None:
+        k, player, why = plan.refused
+        fits = full_order_plan(game, k - 1, first=args.first, schedule=args.schedule) if k > 1 else None
+        most = (f"-k {k - 1} is the most that fits (roughly {_duration(fits.seconds)})" if fits is not None
+                else "no round fits")
+        raise ResourceLimitError(f"at full order round {k} of -k {args.iterations} cannot run: the best response "
+                                 f"of {quoted(player)} would have {why}; {most}; {avoid}")
     if plan.refused is not None:
         k, player, why = plan.refused
         print(f"note: at full order the run stops in round {k}{upto}: the best response of {quoted(player)} would "
@@ -229,6 +245,11 @@ def _say_full_order_cost(game: Game, args: argparse.Namespace) -> None:
         largest = max(size for _, _, size in plan.orders)
         print(f"note: at full order this run takes roughly {plan.seconds / 60:.0f} min{upto} (orders up to "
               f"{largest}); {avoid}")
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.0f} min" if seconds < 7200 else \
+        f"{seconds / 3600:.1f} h"
 
 
 def _say_horizon_cost(game: Game, rounds: int | None) -> None:
@@ -303,7 +324,8 @@ def _perfect_information(result: DynamicsResult) -> dict[str, Any]:
     return found.to_dict()
 
 
-def _summarise(result: DynamicsResult) -> None:
+def _summarise(result: DynamicsResult, certificate: bool = True) -> None:
+    """The run's closing lines; without ``certificate`` (a stopped run) nothing is computed for them."""
     game = result.game
     if game.zero_sum:
         bracket = result.value_bracket
@@ -316,8 +338,10 @@ def _summarise(result: DynamicsResult) -> None:
                 T = game.horizon
                 print(f"horizon {T}: total costs; per stage [{low / T:.12g}, {high / T:.12g}]")
     elif result.steps and result.status != "failed":
-        nc = result.nash_conv
-        if nc is None:
+        nc = result.nash_conv if certificate else None
+        if not certificate:
+            print(f"final profile after {len(result.steps)} step(s): no certificate (the command was stopped)")
+        elif nc is None:
             print(f"final profile: no certificate ({result.known_certificate()[1]})")
         else:
             gains = ", ".join(f"{k} {v:.3e}" for k, v in nc.improvements.items()) if nc.costs else "unstable"
