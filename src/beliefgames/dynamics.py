@@ -21,7 +21,8 @@ import numpy as np
 
 from . import lqg
 from .best_response import information_of, response_at, role_of
-from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, SolverError, require_zero_sum
+from .errors import BeliefGamesError, InvalidGameError, ResourceLimitError, SolverError, UnboundedGameError, \
+    require_zero_sum
 from .evaluation import cost_scale, evaluate, nash_conv, response_costs
 from .game import Game, stack_games
 from .linalg import with_blas_threads
@@ -132,6 +133,17 @@ def _too_large(data, fixed, k, player, order_limit):
     return None
 
 
+def _against_zero(error, fixed):
+    """An unstable open-loop model met by a responder that answers nothing but zero strategies (a first mover,
+    e.g. ``first="max"`` in the zero-sum game): say so, since that is what makes the model the plant's."""
+    if (isinstance(error, UnboundedGameError) and error.matrix == "Abar"
+            and all(f.F.shape[-1] == 0 for f in fixed)):
+        return error.restated(f"{error.condition} (it answers the others' zero strategies, as the first to move "
+                              "does: moving first needs the game's A to be stable for such a player, e.g. the "
+                              "maximiser with first='max')")
+    return error
+
+
 def _take(gains, keep):
     return {j: tuple(None if M is None else M[keep] for M in g) for j, g in gains.items()}
 
@@ -201,10 +213,11 @@ def moves(data: GameData, order: Sequence[str], *, schedule: str = "sequential",
                 except SolverError as exc:  # e.g. an ill-posed loop of the fixed strategies: every item stops
                     error = exc
             if error is not None:
-                error.located(player=player, iteration=k)
+                error = _against_zero(error.located(player=player, iteration=k), fixed)
                 yield Move(k, player, alive[:0], {int(i): error for i in alive}, None, None, 0.0)
                 return
-            failures = {int(alive[j]): exc.located(player=player, iteration=k) for j, exc in solution.failures.items()}
+            failures = {int(alive[j]): _against_zero(exc.located(player=player, iteration=k), fixed)
+                        for j, exc in solution.failures.items()}
             if failures:
                 keep = solution.ok
                 alive, data = alive[keep], data.take(keep)

@@ -129,11 +129,10 @@ def _nonpositive(Q):
 
 
 def _unstable_error(A, role):
-    tail = (" (with first='max' the game's A must be stable)" if role == "max" else "")
     goal = "J to +infinity" if role == "max" else "its cost to -infinity"
     return UnboundedGameError(
         f"{_who(role)} is unbounded: its open-loop model is unstable (spectral radius {spectral_radius(A):.6g} >= 1) "
-        f"and its state weight is negative semidefinite, so leaving the unstable mode alone drives {goal}{tail}",
+        f"and its state weight is negative semidefinite, so leaving the unstable mode alone drives {goal}",
         matrix="Abar")
 
 
