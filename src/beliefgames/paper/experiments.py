@@ -396,6 +396,21 @@ def _claim_store_file(path):
         os.close(fd)
 
 
+def _write_failure(path: Path, exc: sqlite3.OperationalError, doing: str) -> SweepStoreError:
+    """A store that could not be written, in words: SQLite says "disk I/O error" or "database or disk is
+    full" when the disk is full or a file-size limit (``ulimit -f``) is reached."""
+    kept = ""
+    try:
+        with sqlite3.connect(f"file:{path}?mode=ro", uri=True) as db:
+            count = db.execute("SELECT COUNT(*) FROM instances").fetchone()[0]
+        kept = f"; the {count} instance(s) stored before are kept"
+    except sqlite3.DatabaseError:
+        pass
+    return SweepStoreError(f"{path}: cannot write the sweep store while {doing} ({exc}): no space left on the disk, "
+                           f"or a file-size limit is reached{kept}; free some space and run the same command again "
+                           "to resume")
+
+
 class SweepStore:
     """SQLite store of a sweep: settings, one row per finished instance, chunk timings.
 
@@ -426,6 +441,8 @@ class SweepStore:
                 "CREATE TABLE IF NOT EXISTS instances (idx INTEGER PRIMARY KEY, record TEXT NOT NULL);"
                 "CREATE TABLE IF NOT EXISTS timings (start INTEGER PRIMARY KEY, seconds REAL NOT NULL);")
             row = self.db.execute("SELECT value FROM meta WHERE key = 'settings'").fetchone()
+        except sqlite3.OperationalError as exc:
+            raise _write_failure(self.path, exc, "creating it") from None
         except sqlite3.DatabaseError as exc:
             raise SweepStoreError(f"{self.path}: not a sweep store ({exc})") from None
         wanted = json.dumps(settings.to_dict(), sort_keys=True)
@@ -448,11 +465,21 @@ class SweepStore:
                                                  (self.settings.instances,))}
 
     def add(self, start: int, rows: list[tuple[int, dict[str, Any]]], seconds: float) -> None:
-        """Store one finished chunk (its first instance, its records and its compute time) at once."""
-        with self.db:  # one transaction: the chunk's instances land together or not at all
-            self.db.executemany("INSERT OR REPLACE INTO instances VALUES (?, ?)",
-                                [(idx, json.dumps(rec, sort_keys=True)) for idx, rec in rows])
-            self.db.execute("INSERT OR REPLACE INTO timings VALUES (?, ?)", (start, seconds))
+        """Store one finished chunk (its first instance, its records and its compute time) at once.
+
+        Raises
+        ------
+        SweepStoreError
+            When the chunk cannot be written (a full disk, a file-size limit): the transaction is rolled
+            back, so the store holds every chunk before it, whole, and the same command resumes there.
+        """
+        try:
+            with self.db:  # one transaction: the chunk's instances land together or not at all
+                self.db.executemany("INSERT OR REPLACE INTO instances VALUES (?, ?)",
+                                    [(idx, json.dumps(rec, sort_keys=True)) for idx, rec in rows])
+                self.db.execute("INSERT OR REPLACE INTO timings VALUES (?, ?)", (start, seconds))
+        except sqlite3.OperationalError as exc:
+            raise _write_failure(self.path, exc, f"storing the chunk from instance {start}") from None
 
     def records(self) -> list[dict[str, Any]]:
         """The stored records of this sweep in index order.
