@@ -12,6 +12,10 @@ Exit codes: 0 success; 1 the game failed numerically or is unbounded (the iterat
 finished before the failure are still printed and written); 2 bad usage or bad input;
 128 + the signal's number when interrupted by SIGINT (Ctrl-C, 130), SIGTERM (143) or SIGHUP (129):
 every command ends the same way, and what finished is written; 141 the output pipe was closed.
+
+Options are spelled exactly (no abbreviations); the Python spelling with underscores is the same option
+(``--max_order`` is ``--max-order``), and an unknown option is refused with its sub-command's usage and
+the closest option (:class:`~beliefgames.cli.options.CommandParser`).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from .. import __version__
 from ..errors import BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError
 from ..paper.experiments import SweepStoreError
 from .files import add_example, add_show, check_output, output_dir, outputs
+from .options import CommandParser
 from .paper import add_paper, add_sweep
 from .process import (EXIT_BROKEN_PIPE, EXIT_FAILED, EXIT_USAGE, WORKERS, check_environment, error, exit_code,
                       restore_streams, signal_name, stop_signals_raise, tolerant_streams)
@@ -49,13 +54,15 @@ def build_parser() -> argparse.ArgumentParser:
         whether it draws figures when it writes (``draws_with_out``).
     """
     parser = argparse.ArgumentParser(
-        prog="beliefgames",
+        prog="beliefgames", allow_abbrev=False,
         description="Best-response dynamics for stochastic LQ games in which each player sees only its "
                     "own noisy measurements: N players with their own costs, and the paper's two-player "
                     "zero-sum game as a special case.",
+        epilog="Options are spelled in full (no abbreviations); the Python spelling is the same option "
+               "(--max_order is --max-order).",
     )
     parser.add_argument("--version", action="version", version=f"beliefgames {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=CommandParser)
     sub.required = True
     for add in COMMANDS:
         add(sub)

@@ -1,12 +1,16 @@
-"""The command line's words: argparse types that take or refuse a value as
+"""The command line's words: the parser of a sub-command (exact option names, the Python spelling
+taken, an unknown option refused with a suggestion), argparse types that take or refuse a value as
 :mod:`beliefgames.validation` does from Python, the options several sub-commands share (with one
 meaning everywhere), and the game or games a command is given."""
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
+import difflib
+import sys
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -16,14 +20,134 @@ from ..examples import EXAMPLES
 from ..game import Game
 from ..io import load_game
 from ..validation import (INFORMATION, check_choice, check_count, check_horizon_value, check_tolerance, count_kind,
-                          real_array, tolerance_kind)
+                          printable, real_array, tolerance_kind)
 
-__all__ = ["EXAMPLE_HELP", "add_dynamics_options", "add_full_order", "add_game_source", "add_information",
-           "add_study_sources", "add_tolerance", "compression", "game_of", "horizon", "information", "integer",
-           "nonnegative_float", "nonnegative_int", "number", "orders", "pair", "positive_float", "positive_int",
-           "refuse_with_from", "study_sources", "study_tolerance", "tolerance", "tolerances"]
+__all__ = ["EXAMPLE_HELP", "CommandParser", "add_dynamics_options", "add_full_order", "add_game_source",
+           "add_information", "add_study_sources", "add_tolerance", "compression", "game_of", "horizon", "information",
+           "integer", "nonnegative_float", "nonnegative_int", "number", "orders", "pair", "positive_float",
+           "positive_int", "refuse_with_from", "study_sources", "study_tolerance", "tolerance", "tolerances"]
 
 EXAMPLE_HELP = ", ".join(EXAMPLES)
+
+
+# --- the parser of a sub-command ------------------------------------------------------------------
+
+class CommandParser(argparse.ArgumentParser):
+    """The parser of one sub-command (``parser_class`` of :func:`beliefgames.cli.build_parser`'s
+    sub-parsers).
+
+    It differs from :class:`argparse.ArgumentParser` in three ways:
+
+    - no abbreviations (``allow_abbrev=False``): ``--iteration 3`` is not taken as ``--iterations 3``;
+    - the Python spelling of an option is that option: ``--max_order 3`` is ``--max-order 3`` (an
+      underscore in a word before ``--`` is read as a hyphen when only the hyphenated option exists),
+      silently, since the meaning is the same;
+    - an unknown option, or a word that no argument takes, is refused before anything is parsed (an
+      unknown option's value is never mistaken for GAME_FILE) with this sub-command's usage and, where
+      one is close, the option meant: ``unrecognized option --iters (did you mean --iterations?)``.
+      The exit code is 2, as for every usage error.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Those of :class:`argparse.ArgumentParser`; ``allow_abbrev`` defaults to False.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
+    def options(self) -> list[str]:
+        """Every option string of this parser (``-k``, ``--iterations``, ...), in the order declared.
+
+        Returns
+        -------
+        list of str
+        """
+        # argparse has no public list of its option strings; this mapping is what it parses with
+        return list(self._option_string_actions)
+
+    def spelled(self, words: Iterable[str]) -> list[str]:
+        """``words`` with the Python spelling of every option written as the option (``--max_order=3``
+        -> ``--max-order=3``); exits with this parser's usage (status 2) when a word is an option this
+        parser does not have.
+
+        Parameters
+        ----------
+        words : iterable of str
+            The arguments after the sub-command's name.
+
+        Returns
+        -------
+        list of str
+            The same words, options in their declared spelling.
+        """
+        known, out, unknown = set(self.options()), [], []
+        words = list(words)
+        for i, word in enumerate(words):
+            if word == "--":  # everything after it is an argument, as argparse reads it
+                out += words[i:]
+                break
+            if word.startswith("--") and len(word) > 2 and " " not in word:
+                option, equals, value = word.partition("=")
+                hyphens = option.replace("_", "-")
+                if option not in known and hyphens in known:
+                    word = hyphens + equals + value
+                elif option not in known:
+                    unknown.append(hyphens)
+            elif (len(word) > 1 and word[0] == "-" and word[1].isalpha() and " " not in word
+                  and word[:2] not in known):  # -x (a value like -1 or -5,3 is left to argparse)
+                unknown.append(word)
+            out.append(word)
+        if unknown:
+            self.error(self.unrecognized(unknown, "option"))
+        return out
+
+    def unrecognized(self, words: Sequence[str], what: str = "argument") -> str:
+        """The message refusing ``words``, each option with the closest one this parser has.
+
+        Parameters
+        ----------
+        words : sequence of str
+            The words refused.
+        what : str
+            What they are ("option" or "argument").
+
+        Returns
+        -------
+        str
+            E.g. ``unrecognized option --iters (did you mean --iterations?)``; each word as
+            :func:`~beliefgames.validation.printable` shows it (one line, no control sequence).
+        """
+        known = self.options()
+        said = []
+        for word in words:
+            close = difflib.get_close_matches(word, known, n=1) if word.startswith("-") else []
+            said.append(f"{printable(word)} (did you mean {close[0]}?)" if close else printable(word))
+        return f"unrecognized {what}{'s' if len(words) > 1 else ''} {', '.join(said)}"
+
+    def parse_known_args(self, args: Iterable[str] | None = None,
+                         namespace: Any = None) -> tuple[Any, list[str]]:
+        """:meth:`argparse.ArgumentParser.parse_known_args` after :meth:`spelled`; what is left over is
+        refused here, with this sub-command's usage, instead of by the top-level parser with its own.
+
+        Parameters
+        ----------
+        args : iterable of str, optional
+            The arguments after the sub-command's name (default ``sys.argv[1:]``).
+        namespace : argparse.Namespace, optional
+            Where to put the values.
+
+        Returns
+        -------
+        (argparse.Namespace, list of str)
+            The values, and an empty list (anything left over exits with status 2).
+        """
+        words = self.spelled(sys.argv[1:] if args is None else args)
+        values, extra = super().parse_known_args(words, namespace)
+        if extra:
+            self.error(self.unrecognized(extra))
+        return values, extra
 
 
 # --- argparse types -------------------------------------------------------------------------------

@@ -1,0 +1,108 @@
+"""The command line's options and exit codes (issue 31, round 3): exact option names with a suggestion
+for a misspelt one, the Python spelling of an option, the exit code of dynamics that did not converge,
+help text for every option, and --full-order refused beside --max-order."""
+
+import argparse
+import json
+
+import pytest
+
+import beliefgames as bg
+from beliefgames import cli
+from beliefgames.cli.options import CommandParser
+from beliefgames.cli.process import EXIT_USAGE
+
+def _main(args, capsys):
+    code = cli.main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err
+    return code, out, err
+
+
+def _refused(args, capsys):
+    """(stdout, stderr) of a command line that argparse refuses: exit 2, one error line."""
+    with pytest.raises(SystemExit) as info:
+        cli.main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    assert info.value.code == EXIT_USAGE
+    assert "Traceback" not in err and err.count("error:") == 1
+    return out, err
+
+
+def _subcommands():
+    parser = cli.build_parser()
+    return parser, next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
+
+
+# --- 1. unknown options, abbreviations, the Python spelling ----------------------------------------
+
+@pytest.mark.parametrize("words, meant", [
+    (["run", "--example", "paper", "--iters", "3"], "--iters (did you mean --iterations?)"),
+    (["run", "--example", "paper", "-k", "1", "--output", "DIR"], "--output (did you mean --out?)"),
+    (["run", "--example", "paper", "--max-ordr", "3"], "--max-ordr (did you mean --max-order?)"),
+    (["run", "--example", "paper", "--max_ordr", "3"], "--max-ordr (did you mean --max-order?)"),
+    (["reduce", "--example", "paper", "--order", "2"], "--order (did you mean --orders?)"),
+    (["simulate", "--example", "paper", "--seeds", "3"], "--seeds (did you mean --seed?)"),
+    (["information", "--example", "paper", "--iters", "3"], "--iters (did you mean --iterations?)"),
+    (["equilibria", "--example", "scalar-game", "--start", "3"], "--start (did you mean --starts?)"),
+])
+def test_unknown_option_gets_the_sub_commands_usage_and_a_suggestion(tmp_path, capsys, words, meant):
+    """Before: `run --example paper --iters 3` printed the top-level usage ("beliefgames [-h] [--version]
+    COMMAND") with no suggestion, or, with a value after the unknown option, the value was taken as
+    GAME_FILE and the message was "argument GAME_FILE: not allowed with argument --example"."""
+    out_dir = tmp_path / "out"
+    out, err = _refused([*words, "--out", out_dir], capsys)
+    command = words[0]
+    assert f"usage: beliefgames {command} " in err
+    assert f"beliefgames {command}: error: unrecognized option {meant}" in err
+    assert "GAME_FILE: not allowed" not in err
+    assert out == "" and not out_dir.exists()
+
+
+def test_an_abbreviation_is_not_an_option(tmp_path, capsys):
+    """Before: `--iteration 3` was silently taken as `--iterations 3` (argparse's prefix matching), so a
+    misspelling or a new option sharing the prefix could change what a script runs; `beliefgames --vers`
+    printed the version."""
+    out, err = _refused(["run", "--example", "paper", "--iteration", "1", "--out", tmp_path / "out"], capsys)
+    assert "unrecognized option --iteration (did you mean --iterations?)" in err
+    assert not (tmp_path / "out").exists()
+    _refused(["run", "--example", "paper", "-k", "1", "--qui"], capsys)
+    out, err = _refused(["--vers"], capsys)
+    assert bg.__version__ not in out
+    parser, commands = _subcommands()
+    assert parser.allow_abbrev is False
+    for name, sub in commands.items():
+        assert isinstance(sub, CommandParser) and sub.allow_abbrev is False, name
+
+
+def test_several_unknown_options_and_a_stray_word_in_one_message(capsys):
+    """Every unknown option is named in the one message (before: argparse reported them from the top-level
+    parser, after taking the first unknown option's value as GAME_FILE); a word no argument takes is refused
+    with the sub-command's usage too, and what is shown of it is escaped (command-line words are data)."""
+    out, err = _refused(["run", "--example", "paper", "--iters", "3", "--outt", "x", "-x"], capsys)
+    assert ("unrecognized options --iters (did you mean --iterations?), --outt (did you mean --out?), -x\n"
+            in err)
+    out, err = _refused(["run", "a.toml", "b\x1b[31m.toml"], capsys)
+    assert "usage: beliefgames run " in err and "unrecognized argument b\\x1b[31m.toml" in err
+    assert "\x1b" not in err
+
+
+def test_the_python_spelling_of_an_option_is_the_option(tmp_path, capsys):
+    """`--max_order 1` (the keyword max_order= of bg.best_response_dynamics) is `--max-order 1`, with a
+    space or an "=" (before: refused as unrecognized with the top-level usage); a value with an
+    underscore is left alone, and the command is recorded as typed."""
+    for spelling in (["--max_order", "1"], ["--max_order=1"]):
+        out_dir = tmp_path / "dir_with_underscores" / spelling[0][2:6]
+        code, out, err = _main(["run", "--example", "paper", "-k", "2", *spelling, "--all_iterations",
+                                "--out", out_dir], capsys)
+        assert code == 0 and err == ""
+        data = json.loads((out_dir / "result.json").read_text())
+        assert data["max_order"] == 1 and data["status"] == "completed" and len(data["iterations"]) == 2
+        assert data["command"].endswith(" ".join(["--all_iterations", "--out", str(out_dir)]))
+        assert all(max(it["order_min"], it["order_max"]) <= 1 for it in data["iterations"])
+    parser = CommandParser(prog="x")
+    parser.add_argument("--max-order")
+    parser.add_argument("--odd_name")  # an option declared with an underscore keeps it
+    parser.add_argument("rest", nargs="*")
+    assert parser.spelled(["--max_order", "a_b", "--odd_name=c_d", "--", "--max_order"]) == [
+        "--max-order", "a_b", "--odd_name=c_d", "--", "--max_order"]
