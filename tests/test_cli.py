@@ -392,7 +392,8 @@ def test_reduce_and_simulate_run_until_converged_like_run(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert json.loads((tmp_path / "simulation.json").read_text())["iterations"] == rounds
     proc = run_cli("reduce", "--example", "paper", "-k", 2, "--tol", "1e-12", "--orders", "2")
-    assert proc.returncode == 0 and "not converged within 2 round(s)" in proc.stdout
+    # not converged within -k: exit 3 (EXIT_NOT_CONVERGED), the reduced profiles still printed
+    assert proc.returncode == 3 and "not converged within 2 round(s)" in proc.stdout
 
 
 def test_reduce_and_simulate_report_failed_dynamics_like_run(tmp_path):

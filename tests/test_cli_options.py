@@ -4,13 +4,17 @@ help text for every option, and --full-order refused beside --max-order."""
 
 import argparse
 import json
+from pathlib import Path
 
 import pytest
 
 import beliefgames as bg
 from beliefgames import cli
 from beliefgames.cli.options import CommandParser
-from beliefgames.cli.process import EXIT_USAGE
+from beliefgames.cli.process import EXIT_BROKEN_PIPE, EXIT_FAILED, EXIT_NOT_CONVERGED, EXIT_USAGE
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
 
 def _main(args, capsys):
     code = cli.main([str(a) for a in args])
@@ -32,6 +36,16 @@ def _refused(args, capsys):
 def _subcommands():
     parser = cli.build_parser()
     return parser, next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
+
+
+@pytest.fixture
+def quick_figures(monkeypatch):
+    """The figures of reduce and simulate as no-ops (they are imported when the command runs): these tests
+    are about exit codes and files, and drawing takes longer than the dynamics of one round."""
+    import beliefgames.plotting as plotting
+
+    for name in ("figure_reduce", "figure_simulation", "figure_positions"):
+        monkeypatch.setattr(plotting, name, lambda *args, **kwargs: None)
 
 
 # --- 1. unknown options, abbreviations, the Python spelling ----------------------------------------
@@ -106,3 +120,52 @@ def test_the_python_spelling_of_an_option_is_the_option(tmp_path, capsys):
     parser.add_argument("rest", nargs="*")
     assert parser.spelled(["--max_order", "a_b", "--odd_name=c_d", "--", "--max_order"]) == [
         "--max-order", "a_b", "--odd_name=c_d", "--", "--max_order"]
+
+
+# --- 2. exit codes ---------------------------------------------------------------------------------
+
+def test_not_converged_has_its_own_exit_code_and_still_writes(tmp_path, capsys, quick_figures):
+    """Before: a run that ran out of rounds before meeting --tol (status not_converged) exited 0, like
+    one that converged, so a script could not tell them apart.  Now 3, with the result printed and
+    written as before; `-k K` without --tol asks for K rounds (status completed, 0), and a run that
+    meets its tolerance exits 0."""
+    code, out, _ = _main(["run", "--example", "paper", "-k", "1", "--tol", "1e-9", "--out", tmp_path / "nc"], capsys)
+    assert code == EXIT_NOT_CONVERGED == 3
+    assert "status: not_converged" in out
+    data = json.loads((tmp_path / "nc" / "result.json").read_text())
+    assert data["status"] == "not_converged" and len(data["iterations"]) == 1
+    code, out, _ = _main(["run", "--example", "paper", "-k", "1", "--out", tmp_path / "done"], capsys)
+    assert code == 0 and json.loads((tmp_path / "done" / "result.json").read_text())["status"] == "completed"
+    code, out, _ = _main(["run", "--example", "paper", "-k", "3", "--tol", "1e-2", "-q"], capsys)
+    assert code == 0 and "status: converged" in out
+    # reduce and simulate run the dynamics themselves and say so: the same code, the file still written
+    code, out, _ = _main(["reduce", "--example", "paper", "-k", "1", "--tol", "1e-12", "--orders", "1",
+                          "--out", tmp_path / "r"], capsys)
+    assert code == EXIT_NOT_CONVERGED and "not converged within 1 round(s)" in out
+    assert (tmp_path / "r" / "reduce.json").is_file()
+    code, out, _ = _main(["simulate", "--example", "paper", "-k", "1", "--tol", "1e-12", "--steps", "10",
+                          "--runs", "2", "--out", tmp_path / "s"], capsys)
+    assert code == EXIT_NOT_CONVERGED and "not converged within 1 round(s)" in out
+    assert json.loads((tmp_path / "s" / "simulation.json").read_text())["iterations"] == 1
+    # a saved profile is used as it is: no dynamics run, so 0 even when the saved run did not converge
+    code, out, _ = _main(["reduce", "--from", tmp_path / "nc" / "result.json", "--orders", "1"], capsys)
+    assert code == 0
+
+
+def test_exit_codes_are_documented(capsys):
+    """The exit codes, 3 among them, in `beliefgames --help` (from the constants) and in docs/usage.md,
+    and 3 is none of the others."""
+    with pytest.raises(SystemExit) as info:
+        cli.main(["--help"])
+    assert info.value.code == 0
+    shown = " ".join(capsys.readouterr().out.split())
+    assert cli.EXIT_CODES in shown
+    for code in (EXIT_FAILED, EXIT_USAGE, EXIT_NOT_CONVERGED, EXIT_BROKEN_PIPE):
+        assert f"; {code} " in shown
+    assert "3 the dynamics (run, reduce, simulate) ran out of rounds before meeting --tol" in shown
+    assert "--max_order is --max-order" in shown
+    usage = (DOCS / "usage.md").read_text(encoding="utf-8")
+    assert "| 3 | the dynamics of `run`, `reduce` or `simulate` ran out of rounds before meeting `--tol`" in usage
+    assert "`--max_order 3` is `--max-order 3`" in usage
+    assert len({0, EXIT_FAILED, EXIT_USAGE, EXIT_NOT_CONVERGED, EXIT_BROKEN_PIPE}) == 5
+    assert not 128 < EXIT_NOT_CONVERGED < 128 + 65  # not a signal's code either

@@ -8,8 +8,10 @@ Handlers parse, call the library and print; the words they share are in
 :mod:`~beliefgames.cli.options`, and how a command runs in its process (signals, worker threads,
 final writes, the environment) in :mod:`~beliefgames.cli.process`.
 
-Exit codes: 0 success; 1 the game failed numerically or is unbounded (the iterations
-finished before the failure are still printed and written); 2 bad usage or bad input;
+Exit codes (:data:`EXIT_CODES`, the epilog of ``beliefgames --help``): 0 success; 1 the game failed
+numerically or is unbounded (the iterations finished before the failure are still printed and
+written); 2 bad usage or bad input; 3 the dynamics of `run`, `reduce` or `simulate` ran out of rounds
+before meeting their tolerance (status ``not_converged``; the result is still printed and written);
 128 + the signal's number when interrupted by SIGINT (Ctrl-C, 130), SIGTERM (143) or SIGHUP (129):
 every command ends the same way, and what finished is written; 141 the output pipe was closed.
 
@@ -32,16 +34,25 @@ from ..paper.experiments import SweepStoreError
 from .files import add_example, add_show, check_output, output_dir, outputs
 from .options import CommandParser
 from .paper import add_paper, add_sweep
-from .process import (EXIT_BROKEN_PIPE, EXIT_FAILED, EXIT_USAGE, WORKERS, check_environment, error, exit_code,
-                      restore_streams, signal_name, stop_signals_raise, tolerant_streams)
+from .process import (EXIT_BROKEN_PIPE, EXIT_FAILED, EXIT_NOT_CONVERGED, EXIT_USAGE, WORKERS, check_environment,
+                      error, exit_code, restore_streams, signal_name, stop_signals_raise, tolerant_streams)
 from .run import add_reduce, add_run, add_simulate
 from .studies import add_equilibria, add_horizon, add_information_study, add_threshold
 
-__all__ = ["build_parser", "main"]
+__all__ = ["EXIT_CODES", "build_parser", "main"]
 
 #: The sub-commands in the order of ``beliefgames --help``.
 COMMANDS = (add_run, add_reduce, add_simulate, add_sweep, add_paper, add_information_study, add_horizon,
             add_threshold, add_equilibria, add_example, add_show)
+
+
+#: The exit codes, as ``beliefgames --help`` states them (docs/usage.md says the same).
+EXIT_CODES = (f"Exit codes: 0 success; {EXIT_FAILED} the game is unbounded or a solver failed (what finished is "
+              f"still printed and written); {EXIT_USAGE} bad usage or bad input; "
+              f"{EXIT_NOT_CONVERGED} the dynamics (run, reduce, simulate) ran out of rounds before meeting --tol "
+              f"(status not_converged; the result is still printed and written); 128 + the signal when stopped by "
+              f"SIGINT (Ctrl-C, 130), SIGTERM (143) or SIGHUP (129), what finished being written; "
+              f"{EXIT_BROKEN_PIPE} the output pipe was closed.")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -58,8 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Best-response dynamics for stochastic LQ games in which each player sees only its "
                     "own noisy measurements: N players with their own costs, and the paper's two-player "
                     "zero-sum game as a special case.",
-        epilog="Options are spelled in full (no abbreviations); the Python spelling is the same option "
-               "(--max_order is --max-order).",
+        epilog=f"{EXIT_CODES} Options are spelled in full (no abbreviations); the Python spelling is the same "
+               "option (--max_order is --max-order).",
     )
     parser.add_argument("--version", action="version", version=f"beliefgames {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=CommandParser)

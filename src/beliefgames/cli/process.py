@@ -22,14 +22,17 @@ from ..linalg import THREADS_ENV, threads_from_environment
 from ..results import save
 from ..validation import printable
 
-__all__ = ["EXIT_BROKEN_PIPE", "EXIT_FAILED", "EXIT_USAGE", "STOP_SIGNALS", "WORKERS", "Stopped", "check_environment",
-           "error", "exit_code", "in_worker", "quoted", "restore_streams", "signal_name", "signals_deferred",
-           "stop_signals_raise", "tolerant_streams", "write_final"]
+__all__ = ["EXIT_BROKEN_PIPE", "EXIT_FAILED", "EXIT_NOT_CONVERGED", "EXIT_USAGE", "STOP_SIGNALS", "WORKERS", "Stopped",
+           "check_environment", "error", "exit_code", "in_worker", "quoted", "restore_streams", "signal_name",
+           "signals_deferred", "stop_signals_raise", "tolerant_streams", "write_final"]
 
 T = TypeVar("T")
 
 #: Exit codes: the game failed numerically or is unbounded; bad usage or bad input; the output pipe closed.
 EXIT_FAILED, EXIT_USAGE, EXIT_BROKEN_PIPE = 1, 2, 141
+#: Exit code of a command whose dynamics ran out of rounds before meeting their tolerance (status
+#: ``not_converged``): the result is printed and written as usual, but it is not the certificate asked for.
+EXIT_NOT_CONVERGED = 3
 #: The signals that end a command like Ctrl-C does: what finished is written, exit 128 + signal.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 

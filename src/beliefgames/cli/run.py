@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 
 from ..analysis import analyse_dynamics
-from ..dynamics import MAX_ROUNDS, DynamicsResult, Iteration, Step, best_response_dynamics, full_order_plan, \
-    interrupted_result
+from ..dynamics import MAX_ROUNDS, DynamicsResult, Iteration, Status, Step, best_response_dynamics, \
+    full_order_plan, interrupted_result
 from ..errors import BeliefGamesError, InvalidGameError, UnboundedGameError
 from ..evaluation import check_horizon, cost_scale, evaluate, horizon_seconds
 from ..examples import PLANAR_POSITIONS
@@ -25,7 +25,8 @@ from ..results import attach_analysis, load_result, run_record, save_reduce, sim
 from ..validation import SCHEDULES, printable
 from .options import (EXAMPLE_HELP, add_dynamics_options, add_game_source, add_information, compression, game_of,
                       horizon, nonnegative_int, orders, pair, positive_int, refuse_with_from, tolerances)
-from .process import EXIT_FAILED, exit_code, in_worker, quoted, signal_name, signals_deferred, write_final
+from .process import (EXIT_FAILED, EXIT_NOT_CONVERGED, exit_code, in_worker, quoted, signal_name, signals_deferred,
+                      write_final)
 
 __all__ = ["add_reduce", "add_run", "add_simulate"]
 
@@ -212,7 +213,7 @@ def run_command(args: argparse.Namespace) -> int:
         print(f"beliefgames: interrupted ({signal_name(interrupted)}); the finished iterations are kept",
               file=sys.stderr)
         return exit_code(interrupted)
-    return 0
+    return EXIT_NOT_CONVERGED if result.status == Status.NOT_CONVERGED else 0
 
 
 def _say_full_order_cost(game: Game, args: argparse.Namespace) -> None:
@@ -348,8 +349,10 @@ def _threshold_hint(game: Game, failure: UnboundedGameError, args: argparse.Name
 
 # --- the final profile of reduce and simulate -----------------------------------------------------
 
-def _profile(args: argparse.Namespace) -> tuple[Game, dict[str, Any], Any, int]:
-    """(game, final profile, information, rounds) of the command: from --from FILE, or by running the dynamics."""
+def _profile(args: argparse.Namespace) -> tuple[Game, dict[str, Any], Any, int, int]:
+    """(game, final profile, information, rounds, exit code) of the command: from --from FILE, or by running the
+    dynamics (exit code :data:`~beliefgames.cli.process.EXIT_NOT_CONVERGED` when they ran out of rounds before
+    meeting --tol, else 0)."""
     if getattr(args, "saved", None) is not None:
         return _profile_from_file(args)
     if getattr(args, "order", None) is not None:
@@ -365,18 +368,19 @@ def _profile(args: argparse.Namespace) -> tuple[Game, dict[str, Any], Any, int]:
                                                       compression=compression(args)))
     if result.failure is not None:
         raise DynamicsFailed(f"the dynamics failed: {result.failure}")
-    if result.status == "not_converged":
+    if result.status == Status.NOT_CONVERGED:
         print(f"dynamics: not converged within {result.rounds} round(s) (--tol); using the final profile")
-    return game, result.profile, result.information, result.rounds
+        return game, result.profile, result.information, result.rounds, EXIT_NOT_CONVERGED
+    return game, result.profile, result.information, result.rounds, 0
 
 
-def _profile_from_file(args: argparse.Namespace) -> tuple[Game, dict[str, Any], Any, int]:
-    """(game, profile, information, rounds) of --from FILE: the strategies as they were saved."""
+def _profile_from_file(args: argparse.Namespace) -> tuple[Game, dict[str, Any], Any, int, int]:
+    """(game, profile, information, rounds, 0) of --from FILE: the strategies as they were saved."""
     refuse_with_from(args, _DYNAMICS_ONLY, "the saved strategies are used as they are")
     saved = load_result(args.saved, order=getattr(args, "order", None))
     check_horizon(saved.game)
     _note_failed(saved)
-    return saved.game, saved.profile, saved.data.get("information"), saved.rounds
+    return saved.game, saved.profile, saved.data.get("information"), saved.rounds, 0
 
 
 def _note_failed(saved: Any) -> None:
@@ -413,7 +417,7 @@ def reduce_command(args: argparse.Namespace) -> int:
     """`reduce`: the certificate of the final profile reduced to each order."""
     from ..reduction import order_study
 
-    game, profile, information, rounds = _profile(args)
+    game, profile, information, rounds, code = _profile(args)
     rows = in_worker(lambda: order_study(game, profile, args.orders, information=information or "predictor"))
     full = "/".join(str(s.order) for s in profile.values())
     costs = evaluate(game, profile).costs
@@ -442,7 +446,7 @@ def reduce_command(args: argparse.Namespace) -> int:
 
         figure_reduce(rows, value, game, profile, rounds, args.out)
         print(f"wrote {args.out / 'reduce.json'} and {args.out / 'reduce.png'}")
-    return 0
+    return code
 
 
 def _reduce_row(game: Game, r: Any, value: float) -> str:
@@ -499,7 +503,7 @@ def simulate_command(args: argparse.Namespace) -> int:
     from ..plotting import figure_positions, figure_simulation
     from ..simulation import absolute_positions, beliefs, relative_start, simulate
 
-    game, profile, _, rounds = _profile(args)
+    game, profile, _, rounds, code = _profile(args)
     positions = args.positions or args.example in PLANAR_POSITIONS
     if positions and (game.n != 4 or not game.zero_sum):
         raise InvalidGameError("--positions needs a two-player zero-sum game with state [px, py, vx, vy] (n = 4)")
@@ -529,4 +533,4 @@ def simulate_command(args: argparse.Namespace) -> int:
         print(f"average cost{who} over {args.runs} runs of {args.steps} steps (after {sim.burn_in}): "
               f"{sim.average_costs[name]:.6g}, 95% CI [{lo:.6g}, {hi:.6g}]; analytic {analytic}")
     print(f"wrote {args.out / 'simulation.json'} and figures in {args.out}")
-    return 0
+    return code
