@@ -169,3 +169,17 @@ def test_exit_codes_are_documented(capsys):
     assert "`--max_order 3` is `--max-order 3`" in usage
     assert len({0, EXIT_FAILED, EXIT_USAGE, EXIT_NOT_CONVERGED, EXIT_BROKEN_PIPE}) == 5
     assert not 128 < EXIT_NOT_CONVERGED < 128 + 65  # not a signal's code either
+
+
+# --- 3. help text ----------------------------------------------------------------------------------
+
+def test_every_option_has_help_text():
+    """Before: `simulate --seed S` and `simulate --out DIR` had none (`simulate --help` showed the bare
+    names)."""
+    _, commands = _subcommands()
+    for name, sub in commands.items():
+        for action in sub._actions:
+            if action.option_strings:
+                assert action.help and action.help != argparse.SUPPRESS, (name, action.option_strings)
+    help_of = {a.dest: a.help for a in commands["simulate"]._actions}
+    assert "seed" in help_of["seed"] and "simulation.json" in help_of["out"]

@@ -486,13 +486,17 @@ def add_simulate(sub: Any) -> None:
     add_information(simulate)
     simulate.add_argument("--steps", type=positive_int, default=1000, metavar="T", help="time steps (default 1000)")
     simulate.add_argument("--runs", type=positive_int, default=200, metavar="R", help="independent runs (default 200)")
-    simulate.add_argument("--seed", type=nonnegative_int, default=0, metavar="S")
+    simulate.add_argument("--seed", type=nonnegative_int, default=0, metavar="S",
+                          help="seed of the random numbers (initial states and every noise) of the runs (default 0): "
+                               "the same seed gives the same runs")
     simulate.add_argument("--positions", action="store_true",
                           help="plot absolute positions: the state is [px, py, vx, vy] = pursuer - evader (on by "
                                "default for the pursuit-evasion examples)")
     simulate.add_argument("--pursuer-start", type=pair, default=(0.0, 0.0), metavar="X,Y", help="default 0,0")
     simulate.add_argument("--evader-start", type=pair, default=(100.0, 0.0), metavar="X,Y", help="default 100,0")
-    simulate.add_argument("--out", type=Path, required=True, metavar="DIR")
+    simulate.add_argument("--out", type=Path, required=True, metavar="DIR",
+                          help="write DIR/simulation.json and the figures DIR/simulation_states.png/.pdf (with "
+                               "positions also DIR/simulation_positions.png/.pdf); required")
     simulate.set_defaults(handler=simulate_command, draws_with_out=True,
                           outputs=("simulation.json", "simulation_states.png", "simulation_states.pdf",
                                    "simulation_positions.png", "simulation_positions.pdf"))
