@@ -183,3 +183,25 @@ def test_every_option_has_help_text():
                 assert action.help and action.help != argparse.SUPPRESS, (name, action.option_strings)
     help_of = {a.dest: a.help for a in commands["simulate"]._actions}
     assert "seed" in help_of["seed"] and "simulation.json" in help_of["out"]
+
+
+# --- 4. contradictions ------------------------------------------------------------------------------
+
+def test_full_order_with_max_order_is_refused_before_any_work(tmp_path, capsys):
+    """Before: `--full-order --max-order R` ran bounded-order dynamics (order <= R) and said nothing of the
+    --full-order it ignored.  Now every sub-command that has both refuses them together, naming both, with
+    exit 2 and nothing printed or written (also for R = 0, a falsy order)."""
+    _, commands = _subcommands()
+    both = [name for name, sub in commands.items() if {"--full-order", "--max-order"} <= set(sub.options())]
+    assert {"run", "reduce", "simulate"} <= set(both)
+    for name in both:
+        for order in ("0", "2"):
+            out_dir = tmp_path / f"{name}{order}"
+            code, out, err = _main([name, "--example", "paper", "-k", "1", "--full-order", "--max-order", order,
+                                    "--out", out_dir], capsys)
+            assert code == EXIT_USAGE, name
+            assert err.count("\n") == 1 and err.startswith("beliefgames: error: ")
+            assert f"--full-order and --max-order {order} contradict each other" in err
+            assert out == "" and not out_dir.exists()
+    code, _, _ = _main(["run", "--example", "paper", "-k", "1", "--full-order", "-q"], capsys)
+    assert code == 0

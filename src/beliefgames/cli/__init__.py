@@ -32,7 +32,7 @@ from .. import __version__
 from ..errors import BeliefGamesError, GameFileError, InvalidGameError, ResourceLimitError
 from ..paper.experiments import SweepStoreError
 from .files import add_example, add_show, check_output, output_dir, outputs
-from .options import CommandParser
+from .options import CommandParser, refuse_contradictions
 from .paper import add_paper, add_sweep
 from .process import (EXIT_BROKEN_PIPE, EXIT_FAILED, EXIT_NOT_CONVERGED, EXIT_USAGE, WORKERS, check_environment,
                       error, exit_code, restore_streams, signal_name, stop_signals_raise, tolerant_streams)
@@ -122,6 +122,7 @@ def _command(argv: Sequence[str] | None) -> int:
     args.command_line = shlex.join(["beliefgames", *words])  # saved files say it
     with stop_signals_raise():
         try:
+            refuse_contradictions(args)
             check_environment(_draws(args))
             check_output(output_dir(args), outputs(args))
             return args.handler(args)

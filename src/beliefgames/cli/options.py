@@ -25,7 +25,8 @@ from ..validation import (INFORMATION, check_choice, check_count, check_horizon_
 __all__ = ["EXAMPLE_HELP", "CommandParser", "add_dynamics_options", "add_full_order", "add_game_source",
            "add_information", "add_study_sources", "add_tolerance", "compression", "game_of", "horizon", "information",
            "integer", "nonnegative_float", "nonnegative_int", "number", "orders", "pair", "positive_float",
-           "positive_int", "refuse_with_from", "study_sources", "study_tolerance", "tolerance", "tolerances"]
+           "positive_int", "refuse_contradictions", "refuse_with_from", "study_sources", "study_tolerance", "tolerance",
+           "tolerances"]
 
 EXAMPLE_HELP = ", ".join(EXAMPLES)
 
@@ -334,6 +335,27 @@ def study_tolerance(args: argparse.Namespace) -> dict[str, float | None]:
 def compression(args: argparse.Namespace) -> str:
     """``compression=`` of the library from --full-order (and --analyse, which needs full belief models)."""
     return "none" if getattr(args, "full_order", False) or getattr(args, "analyse", False) else "roundoff"
+
+
+def refuse_contradictions(args: argparse.Namespace) -> None:
+    """Refuse options that contradict each other, before any work (:func:`beliefgames.cli.main` calls it
+    for every sub-command): --full-order (keep every best response at its full order) with --max-order R
+    (reduce every best response to order <= R).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line of any sub-command (an option it does not have counts as not given).
+
+    Raises
+    ------
+    InvalidGameError
+        Naming both options.
+    """
+    if getattr(args, "full_order", False) and getattr(args, "max_order", None) is not None:
+        raise InvalidGameError(f"--full-order and --max-order {args.max_order} contradict each other: --full-order "
+                               "keeps every best response at its full order, --max-order R reduces each to order "
+                               "<= R; give one of them")
 
 
 #: Defaults that are not None or False (an option left at them counts as not given).
