@@ -16,6 +16,7 @@ for a vector where the shape makes it unambiguous), and stored read-only.  The l
 
 from __future__ import annotations
 
+import unicodedata
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from collections.abc import Mapping
@@ -25,7 +26,7 @@ import numpy as np
 from .errors import InvalidGameError
 from .validation import check_count as check_count
 from .validation import check_dimensions as check_dimensions
-from .validation import check_horizon_value, check_symmetric, matrix, real_matrix, side
+from .validation import check_horizon_value, check_symmetric, converted, matrix, player_sizes, real_matrix, side
 from .validation import check_player_name as check_player_name
 from .validation import check_players as check_players
 from .validation import check_tolerance as check_tolerance
@@ -50,6 +51,28 @@ def _frozen(M):
     M = np.ascontiguousarray(M, dtype=float)
     M.flags.writeable = False
     return M
+
+
+def _state_matrix(A):
+    """(A converted, n): a square, non-empty matrix or a single number, which fixes n."""
+    A = real_matrix(A, "A (the state matrix)")
+    if A.ndim == 1 and A.size > 1:
+        raise InvalidGameError(f"A (the state matrix) is a flat list of {A.size} numbers but must be a square matrix; "
+                               "write it as a nested list of rows (a 2-D matrix)")
+    n = side(A, 0)
+    if A.ndim == 2 and A.shape[0] != A.shape[1] or n == 0 or A.size == 0:
+        raise InvalidGameError(f"A (the state matrix) must be square and non-empty, got shape {A.shape}")
+    return A, n
+
+
+def _normalisation_hint(unknown, names):
+    """For names of a weight or feedthrough table that are a player's name in another Unicode normalisation
+    (they show alike): the sentence that says so, with both escaped; '' otherwise."""
+    known = {unicodedata.normalize("NFC", name): name for name in names}
+    pairs = [(j, known[unicodedata.normalize("NFC", j)]) for j in unknown if isinstance(j, str)
+             and unicodedata.normalize("NFC", j) in known]
+    return "".join(f" ({ascii(j)} is {ascii(name)} in another Unicode normalisation: write it as the player's "
+                   "name is written)" for j, name in pairs)
 
 
 def _initial_mean(value, n):
@@ -209,12 +232,9 @@ class Game:
     def _setup(self, A, W, players, x0_mean, X0, checked, horizon=None):
         self._horizon = check_horizon_value(horizon)
         explicit_X0 = X0 is not None
-        A = real_matrix(A, "A (the state matrix)")
-        n = side(A, 0)
-        if A.ndim == 2 and A.shape[0] != A.shape[1] or n == 0:
-            raise InvalidGameError(f"A (the state matrix) must be square and non-empty, got shape {A.shape}")
+        A, n = _state_matrix(A)
         A = matrix(A, "A (the state matrix)", n, n, "n x n")
-        W = matrix(W, "W (the process-noise covariance)", n, n, "n x n, n from A")
+        W = matrix(W, "W (the process-noise covariance)", n, n, f"n x n; n = {n} from A")
         W = check_symmetric(W, "W (the process-noise covariance)", None if checked else "psd")
         if not isinstance(players, Mapping) or not players:
             raise InvalidGameError("players must be a non-empty mapping of player names to PlayerSpec")
@@ -225,28 +245,31 @@ class Game:
                 raise InvalidGameError(f"player {name!r} must be a PlayerSpec, not {type(players[name]).__name__}")
         dims = {}
         specs = {}
+        sources = {}
         for name in names:  # B and C first: they fix every player's dimensions (a flat B is one column)
             spec, who = players[name], f"player {name!r}"
-            B = real_matrix(spec.B, f"{who}: B (its input matrix)")
-            C = real_matrix(spec.C, f"{who}: C (its output matrix)")
-            m, p = side(B, 1), side(C, 0)
-            B = matrix(B, f"{who}: B (its input matrix)", n, m, "n x m, n from A")
-            C = matrix(C, f"{who}: C (its output matrix)", p, n, "p x n, n from A")
+            B, C, V = converted(spec.B), converted(spec.C), converted(spec.V)  # refused below, with their shapes
+            own = spec.R.get(name) if isinstance(spec.R, Mapping) else None
+            R = None if own is None else converted(own)
+            (m, from_m), (p, from_p) = player_sizes(n, B, C, V, R)  # a transposed B or C is read as transposed
+            B = matrix(B, f"{who}: B (its input matrix)", n, m, f"n x m; n = {n} from A, m = {m} from its {from_m}")
+            C = matrix(C, f"{who}: C (its output matrix)", p, n, f"p x n; n = {n} from A, p = {p} from its {from_p}")
             if m == 0 or p == 0:
                 raise InvalidGameError(f"{who} needs at least one input and one measurement "
                                        f"(B is {B.shape[0]} x {B.shape[1]}, C is {C.shape[0]} x {C.shape[1]})")
             dims[name] = (m, p)
-            specs[name] = (B, C)
+            specs[name] = (B, C, V)
+            sources[name] = from_p
         validated = {}
         for name in names:
-            validated[name] = self._player(name, players[name], specs[name], dims, n, checked)
+            validated[name] = self._player(name, players[name], specs[name], dims, n, checked, sources[name])
         self._A, self._W, self._n = A, W, n
         self._players = MappingProxyType(validated)
         self._names = names
         self._dims = dims
         self._x0_mean = _initial_mean(x0_mean, n)
         X0 = (np.zeros((n, n)) if self._horizon is None else np.eye(n)) if X0 is None else X0
-        X0 = matrix(X0, "X0 (the covariance of the initial state)", n, n, "n x n")
+        X0 = matrix(X0, "X0 (the covariance of the initial state)", n, n, f"n x n; n = {n} from A")
         self._X0 = check_symmetric(X0, "X0 (the covariance of the initial state)", "psd")
         if not hasattr(self, "_x0_given"):
             self._x0_given = X0 is not None and explicit_X0
@@ -255,13 +278,13 @@ class Game:
         self._sealed = True
 
     @staticmethod
-    def _player(name, spec, BC, dims, n, checked):
-        B, C = BC
+    def _player(name, spec, BCV, dims, n, checked, from_p="C"):
+        B, C, V = BCV
         m, p = dims[name]
         who = f"player {name!r}"
-        V = matrix(spec.V, f"{who}: V (its measurement-noise covariance)", p, p, "p x p, p from its C")
+        V = matrix(V, f"{who}: V (its measurement-noise covariance)", p, p, f"p x p; p = {p} from its {from_p}")
         V = check_symmetric(V, f"{who}: V (its measurement-noise covariance)", None if checked else "pd")
-        Q = matrix(spec.Q, f"{who}: Q (its state weight)", n, n, "n x n")
+        Q = matrix(spec.Q, f"{who}: Q (its state weight)", n, n, f"n x n; n = {n} from A")
         Q = check_symmetric(Q, f"{who}: Q (its state weight)")
         for key, table in (("R", spec.R), ("D", spec.D)):
             if not isinstance(table, Mapping):
@@ -269,18 +292,20 @@ class Game:
             unknown = [j for j in table if j not in dims]
             if unknown:
                 raise InvalidGameError(f"{who}: {key} names unknown player(s) {', '.join(map(repr, unknown))}; "
-                                       f"the players are {', '.join(map(repr, dims))}")
+                                       f"the players are {', '.join(map(repr, dims))}"
+                                       + _normalisation_hint(unknown, dims))
         if name not in spec.R:
             raise InvalidGameError(f"{who}: R must contain its own input weight R[{name!r}] (positive definite)")
         R = {}
         for j, value in spec.R.items():
             whose = "its own" if j == name else f"player {j!r}" + chr(39) + "s"
             what = f"{who}: R[{j!r}] (its weight on {whose} input)"
-            M = matrix(value, what, dims[j][0], dims[j][0], f"m x m, m the number of player {j!r}'s inputs")
+            M = matrix(value, what, dims[j][0], dims[j][0],
+                       f"m x m; m = {dims[j][0]}, the number of player {j!r}'s inputs")
             R[j] = check_symmetric(M, what, "pd" if (j == name and not checked) else None)
         Qf = None
         if spec.Qf is not None:
-            Qf = matrix(spec.Qf, f"{who}: Qf (its terminal weight)", n, n, "n x n")
+            Qf = matrix(spec.Qf, f"{who}: Qf (its terminal weight)", n, n, f"n x n; n = {n} from A")
             Qf = check_symmetric(Qf, f"{who}: Qf (its terminal weight)")
         D = {}
         for j, value in spec.D.items():
@@ -288,7 +313,8 @@ class Game:
             if j == name:
                 raise InvalidGameError(f"{who}: D may not contain its own name: a player's input does not enter "
                                        "its own measurement")
-            D[j] = matrix(value, what, p, dims[j][0], f"p x m, p its measurements, m player {j!r}'s inputs")
+            D[j] = matrix(value, what, p, dims[j][0],
+                          f"p x m; p = {p}, its measurements, m = {dims[j][0]}, player {j!r}'s inputs")
         return PlayerSpec(B=B, C=C, V=V, Q=Q, R=MappingProxyType(R), D=MappingProxyType(D), Qf=Qf)
 
     def _build_data(self):
@@ -383,8 +409,11 @@ class Game:
         Raises
         ------
         InvalidGameError
-            Naming the players.
+            Naming the players (also for a name that is not a string, e.g. ``["min"]``).
         """
+        if not isinstance(name, str):  # a list or a mapping is no name (and unhashable: no lookup)
+            raise InvalidGameError(f"a player is named by a string, one of {', '.join(map(repr, self._names))}; "
+                                   f"not {type(name).__name__} {name!r:.60}")
         if name not in self._players:
             raise InvalidGameError(f"unknown player {name!r}; the players are {', '.join(map(repr, self._names))}")
 
@@ -612,23 +641,23 @@ class LQGame(Game):
                  D21: ArrayLike | None = None, x0_mean: ArrayLike | None = None, X0: ArrayLike | None = None,
                  Qf: ArrayLike | None = None, horizon: int | None = None) -> None:
         what = {name: f"{name} ({_LQ_DESCRIPTION[name]})" for name in _LQ_SHAPES}
-        M: dict[str, Any] = {
-            name: real_matrix(value, what[name])
-            for name, value in (("A", A), ("B1", B1), ("B2", B2), ("C1", C1), ("C2", C2), ("W", W), ("V1", V1),
+        M: dict[str, Any] = {  # converted where they convert; the others are refused below with their shapes
+            name: converted(value)
+            for name, value in (("B1", B1), ("B2", B2), ("C1", C1), ("C2", C2), ("W", W), ("V1", V1),
                                 ("V2", V2), ("Q", Q), ("R1", R1), ("R2", R2))}
-        n = side(M["A"], 0)  # the dimensions, read as a game file's are (a flat B is one column, a flat C one row)
-        if M["A"].ndim == 2 and M["A"].shape[0] != M["A"].shape[1] or n == 0:
-            raise InvalidGameError(f"A (the state matrix) must be square and non-empty, got shape {M['A'].shape}")
-        dims = {"n": n, "m1": side(M["B1"], 1), "m2": side(M["B2"], 1), "p1": side(M["C1"], 0),
-                "p2": side(M["C2"], 0)}
+        M["A"], n = _state_matrix(A)  # the dimensions, read as a game file's (a flat B is one column, a flat C one row)
+        (m1, from_m1), (p1, from_p1) = player_sizes(n, M["B1"], M["C1"], M["V1"], M["R1"])
+        (m2, from_m2), (p2, from_p2) = player_sizes(n, M["B2"], M["C2"], M["V2"], M["R2"])
+        dims = {"n": n, "m1": m1, "m2": m2, "p1": p1, "p2": p2}
+        source = {"n": "A", "m1": f"{from_m1}1", "m2": f"{from_m2}2", "p1": f"{from_p1}1", "p2": f"{from_p2}2"}
         object.__setattr__(self, "_x0_given", X0 is not None)  # replace() keeps only an X0 that was given
         X0 = (np.zeros((n, n)) if horizon is None else np.eye(n)) if X0 is None else X0
         for name, value, default in (("D12", D12, (dims["p1"], dims["m2"])), ("D21", D21, (dims["p2"], dims["m1"])),
                                      ("X0", X0, (n, n)), ("Qf", Qf, (n, n))):
             M[name] = np.zeros(default) if value is None else value
         for name, (rows, cols) in _LQ_SHAPES.items():
-            M[name] = matrix(M[name], what[name], dims[rows], dims[cols],
-                             f"{rows} x {cols}, n from A, m1/m2 from B1/B2, p1/p2 from C1/C2")
+            known = ", ".join(f"{d} = {dims[d]} from {source[d]}" for d in dict.fromkeys((rows, cols)))
+            M[name] = matrix(M[name], what[name], dims[rows], dims[cols], f"{rows} x {cols}; {known}")
         for name, kind in _LQ_DEFINITENESS.items():
             M[name] = check_symmetric(M[name], what[name], kind)
         players = {

@@ -7,11 +7,14 @@ and nowhere else, so that the same value is accepted or refused the same way wha
   masked arrays; at most :data:`MAX_ENTRY`, :data:`MAX_NESTING` levels, :data:`MAX_DIMENSION`
   per side), :func:`real_matrix` / :func:`matrix` / :func:`side` (the shorthands of a game file:
   a scalar for 1 x 1, a flat list for a vector where the shape makes it unambiguous, in Python
-  too), :func:`check_symmetric` (symmetry to :data:`SYMMETRY_RTOL`, definiteness);
+  too), :func:`player_sizes` (a player's dimensions from the matrices that fix them, read so that a
+  transposed matrix is reported as transposed), :func:`check_symmetric` (symmetry to
+  :data:`SYMMETRY_RTOL`, definiteness);
 * counts and tolerances: :func:`check_count` (whole numbers; ``2.0`` is 2), :func:`check_tolerance`,
   :func:`check_horizon_value`, :func:`random_generator`;
 * words: :func:`check_choice` with the vocabularies :data:`INFORMATION`, :data:`SCHEDULES`,
   :data:`COMPRESSIONS`; player names (:func:`check_player_name`, :func:`check_players`);
+* file paths given to the readers and writers: :func:`check_path`;
 * the tolerances the solvers share with the input checks: :data:`SYMMETRY_RTOL` (also of a
   solver's raw output, :func:`relative_asymmetry`) and :data:`WELL_POSED_RCOND`.
 
@@ -24,18 +27,21 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
+import unicodedata
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .errors import InvalidGameError, ResourceLimitError
+from .errors import GameFileError, InvalidGameError, ResourceLimitError
 
 __all__ = ["MAX_ENTRY", "MAX_DIMENSION", "MAX_PLAYERS", "MAX_NAME_LENGTH", "MAX_NESTING", "SYMMETRY_RTOL",
            "WELL_POSED_RCOND", "INFORMATION", "SCHEDULES", "COMPRESSIONS", "real_array", "real_matrix", "matrix",
-           "frozen_matrix", "side", "relative_asymmetry", "check_symmetric", "check_dimensions", "check_count",
-           "count_kind", "check_tolerance", "tolerance_kind", "check_horizon_value", "check_choice",
-           "random_generator", "check_players", "check_player_name", "printable"]
+           "frozen_matrix", "side", "converted", "player_sizes", "relative_asymmetry", "check_symmetric",
+           "check_dimensions", "check_count", "count_kind", "check_tolerance", "tolerance_kind", "check_horizon_value",
+           "check_choice", "random_generator", "check_players", "check_player_name", "check_path", "printable"]
 
 # --- limits ---------------------------------------------------------------------------------------
 
@@ -189,6 +195,42 @@ def _list_shape(value):
     return tuple(shape)
 
 
+def _uneven(value, index=()):
+    """Where a nested list stops being rectangular (a row with a number missing): ``((place, size), (place
+    of a sibling, its size))``, a size None for a number where a list stands beside it; None if it is
+    rectangular.  Called only on a value :func:`_first_problem` has walked (no recursion limit reached)."""
+    def size(item):
+        if isinstance(item, np.ndarray):
+            return len(item) if item.ndim else None
+        return len(item) if isinstance(item, (list, tuple)) else None
+
+    if size(value) is None or not len(value):
+        return None
+    first = size(value[0])
+    for k in range(1, len(value)):
+        if size(value[k]) != first:
+            return (index + (0,), first), (index + (k,), size(value[k]))
+    for k, item in enumerate(value):
+        found = _uneven(item, index + (k,))
+        if found:
+            return found
+    return None
+
+
+def _at(index):
+    return "".join(f"[{k}]" for k in index)
+
+
+def _entries(count):
+    """``count`` numbers in words (None: a single number where a list was expected)."""
+    return "a single number (no list)" if count is None else _many(count, "number")
+
+
+def _many(count, word):
+    """``"1 number"``, ``"2 numbers"``."""
+    return f"{count} {word}{'' if count == 1 else 's'}"
+
+
 def check_dimensions(shape: Sequence[int], what: str) -> None:
     """Refuse, before any allocation, a matrix with a side above :data:`MAX_DIMENSION`.
 
@@ -214,7 +256,7 @@ def check_dimensions(shape: Sequence[int], what: str) -> None:
             "model first, or raise beliefgames.validation.MAX_DIMENSION if this machine has the memory")
 
 
-def real_array(value: Any, what: str) -> np.ndarray:
+def real_array(value: Any, what: str, *, expect: str = "") -> np.ndarray:
     """``value`` as a float array of real, finite numbers of at most :data:`MAX_ENTRY` in magnitude.
 
     Strict at the boundary: booleans, complex numbers (also with a zero imaginary part), strings
@@ -229,6 +271,9 @@ def real_array(value: Any, what: str) -> np.ndarray:
         A number, a nested list of numbers, or an array.
     what : str
         Names the value in the messages.
+    expect : str, optional
+        The shape it must have, in words (``"it must be 2 x 5 (p x n; ...)"``), added to the refusal of
+        a list whose rows have different lengths (:func:`matrix` gives it).
 
     Returns
     -------
@@ -266,8 +311,16 @@ def real_array(value: Any, what: str) -> np.ndarray:
     try:
         M = np.array(value, dtype=float)
     except (TypeError, ValueError, OverflowError, RecursionError):
-        raise InvalidGameError(f"{what} must be a real matrix of numbers (a nested list of rows of equal length)") \
-            from None
+        uneven = _uneven(value)
+        if uneven is None:
+            raise InvalidGameError(f"{what} must be a real matrix of numbers (a nested list of rows of equal "
+                                   "length)") from None
+        (first, a), (other, b) = uneven
+        row = "row" if len(first) == 1 else "entry"
+        raise InvalidGameError(
+            f"{what} must be a real matrix of numbers (a nested list of rows of equal length), but its {row} "
+            f"{_at(first)} has {_entries(a)} and its {row} {_at(other)} {_entries(b)}: a number is missing there "
+            "or one is too many" + (f"; {expect}" if expect else "")) from None
     if not np.all(np.isfinite(M)):
         raise InvalidGameError(f"{what} has non-finite entries (NaN or infinity)")
     if M.size and np.max(np.abs(M)) > MAX_ENTRY:
@@ -276,7 +329,7 @@ def real_array(value: Any, what: str) -> np.ndarray:
     return M
 
 
-def real_matrix(value: Any, what: str) -> np.ndarray:
+def real_matrix(value: Any, what: str, *, expect: str = "") -> np.ndarray:
     """``value`` as a real matrix, scalar or flat list (:func:`real_array` with at most 2 dimensions).
 
     Its shape is left as given: :func:`side` reads a dimension off it, :func:`matrix` gives it its shape.
@@ -286,6 +339,8 @@ def real_matrix(value: Any, what: str) -> np.ndarray:
     value : array_like
     what : str
         Names the value in the messages.
+    expect : str, optional
+        As for :func:`real_array`.
 
     Returns
     -------
@@ -297,7 +352,7 @@ def real_matrix(value: Any, what: str) -> np.ndarray:
     InvalidGameError
         As :func:`real_array`, or for an array of more than 2 dimensions.
     """
-    M = real_array(value, what)
+    M = real_array(value, what, expect=expect)
     if M.ndim > 2:
         raise InvalidGameError(f"{what} must be a matrix, got an array with {M.ndim} dimensions")
     return M
@@ -330,7 +385,9 @@ def matrix(value: Any, what: str, rows: int, cols: int, hint: str = "") -> np.nd
 
     A scalar is accepted for a 1 x 1 matrix and a flat list for a row (``rows == 1``) or a column
     (``cols == 1``) of the right length: the shorthands of a game file (DESIGN §9), accepted alike from
-    Python.  Anything else must be a nested list of rows of exactly this shape.
+    Python.  Anything else must be a nested list of rows of exactly this shape.  A refusal states the
+    shape asked for and the fix that applies: a transposed matrix is called transposed, a missing row
+    or number is counted, a flat list of the wrong length is told its length.
 
     Parameters
     ----------
@@ -341,7 +398,7 @@ def matrix(value: Any, what: str, rows: int, cols: int, hint: str = "") -> np.nd
     rows, cols : int
         The shape it must have.
     hint : str, optional
-        Where the shape comes from (``"n x n, n from A"``), added to the messages.
+        Where the shape comes from (``"n x n; n = 2 from A"``), added to the messages.
 
     Returns
     -------
@@ -353,8 +410,8 @@ def matrix(value: Any, what: str, rows: int, cols: int, hint: str = "") -> np.nd
     InvalidGameError
         For a malformed value (:func:`real_array`), an ambiguous shorthand, or a wrong shape.
     """
-    M = real_matrix(value, what)
     why = f" ({hint})" if hint else ""
+    M = real_matrix(value, what, expect=f"it must be {rows} x {cols}{why}")
     if M.ndim == 0 and (rows, cols) == (1, 1):
         M = M.reshape(1, 1)
     elif M.ndim == 1 and rows == 1 and M.size == cols:
@@ -362,13 +419,132 @@ def matrix(value: Any, what: str, rows: int, cols: int, hint: str = "") -> np.nd
     elif M.ndim == 1 and cols == 1 and M.size == rows:
         M = M.reshape(rows, 1)
     elif M.ndim < 2:
-        given = "a scalar" if M.ndim == 0 else f"a flat list of {M.size} numbers"
-        raise InvalidGameError(f"{what} is {given} but must be a {rows} x {cols} matrix{why}; write it as a "
-                               "nested list of rows (a 2-D matrix)")
+        given = "a scalar" if M.ndim == 0 else f"a flat list of {M.size} number{'' if M.size == 1 else 's'}"
+        raise InvalidGameError(f"{what} is {given} but must be a {rows} x {cols} matrix{why}; "
+                               f"{_shorthand_fix(M, rows, cols)}")
     if M.shape != (rows, cols):
-        raise InvalidGameError(f"{what} must be {rows} x {cols}{why}, got {M.shape[0]} x {M.shape[1]}")
+        fix = _shape_fix(M.shape, rows, cols)
+        raise InvalidGameError(f"{what} must be {rows} x {cols}{why}, got {M.shape[0]} x {M.shape[1]}"
+                               + (f": {fix}" if fix else ""))
     M.flags.writeable = False
     return M
+
+
+def _shorthand_fix(M, rows, cols):
+    """What to write instead of the scalar or flat list ``M`` for a ``rows x cols`` matrix."""
+    if (rows, cols) == (1, 1):
+        return "give a single number"
+    if rows == 1 or cols == 1:  # a vector: a flat list is its shorthand, of the right length
+        length, what = (cols, "row") if rows == 1 else (rows, "column")
+        if M.ndim == 1:
+            short = length - M.size
+            return f"a {what} of {_many(length, 'number')}: {_many(abs(short), 'number')} " + (
+                "missing" if short > 0 else "too many")
+        return f"write it as a list of {_many(length, 'number')} (a {what})"
+    total = "" if M.size in (1, rows * cols) else f" ({rows * cols} numbers in all, not {M.size})"
+    return f"write it as a nested list of {_many(rows, 'row')} of {_many(cols, 'number')} each (a 2-D matrix){total}"
+
+
+def _shape_fix(shape, rows, cols):
+    """The fix of a ``shape`` matrix given for a ``rows x cols`` one, when one applies ('' otherwise)."""
+    got_rows, got_cols = shape
+    if (got_rows, got_cols) == (cols, rows):
+        return f"it is transposed; give its transpose ({_many(rows, 'row')} of {_many(cols, 'number')})"
+    if got_cols == cols:
+        short = rows - got_rows
+        return f"{_many(abs(short), 'row')} {'missing' if short > 0 else 'too many'}"
+    if got_rows == rows:
+        short = cols - got_cols
+        return f"each row has {_many(abs(short), 'number')} too {'few' if short > 0 else 'many'}"
+    return ""
+
+
+def converted(value: Any) -> Any:
+    """``value`` as :func:`real_matrix` converts it, or ``value`` itself if it does not convert.
+
+    For reading a dimension off a matrix before its checks (:func:`player_sizes`): a matrix that does
+    not convert is refused later by :func:`matrix`, with the shape it must have.
+
+    Parameters
+    ----------
+    value : array_like
+
+    Returns
+    -------
+    ndarray or object
+    """
+    try:
+        return real_matrix(value, "a matrix")
+    except (InvalidGameError, ResourceLimitError):
+        return value
+
+
+def _sides(value, flat):
+    """(rows, cols) of a matrix as given, None where it is not known: a scalar is 1 x 1, a flat list one
+    column (``flat="column"``) or one row; of a list that did not convert (:func:`converted`) only its
+    number of rows is known."""
+    if isinstance(value, np.ndarray) and value.ndim <= 2:
+        shape = value.shape
+    elif isinstance(value, (list, tuple)) and value and all(isinstance(row, (list, tuple)) for row in value):
+        return len(value), None
+    else:
+        return None, None
+    if len(shape) == 2:
+        return int(shape[0]), int(shape[1])
+    if len(shape) == 1:
+        return (int(shape[0]), 1) if flat == "column" else (1, int(shape[0]))
+    return 1, 1
+
+
+def player_sizes(n: int, B: Any, C: Any, V: Any, R: Any = None) -> tuple[tuple[int, str], tuple[int, str]]:
+    """A player's number of inputs m and of measurements p, each with the matrix it is read from.
+
+    ``B`` is n x m and ``C`` is p x n (a flat B of n numbers is one column, a flat C one row, as
+    :func:`side` reads them).  So that a wrong matrix is reported with the shape it should have, a
+    matrix whose side n is not where it belongs does not fix the dimension by its other side: m comes
+    from B when B has its n rows, from B's rows when only B's columns are n (B is transposed), else
+    from the player's own weight R (m x m) when it is square, else from B's columns; p comes from C
+    when C has its n columns, else from V (p x p) when it is square, else from C's columns when only
+    C's rows are n (C is transposed), else from C's rows.
+
+    Parameters
+    ----------
+    n : int
+        The number of states (from A).
+    B, C, V : array_like
+        The player's input matrix, output matrix and measurement-noise covariance, each
+        :func:`converted` (a value that did not convert counts by its number of rows at most).
+    R : array_like, optional
+        The player's own input weight, :func:`converted` (None when not given).
+
+    Returns
+    -------
+    ((int, str), (int, str))
+        ``((m, "B" or "R"), (p, "C" or "V"))``.
+    """
+    b, c, v = _sides(B, "column"), _sides(C, "row"), _sides(V, "row")
+    r = _sides(R, "row") if R is not None else (None, None)
+
+    def square(shape):
+        return shape[0] if shape[0] is not None and shape[0] == shape[1] else None
+
+    if b[0] == n and b[1] is not None:
+        m = (b[1], "B")
+    elif b[1] == n and b[0] is not None:  # B is m x n: transposed
+        m = (b[0], "B")
+    elif square(r) is not None:
+        m = (square(r), "R")
+    else:
+        m = (1 if b[1] is None else b[1], "B")
+    if c[1] == n and c[0] is not None:
+        p = (c[0], "C")
+    elif square(v) is not None:
+        p = (square(v), "V")
+    elif c[0] == n and c[1] is not None:  # C is n x p: transposed
+        p = (c[1], "C")
+    else:
+        p = (1 if c[0] is None else c[0], "C")
+    return m, p
 
 
 def frozen_matrix(value: Any, what: str) -> np.ndarray:
@@ -651,7 +827,10 @@ def check_players(names: Sequence[Any]) -> None:
     ResourceLimitError
         For more than :data:`MAX_PLAYERS` players, saying where to raise the limit.
     InvalidGameError
-        For a name :func:`check_player_name` refuses.
+        For a name :func:`check_player_name` refuses, or two names that are the same text in different
+        Unicode normalisations (``"\\u00e9"`` and ``"e\\u0301"``, both shown as é): they would look like one
+        player in every table, figure and message.  A name given twice as it is is the caller's to refuse
+        (a mapping cannot hold it twice).
     """
     count = len(names)
     if count > MAX_PLAYERS:
@@ -659,8 +838,14 @@ def check_players(names: Sequence[Any]) -> None:
             f"a game of {count} players is above the limit of {MAX_PLAYERS} (the weights alone are {count}^2 blocks "
             "and every best response faces the internal states of all the others); model groups of players as one "
             "player with several inputs, or raise beliefgames.validation.MAX_PLAYERS if this machine has the time")
+    seen: dict[str, str] = {}
     for name in names:
         check_player_name(name)
+        other = seen.setdefault(unicodedata.normalize("NFC", name), name)
+        if other != name:  # the same text for a reader (canonically equivalent): one would shadow the other
+            raise InvalidGameError(
+                f"player names {ascii(other)} and {ascii(name)} differ only in their Unicode normalisation (both "
+                f"show as {printable(name)!r}); give players names that differ in what is shown")
 
 
 def check_player_name(name: Any) -> str:
@@ -695,6 +880,44 @@ def check_player_name(name: Any) -> str:
         raise InvalidGameError(f"player name {name!r} has the non-printable character {bad!r} (U+{ord(bad):04X}); "
                                "names may hold printable characters only (letters, digits, punctuation, spaces)")
     return name
+
+
+def check_path(path: Any, what: str = "path") -> Path:
+    """``path`` as a :class:`~pathlib.Path` if it can name a file: a str or an ``os.PathLike`` giving one,
+    not empty, without a NUL character.
+
+    The readers and writers of the library's files call this first, so that None, a number or a byte
+    string is refused by the library (naming the argument), not by a TypeError deep in :mod:`pathlib`,
+    and a NUL (which no file name holds) never reaches the operating system or a message.
+
+    Parameters
+    ----------
+    path : object
+        What the caller gave.
+    what : str, optional
+        Names the argument in the message (``"path (the game file)"``).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    GameFileError
+        Naming ``what`` and showing the value escaped.
+    """
+    try:
+        text = os.fspath(path) if isinstance(path, os.PathLike) else path
+    except TypeError:  # an __fspath__ that gives neither str nor bytes
+        text = path
+    if not isinstance(text, str):
+        shown = repr(text) if len(repr(text)) <= 60 else repr(text)[:57] + "..."
+        raise GameFileError(f"{what} must be a str or os.PathLike (a file path), not {type(text).__name__} {shown}")
+    if not text:
+        raise GameFileError(f"{what} is empty; give a file path")
+    if "\0" in text:
+        raise GameFileError(f"{what} {text!r} contains a NUL character, which no file name can hold")
+    return Path(text)
 
 
 def printable(text: object) -> str:
