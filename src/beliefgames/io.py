@@ -34,7 +34,7 @@ import numpy as np
 
 from .errors import GameFileError, InvalidGameError, ResourceLimitError
 from .game import LQ_KEYS, LQ_REQUIRED, Game, LQGame, PlayerSpec
-from .validation import check_dimensions, check_player_name, check_players
+from .validation import check_dimensions, check_path, check_player_name, check_players
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from typing import IO, Any
 
@@ -93,12 +93,13 @@ def load_game(path: str | os.PathLike) -> Game:
     Raises
     ------
     GameFileError
-        If the file is missing, unreadable, of an unknown format, or not a game file.
+        If ``path`` is not a file path (:func:`~beliefgames.validation.check_path`: None, a number, a NUL
+        character), or the file is missing, unreadable, of an unknown format, or not a game file.
     InvalidGameError
         If a matrix is missing, unknown, malformed or of the wrong definiteness; the
         message starts with the file name and names the key.
     """
-    path = Path(path)
+    path = check_path(path, "path (the game file)")
     if path.is_dir():
         raise GameFileError(f"{path}: is a directory, not a game file")
     if not path.is_file():
@@ -621,8 +622,9 @@ def save_game(game: Game, path: str | os.PathLike) -> Path:
     Raises
     ------
     GameFileError
-        For another suffix (naming the accepted ones), a directory, a file that cannot be written, or
-        (``.mat`` only) a player name with characters outside the Basic Multilingual Plane, which
+        For a ``path`` that is not a file path (:func:`~beliefgames.validation.check_path`), another
+        suffix (naming the accepted ones), a directory, a file that cannot be written, or (``.mat`` only)
+        a player name with characters outside the Basic Multilingual Plane, which
         MATLAB's UTF-16 char cannot hold as written.
     InvalidGameError
         If ``game`` is not a game.
@@ -654,7 +656,7 @@ def save_game(game: Game, path: str | os.PathLike) -> Path:
     """
     if not isinstance(game, Game):
         raise InvalidGameError(f"save_game needs a Game, not {type(game).__name__}")
-    path = Path(path)
+    path = check_path(path, "path (the game file)")
     writers = {".toml": _write_toml_game, ".json": _write_json_game, ".npz": _write_npz_game,
                ".mat": _write_mat_game}
     suffix = file_format(path, writers, "write a game file")

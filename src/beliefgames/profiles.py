@@ -24,7 +24,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from .errors import GameFileError, InvalidGameError, ResourceLimitError
-from .validation import check_players
+from .validation import check_path, check_players
 from .io import (check_declared, distinct, file_format, mat_cell, mat_cells, mat_names, mat_text, naming,
                  read_json_object, write_json, write_mat, write_or_explain)
 from .results import FORMAT_VERSION, PROVENANCE_KEYS, check_header, provenance
@@ -81,8 +81,9 @@ def save_profile(profile: Mapping[str, LinearStrategy], path: str | os.PathLike)
     Raises
     ------
     GameFileError
-        For another suffix (naming the accepted ones), a directory, a file that cannot be written, or
-        (``.mat``) a name with characters outside the Basic Multilingual Plane.
+        For a ``path`` that is not a file path (:func:`~beliefgames.validation.check_path`), another suffix
+        (naming the accepted ones), a directory, a file that cannot be written, or (``.mat``) a name
+        with characters outside the Basic Multilingual Plane.
     InvalidGameError
         If ``profile`` is not a mapping of valid player names to :class:`~beliefgames.LinearStrategy`,
         or a strategy carries another player's name.
@@ -97,7 +98,7 @@ def save_profile(profile: Mapping[str, LinearStrategy], path: str | os.PathLike)
     {'min': 0, 'max': 0}
     """
 
-    path = Path(path)
+    path = check_path(path, "path (the profile file)")
     suffix = file_format(path, PROFILE_FORMATS, "write a profile file")
     names = _checked_profile(profile)
     if suffix == ".json":
@@ -146,14 +147,15 @@ def load_profile(path: str | os.PathLike) -> dict[str, LinearStrategy]:
     Raises
     ------
     GameFileError
-        If the file is missing, unreadable, of another suffix (naming the accepted ones), not a profile
-        file, or of a later format version.
+        If ``path`` is not a file path (:func:`~beliefgames.validation.check_path`), or the file is
+        missing, unreadable, of another suffix (naming the accepted ones), not a profile file, or of a
+        later format version.
     InvalidGameError
         If a name or a strategy in it is malformed (the message starts with the file name and names
         the player).
     """
 
-    path = Path(path)
+    path = check_path(path, "path (the profile file)")
     suffix = file_format(path, PROFILE_FORMATS, "read a profile file")
     if path.is_dir():
         raise GameFileError(f"{path}: is a directory, not a profile file")
@@ -165,7 +167,7 @@ def load_profile(path: str | os.PathLike) -> dict[str, LinearStrategy]:
 
 def _check_header(path, data):
     """The header of a profile file (:func:`beliefgames.results.check_header`, the one check of saved headers)."""
-    header = {key: data.get(key) for key in ("format_version", "version", "kind")}
+    header = {key: data[key] for key in PROVENANCE_KEYS if key in data}  # those given: a hand-made file may lack some
     for key, value in header.items():  # MATLAB's 1x1 double and 1xL char arrays
         if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "fiuU":
             header[key] = value.item()

@@ -30,6 +30,7 @@ anything: the final certificate is written when it was computed (:meth:`Dynamics
 
 from __future__ import annotations
 
+import math
 import shlex
 import sys
 from dataclasses import dataclass
@@ -39,10 +40,11 @@ from pathlib import Path
 from types import MappingProxyType
 
 from .errors import GameFileError, InvalidGameError
+from .evaluation import check_horizon
 from .game import Game
 from .io import game_from_mapping, game_to_dict, naming, null_nonfinite, read_json_object, write_json
 from .strategy import LinearStrategy
-from .validation import COMPRESSIONS, check_count
+from .validation import COMPRESSIONS, INFORMATION, check_choice, check_count, check_path, printable, real_array
 import os
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
@@ -61,7 +63,8 @@ PathLike = str | os.PathLike
 __all__ = ["FORMAT_VERSION", "FILE_NAMES", "KINDS", "PROFILE_KINDS", "PROVENANCE_KEYS", "library_version", "provenance",
            "without_provenance", "run_record",
            "attach_analysis", "reduce_record", "simulation_record", "equilibria_record", "save", "save_run",
-           "save_reduce", "save_equilibria", "SavedResult", "load_result", "check_run_layout", "summary"]
+           "save_reduce", "save_equilibria", "SavedResult", "load_result", "check_run_layout", "check_layout",
+           "summary"]
 
 #: The layout version of every saved file; raised when a key changes meaning or disappears.
 FORMAT_VERSION = 1
@@ -471,10 +474,22 @@ def _kind(data):
     return "equilibria" if "equilibria" in data else "simulate"
 
 
+def _shown(value: Any) -> str:
+    """``repr(value)`` of a value read from a file, cut to 60 characters (a message stays one short line)."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def check_header(data: Mapping[str, Any], path: PathLike, kinds: Sequence[str] | None = None) -> None:
     """Refuse a file of another format: a ``format_version`` newer than :data:`FORMAT_VERSION` (naming
     the version that wrote it), a malformed header, or an unknown ``kind``.  The one check of every
     saved file's header, result files and profile files (:mod:`beliefgames.profiles`) alike.
+
+    A ``format_version`` above :data:`FORMAT_VERSION` is a newer format whether it is whole or not (1.5
+    is refused as 2 is); below it, only whole numbers are versions (``1.0``, as MATLAB writes it, is 1).
+    ``kind`` must be a string, and ``version``, ``created`` and ``command`` strings where they are given;
+    a result file of format 1 or later (a profile file may be made by hand) must give them, since
+    ``beliefgames show`` prints them.
 
     Parameters
     ----------
@@ -490,19 +505,28 @@ def check_header(data: Mapping[str, Any], path: PathLike, kinds: Sequence[str] |
     Raises
     ------
     GameFileError
-        On a newer or malformed format version, or an unknown kind.
+        On a newer or malformed format version, an unknown or malformed kind, or a provenance entry that
+        is not a string.
     """
     fmt = data.get("format_version", 0)
     if isinstance(fmt, float) and fmt.is_integer():  # a MATLAB double, or 1.0 in JSON
         fmt = int(fmt)
     first = 0 if kinds is None else 1
-    if isinstance(fmt, bool) or not isinstance(fmt, int) or fmt < first:
-        raise GameFileError(f"{path}: \"format_version\" must be a whole number >= {first}, not {fmt!r}")
-    if fmt > FORMAT_VERSION:
+    number = isinstance(fmt, (int, float)) and not isinstance(fmt, bool)
+    if number and math.isfinite(fmt) and fmt > FORMAT_VERSION:
         wrote = data.get("version")
         by = f"beliefgames {wrote}" if isinstance(wrote, str) else "a newer beliefgames"
         raise GameFileError(f"{path}: written by {by!r} in file format {fmt}; this beliefgames "
                             f"({library_version()}) reads formats up to {FORMAT_VERSION}: upgrade it to read the file")
+    if not number or not isinstance(fmt, int) or fmt < first:
+        raise GameFileError(f"{path}: \"format_version\" must be a whole number >= {first}, not {_shown(fmt)}")
+    if "kind" in data and not isinstance(data["kind"], str):
+        raise GameFileError(f"{path}: \"kind\" must be a string (the kind of file, one of "
+                            f"{', '.join(map(repr, KINDS))}), not {type(data['kind']).__name__} {_shown(data['kind'])}")
+    for key in PROVENANCE_KEYS[2:]:  # version, created, command
+        if (key in data and not isinstance(data[key], str)) or (key not in data and kinds is None and fmt >= 1):
+            given = "missing" if key not in data else f"{type(data[key]).__name__} {_shown(data[key])}"
+            raise GameFileError(f"{path}: \"{key}\" of the file's provenance must be a string, not {given}")
     if kinds is not None:
         if data.get("kind") not in kinds:
             raise GameFileError(f"{path}: a file of kind {data.get('kind')!r}, where {' or '.join(map(repr, kinds))} "
@@ -516,7 +540,7 @@ def check_header(data: Mapping[str, Any], path: PathLike, kinds: Sequence[str] |
 
 
 def _json_file(path, game=True):
-    path = Path(path)
+    path = check_path(path, "path (the result file)")
     if path.is_dir():
         hint = " (did you mean DIR/result.json?)" if (path / "result.json").is_file() else ""
         raise GameFileError(f"{path}: is a directory, not a result file{hint}")
@@ -536,6 +560,13 @@ def load_result(path: PathLike, order: int | None = None) -> SavedResult:
     """Read a file saved by the command line or by :func:`save`: ``result.json`` (``beliefgames run
     --out``, :meth:`DynamicsResult.save`), ``reduce.json``, ``simulation.json`` or ``equilibria.json``.
 
+    The file is checked in this order, and nothing is built from it before the checks it rests on: its
+    header (:func:`check_header`), where its strategies are, its game, the game's horizon
+    (:func:`~beliefgames.evaluation.check_horizon`: a horizon of 10^9 stages is refused before any
+    strategy of it is read), the layout of its kind
+    (:func:`check_layout`: a file relabelled as another kind is refused), and each saved strategy's
+    player and stages, before the strategy is built.  ``beliefgames show`` reads the file the same way.
+
     Parameters
     ----------
     path : str or Path
@@ -552,25 +583,57 @@ def load_result(path: PathLike, order: int | None = None) -> SavedResult:
     Raises
     ------
     GameFileError
-        If the file cannot be read, is of a newer format, or holds no strategies (or no reduced
-        profile of ``order``).
+        If the path is not a file path, or the file cannot be read, is of a newer format, or holds no
+        strategies (or no reduced profile of ``order``).
     InvalidGameError
-        If the game or a strategy in it is malformed (naming it).
+        If the game, the layout of the file's kind or a strategy in it is malformed (naming the key).
+    ResourceLimitError
+        If the game's horizon is too long to compute.
     """
     path, data = _json_file(path)
-    entries, where = _saved_profile(path, data, order)
+    located = _saved_profile(path, data, order)  # where the strategies are (nothing is built yet)
+    return _saved(path, data, _checked_game(path, data), located)
+
+
+def _checked_game(path, data):
+    """The game of a saved file of a kind that holds one, with its horizon and the kind's layout checked."""
     with naming(path):
         game = game_from_mapping(data["game"])
+        check_horizon(game)  # before any strategy over the horizon is read from the file
+        check_layout(data, game)
+    return game
+
+
+def _saved(path, data, game, located):
+    """The :class:`SavedResult` of a checked file: the saved profile at ``located`` (its entries and their
+    place in the file) built into strategies, each checked against its player and the game first."""
+    entries, where = located
+    with naming(path):
+        if tuple(entries) != game.names:
+            raise InvalidGameError(f"{where} has players {', '.join(map(repr, entries))}, the game "
+                                   f"{', '.join(map(repr, game.names))}")
         profile = {}
         for name, entry in entries.items():
             with naming(f"{where}.{name}"):
+                _check_entry(entry, name, game)
                 profile[name] = LinearStrategy.from_dict(entry)
-        if tuple(profile) != game.names:
-            raise InvalidGameError(f"the profile has players {', '.join(profile)}, the game {', '.join(game.names)}")
-        saved = SavedResult(game=game, profile=profile, data=data, path=Path(path))
-        if saved.kind == "run":
-            check_run_layout(data, game)
-    return saved
+    return SavedResult(game=game, profile=profile, data=data, path=Path(path))
+
+
+def _check_entry(entry, name, game):
+    """What a saved strategy says of itself, before it is built: its player (the name it is saved under:
+    `show` and `--from` then agree on it) and its stages (the game's horizon: a strategy of 10^30 stages
+    is never shaped)."""
+    if not isinstance(entry, Mapping):
+        return  # LinearStrategy.from_dict refuses it, naming what a saved strategy is
+    player = entry.get("player")
+    if player is not None and player != name:
+        raise InvalidGameError(f"\"player\" is {_shown(player)}, but the strategy is saved as player {name!r}'s")
+    if entry.get("stages") is not None:
+        stages = check_count(entry["stages"], "a saved strategy's stages", 1)
+        if stages != game.horizon:
+            horizon = "stationary (no horizon)" if game.horizon is None else f"of {game.horizon} stages"
+            raise InvalidGameError(f"a saved strategy of {stages} stages, but the game is {horizon}")
 
 
 def _saved_profile(path, data, order):
@@ -578,8 +641,10 @@ def _saved_profile(path, data, order):
     if order is None:
         if _kind(data) == "equilibria":
             rows = data.get("equilibria")
-            if not isinstance(rows, list) or not rows or not isinstance(rows[0], dict) \
-                    or not isinstance(rows[0].get("profile"), dict):
+            if not isinstance(rows, list):  # e.g. another kind of file relabelled as equilibria.json
+                raise GameFileError(f"{path}: has no list of \"equilibria\" (it is "
+                                    f"{'missing' if rows is None else type(rows).__name__}): not an equilibria.json")
+            if not rows or not isinstance(rows[0], dict) or not isinstance(rows[0].get("profile"), dict):
                 raise GameFileError(f"{path}: holds no certified equilibrium")
             return rows[0]["profile"], "equilibria[0].profile"
         if not isinstance(data.get("profile"), dict):
@@ -595,34 +660,84 @@ def _saved_profile(path, data, order):
         if isinstance(row, dict) and row.get("order") == order:
             if not isinstance(row.get("profile"), dict):
                 raise GameFileError(f"{path}: the reduced profile of order {order} was not saved "
-                                    f"({row.get('failure') or 'no profile'})")
+                                    f"({printable(row.get('failure') or 'no profile')})")
             return row["profile"], f"orders[{i}].profile"
     have = ", ".join(str(row.get("order")) for row in rows if isinstance(row, dict))
     raise GameFileError(f"{path}: no reduced profile of order {order}; it has orders {have or 'none'}")
 
 
+# -- the layouts of the saved files, checked on reading ------------------------------------------------
+
 def _real(value, where, none=False):
     if value is None and none:
         return
     if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value or abs(value) == float("inf"):
-        raise InvalidGameError(f"{where} must be a finite number{' or null' if none else ''}, not {value!r}")
+        raise InvalidGameError(f"{where} must be a finite number{' or null' if none else ''}, not {_shown(value)}")
+
+
+def _real_or_null(value, where):
+    _real(value, where, none=True)
 
 
 def _whole(value, where, least=0):
     if isinstance(value, bool) or not isinstance(value, int) or value < least:
-        raise InvalidGameError(f"{where} must be a whole number >= {least}, not {value!r}")
+        raise InvalidGameError(f"{where} must be a whole number >= {least}, not {_shown(value)}")
+
+
+def _text(value, where, none=False):
+    if value is None and none:
+        return
+    if not isinstance(value, str):
+        raise InvalidGameError(f"{where} must be a string{' or null' if none else ''}, not {_shown(value)}")
+
+
+def _text_or_null(value, where):
+    _text(value, where, none=True)
 
 
 def _by_player(value, where, names, check):
     if not isinstance(value, dict) or set(value) != set(names):
-        raise InvalidGameError(f"{where} must map every player ({', '.join(names)}) to a value, not {value!r}")
+        raise InvalidGameError(f"{where} must map every player ({', '.join(names)}) to a value, not {_shown(value)}")
     for name in names:
         check(value[name], f"{where}.{name}")
 
 
+def _rows(value, where, empty=True):
+    """``value`` if it is a list of objects (a table's rows), refused naming ``where`` otherwise."""
+    if not isinstance(value, list) or (not empty and not value):
+        raise InvalidGameError(f"{where} must be a {'' if empty else 'non-empty '}list of objects, not "
+                               f"{'missing' if value is None else type(value).__name__}")
+    for i, row in enumerate(value):
+        if not isinstance(row, dict):
+            raise InvalidGameError(f"{where}[{i}] must be an object, not {type(row).__name__}")
+    return value
+
+
+def _pair(value, where):
+    """A bracket ``[low, high]`` of finite numbers."""
+    if not isinstance(value, list) or len(value) != 2:
+        raise InvalidGameError(f"{where} must be [low, high], not {_shown(value)}")
+    for j, number in enumerate(value):
+        _real(number, f"{where}[{j}]")
+
+
+def _table(value, where, check):
+    """An object of entries by label (strings), each checked."""
+    if not isinstance(value, dict):
+        raise InvalidGameError(f"{where} must be an object, not {_shown(value)}")
+    for label, entry in value.items():
+        check(entry, f"{where}.{label}")
+
+
+def _check_players_key(data, names):
+    if data.get("players") != list(names):
+        raise InvalidGameError(f"\"players\" must be the game's players {list(names)}, not "
+                               f"{_shown(data.get('players'))}")
+
+
 def check_run_layout(data: Mapping[str, Any], game: Game) -> None:
     """Check the dynamics part of a saved ``result.json`` (the layout of :func:`run_record`) that the
-    analysis and the figures read; the first defect is raised, naming its place.
+    analysis, the figures and ``beliefgames show`` read; the first defect is raised, naming its place.
 
     Parameters
     ----------
@@ -637,11 +752,17 @@ def check_run_layout(data: Mapping[str, Any], game: Game) -> None:
         Naming the first malformed key.
     """
     names = game.names
-    if data.get("players") != list(names):
-        raise InvalidGameError(f"\"players\" must be the game's players {list(names)}, not {data.get('players')!r}")
+    _check_players_key(data, names)
     if data.get("compression", "none") not in COMPRESSIONS:  # runs saved before compression existed: full order
         raise InvalidGameError(f"\"compression\" must be one of {', '.join(map(repr, COMPRESSIONS))}, not "
-                               f"{data.get('compression')!r}")
+                               f"{_shown(data.get('compression'))}")
+    _text(data.get("status"), "status")
+    information = data.get("information")
+    if isinstance(information, dict):
+        _by_player(information, "information", names,
+                   lambda value, where: check_choice(value, where, INFORMATION))
+    elif information is not None:
+        check_choice(information, "information", INFORMATION)
     steps, seen = data.get("steps"), set()
     if not isinstance(steps, list):
         raise InvalidGameError(f"\"steps\" must be the list of the run's best responses, not "
@@ -652,7 +773,7 @@ def check_run_layout(data: Mapping[str, Any], game: Game) -> None:
             raise InvalidGameError(f"{where} must be an object, not {type(row).__name__}")
         _whole(row.get("k"), f"{where}.k", 1)
         if row.get("player") not in names:
-            raise InvalidGameError(f"{where}.player must be one of {', '.join(names)}, not {row.get('player')!r}")
+            raise InvalidGameError(f"{where}.player must be one of {', '.join(names)}, not {_shown(row.get('player'))}")
         allowed = (steps[i - 1]["k"], steps[i - 1]["k"] + 1) if i else (1,)
         if (row["k"], row["player"]) in seen or row["k"] not in allowed:
             raise InvalidGameError(f"{where}: round {row['k']} of {row['player']!r} is repeated or out of order")
@@ -663,6 +784,22 @@ def check_run_layout(data: Mapping[str, Any], game: Game) -> None:
         _real(row.get("value"), f"{where}.value")
         _real(row.get("improvement"), f"{where}.improvement", none=True)
     _real(data.get("nash_conv"), "nash_conv", none=True)
+    if data.get("nash_conv") is None and "nash_conv_reason" in data:
+        _text(data["nash_conv_reason"], "nash_conv_reason")
+    if data.get("improvements") is not None:
+        _by_player(data["improvements"], "improvements", names, _real_or_null)
+    failure = data.get("failure")
+    if failure is not None:
+        if not isinstance(failure, dict):
+            raise InvalidGameError(f"failure must be an object or null, not {_shown(failure)}")
+        _text(failure.get("message"), "failure.message")
+        _text(failure.get("type"), "failure.type", none=True)
+        _text(failure.get("matrix"), "failure.matrix", none=True)
+        if failure.get("iteration") is not None:
+            _whole(failure["iteration"], "failure.iteration", 1)
+        if failure.get("player") is not None and failure["player"] not in names:
+            raise InvalidGameError(f"failure.player must be one of {', '.join(names)} or null, not "
+                                   f"{_shown(failure['player'])}")
     if not game.zero_sum:
         return
     iterations = data.get("iterations")
@@ -678,16 +815,163 @@ def check_run_layout(data: Mapping[str, Any], game: Game) -> None:
             _real(row.get(key), f"{where}.{key}")
     bracket = data.get("value_bracket")
     if bracket is not None:
-        if not isinstance(bracket, list) or len(bracket) != 2:
-            raise InvalidGameError(f"value_bracket must be [low, high] or null, not {bracket!r}")
-        for j, value in enumerate(bracket):
-            _real(value, f"value_bracket[{j}]")
+        _pair(bracket, "value_bracket")
+
+
+def _check_reduce_layout(data, game):
+    names = game.names
+    _whole(data.get("iterations"), "iterations")
+    _real(data.get("value"), "value")
+    full = data.get("full_orders")
+    if not isinstance(full, list) or len(full) != len(names):
+        raise InvalidGameError(f"full_orders must list the order of every player's strategy, not {_shown(full)}")
+    for j, value in enumerate(full):
+        _whole(value, f"full_orders[{j}]")
+    for i, row in enumerate(_rows(data.get("orders"), "orders")):
+        where = f"orders[{i}]"
+        _whole(row.get("order"), f"{where}.order")
+        _by_player(row.get("orders"), f"{where}.orders", names, _whole)
+        _real(row.get("nash_conv"), f"{where}.nash_conv", none=True)
+        _text(row.get("failure"), f"{where}.failure", none=True)
+
+
+def _check_simulation_layout(data, game):
+    names = game.names
+    _check_players_key(data, names)
+    _whole(data.get("runs"), "runs", 1)
+    _whole(data.get("steps"), "steps")
+    _by_player(data.get("average_costs"), "average_costs", names, _real_or_null)
+
+
+def _check_equilibria_layout(data, game):
+    names = game.names
+    for i, row in enumerate(_rows(data.get("equilibria"), "equilibria")):
+        where = f"equilibria[{i}]"
+        _by_player(row.get("costs"), f"{where}.costs", names, _real)
+        _real(row.get("nash_conv"), f"{where}.nash_conv")
+    for i, row in enumerate(_rows(data.get("starts_tried") or [], "starts_tried")):
+        _text(row.get("outcome"), f"starts_tried[{i}].outcome")
+    _text(data.get("stopped_by"), "stopped_by", none=True)
+
+
+_LAYOUTS = {"run": check_run_layout, "reduce": _check_reduce_layout, "simulate": _check_simulation_layout,
+            "equilibria": _check_equilibria_layout}
+
+
+def check_layout(data: Mapping[str, Any], game: Game) -> None:
+    """Check the layout of a saved file of one of :data:`PROFILE_KINDS` (its kind from its header, or
+    from its keys for format 0): what :func:`load_result`, ``--from`` and ``beliefgames show`` read of it,
+    so that a file relabelled as another kind, or with a null or non-numeric entry, is refused naming
+    the key, never summarised wrongly.
+
+    Parameters
+    ----------
+    data : mapping
+        The file's content.
+    game : Game
+        The game it holds.
+
+    Raises
+    ------
+    InvalidGameError
+        Naming the first malformed key.
+    """
+    kind = _kind(data)
+    try:
+        _LAYOUTS[kind](data, game)
+    except InvalidGameError as exc:  # a file relabelled as another kind fails here: say which kind it claims
+        raise InvalidGameError(f"{FILE_NAMES[kind]} (kind {kind!r}): {exc}") from None
+
+
+def _check_information_study(study, where):
+    _text(study.get("name"), f"{where}.name")
+    _table(study.get("brackets"), f"{where}.brackets", _pair)
+    labels = list(study["brackets"])
+    for key, check in (("iterations", _whole), ("status", _text), ("patterns", _patterns)):
+        table = study.get(key)
+        if not isinstance(table, dict) or list(table) != labels:
+            raise InvalidGameError(f"{where}.{key} must give every pattern of the brackets ({', '.join(labels)}), "
+                                   f"not {_shown(table)}")
+        _table(table, f"{where}.{key}", check)
+
+
+def _patterns(value, where):
+    if not isinstance(value, list) or len(value) != 2:
+        raise InvalidGameError(f"{where} must be the two players' information patterns, not {_shown(value)}")
+    for j, word in enumerate(value):
+        check_choice(word, f"{where}[{j}]", INFORMATION)
+
+
+def _check_horizon_study(study, where):
+    _text(study.get("name"), f"{where}.name")
+    horizons = study.get("horizons")
+    if not isinstance(horizons, list) or not horizons:
+        raise InvalidGameError(f"{where}.horizons must be a non-empty list of horizons, not {_shown(horizons)}")
+    for j, T in enumerate(horizons):
+        _whole(T, f"{where}.horizons[{j}]", 1)
+    for key, check in (("brackets", _pair), ("per_stage", _pair), ("iterations", _whole)):
+        column = study.get(key)
+        if not isinstance(column, list) or len(column) != len(horizons):
+            raise InvalidGameError(f"{where}.{key} must have one entry per horizon ({len(horizons)}), not "
+                                   f"{_shown(column)}")
+        for j, value in enumerate(column):
+            check(value, f"{where}.{key}[{j}]")
+    _pair(study.get("stationary"), f"{where}.stationary")
+
+
+def _check_studies(data, check):
+    for i, study in enumerate(_rows(data.get("studies"), "studies", empty=False)):
+        check(study, f"studies[{i}]")
+
+
+def _check_threshold(data):
+    _real(data.get("scale"), "scale")
+    _real(data.get("unbounded_scale"), "unbounded_scale", none=True)
+    _whole(data.get("iterations"), "iterations", 1)
+    real_array(data.get("R2"), "R2")
+    failure = data.get("failure")
+    if failure is not None:
+        if not isinstance(failure, dict):
+            raise InvalidGameError(f"failure must be an object or null, not {_shown(failure)}")
+        _text(failure.get("player"), "failure.player")
+        _whole(failure.get("iteration"), "failure.iteration", 1)
+        _text(failure.get("message"), "failure.message")
+
+
+def _check_sweep(data):
+    _whole(data.get("instances"), "instances")
+    _whole(data.get("converged"), "converged")
+    _table(data.get("status"), "status", _whole)
+    thresholds = data.get("thresholds")
+    if not isinstance(thresholds, list) or not thresholds:
+        raise InvalidGameError(f"thresholds must be a non-empty list of numbers, not {_shown(thresholds)}")
+    for j, value in enumerate(thresholds):
+        _real(value, f"thresholds[{j}]")
+    counts = data.get("counts")
+    if not isinstance(counts, dict) or not counts:
+        raise InvalidGameError(f"counts must be an object of the table's columns, not {_shown(counts)}")
+    for column in counts:
+        row = data.get(column)
+        if not isinstance(row, list) or len(row) != len(thresholds):
+            raise InvalidGameError(f"{column!r} (a column of Table I) must have one percentage (or null) per "
+                                   f"threshold ({len(thresholds)}), not {_shown(row)}")
+        for j, value in enumerate(row):
+            _real(value, f"{column}[{j}]", none=True)
+
+
+_STUDY_LAYOUTS = {"information": lambda data: _check_studies(data, _check_information_study),
+                  "horizon": lambda data: _check_studies(data, _check_horizon_study),
+                  "threshold": _check_threshold, "sweep": _check_sweep}
 
 
 # -- a summary of any saved file ---------------------------------------------------------------------
 
 def summary(path: PathLike) -> dict[str, Any]:
     """What ``beliefgames show FILE`` prints: the file's provenance, its game, and its outcome.
+
+    The file is read as :func:`load_result` reads it (and a study's file by the layout of its kind), so
+    that ``show`` and ``--from`` agree on what a valid file is: a malformed entry is refused naming its
+    key, never summarised.
 
     Parameters
     ----------
@@ -698,27 +982,43 @@ def summary(path: PathLike) -> dict[str, Any]:
     -------
     dict
         ``path``, ``kind``, ``format_version``, ``version``, ``created``, ``command`` (None for
-        format 0); for a study's file (not of :data:`PROFILE_KINDS`) only its ``keys`` besides; else
-        ``game`` (``n``, ``players``, ``zero_sum``, ``horizon``), ``profile_orders``
-        (``{name: order}`` of the saved profile), and by kind: a run's ``status``, ``rounds``,
-        ``costs`` (of the final profile), ``nash_conv`` (or ``nash_conv_reason``) and
-        ``value_bracket``; a reduction's ``orders`` (order -> NashConv); a simulation's ``runs``,
-        ``steps`` and ``average_costs``; equilibria's ``count``, ``costs`` and ``nash_conv`` of each,
-        ``starts`` (outcome -> how many starts) and ``stopped_by``.
+        format 0); for a study's file (not of :data:`PROFILE_KINDS`) its table: ``studies`` (of an
+        information study: each study's ``name`` and ``rows``, one per information pattern with its
+        ``pattern``, ``information`` (both players'), ``bracket``, ``iterations`` and ``status``; of a
+        horizon study: each study's ``name``, ``stationary`` bracket and ``rows``, one per horizon with
+        its ``horizon``, ``bracket``, ``per_stage`` and ``iterations``), a threshold's ``scale``,
+        ``unbounded_scale``, ``iterations`` and ``failure`` (``player`` and ``iteration``, or None), a
+        sweep's ``instances``, ``status``, ``converged``, ``thresholds`` and ``table`` (column ->
+        percentages by threshold); else ``game`` (``n``, ``players``, ``zero_sum``, ``horizon``),
+        ``profile_orders`` (``{name: order}`` of the saved profile; empty for equilibria.json without
+        an equilibrium), and by kind: a run's ``status``, ``rounds``, ``costs`` (of the final profile),
+        ``nash_conv`` (or ``nash_conv_reason``) and ``value_bracket``; a reduction's ``orders`` (order
+        -> NashConv); a simulation's ``runs``, ``steps`` and ``average_costs``; equilibria's ``count``,
+        ``costs`` and ``nash_conv`` of each, ``starts`` (outcome -> how many starts) and ``stopped_by``.
 
     Raises
     ------
-    GameFileError, InvalidGameError
+    GameFileError, InvalidGameError, ResourceLimitError
         As :func:`load_result`.
     """
     path, data = _json_file(path, game=False)
     kind = _kind(data)
     head = {"path": str(path), "kind": kind, "format_version": data.get("format_version", 0),
             **{key: data.get(key) for key in ("version", "created", "command")}}
-    if kind not in PROFILE_KINDS:  # a study's file: its provenance and what it holds
-        return {**head, "keys": [key for key in data if key not in head]}
-    saved = load_result(path)
-    data, game = saved.data, saved.game
+    if kind not in PROFILE_KINDS:  # a study's file: its provenance and its table
+        try:
+            _STUDY_LAYOUTS[kind](data)
+        except InvalidGameError as exc:
+            raise InvalidGameError(f"{path}: {FILE_NAMES[kind]} (kind {kind!r}): {exc}") from None
+        return {**head, **_study_summary(kind, data)}
+    if not isinstance(data.get("game"), dict):
+        raise GameFileError(f"{path}: not a result file (no \"game\" object)")
+    if kind == "equilibria" and data.get("equilibria") == []:  # none certified: a game, no profile
+        saved = SavedResult(game=_checked_game(path, data), profile={}, data=data, path=Path(path))
+    else:
+        located = _saved_profile(path, data, None)
+        saved = _saved(path, data, _checked_game(path, data), located)
+    game = saved.game
     out = {**head,
            "game": {"n": game.n, "players": list(game.names), "zero_sum": game.zero_sum, "horizon": game.horizon},
            "profile_orders": {name: s.order for name, s in saved.profile.items()}}
@@ -741,3 +1041,24 @@ def summary(path: PathLike) -> dict[str, Any]:
                    nash_conv=[row.get("nash_conv") for row in rows],
                    starts={str(o): tried.count(o) for o in dict.fromkeys(tried)}, stopped_by=data.get("stopped_by"))
     return out
+
+
+def _study_summary(kind, data):
+    """The table of a study's file (its layout checked): the rows' main numbers (see :func:`summary`)."""
+    if kind == "information":
+        return {"studies": [{"name": s["name"], "rows": [
+            {"pattern": label, "information": s["patterns"][label], "bracket": bracket,
+             "iterations": s["iterations"][label], "status": s["status"][label]}
+            for label, bracket in s["brackets"].items()]} for s in data["studies"]]}
+    if kind == "horizon":
+        return {"studies": [{"name": s["name"], "stationary": s["stationary"], "rows": [
+            {"horizon": T, "bracket": bracket, "per_stage": per_stage, "iterations": k}
+            for T, bracket, per_stage, k in zip(s["horizons"], s["brackets"], s["per_stage"], s["iterations"])]}
+            for s in data["studies"]]}
+    if kind == "threshold":
+        failure = data.get("failure")
+        return {"scale": data["scale"], "unbounded_scale": data.get("unbounded_scale"),
+                "iterations": data["iterations"],
+                "failure": None if failure is None else {key: failure[key] for key in ("player", "iteration")}}
+    return {"instances": data["instances"], "status": data["status"], "converged": data["converged"],
+            "thresholds": data["thresholds"], "table": {column: data[column] for column in data["counts"]}}

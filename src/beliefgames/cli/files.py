@@ -100,10 +100,11 @@ def add_show(sub: Any) -> None:
     show = sub.add_parser(
         "show", help="summarise a saved file: game, players, status, final costs, NashConv, orders, provenance",
         description="Summarise any file beliefgames saves (result.json of run, reduce.json, simulation.json, "
-                    "equilibria.json): which command and version wrote it and when, the game and its players, "
+                    "equilibria.json, and the studies' information.json, horizons.json, threshold.json and "
+                    "table1.json): which command and version wrote it and when, the game and its players, "
                     "and the outcome (a run's status, rounds, final costs, NashConv and value bracket; a "
-                    "reduction's NashConv by order; a simulation's average costs; the equilibria's costs). "
-                    "The file is checked as `--from FILE` checks it.",
+                    "reduction's NashConv by order; a simulation's average costs; the equilibria's costs; a "
+                    "study's table). The file is checked as `--from FILE` checks it.",
     )
     show.add_argument("file", type=Path, metavar="FILE", help="a saved result file")
     show.add_argument("--json", action="store_true", help="print the summary as JSON instead of text")
@@ -122,8 +123,8 @@ def show_command(args: argparse.Namespace) -> int:
     print(f"{printable(info['path'])}: {FILE_NAMES[info['kind']]} of `beliefgames {info['kind']}`, {written}")
     if info.get("command"):
         print(f"  command: {printable(info['command'])}")
-    if "keys" in info:  # a study's file
-        print(f"  holds: {', '.join(printable(key) for key in info['keys'])}")
+    if "game" not in info:  # a study's file: its table
+        _show_study(info)
         return 0
     game = info["game"]
     players = ", ".join(quoted(name) for name in game["players"])
@@ -131,8 +132,43 @@ def show_command(args: argparse.Namespace) -> int:
     horizon = "stationary" if game["horizon"] is None else f"horizon {game['horizon']} stages"
     print(f"  game: {game['n']} state(s), {len(game['players'])} players ({players}), {kind}, {horizon}")
     _show_outcome(info)
-    print(f"  saved profile orders: {_by_player(info['profile_orders'])}")
+    print(f"  saved profile orders: {_by_player(info['profile_orders']) or 'none (no profile saved)'}")
     return 0
+
+
+def _show_study(info: dict[str, Any]) -> None:
+    """The table of a study's file (:func:`beliefgames.results.summary`): the rows' main numbers."""
+    if info["kind"] == "information":
+        for study in info["studies"]:
+            print(f"  {quoted(study['name'])}: value brackets by information pattern")
+            for row in study["rows"]:
+                low, high = row["bracket"]
+                patterns = " / ".join(row["information"])
+                print(f"    {printable(row['pattern']):>4} {patterns:<21} [{low:.10f}, {high:.10f}]  "
+                      f"({row['iterations']} iterations, {printable(row['status'])})")
+    elif info["kind"] == "horizon":
+        for study in info["studies"]:
+            low, high = study["stationary"]
+            print(f"  {quoted(study['name'])}: stationary value bracket [{low:.10g}, {high:.10g}] per stage")
+            print(f"    {'T':>8}  {'value bracket (total)':^35}  {'per stage':>12}  {'k':>4}")
+            for row in study["rows"]:
+                (low, high), (slow, shigh) = row["bracket"], row["per_stage"]
+                print(f"    {row['horizon']:>8}  [{low:>16.10g}, {high:>16.10g}]  {0.5 * (slow + shigh):>12.9f}  "
+                      f"{row['iterations']:>4}")
+    elif info["kind"] == "threshold":
+        print(f"  the first {info['iterations']} iteration(s) are bounded for R2 scaled by s >= {info['scale']:.6g}")
+        failure = info["failure"]
+        if info["unbounded_scale"] is not None:
+            where = "" if failure is None else (f": the best response of player {quoted(failure['player'])} in "
+                                                f"iteration {failure['iteration']} is unbounded")
+            print(f"  at s = {info['unbounded_scale']:.6g}{where}")
+    else:  # sweep: Table I
+        status = ", ".join(f"{printable(k)} {v}" for k, v in info["status"].items())
+        print(f"  Table I of {info['instances']} instance(s) ({status}); converged within K: {info['converged']}")
+        print("    " + " " * 12 + "".join(f"  {'<= ' + format(t, 'g'):>11}" for t in info["thresholds"]))
+        for column, row in info["table"].items():
+            cells = "".join(f"  {'-':>11}" if v is None else f"  {v:>10.2f}%" for v in row)
+            print(f"    {printable(column):<12}{cells}")
 
 
 def _show_outcome(info: dict[str, Any]) -> None:
@@ -142,7 +178,7 @@ def _show_outcome(info: dict[str, Any]) -> None:
             print(f"  final costs: {_by_player(info['costs'])}")
         nc = info["nash_conv"]
         print(f"  NashConv: {nc:.3e}" if nc is not None else
-              f"  NashConv: not known ({printable(info.get('nash_conv_reason'))})")
+              f"  NashConv: not known ({printable(info.get('nash_conv_reason') or 'no reason saved')})")
         if info.get("value_bracket"):
             low, high = info["value_bracket"]
             print(f"  value bracket: [{low:.12g}, {high:.12g}]")
