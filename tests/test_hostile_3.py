@@ -15,7 +15,7 @@ import beliefgames as bg
 from beliefgames import cli, results
 from beliefgames.equilibrium_search import Equilibrium
 from beliefgames.io import game_to_dict, game_to_toml
-from beliefgames.reduction import order_study
+from beliefgames.reduction import balanced_truncation, compress, lifted_operator, order_study
 from beliefgames.validation import MAX_NAME_LENGTH, MAX_PLAYERS, printable
 
 
@@ -331,6 +331,21 @@ def test_a_strategy_declaring_more_stages_than_the_horizon_is_refused(tmp_path, 
 
 
 # --- 5. API types ---------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("call, words", [
+    (lambda: balanced_truncation([[1.0]], 1), "balanced_truncation needs a LinearStrategy as strategy, not list"),
+    (lambda: compress(None), "compress needs a LinearStrategy as strategy, not NoneType"),
+    (lambda: lifted_operator(np.eye(2)), "lifted_operator needs a LinearStrategy as strategy, not ndarray"),
+    (lambda: order_study([[1.0]], {}, [1]), "order_study needs a Game, not list"),
+    (lambda: order_study(bg.examples.paper_game(), bg.zero_profile(bg.examples.paper_game()), 3),
+     "order_study needs an iterable of orders"),
+])
+def test_reduction_refuses_what_is_not_a_strategy_or_a_game(call, words):
+    """Before: balanced_truncation([[1.0]], 1) raised "AttributeError: 'list' object has no attribute
+    'horizon'" (and order_study(game, profile, 3) a TypeError).  Now an InvalidGameError naming the
+    argument."""
+    with pytest.raises(bg.InvalidGameError, match=re.escape(words)):
+        call()
 
 
 @pytest.mark.parametrize("first", [["min"], {"min": 1}, 3])

@@ -20,6 +20,7 @@ import scipy.linalg as sla
 from .best_response import role_of
 from .errors import InvalidGameError, LyapunovError, SolverError, require_zero_sum
 from .evaluation import evaluate, exploitability_from, nash_conv
+from .game import Game
 from .linalg import STABILITY_MARGIN, batched_gramian_factors, psd_factor, with_blas_threads
 from .lqg import solve_lqg
 from .strategy import LinearStrategy, profile_of
@@ -31,7 +32,6 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from .evaluation import Exploitability, NashConv
-    from .game import Game
     from .strategy import ProfileLike
 
 __all__ = ["ReducedStrategy", "balanced_truncation", "stable_unstable_split", "OrderResult", "order_study",
@@ -83,6 +83,18 @@ class ReducedStrategy:
         return {"order": self.order, "original_order": self.original_order,
                 "unstable_order": self.unstable_order, "hsv": self.hsv.tolist(),
                 "error_bound": self.error_bound, "limited_by_roundoff": self.limited_by_roundoff}
+
+
+def _check_strategy(strategy, function, what="strategy"):
+    """Refuse, naming the argument, anything but a :class:`LinearStrategy` (a nested list has no order)."""
+    if not isinstance(strategy, LinearStrategy):
+        raise InvalidGameError(f"{function} needs a LinearStrategy as {what}, not {type(strategy).__name__} "
+                               f"(e.g. bg.LinearStrategy(F, G, H), or a strategy of result.profile)")
+
+
+def _check_game(game, function):
+    if not isinstance(game, Game):
+        raise InvalidGameError(f"{function} needs a Game, not {type(game).__name__}")
 
 
 def stable_unstable_split(F: np.ndarray, G: np.ndarray,
@@ -209,8 +221,10 @@ def balanced_truncation(strategy: LinearStrategy, order: int | None = None, *,
     Raises
     ------
     InvalidGameError
-        If neither or both of ``order`` and ``tol`` are given, or ``order`` is negative.
+        If ``strategy`` is not a :class:`~beliefgames.LinearStrategy`, neither or both of ``order`` and
+        ``tol`` are given, or ``order`` is negative.
     """
+    _check_strategy(strategy, "balanced_truncation")
     if strategy.horizon is not None:
         raise InvalidGameError("balanced truncation reduces stationary strategies; this one is time-varying "
                                f"over {strategy.horizon} stages (a finite-horizon game)")
@@ -248,6 +262,7 @@ def compress(strategy: LinearStrategy, *, max_order: int | None = None,
     ReducedStrategy
         The strategy itself (bound 0) when nothing can be discarded.
     """
+    _check_strategy(strategy, "compress")
     if strategy.horizon is not None:
         return _compress_time_varying(strategy, max_order, rtol)
     if strategy.order == 0 or (rtol is None and (max_order is None or max_order >= strategy.order)):
@@ -298,6 +313,8 @@ def lifted_error_bound(full: LinearStrategy, reduced: LinearStrategy) -> float:
     -------
     float
     """
+    _check_strategy(full, "lifted_error_bound", "full")
+    _check_strategy(reduced, "lifted_error_bound", "reduced")
     F, G, H = full.F, full.G, full.H
     Fr, Gr, Hr = reduced.F, reduced.G, reduced.H
     T, q, r = F.shape[0], F.shape[-1], Fr.shape[-1]
@@ -334,6 +351,7 @@ def lifted_operator(strategy: LinearStrategy) -> np.ndarray:
     ndarray
         Of ``T m`` rows and ``1 + T p`` columns.
     """
+    _check_strategy(strategy, "lifted_operator")
     F, G, H = strategy.F, strategy.G, strategy.H
     T, q = F.shape[0], F.shape[-1]
     m, p = H.shape[-2], G.shape[-1]
@@ -523,6 +541,10 @@ def order_study(game: Game, profile: ProfileLike, orders: Iterable[int], *,
     strategy is infinitely exploitable, or the responder cannot stabilise what the reduced strategies
     leave unstable) is reported with ``nash_conv=None`` and the reason.
     """
+    _check_game(game, "order_study")
+    if isinstance(orders, (str, bytes)) or not isinstance(orders, Iterable):
+        raise InvalidGameError(f"order_study needs an iterable of orders (e.g. [1, 2, 4]), not "
+                               f"{type(orders).__name__} {orders!r:.60}")
     if game.horizon is not None:
         raise InvalidGameError("the order study reduces stationary strategies by balanced truncation; "
                                "a finite-horizon game has time-varying strategies")
@@ -578,6 +600,7 @@ def reduced_model_response(game: Game, player: str, profile: ProfileLike, order:
     SolverError
         If the reduced LQG problem has no acceptable solution.
     """
+    _check_game(game, "reduced_model_response")
     game.check_player(player)
     fixed = profile_of(game, profile, exclude=player)
     if any(s.feedthrough for _, s in fixed):
