@@ -13,6 +13,7 @@ import pytest
 
 import beliefgames as bg
 from beliefgames import cli, results
+from beliefgames.cli import run as cli_run
 from beliefgames.equilibrium_search import Equilibrium
 from beliefgames.io import game_to_dict, game_to_toml
 from beliefgames.reduction import balanced_truncation, compress, lifted_operator, order_study
@@ -328,6 +329,22 @@ def test_a_strategy_declaring_more_stages_than_the_horizon_is_refused(tmp_path, 
     path = _finite_horizon_run(tmp_path, 3, 10**30)
     code, _, err = _main(["show", path], capsys)
     assert code == 2 and "profile.min: a saved strategy of 10" in err and "the game is of 3 stages" in err
+
+
+# --- 4. --out a dangling symbolic link -----------------------------------------------------------------
+
+@pytest.mark.parametrize("below", ["", "sub"])
+def test_out_through_a_dangling_symlink_is_refused_before_any_work(tmp_path, monkeypatch, capsys, below):
+    """Before: --out naming a dangling symbolic link (or a directory below one) passed the up-front check
+    (the walk up to an existing parent skipped the link) and the command failed after computing, when it
+    created the directory.  Now the link is refused up front, naming it."""
+    link = tmp_path / "link"
+    link.symlink_to(tmp_path / "nowhere")
+    monkeypatch.setattr(cli_run, "best_response_dynamics", _no_work)
+    out = link / below if below else link
+    code, _, err = _main(["run", "--example", "paper", "-k", 1, "--out", out], capsys)
+    assert code == 2 and f"{link} is a symbolic link to {tmp_path / 'nowhere'}, which does not exist" in err
+    assert link.is_symlink() and not (tmp_path / "nowhere").exists()
 
 
 # --- 5. API types ---------------------------------------------------------------------------------------

@@ -36,9 +36,10 @@ def outputs(args: argparse.Namespace) -> tuple[str, ...]:
 
 
 def check_output(out: Path | None, names: tuple[str, ...] = ()) -> None:
-    """Check an output directory before any computation: it is a directory (created if missing)
-    in which this process may create files, and no name the command writes (``names``) is taken by
-    something it cannot replace (a directory where a file goes, a file where a directory goes)."""
+    """Check an output directory before any computation: it is a directory (created if missing, and then
+    not through a dangling symbolic link, at --out or on the way to it) in which this process may create
+    files, and no name the command writes (``names``) is taken by something it cannot replace (a
+    directory where a file goes, a file where a directory goes)."""
     if out is None:
         return
     out = Path(out)
@@ -46,6 +47,9 @@ def check_output(out: Path | None, names: tuple[str, ...] = ()) -> None:
         raise InvalidGameError(f"--out {out}: exists and is not a directory; give a directory for the outputs")
     existing = out  # the directory is created at the first write; here only whether it can be
     while not existing.exists():
+        if existing.is_symlink():  # a dangling link: creating the directory there would fail after the work
+            raise InvalidGameError(f"--out {out}: {existing} is a symbolic link to {os.readlink(existing)}, which "
+                                   "does not exist; remove the link, create its target, or give another directory")
         existing = existing.parent
     if not existing.is_dir():
         raise InvalidGameError(f"--out {out}: {existing} is not a directory")
