@@ -135,11 +135,18 @@ def saved(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def studies(tmp_path_factory):
-    """The four study files, each written by its command (small, about a second in all)."""
+    """The four study files: threshold.json and table1.json written by their commands, information.json and
+    horizons.json by results.save with the records their commands write ({"studies": [study.to_dict()]}),
+    without the figures the commands draw beside them (a second of matplotlib)."""
+    from beliefgames.paper.studies import horizon_study, information_study
+
     d = tmp_path_factory.mktemp("studies")
-    for args in (["information", "--example", "paper", "-k", 1], ["horizon", "--example", "paper", "--horizons", "1,2",
-                                                                    "-k", 1],
-                 ["threshold", "--example", "paper", "-k", 1, "--rtol", 0.5],
+    game = bg.examples.paper_game()
+    results.save(d / "information.json", "information",
+                 {"studies": [information_study(game, "paper", iterations=1).to_dict()]})
+    results.save(d / "horizons.json", "horizon",
+                 {"studies": [horizon_study(game, "paper", [1, 2], iterations=1).to_dict()]})
+    for args in (["threshold", "--example", "paper", "-k", 1, "--rtol", 0.5],
                  ["sweep", "--instances", 2, "-k", 2, "--workers", 1, "--no-progress"]):
         assert cli.main([str(a) for a in args] + ["--out", str(d)]) == 0
     return {kind: d / name for kind, name in results.FILE_NAMES.items() if (d / name).is_file()}
