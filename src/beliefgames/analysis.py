@@ -31,7 +31,7 @@ from .errors import InvalidGameError, LyapunovError
 from .linalg import (batched_gramian_factors, gramian_factor, is_schur_stable, spectral_radius_bound, transpose,
                      with_blas_threads)
 from .validation import check_count, real_array
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 from numpy.typing import ArrayLike
 
@@ -55,6 +55,9 @@ __all__ = [
     "BeliefAnalysis",
     "analyse_system",
     "analyse_dynamics",
+    "AnalysedRounds",
+    "analysed_rounds",
+    "most_analysed_player",
 ]
 
 _EPS = np.finfo(float).eps
@@ -608,3 +611,136 @@ def _belief_models(result):
             raise InvalidGameError(f"{where}: player {player!r} needs A N x N (N >= n = {game.n}), B N x {m} and "
                                    f"C {p} x N; got A {A.shape}, B {B.shape}, C {C.shape}")
         yield row["k"], player, (A, B, C)
+
+
+# --- which rounds of an analysis hold a player's Gramians -------------------------------------------
+
+@dataclass(frozen=True)
+class AnalysedRounds:
+    """Which rounds of an :func:`analyse_dynamics` list hold one player's Gramians, and why the
+    others do not (what a figure of the analysis must say it leaves out).
+
+    Attributes
+    ----------
+    player : str
+    rounds : int
+        The rounds of the analysis (1 to ``rounds``).
+    stable : tuple of int
+        Rounds whose belief model is Schur stable: Gramians, spectra computed.
+    cholesky : tuple of int
+        Stable rounds with Cholesky estimates too (all of them unless analysed with ``cholesky=False``).
+    unstable : tuple of int
+        Rounds whose belief model is not Schur stable: its Gramians are infinite.
+    absent : tuple of int
+        Rounds without a best response of the player (a run that failed or stopped within the round).
+    """
+
+    player: str
+    rounds: int
+    stable: tuple[int, ...]
+    cholesky: tuple[int, ...]
+    unstable: tuple[int, ...]
+    absent: tuple[int, ...]
+
+    def missing(self, *, cholesky: bool = False) -> tuple[str, ...]:
+        """Why rounds are missing, one line per reason, such as
+        ``"rounds 2-10: model not Schur stable, no Gramians"``.
+
+        Parameters
+        ----------
+        cholesky : bool
+            Also the stable rounds without Cholesky estimates (for a figure of the estimates).
+
+        Returns
+        -------
+        tuple of str
+            Empty when every round is there.
+        """
+        lines = []
+        if self.unstable:
+            lines.append(f"{_round_ranges(self.unstable)}: model not Schur stable, no Gramians")
+        without = sorted(set(self.stable) - set(self.cholesky)) if cholesky else []
+        if without:
+            lines.append(f"{_round_ranges(without)}: no Cholesky estimates (not computed)")
+        if self.absent:
+            lines.append(f"{_round_ranges(self.absent)}: no best response (the run ended before it)")
+        return tuple(lines)
+
+
+def _round_ranges(rounds: Sequence[int]) -> str:
+    """``"round 3"``, ``"rounds 2-10"``, ``"rounds 1, 4-6"``: runs of consecutive rounds joined."""
+    rounds = sorted(rounds)
+    runs: list[list[int]] = []
+    for k in rounds:
+        if runs and k == runs[-1][1] + 1:
+            runs[-1][1] = k
+        else:
+            runs.append([k, k])
+    text = ", ".join(str(a) if a == b else f"{a}-{b}" for a, b in runs)
+    return ("round " if len(rounds) == 1 else "rounds ") + text
+
+
+def analysed_rounds(analysis: Sequence[Mapping[str, BeliefAnalysis]], player: str) -> AnalysedRounds:
+    """Which rounds of ``analysis`` hold ``player``'s Gramians and Cholesky estimates, and why the
+    others do not.
+
+    Parameters
+    ----------
+    analysis : list of dict
+        :func:`analyse_dynamics` of a run: ``[{name: BeliefAnalysis}, ...]``, one dict per round.
+    player : str
+        A player's name.
+
+    Returns
+    -------
+    AnalysedRounds
+
+    See Also
+    --------
+    most_analysed_player : The player with the most stable rounds.
+    """
+    stable, chol, unstable, absent = [], [], [], []
+    for k, part in enumerate(analysis, start=1):
+        a = part.get(player)
+        if a is None:
+            absent.append(k)
+        elif a.spectra is None:
+            unstable.append(k)
+        else:
+            stable.append(k)
+            if a.cholesky is not None:
+                chol.append(k)
+    return AnalysedRounds(player, len(analysis), tuple(stable), tuple(chol), tuple(unstable), tuple(absent))
+
+
+def most_analysed_player(analysis: Sequence[Mapping[str, BeliefAnalysis]], *, cholesky: bool = False) -> str | None:
+    """The player whose belief models are Schur stable (have Gramians) in the most rounds; of equals the
+    first in play order.  Figures of one player's models (:func:`beliefgames.plotting.plot_cholesky`)
+    draw this one by default.
+
+    Parameters
+    ----------
+    analysis : list of dict
+        :func:`analyse_dynamics` of a run.
+    cholesky : bool
+        Count only the rounds with Cholesky estimates.
+
+    Returns
+    -------
+    str or None
+        None when no player has a Schur-stable model in any round.
+
+    See Also
+    --------
+    analysed_rounds : Which rounds of a player are missing, and why.
+    """
+    names: list[str] = []
+    for part in analysis:
+        names += [name for name in part if name not in names]
+    best, most = None, 0
+    for name in names:
+        found = analysed_rounds(analysis, name)
+        count = len(found.cholesky if cholesky else found.stable)
+        if count > most:  # strictly more: of equals the first stays
+            best, most = name, count
+    return best

@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import functools
 import os
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .analysis import analysed_rounds, most_analysed_player
 from .validation import printable
 
 if TYPE_CHECKING:
@@ -306,11 +308,34 @@ def _colorbar(fig, mapper, rounds, **where):
     return bar
 
 
-def _no_model_note(ax):
-    """An empty panel with axes would look like data that vanished: say why it is empty."""
-    ax.text(0.5, 0.5, "no Schur-stable belief model:\nthe Gramians are infinite", ha="center", va="center",
-            transform=ax.transAxes, color="0.35")
+def _no_model_note(ax, missing=(), width=36):
+    """An empty panel with axes would look like data that vanished: say why it is empty (and which
+    rounds, ``missing``: :meth:`~beliefgames.analysis.AnalysedRounds.missing`, wrapped to ``width``)."""
+    lines = ["no Schur-stable belief model:", "the Gramians are infinite"]
+    lines += [part for line in missing for part in textwrap.wrap(line, width)]
+    ax.text(0.5, 0.5, "\n".join(lines), ha="center", va="center", transform=ax.transAxes, color="0.35", fontsize=8,
+            in_layout=False)
     ax.set_yticks([])
+
+
+#: Height of a line of a panel's note, as a fraction of the panel's height (fontsize 7 on panels of
+#: about 2.5 inches): the room the note is given above the data.
+_NOTE_LINE = 0.055
+
+
+def _missing_note(ax, missing, width=50):
+    """In a panel that draws some rounds only: which are left out and why (``missing``:
+    :meth:`~beliefgames.analysis.AnalysedRounds.missing`), lest a curve that is not there look like a
+    round that was never run.  The note goes in a strip that the log axis gains above the data (so it
+    hides no curve), its lines wrapped to ``width`` characters (the panel's width)."""
+    if not missing:
+        return
+    lines = [part for line in missing for part in textwrap.wrap(line, width)]
+    low, high = ax.get_ylim()
+    strip = min(_NOTE_LINE * (len(lines) + 0.6), 0.5)  # the share of the height the note takes
+    ax.set_ylim(low, high * (high / low) ** (strip / (1.0 - strip)))
+    ax.text(0.02, 0.985, "\n".join(lines), ha="left", va="top", transform=ax.transAxes, color="0.3", fontsize=7,
+            in_layout=False)
 
 
 def _index_axis(ax):
@@ -350,7 +375,10 @@ def plot_spectra(analysis: Sequence[Mapping[str, BeliefAnalysis]], *, players: S
         against the index l (log axis), one curve per round coloured by k (colour bar), with the
         round-off floor of the last round with a Schur-stable model dotted: values below it are not
         resolved (the axis ends 12 decades below the lowest floor).  Rounds whose model is not Schur
-        stable (no Gramians) are left out; a player without any says so in its panels.
+        stable (no Gramians), and rounds without a best response of the player (a run that stopped), are
+        left out, and a note at the top of each of the player's panels names them and why
+        (:meth:`~beliefgames.analysis.AnalysedRounds.missing`; the log axis gains a strip for it above the
+        data); a player without any says so in its panels.
 
     Raises
     ------
@@ -363,6 +391,7 @@ def plot_spectra(analysis: Sequence[Mapping[str, BeliefAnalysis]], *, players: S
                              layout="constrained")
     colors, mapper = _round_colors(plt, analysis)
     for row, name in enumerate(names):
+        missing = analysed_rounds(analysis, name).missing()
         for col, (key, floor_key, label) in enumerate(_SPECTRA):
             ax = axes[row, col]
             last, lowest = None, np.inf
@@ -375,8 +404,9 @@ def plot_spectra(analysis: Sequence[Mapping[str, BeliefAnalysis]], *, players: S
             if last is not None:
                 ax.axhline(last.floor[floor_key], color="k", ls=":", lw=1)
                 ax.set_ylim(bottom=max(ax.get_ylim()[0], lowest * _BELOW_FLOOR))  # deeper: round-off noise
+                _missing_note(ax, missing)
             else:
-                _no_model_note(ax)
+                _no_model_note(ax, missing)
             ax.set_ylabel(f"{plain_text(name)}: {label}" if col == 0 else label)
             if row == len(names) - 1:
                 ax.set_xlabel("index l")
@@ -402,7 +432,8 @@ def plot_cholesky(analysis: Sequence[Mapping[str, BeliefAnalysis]], player: str 
     analysis : list of dict
         :func:`~beliefgames.analysis.analyse_dynamics` of a run.
     player : str, optional
-        Whose belief models (default: the first analysed player, the minimiser of the zero-sum game).
+        Whose belief models (default: the player with Cholesky estimates in the most rounds,
+        :func:`~beliefgames.analysis.most_analysed_player`; of equals the first in play order).
     title : str, optional
         A figure title (none by default).
 
@@ -410,7 +441,9 @@ def plot_cholesky(analysis: Sequence[Mapping[str, BeliefAnalysis]], player: str 
     -------
     matplotlib.figure.Figure
         Ratios below the round-off floor of the Gramian's eigenvalues (dotted) are not resolved;
-        the axis ends 12 decades below it.  A player without a Schur-stable model says so.
+        the axis ends 12 decades below it.  Rounds without estimates (a model that is not Schur
+        stable, no best response of the player) are left out, and a note at the top of the axes (in a
+        strip above the data) names them and why; a player without a Schur-stable model says so.
 
     Raises
     ------
@@ -418,7 +451,9 @@ def plot_cholesky(analysis: Sequence[Mapping[str, BeliefAnalysis]], player: str 
         For an empty analysis, or a player that was not analysed.
     """
     plt = pyplot()
-    player = _analysed_players(analysis, None if player is None else [player])[0]
+    names = _analysed_players(analysis, None if player is None else [player])
+    player = names[0] if player is not None else most_analysed_player(analysis, cholesky=True) or names[0]
+    missing = analysed_rounds(analysis, player).missing(cholesky=True)
     fig, ax = plt.subplots(figsize=(6.2, 4.3), layout="constrained")
     colors, mapper = _round_colors(plt, analysis, cmap="plasma")
     floors = []
@@ -436,14 +471,15 @@ def plot_cholesky(analysis: Sequence[Mapping[str, BeliefAnalysis]], player: str 
         ax.plot([], [], "k-", label="eigenvalues $\\lambda_l/\\lambda_1$ of $W_c$")
         ax.plot([], [], "k--", label="Cholesky estimates $\\delta_l/\\delta_1$")
         ax.legend(loc="lower left")  # the curves fall from (1, 1) to the right: the lower left stays free
+        _missing_note(ax, missing, width=80)
     else:
-        _no_model_note(ax)
+        _no_model_note(ax, missing, width=60)
     ax.set_xlabel("index l")
     _index_axis(ax)
     ax.set_ylabel(f"{plain_text(player)}: ratio to the first")
     _colorbar(fig, mapper, len(analysis), ax=ax, pad=0.02)
     if title:
-        ax.set_title(title)
+        fig.suptitle(title)  # above the note on the axes
     return fig
 
 

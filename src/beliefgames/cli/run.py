@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis import analyse_dynamics
+from ..analysis import analyse_dynamics, analysed_rounds, most_analysed_player
 from ..dynamics import MAX_ROUNDS, DynamicsResult, Iteration, Step, best_response_dynamics, full_order_plan, \
     interrupted_result
 from ..errors import BeliefGamesError, InvalidGameError, UnboundedGameError
@@ -95,7 +95,8 @@ def add_run(sub: Any) -> None:
     run.add_argument("--plot", action="store_true",
                      help="also draw DIR/dynamics.png/.pdf (costs, certificate and orders against the round) and, "
                           "with --analyse, DIR/spectra (Gramian eigenvalues and Hankel singular values of every "
-                          "player's belief models) and DIR/cholesky (Cholesky estimates of the first player's)")
+                          "player's belief models) and DIR/cholesky (Cholesky estimates of the models of the player with the "
+                          "most Schur-stable ones)")
     run.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
     run.set_defaults(handler=run_command, draws_with_out=False,
                      outputs=("result.json", "dynamics.png", "dynamics.pdf", "spectra.png", "spectra.pdf",
@@ -269,10 +270,12 @@ def _plot_run(data: dict[str, Any], analysis: Any, out: Path) -> None:
     paths, skipped = save(plot_dynamics(data), out, "dynamics"), ""
     if analysis:
         paths += save(plot_spectra(analysis), out, "spectra")
-        stable = [name for name in data["players"] if any(
-            name in part and part[name].cholesky is not None for part in analysis)]
-        if stable:  # the first player with a Schur-stable model (pursuit-evasion: the evader)
-            paths += save(plot_cholesky(analysis, stable[0]), out, "cholesky")
+        player = most_analysed_player(analysis, cholesky=True)  # pursuit-evasion: the evader
+        if player is not None:
+            paths += save(plot_cholesky(analysis, player), out, "cholesky")
+            shown = analysed_rounds(analysis, player)
+            skipped = (f"; cholesky: player {quoted(player)}, the most rounds with a Schur-stable belief model "
+                       f"({len(shown.cholesky)} of {shown.rounds})")
         else:
             skipped = "; no cholesky figure: no player has a Schur-stable belief model"
     else:
