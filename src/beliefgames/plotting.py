@@ -308,11 +308,13 @@ def _colorbar(fig, mapper, rounds, **where):
     return bar
 
 
-def _no_model_note(ax, missing=(), width=36):
+_NO_MODEL = ("no Schur-stable belief model:", "the Gramians are infinite")
+
+
+def _no_model_note(ax, missing=(), width=36, headline=_NO_MODEL):
     """An empty panel with axes would look like data that vanished: say why it is empty (and which
     rounds, ``missing``: :meth:`~beliefgames.analysis.AnalysedRounds.missing`, wrapped to ``width``)."""
-    lines = ["no Schur-stable belief model:", "the Gramians are infinite"]
-    lines += [part for line in missing for part in textwrap.wrap(line, width)]
+    lines = [*headline, *(part for line in missing for part in textwrap.wrap(line, width))]
     ax.text(0.5, 0.5, "\n".join(lines), ha="center", va="center", transform=ax.transAxes, color="0.35", fontsize=8,
             in_layout=False)
     ax.set_yticks([])
@@ -453,7 +455,8 @@ def plot_cholesky(analysis: Sequence[Mapping[str, BeliefAnalysis]], player: str 
     plt = pyplot()
     names = _analysed_players(analysis, None if player is None else [player])
     player = names[0] if player is not None else most_analysed_player(analysis, cholesky=True) or names[0]
-    missing = analysed_rounds(analysis, player).missing(cholesky=True)
+    rounds = analysed_rounds(analysis, player)
+    missing = rounds.missing(cholesky=True)
     fig, ax = plt.subplots(figsize=(6.2, 4.3), layout="constrained")
     colors, mapper = _round_colors(plt, analysis, cmap="plasma")
     floors = []
@@ -473,7 +476,8 @@ def plot_cholesky(analysis: Sequence[Mapping[str, BeliefAnalysis]], player: str 
         ax.legend(loc="lower left")  # the curves fall from (1, 1) to the right: the lower left stays free
         _missing_note(ax, missing, width=80)
     else:
-        _no_model_note(ax, missing, width=60)
+        _no_model_note(ax, missing, width=60,  # stable models analysed without estimates are not unstable
+                       headline=("no Cholesky estimates to draw:",) if rounds.stable else _NO_MODEL)
     ax.set_xlabel("index l")
     _index_axis(ax)
     ax.set_ylabel(f"{plain_text(player)}: ratio to the first")
