@@ -85,7 +85,7 @@ def test_a_round_without_a_best_response_is_named():
     fig = plot_spectra(analysis)
     assert all(not _notes(ax) for ax in fig.axes[0:3])  # the minimiser has all three rounds
     for ax in fig.axes[3:6]:
-        assert _notes(ax) == ["round 3: no best response, the run ended"]
+        assert _notes(ax) == ["round 3: no best response (the run had ended)"]
 
 
 def test_missing_rounds_are_joined_into_ranges():
@@ -93,7 +93,7 @@ def test_missing_rounds_are_joined_into_ranges():
     round "rounds"."""
     found = AnalysedRounds("p", 9, stable=(2, 6), cholesky=(2,), unstable=(1, 3, 4, 5), absent=(9,))
     assert found.missing() == ("rounds 1, 3-5: model not Schur stable, no Gramians",
-                               "round 9: no best response, the run ended")
+                               "round 9: no best response (the run had ended)")
     assert found.missing(cholesky=True)[1] == "round 6: no Cholesky estimates (not computed)"
 
 

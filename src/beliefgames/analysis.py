@@ -663,7 +663,7 @@ class AnalysedRounds:
         if without:
             lines.append(f"{_round_ranges(without)}: no Cholesky estimates (not computed)")
         if self.absent:
-            lines.append(f"{_round_ranges(self.absent)}: no best response, the run ended")
+            lines.append(f"{_round_ranges(self.absent)}: no best response (the run had ended)")
         return tuple(lines)
 
 
