@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 
 from ..analysis import analyse_dynamics, analysed_rounds, most_analysed_player
-from ..dynamics import MAX_ROUNDS, DynamicsResult, Iteration, Step, best_response_dynamics, full_order_plan, \
-    interrupted_result
+from ..dynamics import MAX_ROUNDS, ORDER_LIMIT, DynamicsResult, Iteration, Step, best_response_dynamics, \
+    full_order_plan, interrupted_result
 from ..errors import BeliefGamesError, InvalidGameError, UnboundedGameError
 from ..evaluation import check_horizon, cost_scale, evaluate, horizon_seconds
 from ..examples import PLANAR_POSITIONS
@@ -95,36 +95,93 @@ def add_run(sub: Any) -> None:
     run.add_argument("--plot", action="store_true",
                      help="also draw DIR/dynamics.png/.pdf (costs, certificate and orders against the round) and, "
                           "with --analyse, DIR/spectra (Gramian eigenvalues and Hankel singular values of every "
-                          "player's belief models) and DIR/cholesky (Cholesky estimates of the models of the player with the "
-                          "most Schur-stable ones)")
+                          "player's belief models) and DIR/cholesky (Cholesky estimates of the models of the player "
+                          "with the most Schur-stable ones)")
     run.add_argument("--quiet", "-q", action="store_true", help="print only the summary")
     run.set_defaults(handler=run_command, draws_with_out=False,
                      outputs=("result.json", "dynamics.png", "dynamics.pdf", "spectra.png", "spectra.pdf",
                               "cholesky.png", "cholesky.pdf"))
 
 
-_HEADER = f"{'k':>3} {'order_min':>9} {'order_max':>9} {'cost_min':>18} {'cost_max':>18} {'gap':>11} {'seconds':>8}"
+# --- the table `run` prints as the steps finish ------------------------------------------------------
+# Rows are printed as they come, so every column's width is fixed before the first one: from its header
+# word and the widest text its values can have (the rounds asked for, the players' names, the largest
+# orders the run can reach, the widest text of each number format).  Numbers are right-aligned, names
+# left-aligned; each number keeps its format (its digits), and a value wider than its column (a step of
+# more than 2.7 hours) widens its row rather than lose a digit.
+
+#: The formats of the table's numbers: zero-sum costs, N-player costs, the gap and the gains, seconds.
+_COST_ZERO_SUM, _COST, _GAP, _SECONDS = ".12g", ".9g", ".3e", ".3f"
+#: The longest step (or iteration) the seconds column is wide enough for.
+_WIDEST_SECONDS = 9999.999
 
 
-def _row(it: Iteration) -> str:
-    return (f"{it.k:>3} {it.order_min:>9} {it.order_max:>9} {it.cost_min:>18.12g} "
-            f"{it.cost_max:>18.12g} {it.gap:>11.3e} {it.seconds:>8.3f}")
+def _widest(spec: str) -> int:
+    """The most characters ``spec`` prints for a number with a two-digit exponent (``|x|`` from 1e-99 to
+    1e99, negative ones included): the fixed notation that ``g`` uses down to 1e-4 is as long as its
+    exponent notation."""
+    return max(len(format(-(1 + 1 / 9) * 10.0**e, spec)) for e in range(-99, 100))
 
 
-def _step_header(game: Game) -> str:
-    costs = " ".join(f"{'J_' + name:>14}" for name in game.names)
-    return f"{'k':>3} {'player':>8} {'orders':>16} {costs} {'improvement':>12} {'seconds':>8}"
+class _Table:
+    """Columns ``(header word, width, "<" or ">")``: the header line and the rows of the `run` table."""
+
+    def __init__(self, columns: list[tuple[str, int, str]]) -> None:
+        self.columns = [(word, max(width, len(word)), align) for word, width, align in columns]
+
+    def header(self) -> str:
+        return self.line([word for word, _, _ in self.columns])
+
+    def line(self, cells: list[str]) -> str:
+        return " ".join(f"{cell:{align}{width}}" for cell, (_, width, align) in zip(cells, self.columns))
 
 
-def _step_row(step: Step) -> str:
+def _largest_orders(game: Game, rounds: int, first: str | None, schedule: str) -> dict[str, int]:
+    """The largest order each player's strategy can reach in ``rounds`` rounds: its full order
+    (:func:`~beliefgames.dynamics.full_order_plan`; compressed and bounded-order runs play at most that),
+    and :data:`~beliefgames.dynamics.ORDER_LIMIT` for all once a full-order step would be refused (a
+    compressed run goes on, each best response below the limit)."""
+    plan = full_order_plan(game, min(rounds, ORDER_LIMIT), first=first, schedule=schedule)
+    if plan.refused is not None:
+        return {name: ORDER_LIMIT for name in game.names}
+    largest = {name: 0 for name in game.names}
+    for _, player, size in plan.orders:
+        largest[player] = max(largest[player], size)
+    return largest
+
+
+def _run_table(game: Game, rounds: int | None, first: str | None = None, schedule: str = "sequential") -> _Table:
+    """The columns of the table of a run of at most ``rounds`` rounds (:data:`MAX_ROUNDS` if None): one
+    row per iteration for the zero-sum game, one per best response otherwise."""
+    rounds = MAX_ROUNDS if rounds is None else rounds
+    largest = _largest_orders(game, rounds, first, schedule)
+    k = ("k", len(str(rounds)), ">")
+    seconds = ("seconds", len(format(_WIDEST_SECONDS, _SECONDS)), ">")
+    if game.zero_sum:
+        order = len(str(max(largest.values())))
+        cost = _widest(_COST_ZERO_SUM)
+        return _Table([k, ("order_min", order, ">"), ("order_max", order, ">"), ("cost_min", cost, ">"),
+                       ("cost_max", cost, ">"), ("gap", _widest(_GAP), ">"), seconds])
+    names = [printable(name) for name in game.names]
+    orders = len("/".join(str(largest[name]) for name in game.names))
+    costs = [(f"J_{name}", max(_widest(_COST), len("unstable")), ">") for name in names]
+    return _Table([k, ("player", max(map(len, names)), "<"), ("orders", orders, ">"), *costs,
+                   ("improvement", max(_widest(_GAP), len("n/a")), ">"), seconds])
+
+
+def _row(table: _Table, it: Iteration) -> str:
+    return table.line([str(it.k), str(it.order_min), str(it.order_max), format(it.cost_min, _COST_ZERO_SUM),
+                       format(it.cost_max, _COST_ZERO_SUM), format(it.gap, _GAP), format(it.seconds, _SECONDS)])
+
+
+def _step_row(table: _Table, step: Step) -> str:
     orders = "/".join(str(step.orders[name]) for name in step.orders)
-    costs = " ".join(f"{'unstable':>14}" if step.costs is None else f"{step.costs[name]:>14.9g}"
-                     for name in step.orders)
-    gain = "n/a" if step.improvement is None else f"{step.improvement:.3e}"
-    return f"{step.k:>3} {step.player:>8} {orders:>16} {costs} {gain:>12} {step.seconds:>8.3f}"
+    costs = ["unstable" if step.costs is None else format(step.costs[name], _COST) for name in step.orders]
+    gain = "n/a" if step.improvement is None else format(step.improvement, _GAP)
+    return table.line([str(step.k), printable(step.player), orders, *costs, gain, format(step.seconds, _SECONDS)])
 
 
-def _printer(game: Game, quiet: bool) -> Any:
+def _printer(game: Game, table: _Table, quiet: bool) -> Any:
     """callback(step) printing the zero-sum iterations or the steps of a general game as they finish."""
     pending: list[Step] = []
 
@@ -132,11 +189,11 @@ def _printer(game: Game, quiet: bool) -> Any:
         if quiet:
             return
         if not game.zero_sum:
-            print(_step_row(step), flush=True)
+            print(_step_row(table, step), flush=True)
             return
         pending.append(step)
         if len(pending) == 2:
-            print(_row(Iteration.from_steps(game, pending)), flush=True)
+            print(_row(table, Iteration.from_steps(game, pending)), flush=True)
             pending.clear()
 
     return show
@@ -166,11 +223,12 @@ def run_command(args: argparse.Namespace) -> int:
     if settings["compression"] == "none" and args.max_order is None:
         _say_full_order_cost(game, args)
     _say_horizon_cost(game, args.iterations)
+    table = _run_table(game, args.iterations, args.first, args.schedule)
     if not args.quiet:
-        print(_HEADER if game.zero_sum else _step_header(game), flush=True)
+        print(table.header(), flush=True)
     done: list[Step] = []
     stopping = threading.Event()
-    show = _printer(game, args.quiet)
+    show = _printer(game, table, args.quiet)
 
     def record(step: Step) -> None:  # in the worker thread
         if stopping.is_set():  # the main thread has stopped: end the worker quietly
