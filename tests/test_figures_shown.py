@@ -259,3 +259,24 @@ def test_the_k_column_is_as_wide_as_the_rounds_asked_for():
             for k in (1, 999, 1000, 10**6)]
     _assert_aligned(table.header(), rows)
     assert rows[2].split()[:4] == ["1000", "2000", "2000", "-1.5e-10"]
+
+
+def test_the_orders_column_holds_the_largest_orders_the_run_can_reach():
+    """Bug caught (in the making): widths from the full orders of the rounds before a full-order step
+    is refused (round 5 of two-pursuers, order 2000+), although a compressed run goes on to any order
+    below the limit; and a step's orders wider than the column.  Without -k, three players: every
+    order up to the limit fits."""
+    from beliefgames.cli import run as cli_run
+    from beliefgames.dynamics import ORDER_LIMIT
+
+    table = cli_run._run_table(bg.examples.two_pursuers(), None)
+    step = SimpleNamespace(k=100, player="p1", orders=dict.fromkeys(("p1", "p2", "e"), ORDER_LIMIT),
+                           costs={"p1": -1e-10, "p2": 1.0, "e": 2.0}, improvement=None, seconds=0.5)
+    _assert_aligned(table.header(), [cli_run._step_row(table, step)], left=(1,))
+    game = bg.examples.scalar_game()  # two players: the orders of 12 rounds at full order are known
+    table = cli_run._run_table(game, 12)
+    plan = bg.dynamics.full_order_plan(game, 12)
+    largest = {name: max(size for _, who, size in plan.orders if who == name) for name in game.names}
+    assert largest == {"p1": 23, "p2": 24}
+    step = SimpleNamespace(k=12, player="p2", orders=largest, costs=None, improvement=1e-3, seconds=0.5)
+    _assert_aligned(table.header(), [cli_run._step_row(table, step)], left=(1,))
