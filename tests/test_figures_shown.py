@@ -280,3 +280,25 @@ def test_the_orders_column_holds_the_largest_orders_the_run_can_reach():
     assert largest == {"p1": 23, "p2": 24}
     step = SimpleNamespace(k=12, player="p2", orders=largest, costs=None, improvement=1e-3, seconds=0.5)
     _assert_aligned(table.header(), [cli_run._step_row(table, step)], left=(1,))
+
+
+# --- item 2: a study's figure is titled with the game file's name ------------------------------------
+
+@pytest.mark.parametrize("command, extra", [("information", ["-k", "2"]), ("horizon", ["--horizons", "2", "-k", "2"])])
+def test_a_study_figure_is_titled_with_the_file_name_not_its_path(tmp_path, capsys, monkeypatch, command, extra):
+    """Bug caught: `information /abs/dir/game.toml --out DIR` titled its panel with the file's absolute
+    path (the directories of the researcher's machine in a figure meant for a paper).  Now the title is
+    the file's name, drawn verbatim ($ escaped for matplotlib's mathtext)."""
+    import beliefgames.paper.studies as studies
+
+    drawn = []
+    monkeypatch.setattr(studies, "save", lambda fig, out, name: drawn.append(fig) or [])
+    folder = tmp_path / "private projects"
+    folder.mkdir()
+    path = folder / "paper $1.toml"
+    bg.io.save_game(bg.examples.paper_game(), path)
+    assert cli.main([command, str(path.resolve()), *extra, "--out", str(tmp_path / "out")]) == 0
+    capsys.readouterr()
+    (fig,) = drawn
+    assert fig.axes[0].get_title() == r"paper \$1.toml"  # shown as "paper $1.toml"
+    assert all("private projects" not in ax.get_title() for ax in fig.axes)

@@ -230,7 +230,8 @@ def game_of(args: argparse.Namespace) -> Game:
 
 
 def study_sources(args: argparse.Namespace) -> list[tuple[str, Game]]:
-    """(name, game) for the files and examples given; by default the paper's example and pursuit-evasion."""
-    sources = [(str(path), load_game(path)) for path in args.game_file]
+    """(name, game) for the files and examples given; by default the paper's example and pursuit-evasion.
+    A file's study is named by the file's name, not its path (the title of its figure: no directories)."""
+    sources = [(Path(path).name, load_game(path)) for path in args.game_file]
     sources += [(name, EXAMPLES[name]()) for name in (args.example or [])]
     return sources or [(name, EXAMPLES[name]()) for name in ("paper", "pursuit-evasion")]
