@@ -302,3 +302,18 @@ def test_a_study_figure_is_titled_with_the_file_name_not_its_path(tmp_path, caps
     (fig,) = drawn
     assert fig.axes[0].get_title() == r"paper \$1.toml"  # shown as "paper $1.toml"
     assert all("private projects" not in ax.get_title() for ax in fig.axes)
+
+
+def test_the_index_labels_of_large_models_do_not_run_into_each_other():
+    """Bug caught: the spectra of two-pursuers at full order (orders up to 176) had ten index ticks on
+    each narrow panel, whose labels ran together ("100120140160180")."""
+    result = bg.best_response_dynamics(bg.examples.two_pursuers(), 3, compression="none")
+    fig = plot_spectra(analyse_dynamics(result, cholesky=False))
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes[-4:-1]:  # the bottom row, whose index axis is labelled
+        boxes = [t.get_window_extent(renderer) for t in ax.get_xticklabels() if t.get_text()
+                 and ax.get_xlim()[0] <= t.get_position()[0] <= ax.get_xlim()[1]]
+        assert len(boxes) >= 3
+        gaps = [b.x0 - a.x1 for a, b in zip(boxes, boxes[1:])]  # pixels between neighbouring labels
+        assert min(gaps) >= 4, [t.get_text() for t in ax.get_xticklabels()]  # a space at least (1 px before)

@@ -343,7 +343,9 @@ def _missing_note(ax, missing, width=50):
 def _index_axis(ax):
     from matplotlib.ticker import MaxNLocator
 
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # l indexes eigenvalues: whole numbers
+    # l indexes eigenvalues: whole numbers, as many ticks as the panel's width holds ("auto"; a fixed 10
+    # ran the labels of orders above 100 into each other on the narrow spectra panels)
+    ax.xaxis.set_major_locator(MaxNLocator(nbins="auto", integer=True))
 
 
 #: How far below the round-off floor the spectra are drawn (values there are not resolved).
