@@ -315,5 +315,5 @@ def test_the_index_labels_of_large_models_do_not_run_into_each_other():
         boxes = [t.get_window_extent(renderer) for t in ax.get_xticklabels() if t.get_text()
                  and ax.get_xlim()[0] <= t.get_position()[0] <= ax.get_xlim()[1]]
         assert len(boxes) >= 3
-        gaps = [b.x0 - a.x1 for a, b in zip(boxes, boxes[1:])]  # pixels between neighbouring labels
+        gaps = [b.x0 - a.x1 for a, b in zip(boxes[:-1], boxes[1:], strict=True)]  # pixels between neighbours
         assert min(gaps) >= 4, [t.get_text() for t in ax.get_xticklabels()]  # a space at least (1 px before)
