@@ -25,7 +25,7 @@ import numpy as np
 from .errors import InvalidGameError
 from .validation import check_count as check_count
 from .validation import check_dimensions as check_dimensions
-from .validation import check_horizon_value, check_symmetric, matrix, real_matrix, side
+from .validation import check_horizon_value, check_sample_time, check_symmetric, matrix, real_matrix, side
 from .validation import check_player_name as check_player_name
 from .validation import check_players as check_players
 from .validation import check_tolerance as check_tolerance
@@ -185,6 +185,10 @@ class Game:
         Mean and covariance of the initial state.  Default 0 and, with a horizon, I (the prior then
         enters the cost), without one 0 (the ergodic costs do not depend on it; simulations start
         from it).
+    sample_time : float, optional
+        The sampling period of the discrete-time plant, where one is known (python-control's ``dt``;
+        :func:`~beliefgames.interop.game_from_statespace` keeps the plant's).  Data only: no result
+        depends on it, and game files do not hold it.
 
     Raises
     ------
@@ -202,12 +206,14 @@ class Game:
     """
 
     def __init__(self, A: ArrayLike, W: ArrayLike, players: Mapping[str, PlayerSpec], *, horizon: int | None = None,
-                 x0_mean: ArrayLike | None = None, X0: ArrayLike | None = None) -> None:
-        self._setup(A, W, players, x0_mean, X0, checked=False, horizon=horizon)
+                 x0_mean: ArrayLike | None = None, X0: ArrayLike | None = None,
+                 sample_time: float | None = None) -> None:
+        self._setup(A, W, players, x0_mean, X0, checked=False, horizon=horizon, sample_time=sample_time)
 
     # -- construction --------------------------------------------------------------------
-    def _setup(self, A, W, players, x0_mean, X0, checked, horizon=None):
+    def _setup(self, A, W, players, x0_mean, X0, checked, horizon=None, sample_time=None):
         self._horizon = check_horizon_value(horizon)
+        self._sample_time = check_sample_time(sample_time, "sample_time (the sampling period)")
         explicit_X0 = X0 is not None
         A = real_matrix(A, "A (the state matrix)")
         n = side(A, 0)
@@ -350,6 +356,11 @@ class Game:
     def horizon(self) -> int | None:
         """The finite horizon T, or None for the stationary (average-cost) game."""
         return self._horizon
+
+    @property
+    def sample_time(self) -> float | None:
+        """The sampling period of the plant, or None where it is not known (python-control's ``dt = True``)."""
+        return self._sample_time
 
     @property
     def players(self) -> Mapping[str, PlayerSpec]:
@@ -504,7 +515,8 @@ class Game:
     def _arguments(self):
         """The constructor's arguments that rebuild this game (defaults left to the constructor)."""
         return {"A": self._A, "W": self._W, "players": dict(self._players), "horizon": self._horizon,
-                "x0_mean": self._x0_mean, "X0": self._X0 if self._x0_given else None}
+                "x0_mean": self._x0_mean, "X0": self._X0 if self._x0_given else None,
+                "sample_time": self._sample_time}
 
     def __reduce__(self):
         """Pickling rebuilds the game through its validating constructor: an unpickled game is
@@ -512,7 +524,8 @@ class Game:
         return (_rebuild, (type(self), self._arguments()))
 
     def replace(self, **changes: Any) -> Game:
-        """A validated copy with some data changed (``A``, ``W``, ``players``, ``horizon``, ``x0_mean``, ``X0``).
+        """A validated copy with some data changed (``A``, ``W``, ``players``, ``horizon``, ``x0_mean``, ``X0``,
+        ``sample_time``).
 
         Parameters
         ----------
@@ -597,6 +610,8 @@ class LQGame(Game):
         Terminal weight ``x_T' Qf x_T`` of a finite-horizon game (positive semidefinite; default 0).
     horizon : int, optional
         A finite horizon T (the cost is then the expected total over t = 0..T-1 plus the terminal term).
+    sample_time : float, optional
+        The sampling period of the plant where one is known (data only, as in :class:`Game`).
 
     Examples
     --------
@@ -610,7 +625,7 @@ class LQGame(Game):
     def __init__(self, A: ArrayLike, B1: ArrayLike, B2: ArrayLike, C1: ArrayLike, C2: ArrayLike, W: ArrayLike,
                  V1: ArrayLike, V2: ArrayLike, Q: ArrayLike, R1: ArrayLike, R2: ArrayLike, D12: ArrayLike | None = None,
                  D21: ArrayLike | None = None, x0_mean: ArrayLike | None = None, X0: ArrayLike | None = None,
-                 Qf: ArrayLike | None = None, horizon: int | None = None) -> None:
+                 Qf: ArrayLike | None = None, horizon: int | None = None, sample_time: float | None = None) -> None:
         what = {name: f"{name} ({_LQ_DESCRIPTION[name]})" for name in _LQ_SHAPES}
         M: dict[str, Any] = {
             name: real_matrix(value, what[name])
@@ -638,7 +653,7 @@ class LQGame(Game):
                               R={"min": _frozen(-M["R1"]), "max": _frozen(-M["R2"])}, D={"min": M["D21"]},
                               Qf=_frozen(-M["Qf"])),
         }
-        self._setup(M["A"], M["W"], players, x0_mean, M["X0"], checked=True, horizon=horizon)
+        self._setup(M["A"], M["W"], players, x0_mean, M["X0"], checked=True, horizon=horizon, sample_time=sample_time)
         object.__setattr__(self, "_matrices", {**M, "x0_mean": self._x0_mean, "X0": self._X0, "horizon": self._horizon})
 
     def __getattr__(self, name: str) -> Any:
@@ -679,7 +694,7 @@ class LQGame(Game):
         return {name: self._matrices[name] for name in LQ_KEYS}
 
     def _arguments(self):
-        data = self.matrices()
+        data: dict[str, Any] = {**self.matrices(), "sample_time": self._sample_time}
         if not self._x0_given:
             data["X0"] = None  # the default follows the horizon (0 stationary, I finite)
         return data
@@ -701,10 +716,10 @@ class LQGame(Game):
         InvalidGameError
             If a name is not one of :data:`LQ_KEYS`, or the new game is malformed.
         """
-        unknown = sorted(set(changes) - set(LQ_KEYS))
+        unknown = sorted(set(changes) - set(LQ_KEYS) - {"sample_time"})
         if unknown:
             raise InvalidGameError(f"unknown matrix name(s) {', '.join(map(repr, unknown))}; "
-                                   f"an LQGame has {', '.join(LQ_KEYS)}")
+                                   f"an LQGame has {', '.join(LQ_KEYS)} (and sample_time)")
         data = self._arguments()
         data.update(changes)
         return LQGame(**data)

@@ -17,7 +17,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from .errors import InvalidGameError
-from .validation import check_count, real_array
+from .validation import check_count, check_sample_time, real_array
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, TypeAlias
 from numpy.typing import ArrayLike
@@ -133,6 +133,10 @@ class LinearStrategy:
         Whose strategy this is (checked against the game when evaluated).
     model : BeliefModel, optional
         The belief model the strategy was built from, for best responses.
+    sample_time : float, optional
+        The sampling period, where one is known (python-control's ``dt``:
+        :func:`~beliefgames.interop.strategy_from_statespace` keeps the system's, and
+        :meth:`to_statespace` writes it back).  Data only, not saved in result files.
 
     Notes
     -----
@@ -154,8 +158,10 @@ class LinearStrategy:
     player: str | None = None
     model: BeliefModel | None = None
     xi0: np.ndarray | None = None
+    sample_time: float | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "sample_time", check_sample_time(self.sample_time, "strategy sample_time"))
         for name in ("F", "G", "H"):
             object.__setattr__(self, name, _frozen_array(getattr(self, name), f"strategy matrix {name}"))
         lead = self.F.shape[:-2]
@@ -337,30 +343,48 @@ class LinearStrategy:
                 f"player {player!r}'s strategy is time-varying over {self.horizon} stages but the game's horizon is "
                 f"{game.horizon if game.horizon is not None else 'infinite (stationary)'}")
 
-    def to_statespace(self, dt: bool | float = True) -> Any:
-        """This strategy as a discrete-time ``control.StateSpace`` from y to u (``dt=True``: unspecified
-        step), with the feedthrough J as its D (needs python-control, an optional dependency).
+    def to_statespace(self, dt: bool | float | None = None) -> Any:
+        """This strategy as a discrete-time ``control.StateSpace`` from y to u, with the feedthrough J as
+        its D (needs python-control, an optional dependency).
 
         Parameters
         ----------
-        dt : True or float
-            The sampling time (True: discrete with an unspecified period).
+        dt : float or True, optional
+            The sampling period (python-control's ``dt``; True: discrete with an unspecified period).
+            By default the strategy's own :attr:`sample_time`, else True; for a best response of a game
+            whose sampling period is known, pass ``game.sample_time``.
 
         Returns
         -------
         control.StateSpace
+            ``ss(F, G, H, J or 0, dt)``.
 
         Raises
         ------
         InvalidGameError
-            If python-control is not installed.
+            If python-control is not installed, the strategy is time-varying (a finite horizon's), or
+            ``dt`` is not a sampling period (0 would make a continuous-time system).
+
+        Examples
+        --------
+        >>> import beliefgames as bg
+        >>> game = bg.examples.paper_game()
+        >>> s = bg.best_response(game, "min", bg.LinearStrategy.zero("max", game))
+        >>> s.to_statespace(0.1).dt, s.to_statespace().dt
+        (0.1, True)
         """
         try:
             import control  # optional: imported only when asked for
         except ImportError:
             raise InvalidGameError("this needs python-control: pip install control") from None
+        if self.horizon is not None:
+            raise InvalidGameError(f"a time-varying strategy (a finite horizon's {self.horizon} stages) has no "
+                                   "control.StateSpace; convert one stage's matrices (F[t], G[t], H[t]) instead")
+        period = check_sample_time(dt, "dt (the sampling period)")
+        if dt is None:
+            period = self.sample_time
         D = self.J if self.J is not None else np.zeros((self.n_controls, self.n_measurements))
-        return control.ss(self.F, self.G, self.H, D, dt)
+        return control.ss(self.F, self.G, self.H, D, True if period is None else period)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-list form for JSON, read back by :meth:`from_dict` (the sizes are kept, so that empty

@@ -34,8 +34,8 @@ from .errors import InvalidGameError, ResourceLimitError
 __all__ = ["MAX_ENTRY", "MAX_DIMENSION", "MAX_PLAYERS", "MAX_NAME_LENGTH", "MAX_NESTING", "SYMMETRY_RTOL",
            "WELL_POSED_RCOND", "INFORMATION", "SCHEDULES", "COMPRESSIONS", "real_array", "real_matrix", "matrix",
            "frozen_matrix", "side", "relative_asymmetry", "check_symmetric", "check_dimensions", "check_count",
-           "count_kind", "check_tolerance", "tolerance_kind", "check_horizon_value", "check_choice",
-           "random_generator", "check_players", "check_player_name", "printable"]
+           "count_kind", "check_tolerance", "tolerance_kind", "check_horizon_value", "check_sample_time",
+           "check_choice", "random_generator", "check_players", "check_player_name", "printable"]
 
 # --- limits ---------------------------------------------------------------------------------------
 
@@ -547,6 +547,41 @@ def check_tolerance(value: Any, what: str, *, positive: bool = False) -> float:
     if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not math.isfinite(value)
             or value < 0 or (positive and value == 0)):
         raise InvalidGameError(f"{what} must be {tolerance_kind(positive)}, not {value!r}")
+    return float(value)
+
+
+def check_sample_time(value: Any, what: str = "the sampling time") -> float | None:
+    """A discrete-time system's sampling period: None (not known) or a finite number > 0.
+
+    python-control's ``dt`` is the same thing: its ``True`` (discrete with an unspecified period) is
+    read as None here and written back as ``True``; ``0`` and ``False`` (continuous time), negative,
+    infinite or NaN periods, and strings are refused.
+
+    Parameters
+    ----------
+    value : float, int, 0-d ndarray, True or None
+    what : str, optional
+        Names the value in the message.
+
+    Returns
+    -------
+    float or None
+
+    Raises
+    ------
+    InvalidGameError
+        Naming ``what`` and the value.
+    """
+    if value is None or value is True or (isinstance(value, np.bool_) and bool(value)):
+        return None
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not math.isfinite(value)
+            or value <= 0):
+        zero = value is False or (isinstance(value, numbers.Real) and value == 0)
+        why = " (0 is continuous time; these systems are discrete-time)" if zero else ""
+        raise InvalidGameError(f"{what} must be a finite number > 0 (the sampling period) or True (discrete time "
+                               f"with an unspecified period), not {value!r}{why}")
     return float(value)
 
 
