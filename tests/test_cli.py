@@ -397,7 +397,8 @@ def test_reduce_and_simulate_run_until_converged_like_run(tmp_path):
 
 def test_reduce_and_simulate_report_failed_dynamics_like_run(tmp_path):
     """Dynamics that fail inside `reduce` or `simulate` exit 1 with the located error (as `run`
-    does), not 2 (bad input); `simulate` without -k or --tol is a quick look of 6 rounds."""
+    does), not 2 (bad input); `simulate` without -k or --tol runs until converged, as `run` and
+    `best_response_dynamics(game)` do (it was a quick look of 6 rounds)."""
     game_file = tmp_path / "g.toml"
     game_file.write_text(bg.game_to_toml(bg.examples.paper_game().replace(R2=[[-1.0]])))
     for command in (["reduce", game_file, "--orders", "1"],
@@ -405,4 +406,7 @@ def test_reduce_and_simulate_report_failed_dynamics_like_run(tmp_path):
         proc = run_cli(*command)
         assert proc.returncode == 1 and "the dynamics failed: iteration 1, player 'max'" in proc.stderr
     proc = run_cli("simulate", "--example", "paper", "--steps", 20, "--runs", 2, "--out", tmp_path / "q")
-    assert proc.returncode == 0 and json.loads((tmp_path / "q" / "simulation.json").read_text())["iterations"] == 6
+    converged = bg.best_response_dynamics(bg.examples.paper_game()).rounds
+    assert converged != 6
+    assert proc.returncode == 0
+    assert json.loads((tmp_path / "q" / "simulation.json").read_text())["iterations"] == converged

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import os
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -497,14 +498,20 @@ def figure_reduce(rows: Sequence[OrderResult], value: float, game: Game, profile
 
 
 def figure_simulation(sim: Simulation, beliefs: Mapping[str, Beliefs | None], out: str | os.PathLike,
-                      labels: Sequence[str] | None = None, shown_steps: int = 200) -> list[Path]:
-    """Run 0's states with every best responder's estimate (±1 sigma), and the running average costs.
+                      labels: Sequence[str] | None = None, shown_steps: int = 200,
+                      missing: Mapping[str, str] | None = None) -> list[Path]:
+    """Run 0's states with every player's estimate (±1 sigma), and the costs over all runs.
 
-    ``beliefs`` maps player names to :class:`~beliefgames.simulation.Beliefs` (or None for a strategy
-    without a belief model).  The state panels show the first ``shown_steps`` steps (a long run is
-    unreadable at full length); the cost panel shows, after the burn-in, each player's running
-    average over the runs with its 95 % band, which converges to the analytic cost (dashed).  For a
-    zero-sum game the cost panel shows J; otherwise every player's cost.
+    ``beliefs`` maps player names to :class:`~beliefgames.simulation.Beliefs`
+    (:func:`~beliefgames.simulation.player_beliefs`), or None for a player whose estimates are not
+    drawn; the figure says, in words, why (``missing[name]``, or that its strategy keeps no belief
+    model), and which estimates were rebuilt.  The state panels show the first ``shown_steps`` steps (a
+    long run is unreadable at full length).  The cost panel of a stationary game shows, after the
+    burn-in, each player's running average over the runs with its 95 % band, which converges to the
+    analytic cost (dashed).  For a finite horizon it shows what is compared there, totals: the running
+    total (the cost of the stages before t, at t = T with the terminal cost) with its band, which ends at
+    the Monte Carlo total, against the exact expected total (dashed); the values per stage (total / T)
+    are in the legend.  For a zero-sum game the cost panel shows J; otherwise every player's cost.
 
     Parameters
     ----------
@@ -515,6 +522,8 @@ def figure_simulation(sim: Simulation, beliefs: Mapping[str, Beliefs | None], ou
     labels : sequence of str, optional
         The state components' names (default x1, x2, ...).
     shown_steps : int
+    missing : mapping of str to str, optional
+        Why a player's estimates are not drawn (default: its strategy keeps no belief model).
 
     Returns
     -------
@@ -538,16 +547,44 @@ def figure_simulation(sim: Simulation, beliefs: Mapping[str, Beliefs | None], ou
             if b is None:
                 continue
             mean, sd = b.state[0, :shown, i], np.sqrt(b.state_cov[:shown, i, i])
-            ax.plot(T, mean, color=color, lw=0.9, label=f"{plain_text(role.get(name, name))}'s estimate ±1σ")
+            rebuilt = " (rebuilt)" if b.rebuilt else ""
+            ax.plot(T, mean, color=color, lw=0.9, label=f"{plain_text(role.get(name, name))}'s estimate ±1σ{rebuilt}")
             ax.fill_between(T, mean - sd, mean + sd, color=color, alpha=0.15)
         ax.set_ylabel(labels[i])
         if i < n - 1:
             ax.tick_params(labelbottom=False)
-    axes[-1].set_xlabel("time step t")
+    axes[-1].set_xlabel("time step t" if game.horizon is None else "stage t")
     axes[0].legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=4, frameon=False)  # above: no curve hidden
-    _running_costs(fig.add_subplot(grid[n]), sim)
+    cost_axes = fig.add_subplot(grid[n])
+    if game.horizon is None:
+        _running_costs(cost_axes, sim)
+    else:
+        _running_totals(cost_axes, sim)
+    note = _beliefs_note(beliefs, missing or {}, role)
     fig.tight_layout()
+    if note:  # under the cost panel's legend; bbox_inches="tight" keeps it in the file
+        fig.text(0.01, -0.01, note, ha="left", va="top", fontsize=8, color="0.25")
     return save(fig, out, "simulation_states")
+
+
+def _beliefs_note(beliefs, missing, role):
+    """In words: which estimates were rebuilt, and why a player has none."""
+    def who(name):
+        return f"the {role[name]}" if name in role else plain_text(name)
+
+    lines = []
+    rebuilt = [name for name, b in beliefs.items() if b is not None and b.rebuilt]
+    if rebuilt:
+        lines.append(f"rebuilt estimates ({', '.join(who(name) for name in rebuilt)}): the strategy keeps no belief "
+                     "model (compressed to round-off, reduced or given), so the estimate is that of the Kalman "
+                     "predictor of its best response to the others' strategies, run on its own simulated "
+                     "measurements and inputs")
+    for name, b in beliefs.items():
+        if b is None:
+            why = missing.get(name, "its strategy keeps no belief model; beliefgames.simulation.player_beliefs "
+                                    "rebuilds the estimates (or --full-order keeps the models)")
+            lines.append(f"no estimates of {who(name)} drawn: {plain_text(why)}")
+    return "\n".join(textwrap.fill(line, 140) for line in lines)
 
 
 def _running_costs(ax, sim):
@@ -569,6 +606,29 @@ def _running_costs(ax, sim):
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=2, frameon=False)  # below: hides no curve
 
 
+def _running_totals(ax, sim):
+    """A finite horizon: the running total of each shown cost against the exact expected total."""
+    game = sim.game
+    T = game.horizon
+    shown = game.names[:1] if game.zero_sum else game.names
+    t = np.arange(sim.steps + 1)
+    totals, bands, ci = sim.running_totals, sim.running_total_ci95s, sim.total_ci95s
+    for name, color in zip(shown, _COLORS[2:] if game.zero_sum else _COLORS):
+        who = "J" if game.zero_sum else f"J of {plain_text(name)}"
+        lo, hi = ci[name]
+        total = sim.total_costs[name]
+        ax.plot(t, totals[name], color, label=f"{who}, mean total of {sim.runs} runs: {total:.5g} [{lo:.5g}, "
+                                              f"{hi:.5g}]; per stage {total / T:.4g}")
+        ax.fill_between(t, bands[name][:, 0], bands[name][:, 1], color=color, alpha=0.2)
+        if sim.analytic_costs is not None:
+            exact = sim.analytic_costs[name]
+            ax.axhline(exact, color=color, ls="--", lw=1,
+                       label=f"{who}, exact expected total: {exact:.5g}; per stage {exact / T:.4g}")
+    ax.set_ylabel("cost of the stages before t\n(at T with the terminal cost;\nband and [ ]: 95 % confidence)")
+    ax.set_xlabel(f"stage t (horizon T = {T}: the totals are compared, stages plus terminal cost)")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=1, frameon=False)  # below: hides no curve
+
+
 def _ellipse(ax, center, cov, color, scale=2.0):
     lam, U = np.linalg.eigh(cov)
     angle = np.linspace(0, 2 * np.pi, 60)
@@ -581,9 +641,9 @@ def figure_positions(positions: Mapping[str, np.ndarray], belief_min: Beliefs | 
                      out: str | os.PathLike, zoom_steps: int = 150) -> list[Path]:
     """Absolute positions of pursuer and evader (run 0, dots at the start) with each player's
     estimate of the other: the whole run, and the first ``zoom_steps`` steps with 2-sigma covariance
-    ellipses (the panels' captions say which).  A player whose strategy has no belief model (a
-    compressed or reduced strategy, whose state is not an estimate of x: ``belief_*`` None) has no
-    estimate drawn, and the caption says so.
+    ellipses (the panels' captions say which).  Beliefs rebuilt for a strategy without a belief model
+    (:func:`~beliefgames.simulation.player_beliefs`) are labelled so; a player given without beliefs
+    (``belief_*`` None) has no estimate drawn, and the caption says so.
 
     Parameters
     ----------
@@ -605,15 +665,15 @@ def figure_positions(positions: Mapping[str, np.ndarray], belief_min: Beliefs | 
     estimates = []
     if belief_min is not None:  # the pursuer's estimate of the evader's position
         estimates.append((p - belief_min.state[0, :, :2], belief_min.state_cov, "C0",
-                          "pursuer's estimate of the evader"))
+                          "pursuer's estimate of the evader" + (" (rebuilt)" if belief_min.rebuilt else "")))
     if belief_max is not None:  # the evader's estimate of the pursuer's position
         estimates.append((e + belief_max.state[0, :, :2], belief_max.state_cov, "C3",
-                          "evader's estimate of the pursuer"))
+                          "evader's estimate of the pursuer" + (" (rebuilt)" if belief_max.rebuilt else "")))
     fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
     zoom = min(zoom_steps, p.shape[0])
     every = max(1, zoom // 10)
     missing = "" if len(estimates) == 2 else (
-        "\nestimates of strategies without a belief model (compressed or reduced) are not drawn")
+        "\nthe estimates of a player given without beliefs are not drawn (see simulation_states)")
     for ax, stop, title in ((axes[0], p.shape[0], f"whole run ({p.shape[0] - 1} steps)"),
                             (axes[1], zoom, f"first {zoom - 1} steps" + (f", 2σ ellipses every {every} steps"
                                                                           if estimates else ""))):

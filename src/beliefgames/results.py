@@ -439,7 +439,8 @@ class SavedResult:
         simulation.json, else the steps of result.json over the players (0 when the file says neither)."""
         rounds = self.data.get("iterations")  # result.json's "iterations" of a zero-sum run is its list of rows
         if type(rounds) is not int:
-            rounds = len(self.data.get("steps") or []) // len(self.game.names)
+            steps = self.data.get("steps")  # a list in result.json; simulation.json's is its number of time steps
+            rounds = len(steps) // len(self.game.names) if isinstance(steps, list) else 0
         return rounds
 
     def require_run(self, what: str) -> None:
@@ -703,7 +704,9 @@ def summary(path: PathLike) -> dict[str, Any]:
         (``{name: order}`` of the saved profile), and by kind: a run's ``status``, ``rounds``,
         ``costs`` (of the final profile), ``nash_conv`` (or ``nash_conv_reason``) and
         ``value_bracket``; a reduction's ``orders`` (order -> NashConv); a simulation's ``runs``,
-        ``steps`` and ``average_costs``; equilibria's ``count``, ``costs`` and ``nash_conv`` of each,
+        ``steps``, ``burn_in``, ``average_costs`` (per step) and ``analytic_costs`` (the exact costs: for a
+        finite horizon expected totals, with the Monte Carlo ``total_costs`` and ``total_ci95`` beside
+        them); equilibria's ``count``, ``costs`` and ``nash_conv`` of each,
         ``starts`` (outcome -> how many starts) and ``stopped_by``.
 
     Raises
@@ -733,7 +736,10 @@ def summary(path: PathLike) -> dict[str, Any]:
         out["orders"] = {row.get("order"): row.get("nash_conv") for row in data.get("orders", [])
                          if isinstance(row, dict)}
     elif saved.kind == "simulate":
-        out.update(runs=data.get("runs"), steps=data.get("steps"), average_costs=data.get("average_costs"))
+        out.update(runs=data.get("runs"), steps=data.get("steps"), burn_in=data.get("burn_in"),
+                   average_costs=data.get("average_costs"), analytic_costs=data.get("analytic_costs"))
+        if "total_costs" in data:  # a finite horizon: the exact costs are totals, compared with the totals
+            out.update(total_costs=data.get("total_costs"), total_ci95=data.get("total_ci95"))
     else:
         rows = [row for row in data.get("equilibria", []) if isinstance(row, dict)]
         tried = [row.get("outcome") for row in data.get("starts_tried") or [] if isinstance(row, dict)]

@@ -13,9 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .best_response import best_response
 from .errors import InvalidGameError, ResourceLimitError, require_zero_sum
 from .evaluation import evaluate
-from .linalg import quiet_overflow, psd_factor
+from .linalg import psd_factor, quiet_overflow, with_blas_threads
 from .results import save, simulation_record
 from .strategy import initial_state, profile_of
 from .validation import check_count, random_generator
@@ -27,7 +28,14 @@ if TYPE_CHECKING:
     from .game import Game
     from .strategy import LinearStrategy, ProfileLike
 
-__all__ = ["Simulation", "simulate", "initial_state", "Beliefs", "beliefs", "relative_start", "absolute_positions"]
+__all__ = ["Simulation", "simulate", "initial_state", "Beliefs", "beliefs", "player_beliefs", "relative_start",
+           "absolute_positions", "DEFAULT_STEPS", "DEFAULT_RUNS"]
+
+#: Time steps simulated when none are given, for a stationary game (a finite-horizon game runs its T
+#: stages); the default of ``beliefgames simulate --steps`` too.
+DEFAULT_STEPS = 1000
+#: Independent runs simulated when none are given; the default of ``beliefgames simulate --runs`` too.
+DEFAULT_RUNS = 200
 
 
 def _at(strategy, t):
@@ -101,10 +109,15 @@ class Simulation:
         The seed the noises were drawn with.
     x0_mean : ndarray or None
         The mean of the simulated initial state.
+    x0_cov : ndarray or None
+        The covariance of the simulated initial state.
 
-    The averages (``average_costs``, ``ci95s``, ``running_averages``, ``running_ci95s``) are
-    properties; a two-player zero-sum game also has the paper's names (``xi_min``, ``u_max``,
-    ``cost``, ``average_cost``, ``ci95``, ``analytic_cost``, ...), all about J = the first player's cost.
+    The averages (``average_costs``, ``ci95s``, ``running_averages``, ``running_ci95s``) and, the
+    measure of a finite horizon, the totals (``total_costs``, ``total_ci95s``, ``running_totals``,
+    ``running_total_ci95s``) are properties; a two-player zero-sum game also has the paper's names
+    (``xi_min``, ``u_max``, ``cost``, ``average_cost``, ``ci95``, ``analytic_cost``, ...), all about
+    J = the first player's cost.  For a finite horizon ``analytic_costs`` are expected totals: compare
+    them with the totals (the averages are per stage, about ``1/T`` of them).
     """
 
     game: Game
@@ -119,11 +132,44 @@ class Simulation:
     profile: dict[str, LinearStrategy] | None = None
     seed: int | None = None
     x0_mean: np.ndarray | None = None
+    x0_cov: np.ndarray | None = None
 
     # -- every player ----------------------------------------------------------------------
+    @property
+    def steps(self) -> int:
+        """Number of simulated time steps (the stages of a finite horizon)."""
+        return self.x.shape[1] - 1
+
     def _totals(self, k):
         total = self.costs[k].sum(axis=1)
         return total + self.terminal[k] if self.terminal is not None else total
+
+    def _cumulative(self, k):
+        """Each run's cost of the stages before t, for t = 0..T; at t = T the terminal cost is added."""
+        c = self.costs[k]
+        out = np.zeros((c.shape[0], c.shape[1] + 1))
+        np.cumsum(c, axis=1, out=out[:, 1:])
+        if self.terminal is not None:
+            out[:, -1] += self.terminal[k]
+        return out
+
+    @property
+    def running_totals(self) -> dict[str, np.ndarray]:
+        """``{name: [time]}``, t = 0..T: mean over runs of the cost of the stages before t; the last entry
+        adds the terminal cost ``x_T' Qf x_T`` of a finite horizon, so it is ``total_costs[name]``."""
+        return {k: self._cumulative(k).mean(axis=0) for k in self.costs}
+
+    @property
+    def running_total_ci95s(self) -> dict[str, np.ndarray]:
+        """``{name: [time, 2]}``: 95 % confidence band of ``running_totals`` (across runs); its last row is
+        ``total_ci95s[name]``."""
+        out = {}
+        for k in self.costs:
+            cumulative = self._cumulative(k)
+            mean = cumulative.mean(axis=0)
+            half = 1.96 * cumulative.std(axis=0, ddof=1) / np.sqrt(self.runs)
+            out[k] = np.stack([mean - half, mean + half], axis=1)
+        return out
 
     @property
     def total_costs(self) -> dict[str, float]:
@@ -251,9 +297,10 @@ def _check_memory(runs, steps, width):
             "with different seeds give the same precision)")
 
 
+@with_blas_threads  # many small products over the runs: BLAS threads only contend (linalg.blas_threads)
 @quiet_overflow  # a diverging closed loop shows as non-finite averages, written as null with the reason
-def simulate(game: Game, profile: ProfileLike, *rest: LinearStrategy, steps: int | None = None, runs: int = 100,
-             seed: Any = 0, x0_mean: ArrayLike | None = None, x0_cov: ArrayLike | None = None,
+def simulate(game: Game, profile: ProfileLike, *rest: LinearStrategy, steps: int | None = None,
+             runs: int = DEFAULT_RUNS, seed: Any = 0, x0_mean: ArrayLike | None = None, x0_cov: ArrayLike | None = None,
              burn_in: int | None = None) -> Simulation:
     """Simulate the real closed loop of a profile, batched over runs.
 
@@ -269,18 +316,24 @@ def simulate(game: Game, profile: ProfileLike, *rest: LinearStrategy, steps: int
         A strategy for every player (``simulate(game, s_min, s_max, ...)`` for the zero-sum game).
     *rest : LinearStrategy
         The further strategies of the positional form.
-    steps, runs : int
-        Time steps (default 1000; a finite-horizon game runs its T stages) and independent runs.
+    steps : int, optional
+        Time steps: by default :data:`DEFAULT_STEPS` (1000) for a stationary game, and a finite-horizon
+        game's T stages (the only number of steps it takes).
+    runs : int
+        Independent runs (default :data:`DEFAULT_RUNS`, 200).
     seed : int
         Seed of ``numpy.random.default_rng``.
     x0_mean, x0_cov : array_like, optional
         Initial-state distribution (default: the game's ``x0_mean`` and ``X0``).
     burn_in : int, optional
-        Steps left out of the averages (default ``steps // 5``).
+        Steps left out of the averages (default ``steps // 5``; 0 for a finite horizon, whose measure is
+        the total over all stages).
 
     Returns
     -------
     Simulation
+        For a finite horizon compare ``total_costs`` and ``total_ci95s`` (stages plus terminal cost) with
+        ``analytic_costs``, the expected totals.
 
     Raises
     ------
@@ -293,9 +346,10 @@ def simulate(game: Game, profile: ProfileLike, *rest: LinearStrategy, steps: int
     pairs = profile_of(game, profile, rest)
     if game.horizon is not None:
         if steps is not None and steps != game.horizon:
-            raise InvalidGameError(f"a finite-horizon game is simulated over its {game.horizon} stages, not {steps}")
+            raise InvalidGameError(f"a finite-horizon game is simulated over its {game.horizon} stages, not {steps} "
+                                   "(leave the number of steps out: it defaults to the horizon)")
         steps, burn_in = game.horizon, 0 if burn_in is None else burn_in
-    steps = check_count(1000 if steps is None else steps, "steps", 1)
+    steps = check_count(DEFAULT_STEPS if steps is None else steps, "steps", 1)
     runs = check_count(runs, "runs (two at least, for a confidence interval)", 2)
     rng = random_generator(seed)
     d, n = game.data, game.n  # the trajectories' size first: nothing of the horizon is computed before
@@ -349,7 +403,7 @@ def simulate(game: Game, profile: ProfileLike, *rest: LinearStrategy, steps: int
     if game.horizon is not None:
         terminal = {i: np.einsum("ri,ij,rj->r", x[:, steps], d.Qf[i], x[:, steps]) for i in game.names}
     return Simulation(game, x, xi, u, y, costs, burn_in, analytic, terminal, profile=dict(pairs),
-                      seed=seed if isinstance(seed, int) else None, x0_mean=x0_mean)
+                      seed=seed if isinstance(seed, int) else None, x0_mean=x0_mean, x0_cov=x0_cov)
 
 
 @dataclass(frozen=True, eq=False)
@@ -368,12 +422,54 @@ class Beliefs:
         higher-order belief), when the opponent is itself a best response.
     opponent_state_cov : ndarray or None
         Covariance of the error of ``opponent_state`` relative to the opponent's actual estimate.
+    rebuilt : bool
+        True when the strategy keeps no belief model and the estimates are those of the Kalman
+        predictor of its best response's model, run on the player's simulated measurements and inputs
+        (:func:`player_beliefs`); False when they are the strategy's own internal states.
     """
 
     state: np.ndarray
     state_cov: np.ndarray
     opponent_state: np.ndarray | None
     opponent_state_cov: np.ndarray | None
+    rebuilt: bool = False
+
+
+def _stage(M, t):
+    """Stage t of a belief model's array: a finite horizon's gains carry a leading stage axis (so do its
+    system matrices when the others' strategies are time-varying; against stationary ones they do not)."""
+    return None if M is None else (M[t] if M.ndim == 3 else M)
+
+
+def _error_covariances(model, x0_cov, steps):
+    """``[time, N, N]``: covariance of the predictor's error ``e = X - z`` of ``model``, started at
+    ``blockdiag(x0_cov, 0)`` (the fixed players' initial states are known) and propagated exactly."""
+    n = np.asarray(x0_cov).shape[0]
+    N = model.A.shape[-1]
+    P = np.zeros((N, N))
+    P[:n, :n] = x0_cov
+    covs = np.empty((steps, N, N))
+    for t in range(steps):
+        covs[t] = P
+        if t == steps - 1:
+            break
+        A, L, C, Nn, Fy = (_stage(M, t) for M in (model.A, model.L, model.C, model.N, model.Fy))
+        Acl, drive = A - L @ C, Nn - L @ Fy  # the predictor error's noise (the input terms D u cancel)
+        P = Acl @ P @ Acl.T + drive @ model.noise_cov @ drive.T
+    return covs
+
+
+def _higher_order(model, n):
+    """Whether ``X[n:2n]`` of a two-player model is an estimate of the opponent's estimate of x."""
+    opp = model.fixed[0][1] if model.fixed else None
+    return opp is not None and opp.model is not None and opp.order >= n
+
+
+def _as_beliefs(z, covs, model, n, rebuilt=False):
+    higher = _higher_order(model, n)
+    return Beliefs(state=z[:, :, :n], state_cov=covs[:, :n, :n],
+                   opponent_state=z[:, :, n:2 * n] if higher else None,
+                   opponent_state_cov=covs[:, n:2 * n, n:2 * n] if higher else None, rebuilt=rebuilt)
 
 
 def beliefs(strategy: LinearStrategy, xi: np.ndarray, x0_cov: ArrayLike) -> Beliefs:
@@ -403,29 +499,75 @@ def beliefs(strategy: LinearStrategy, xi: np.ndarray, x0_cov: ArrayLike) -> Beli
     """
     model = strategy.model
     if model is None:
-        raise InvalidGameError("beliefs need a best-response strategy (one with a belief model)")
-    n = np.asarray(x0_cov).shape[0]
-    steps = xi.shape[1]
-    N = model.A.shape[-1]
-    varying = model.A.ndim == 3  # a finite-horizon best response: gains per stage
-    P = np.zeros((N, N))
-    P[:n, :n] = x0_cov
-    covs = np.empty((steps, N, N))
-    matrices: tuple[Any, ...] = (model.A, model.L, model.C, model.N, model.Fy)  # a best response's: Fy is set
+        raise InvalidGameError("beliefs need a best-response strategy (one with a belief model); "
+                               "player_beliefs(sim, name) rebuilds them for any simulated strategy")
+    return _as_beliefs(xi, _error_covariances(model, x0_cov, xi.shape[1]), model, np.asarray(x0_cov).shape[0])
+
+
+@with_blas_threads
+def player_beliefs(sim: Simulation, player: str) -> Beliefs:
+    """What ``player`` believes along the simulated trajectories, whatever its strategy.
+
+    A strategy with a belief model (a full-order best response) holds its estimates in its internal
+    state: they are read as :func:`beliefs` reads them.  Any other strategy (compressed to round-off,
+    the default of the dynamics; reduced; a strategy of one's own) keeps no estimate of x, so the
+    estimates are rebuilt: the belief model of the player's best response to the *simulated* strategies
+    of the others (:func:`~beliefgames.best_response` on the simulated prior) is the system it faces,
+    and its Kalman predictor ``z+ = A z + B u + L (y - C z - D u)`` is run on the player's own simulated
+    measurements y and inputs u from the prior mean ``[x0_mean; xi_j_0]``.  Since the player knows its
+    own inputs, this is the conditional mean of ``[x; xi_j]`` given its measurements up to t - 1 for
+    any strategy it plays, and its error covariance (propagated exactly from ``blockdiag(x0_cov, 0)``)
+    does not depend on the strategy either.
+
+    Parameters
+    ----------
+    sim : Simulation
+        A simulation (:func:`simulate`, which keeps the profile and the prior).
+    player : str
+        Whose beliefs.
+
+    Returns
+    -------
+    Beliefs
+        ``rebuilt`` says which of the two ways they were obtained.
+
+    Raises
+    ------
+    InvalidGameError
+        For an unknown player, or a simulation that does not carry its profile.
+    SolverError
+        If the player's best response to the others does not exist (its value is unbounded, or a
+        Riccati equation has no stabilising solution): there is then no belief model to rebuild.
+
+    See Also
+    --------
+    beliefs : the estimates of a best response from its own internal states.
+    """
+    game = sim.game
+    game.check_player(player)
+    if sim.profile is None:
+        raise InvalidGameError("player_beliefs needs the simulated profile (Simulation.profile), as simulate keeps it")
+    x0_mean = game.x0_mean if sim.x0_mean is None else sim.x0_mean
+    x0_cov = game.X0 if sim.x0_cov is None else sim.x0_cov
+    strategy = sim.profile[player]
+    if strategy.model is not None:
+        return beliefs(strategy, sim.xi[player], x0_cov)
+    prior = game.replace(x0_mean=x0_mean, X0=x0_cov)  # a finite horizon's Kalman recursion starts at it
+    others = {name: s for name, s in sim.profile.items() if name != player}
+    response = best_response(prior, player, others)
+    model: Any = response.model  # a best response's: every array of the predictor is set
+    steps = sim.steps
+    u, y = sim.u[player], sim.y[player]
+    kept = min(model.A.shape[-1], 2 * game.n)  # the estimates of x and of an opponent's estimate of x
+    estimates = np.empty((sim.runs, steps + 1, kept))
+    z = np.tile(initial_state(response, x0_mean), (sim.runs, 1))
+    estimates[:, 0] = z[:, :kept]
     for t in range(steps):
-        covs[t] = P
-        if t == steps - 1:
-            break
-        A, L, C, Nn, Fy = ((M[t] if varying else M) for M in matrices)
-        Acl, drive = A - L @ C, Nn - L @ Fy  # the predictor error's noise (the input terms D u cancel)
-        P = Acl @ P @ Acl.T + drive @ model.noise_cov @ drive.T
-    opp = model.fixed[0][1] if model.fixed else None
-    higher = opp is not None and opp.model is not None and opp.order >= n
-    return Beliefs(
-        state=xi[:, :, :n], state_cov=covs[:, :n, :n],
-        opponent_state=xi[:, :, n:2 * n] if higher else None,
-        opponent_state_cov=covs[:, n:2 * n, n:2 * n] if higher else None,
-    )
+        A, B, C, D, L = (_stage(M, t) for M in (model.A, model.B, model.C, model.D, model.L))
+        innovation = y[:, t] - z @ C.T - (0.0 if D is None else u[:, t] @ D.T)
+        z = z @ A.T + u[:, t] @ B.T + innovation @ L.T
+        estimates[:, t + 1] = z[:, :kept]
+    return _as_beliefs(estimates, _error_covariances(model, x0_cov, steps + 1), model, game.n, rebuilt=True)
 
 
 # --- planar pursuit in relative coordinates ---------------------------------------------------------

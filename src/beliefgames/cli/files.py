@@ -150,7 +150,7 @@ def _show_outcome(info: dict[str, Any]) -> None:
         rows = ", ".join(f"{order}: {'unbounded' if v is None else f'{v:.2e}'}" for order, v in info["orders"].items())
         print(f"  NashConv by order: {rows}")
     elif info["kind"] == "simulate":
-        print(f"  {info['runs']} runs of {info['steps']} steps; average costs {_by_player(info['average_costs'])}")
+        _show_simulation(info)
     else:
         print(f"  {info['count']} certified equilibri{'um' if info['count'] == 1 else 'a'}")
         for k, (costs, nc) in enumerate(zip(info["costs"], info["nash_conv"]), 1):
@@ -158,6 +158,37 @@ def _show_outcome(info: dict[str, Any]) -> None:
         if info.get("starts"):
             print(f"  starts: {_by_player(info['starts'])}" + (
                 f"; stopped by {printable(info['stopped_by'])}" if info.get("stopped_by") else ""))
+
+
+def _show_simulation(info: dict[str, Any]) -> None:
+    """A simulation's Monte Carlo costs against the exact ones: per step for a stationary game, totals over the
+    stages (terminal cost included) for a finite horizon, with the values per stage as an extra."""
+    exact = info.get("analytic_costs")
+    horizon = info["game"]["horizon"]
+    if horizon is None or info.get("total_costs") is None:
+        print(f"  {info['runs']} runs of {info['steps']} steps; average costs {_by_player(info['average_costs'])}")
+        print(f"  analytic costs: {_by_player(exact) if exact else 'not known (unstable closed loop)'}")
+        return
+    totals, bands = info["total_costs"], info.get("total_ci95") or {}
+    print(f"  {info['runs']} runs of the {horizon} stages; total costs (terminal cost included) "
+          f"{_by_player(totals)}")
+    print(f"  95% CI of the totals: {_by_player({k: _interval(v) for k, v in bands.items()})}")
+    print(f"  analytic totals: {_by_player(exact) if exact else 'not known'}")
+    per_stage = {k: v / horizon for k, v in totals.items() if _number(v)}
+    exact_per_stage = {k: v / horizon for k, v in (exact or {}).items() if _number(v)}
+    print(f"  per stage (total / {horizon}): {_by_player(per_stage)}"
+          + (f"; analytic {_by_player(exact_per_stage)}" if exact_per_stage else ""))
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _interval(value: Any) -> str:
+    """``[low, high]`` from a file, to 10 digits (anything else escaped as data)."""
+    if isinstance(value, list) and len(value) == 2 and all(_number(v) for v in value):
+        return f"[{value[0]:.10g}, {value[1]:.10g}]"
+    return printable(value)
 
 
 def _by_player(values: dict[str, Any] | None) -> str:

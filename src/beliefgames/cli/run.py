@@ -15,13 +15,14 @@ import numpy as np
 from ..analysis import analyse_dynamics
 from ..dynamics import MAX_ROUNDS, DynamicsResult, Iteration, Step, best_response_dynamics, full_order_plan, \
     interrupted_result
-from ..errors import BeliefGamesError, InvalidGameError, UnboundedGameError
+from ..errors import BeliefGamesError, InvalidGameError, SolverError, UnboundedGameError
 from ..evaluation import check_horizon, cost_scale, evaluate, horizon_seconds
 from ..examples import PLANAR_POSITIONS
 from ..game import Game
 from ..paper.studies import bounding_scales
 from ..perfect_information import price_of_partial_information
 from ..results import attach_analysis, load_result, run_record, save_reduce, simulation_record, without_provenance
+from ..simulation import DEFAULT_RUNS, DEFAULT_STEPS
 from ..validation import SCHEDULES, printable
 from .options import (EXAMPLE_HELP, add_dynamics_options, add_game_source, add_information, compression, game_of,
                       horizon, nonnegative_int, orders, pair, positive_int, refuse_with_from, tolerances)
@@ -466,22 +467,29 @@ def add_simulate(sub: Any) -> None:
     """`beliefgames simulate`."""
     simulate = sub.add_parser(
         "simulate", help="Monte Carlo simulation of the final profile, with beliefs and plots",
-        description="Runs best-response dynamics (K rounds, or until converged) or reads saved strategies "
-                    "(--from), simulates the final profile on the real "
+        description="Runs best-response dynamics (until converged, as `run` does, or K rounds) or reads saved "
+                    "strategies (--from), simulates the final profile on the real "
                     "game (state, every player's filter, all noises) and writes DIR/simulation.json "
                     "(average_costs, ci95, analytic_costs per player; for the zero-sum game also average_cost, "
-                    "analytic_cost of J), a time plot of states and beliefs with the running average costs, and "
-                    "for a relative double-integrator game (pursuit-evasion) the absolute positions, each "
-                    "player's estimate of the other and covariance ellipses.",
+                    "analytic_cost of J; for a finite horizon total_costs and total_ci95, the expected totals "
+                    "that analytic_costs are), a time plot of states and every player's estimate of them with the "
+                    "running average costs (a finite horizon: the running total against the exact expected "
+                    "total), and for a relative double-integrator game (pursuit-evasion) the absolute positions, "
+                    "each player's estimate of the other and covariance ellipses. A strategy that keeps no belief "
+                    "model (the dynamics' default keeps belief states to round-off) has its estimates rebuilt: "
+                    "the Kalman predictor of its best response to the others, run on its simulated measurements.",
     )
     add_game_source(simulate, saved=_FROM_PROFILE.format(order=", or with --order R a reduced one"),
                     metavar="FILE.json")
-    add_dynamics_options(simulate, whose="the dynamics whose final profile is simulated", default_rounds=6)
+    add_dynamics_options(simulate, whose="the dynamics whose final profile is simulated")
     simulate.add_argument("--order", type=nonnegative_int, default=None, metavar="R",
                           help="with --from DIR/reduce.json: simulate the profile reduced to order R")
     add_information(simulate)
-    simulate.add_argument("--steps", type=positive_int, default=1000, metavar="T", help="time steps (default 1000)")
-    simulate.add_argument("--runs", type=positive_int, default=200, metavar="R", help="independent runs (default 200)")
+    simulate.add_argument("--steps", type=positive_int, default=None, metavar="T",
+                          help=f"time steps (default {DEFAULT_STEPS}; a game with a horizon runs its T stages, the "
+                               "only number of steps it takes)")
+    simulate.add_argument("--runs", type=positive_int, default=DEFAULT_RUNS, metavar="R",
+                          help=f"independent runs (default {DEFAULT_RUNS})")
     simulate.add_argument("--seed", type=nonnegative_int, default=0, metavar="S")
     simulate.add_argument("--positions", action="store_true",
                           help="plot absolute positions: the state is [px, py, vx, vy] = pursuer - evader (on by "
@@ -495,9 +503,9 @@ def add_simulate(sub: Any) -> None:
 
 
 def simulate_command(args: argparse.Namespace) -> int:
-    """`simulate`: Monte Carlo of the final profile, written before its figures."""
+    """`simulate`: Monte Carlo of the final profile, written before its beliefs and figures."""
     from ..plotting import figure_positions, figure_simulation
-    from ..simulation import absolute_positions, beliefs, relative_start, simulate
+    from ..simulation import absolute_positions, relative_start, simulate
 
     game, profile, _, rounds = _profile(args)
     positions = args.positions or args.example in PLANAR_POSITIONS
@@ -508,25 +516,66 @@ def simulate_command(args: argparse.Namespace) -> int:
         x0_mean = relative_start(args.pursuer_start, args.evader_start)
     sim = in_worker(lambda: simulate(game, profile, steps=args.steps, runs=args.runs, seed=args.seed,
                                      x0_mean=x0_mean))
-    believed = {name: beliefs(s, sim.xi[name], game.X0) if s.model is not None else None for name, s in profile.items()}
-    labels = ["px", "py", "vx", "vy"] if positions else None
     extra: dict[str, Any] = {"iterations": rounds}
     if positions:
         extra.update(pursuer_start=list(args.pursuer_start), evader_start=list(args.evader_start),
                      noise_assigned_to="evader")
-    # before the figures: a figure never costs the simulation
+    # before the beliefs and the figures: neither ever costs the simulation
     write_final(args.out / "simulation.json", "simulate", simulation_record(sim, extra=extra), args.command_line)
-    figure_simulation(sim, believed, args.out, labels)
+    for name in (game.names[:1] if game.zero_sum else game.names):
+        print(_simulated_cost(sim, name))
+    believed, missing = _beliefs(sim)
+    labels = ["px", "py", "vx", "vy"] if positions else None
+    figure_simulation(sim, believed, args.out, labels, missing=missing)
     if positions:
         first, second = game.names
         abs_pos = absolute_positions(game, sim, args.pursuer_start)
         figure_positions(abs_pos, believed[first], believed[second], args.out)
-    for name in (game.names[:1] if game.zero_sum else game.names):
-        lo, hi = sim.ci95s[name]
-        exact = sim.analytic_costs
-        analytic = "unstable closed loop" if exact is None else f"{exact[name]:.6g}"
-        who = "" if game.zero_sum else f" of player {quoted(name)}"
-        print(f"average cost{who} over {args.runs} runs of {args.steps} steps (after {sim.burn_in}): "
-              f"{sim.average_costs[name]:.6g}, 95% CI [{lo:.6g}, {hi:.6g}]; analytic {analytic}")
     print(f"wrote {args.out / 'simulation.json'} and figures in {args.out}")
     return 0
+
+
+def _simulated_cost(sim: Any, name: str) -> str:
+    """One player's Monte Carlo cost against the exact one: the average per step of a stationary game, the
+    total over the stages (terminal cost included) of a finite horizon, with its value per stage beside it."""
+    game = sim.game
+    exact = None if sim.analytic_costs is None else sim.analytic_costs[name]
+    who = "" if game.zero_sum else f" of player {quoted(name)}"
+    if game.horizon is None:
+        lo, hi = sim.ci95s[name]
+        analytic = "unstable closed loop" if exact is None else f"{exact:.6g}"
+        return (f"average cost{who} over {sim.runs} runs of {sim.steps} steps (after {sim.burn_in}): "
+                f"{sim.average_costs[name]:.6g}, 95% CI [{lo:.6g}, {hi:.6g}]; analytic {analytic}")
+    T = game.horizon
+    total, (lo, hi) = sim.total_costs[name], sim.total_ci95s[name]
+    analytic = "not known" if exact is None else f"{exact:.6g}"
+    per_stage = "" if exact is None else f", analytic {exact / T:.6g}"
+    return (f"total cost{who} over {sim.runs} runs of the {T} stages (terminal cost included): {total:.6g}, "
+            f"95% CI [{lo:.6g}, {hi:.6g}]; analytic total {analytic}; per stage (total / {T}): {total / T:.6g}, "
+            f"95% CI [{lo / T:.6g}, {hi / T:.6g}]{per_stage}")
+
+
+def _beliefs(sim: Any) -> tuple[dict[str, Any], dict[str, str]]:
+    """Every player's beliefs (:func:`~beliefgames.simulation.player_beliefs`: rebuilt for a strategy without a
+    belief model), and why a player has none; says which were rebuilt."""
+    from ..simulation import player_beliefs
+
+    believed: dict[str, Any] = {}
+    missing: dict[str, str] = {}
+
+    def every_player() -> None:
+        for name in sim.game.names:
+            try:
+                believed[name] = player_beliefs(sim, name)
+            except SolverError as exc:  # no best response to the others: no belief model to rebuild
+                believed[name], missing[name] = None, f"it has no best response to rebuild them from ({exc})"
+
+    in_worker(every_player)
+    rebuilt = [name for name, b in believed.items() if b is not None and b.rebuilt]
+    if rebuilt:
+        print(f"beliefs of {', '.join(quoted(name) for name in rebuilt)} rebuilt (a compressed, reduced or given "
+              "strategy keeps no belief model): the Kalman predictor of its best response to the others' strategies, "
+              "run on its simulated measurements and inputs")
+    for name, why in missing.items():
+        print(f"note: no estimates of {quoted(name)} drawn: {printable(why)}")
+    return believed, missing
