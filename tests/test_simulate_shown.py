@@ -7,7 +7,6 @@ Each test names the bug it catches in its docstring.  Command-line cases run in-
 on disk afterwards.
 """
 
-import inspect
 import json
 import pickle
 import re
@@ -16,7 +15,7 @@ import numpy as np
 import pytest
 
 import beliefgames as bg
-from beliefgames import cli, plotting
+from beliefgames import cli, plotting, simulation
 from beliefgames.simulation import DEFAULT_RUNS, DEFAULT_STEPS, beliefs, player_beliefs, simulate
 
 HORIZON = 5
@@ -154,18 +153,23 @@ def _stripped(strategy):
                              xi0=strategy.xi0)
 
 
-@pytest.mark.parametrize("example, horizon", [("paper", None), ("paper", HORIZON), ("spoofing", None)])
+@pytest.mark.parametrize("example, horizon", [("paper", None), ("paper", HORIZON), ("jamming both ways", None)])
 def test_rebuilt_beliefs_are_those_of_the_full_order_best_response(paper, spoofing, example, horizon):
     """Bug caught: a strategy without a belief model (the dynamics' default, compressed to round-off) had
     no beliefs at all.  The rebuilt ones (the Kalman predictor of the player's best response to the others,
     run on its simulated measurements and inputs) must be exactly what the full-order best response holds
-    in its own internal state when it plays (another computation: the strategy's F, G in the closed loop);
-    the spoofing game's feedthrough (D12, D21) enters the innovation."""
-    game = {"paper": paper, "spoofing": spoofing}[example]
+    in its own internal state when it plays (another computation: the strategy's F, G in the closed loop).
+    With feedthrough both ways (D12, D21) and filter-form strategies the responder's own input reaches its
+    measurement (the model's D), which the innovation must take out."""
+    information = "predictor"
+    if example == "paper":
+        game = paper
+    else:
+        game, information = spoofing.replace(D21=0.3 * np.ones((spoofing.p2, spoofing.m1))), "filter"
     n = game.n
     if horizon is not None:
         game = game.replace(horizon=horizon, X0=np.eye(n), x0_mean=np.linspace(1.0, -0.5, n))
-    full = bg.best_response_dynamics(game, 2, compression="none")
+    full = bg.best_response_dynamics(game, 2, compression="none", information=information)
     last = full.steps[-1].player  # its model answers the others' final strategies
     steps = None if horizon is None else horizon
     played = simulate(game, full.profile, steps=30 if steps is None else None, runs=20, seed=7)
@@ -183,14 +187,19 @@ def test_rebuilt_beliefs_are_those_of_the_full_order_best_response(paper, spoofi
 def test_beliefs_of_a_finite_horizon_response_to_a_stationary_strategy(finite_game, rebuild):
     """Bug caught: the beliefs of a finite-horizon best response to a stationary strategy (the first one,
     against the zero strategy) crashed with a broadcast error: its gains carry a stage axis while its
-    system does not.  Their covariances must be the a-priori covariances of its Kalman recursion."""
+    system does not.  Their covariances must be the a-priori covariances of its Kalman recursion; rebuilt,
+    that recursion starts from the *simulated* prior (here not the game's)."""
     zero = bg.LinearStrategy.zero("max", finite_game)
-    response = bg.best_response(finite_game, "min", zero)
-    profile = {"min": _stripped(response) if rebuild else response, "max": zero}
-    sim = simulate(finite_game, profile, runs=4, seed=1)
+    prior = finite_game.replace(X0=3 * np.eye(2), x0_mean=[-2.0, 0.5]) if rebuild else finite_game
+    response = bg.best_response(prior, "min", zero)  # Sigma: its Kalman recursion from that prior
+    played = bg.best_response(finite_game, "min", zero)
+    profile = {"min": _stripped(played) if rebuild else played, "max": zero}
+    sim = simulate(finite_game, profile, runs=4, seed=1, x0_mean=prior.x0_mean, x0_cov=prior.X0)
     b = player_beliefs(sim, "min")
     assert b.rebuilt is rebuild
     assert np.allclose(b.state_cov, response.model.Sigma[:, :2, :2], rtol=1e-10, atol=1e-12)
+    if rebuild:
+        assert np.allclose(b.state[:, 0], prior.x0_mean)  # the estimate starts at the simulated prior's mean
 
 
 def test_rebuilt_belief_covariances_match_the_simulated_errors(paper):
@@ -288,18 +297,21 @@ def test_simulate_of_a_finite_game_runs_its_horizon_by_default(finite_file, tmp_
     assert not (tmp_path / "bad" / "simulation.json").exists()
 
 
-def test_python_and_the_command_line_share_the_defaults_of_steps_and_runs(paper, capsys):
+def test_python_and_the_command_line_share_the_defaults_of_steps_and_runs(paper, capsys, monkeypatch):
     """Bug caught: `simulate` used 100 runs in Python and 200 on the command line.  Both read the module
-    constants of beliefgames.simulation now, the command line's help says them, and Python's defaults are
-    them (1000 steps for a stationary game)."""
+    constants of beliefgames.simulation when they are used (here changed to 7 runs and 30 steps), and the
+    command line's help says them; the documented values are 200 runs and 1000 steps."""
+    assert (DEFAULT_RUNS, DEFAULT_STEPS) == (200, 1000)
+    monkeypatch.setattr(simulation, "DEFAULT_RUNS", 7)
+    monkeypatch.setattr(simulation, "DEFAULT_STEPS", 30)
     args = cli.build_parser().parse_args(["simulate", "--example", "paper", "--out", "x"])
-    assert args.runs == DEFAULT_RUNS == inspect.signature(simulate).parameters["runs"].default and args.steps is None
+    assert args.runs == 7 and args.steps is None  # None: the horizon of a finite game, else DEFAULT_STEPS
     with pytest.raises(SystemExit):
         cli.build_parser().parse_args(["simulate", "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    assert f"independent runs (default {DEFAULT_RUNS})" in text and f"time steps (default {DEFAULT_STEPS};" in text
+    assert "independent runs (default 7)" in text and "time steps (default 30;" in text
     sim = simulate(paper, bg.zero_profile(paper))
-    assert sim.runs == DEFAULT_RUNS and sim.steps == DEFAULT_STEPS
+    assert (sim.runs, sim.steps) == (7, 30)
 
 
 def test_simulate_without_k_runs_until_converged_like_run(tmp_path, capsys):

@@ -32,7 +32,8 @@ __all__ = ["Simulation", "simulate", "initial_state", "Beliefs", "beliefs", "pla
            "absolute_positions", "DEFAULT_STEPS", "DEFAULT_RUNS"]
 
 #: Time steps simulated when none are given, for a stationary game (a finite-horizon game runs its T
-#: stages); the default of ``beliefgames simulate --steps`` too.
+#: stages); the default of ``beliefgames simulate --steps`` too.  Both defaults are read when they are
+#: used (a simulation, the command line's parser), so a changed value holds for Python and the command line.
 DEFAULT_STEPS = 1000
 #: Independent runs simulated when none are given; the default of ``beliefgames simulate --runs`` too.
 DEFAULT_RUNS = 200
@@ -300,7 +301,7 @@ def _check_memory(runs, steps, width):
 @with_blas_threads  # many small products over the runs: BLAS threads only contend (linalg.blas_threads)
 @quiet_overflow  # a diverging closed loop shows as non-finite averages, written as null with the reason
 def simulate(game: Game, profile: ProfileLike, *rest: LinearStrategy, steps: int | None = None,
-             runs: int = DEFAULT_RUNS, seed: Any = 0, x0_mean: ArrayLike | None = None, x0_cov: ArrayLike | None = None,
+             runs: int | None = None, seed: Any = 0, x0_mean: ArrayLike | None = None, x0_cov: ArrayLike | None = None,
              burn_in: int | None = None) -> Simulation:
     """Simulate the real closed loop of a profile, batched over runs.
 
@@ -319,7 +320,7 @@ def simulate(game: Game, profile: ProfileLike, *rest: LinearStrategy, steps: int
     steps : int, optional
         Time steps: by default :data:`DEFAULT_STEPS` (1000) for a stationary game, and a finite-horizon
         game's T stages (the only number of steps it takes).
-    runs : int
+    runs : int, optional
         Independent runs (default :data:`DEFAULT_RUNS`, 200).
     seed : int
         Seed of ``numpy.random.default_rng``.
@@ -350,7 +351,7 @@ def simulate(game: Game, profile: ProfileLike, *rest: LinearStrategy, steps: int
                                    "(leave the number of steps out: it defaults to the horizon)")
         steps, burn_in = game.horizon, 0 if burn_in is None else burn_in
     steps = check_count(DEFAULT_STEPS if steps is None else steps, "steps", 1)
-    runs = check_count(runs, "runs (two at least, for a confidence interval)", 2)
+    runs = check_count(DEFAULT_RUNS if runs is None else runs, "runs (two at least, for a confidence interval)", 2)
     rng = random_generator(seed)
     d, n = game.data, game.n  # the trajectories' size first: nothing of the horizon is computed before
     _check_memory(runs, steps, n + sum(s.order + d.B[j].shape[1] + d.C[j].shape[0] for j, s in pairs))

@@ -21,8 +21,8 @@ from ..examples import PLANAR_POSITIONS
 from ..game import Game
 from ..paper.studies import bounding_scales
 from ..perfect_information import price_of_partial_information
+from .. import simulation
 from ..results import attach_analysis, load_result, run_record, save_reduce, simulation_record, without_provenance
-from ..simulation import DEFAULT_RUNS, DEFAULT_STEPS
 from ..validation import SCHEDULES, printable
 from .options import (EXAMPLE_HELP, add_dynamics_options, add_game_source, add_information, compression, game_of,
                       horizon, nonnegative_int, orders, pair, positive_int, refuse_with_from, tolerances)
@@ -486,10 +486,10 @@ def add_simulate(sub: Any) -> None:
                           help="with --from DIR/reduce.json: simulate the profile reduced to order R")
     add_information(simulate)
     simulate.add_argument("--steps", type=positive_int, default=None, metavar="T",
-                          help=f"time steps (default {DEFAULT_STEPS}; a game with a horizon runs its T stages, the "
-                               "only number of steps it takes)")
-    simulate.add_argument("--runs", type=positive_int, default=DEFAULT_RUNS, metavar="R",
-                          help=f"independent runs (default {DEFAULT_RUNS})")
+                          help=f"time steps (default {simulation.DEFAULT_STEPS}; a game with a horizon runs its T "
+                               "stages, the only number of steps it takes)")
+    simulate.add_argument("--runs", type=positive_int, default=simulation.DEFAULT_RUNS, metavar="R",
+                          help=f"independent runs (default {simulation.DEFAULT_RUNS})")
     simulate.add_argument("--seed", type=nonnegative_int, default=0, metavar="S")
     simulate.add_argument("--positions", action="store_true",
                           help="plot absolute positions: the state is [px, py, vx, vy] = pursuer - evader (on by "
