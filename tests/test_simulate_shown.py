@@ -92,6 +92,26 @@ def test_show_of_a_finite_horizon_simulation_compares_totals(finite_game, finite
     assert code == 0 and info["total_costs"]["min"] == total and info["analytic_costs"]["min"] == exact
 
 
+@pytest.mark.parametrize("key, value, words", [
+    ("total_costs", [1, 2], "total_costs must map every player (min, max) to a value"),
+    ("total_ci95", {"min": [1.0], "max": [1.0, 2.0]}, "total_ci95.min must be [low, high]"),
+    ("analytic_costs", {"min": "\x1b[31m", "max": 1.0}, "analytic_costs.min must be a finite number or null"),
+    ("average_costs", None, "average_costs must map every player"),
+])
+def test_show_refuses_a_simulation_file_whose_costs_are_not_costs(finite_game, finite_profile, tmp_path, capsys,
+                                                                  key, value, words):
+    """Bug caught: `show` of a simulation.json whose costs were not {player: number} ended in a traceback
+    (AttributeError: 'list' object has no attribute 'items'); it is refused in one line naming the key,
+    with the file's text escaped."""
+    path = simulate(finite_game, finite_profile, runs=5, seed=3).save(tmp_path / "simulation.json")
+    data = json.loads(path.read_text())
+    data[key] = value
+    path.write_text(json.dumps(data))
+    code, out, err = _main(["show", path], capsys)
+    assert code == 2 and words in err and err.count("\n") == 1 and "Traceback" not in err and "\x1b" not in err
+    assert "total costs" not in out
+
+
 def test_show_of_a_stationary_simulation_gives_the_analytic_costs(paper, tmp_path, capsys):
     """Bug caught: `show` gave a simulation's Monte Carlo averages without the exact costs to compare them with."""
     sim = simulate(paper, bg.zero_profile(paper), steps=40, runs=5, seed=1)

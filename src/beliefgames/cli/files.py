@@ -185,10 +185,9 @@ def _number(value: Any) -> bool:
 
 
 def _interval(value: Any) -> str:
-    """``[low, high]`` from a file, to 10 digits (anything else escaped as data)."""
-    if isinstance(value, list) and len(value) == 2 and all(_number(v) for v in value):
-        return f"[{value[0]:.10g}, {value[1]:.10g}]"
-    return printable(value)
+    """``[low, high]`` from a checked file, to 10 digits (a bound that overflowed is null)."""
+    low, high = (f"{v:.10g}" if _number(v) else "null" for v in value)
+    return f"[{low}, {high}]"
 
 
 def _by_player(values: dict[str, Any] | None) -> str:
