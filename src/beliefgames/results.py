@@ -442,7 +442,8 @@ class SavedResult:
         simulation.json, else the steps of result.json over the players (0 when the file says neither)."""
         rounds = self.data.get("iterations")  # result.json's "iterations" of a zero-sum run is its list of rows
         if type(rounds) is not int:
-            rounds = len(self.data.get("steps") or []) // len(self.game.names)
+            steps = self.data.get("steps")  # a list in result.json; simulation.json's is its number of time steps
+            rounds = len(steps) // len(self.game.names) if isinstance(steps, list) else 0
         return rounds
 
     def require_run(self, what: str) -> None:
@@ -964,6 +965,25 @@ _STUDY_LAYOUTS = {"information": lambda data: _check_studies(data, _check_inform
                   "threshold": _check_threshold, "sweep": _check_sweep}
 
 
+def _interval(value, where):
+    if not isinstance(value, list) or len(value) != 2:
+        raise InvalidGameError(f"{where} must be [low, high], not {value!r}")
+    for j, bound in enumerate(value):
+        _real(bound, f"{where}[{j}]", none=True)  # null: overflowed (null_reasons says why)
+
+
+def _check_simulation_summary(data, names):
+    """The keys of ``simulation.json`` that :func:`summary` reports, checked: the first defect is raised."""
+    _whole(data.get("runs"), "runs", 1)
+    _whole(data.get("steps"), "steps", 1)
+    _whole(data.get("burn_in", 0), "burn_in")
+    costs = lambda value, where: _real(value, where, none=True)  # noqa: E731 - null: overflowed
+    _by_player(data.get("average_costs"), "average_costs", names, costs)
+    for key, check in (("analytic_costs", costs), ("total_costs", costs), ("total_ci95", _interval)):
+        if data.get(key) is not None:  # analytic_costs null: an unstable closed loop; totals: a finite horizon
+            _by_player(data[key], key, names, check)
+
+
 # -- a summary of any saved file ---------------------------------------------------------------------
 
 def summary(path: PathLike) -> dict[str, Any]:
@@ -993,8 +1013,10 @@ def summary(path: PathLike) -> dict[str, Any]:
         ``profile_orders`` (``{name: order}`` of the saved profile; empty for equilibria.json without
         an equilibrium), and by kind: a run's ``status``, ``rounds``, ``costs`` (of the final profile),
         ``nash_conv`` (or ``nash_conv_reason``) and ``value_bracket``; a reduction's ``orders`` (order
-        -> NashConv); a simulation's ``runs``, ``steps`` and ``average_costs``; equilibria's ``count``,
-        ``costs`` and ``nash_conv`` of each, ``starts`` (outcome -> how many starts) and ``stopped_by``.
+        -> NashConv); a simulation's ``runs``, ``steps``, ``burn_in``, ``average_costs`` (per step) and
+        ``analytic_costs`` (the exact costs: for a finite horizon expected totals, with the Monte Carlo
+        ``total_costs`` and ``total_ci95`` beside them); equilibria's ``count``, ``costs`` and
+        ``nash_conv`` of each, ``starts`` (outcome -> how many starts) and ``stopped_by``.
 
     Raises
     ------
@@ -1033,7 +1055,11 @@ def summary(path: PathLike) -> dict[str, Any]:
         out["orders"] = {row.get("order"): row.get("nash_conv") for row in data.get("orders", [])
                          if isinstance(row, dict)}
     elif saved.kind == "simulate":
-        out.update(runs=data.get("runs"), steps=data.get("steps"), average_costs=data.get("average_costs"))
+        _check_simulation_summary(data, game.names)
+        out.update(runs=data.get("runs"), steps=data.get("steps"), burn_in=data.get("burn_in"),
+                   average_costs=data.get("average_costs"), analytic_costs=data.get("analytic_costs"))
+        if "total_costs" in data:  # a finite horizon: the exact costs are totals, compared with the totals
+            out.update(total_costs=data.get("total_costs"), total_ci95=data.get("total_ci95"))
     else:
         rows = [row for row in data.get("equilibria", []) if isinstance(row, dict)]
         tried = [row.get("outcome") for row in data.get("starts_tried") or [] if isinstance(row, dict)]
