@@ -30,13 +30,16 @@ def test_a_full_order_run_that_k_dooms_is_refused_with_the_largest_k_that_fits(t
     assert "k " not in captured.out and not out.exists()
 
 
-def test_a_horizon_too_long_for_its_bounded_orders_is_refused_before_the_first_best_response(capsys):
+def test_a_horizon_too_long_for_its_bounded_orders_is_refused_before_the_first_best_response(capsys, monkeypatch):
     """Before: `--horizon 3000000 --max-order 2` ran its first best response (order n) for 25 minutes, then
-    refused the second (order n + 2).  Now both Python and the command refuse at once, naming the order."""
-    game = bg.examples.paper_game().replace(horizon=3_000_000)
+    refused the second (order n + 2).  Now both Python and the command refuse at once, naming the order.  The
+    memory limit is lowered so that the same happens at 1000 stages: order 2 fits (1 MB), order 4 (4 MB)
+    does not, and the bug's first best response takes a moment instead of minutes."""
+    monkeypatch.setattr(bg.lqg, "FINITE_MEMORY_LIMIT", 2 * 2**20)
+    game = bg.examples.paper_game().replace(horizon=1000)
     with pytest.raises(ResourceLimitError, match="reaches order 4"):
         bg.best_response_dynamics(game, 2, max_order=2)
-    assert bg.cli.main(["run", "--example", "paper", "--horizon", "3000000", "--max-order", "2"]) == 2
+    assert bg.cli.main(["run", "--example", "paper", "--horizon", "1000", "--max-order", "2"]) == 2
     captured = capsys.readouterr()
     assert "reaches order 4" in captured.err and "GiB" in captured.err and captured.out == ""
 

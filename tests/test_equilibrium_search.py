@@ -262,3 +262,22 @@ def test_from_a_run_without_steps_is_refused_and_writes_nothing(tmp_path, capsys
     err = capsys.readouterr().err
     assert code == 2 and '"steps" must be the list' in err and "Traceback" not in err
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+def test_the_certainty_equivalent_start_runs_the_plants_kalman_predictor():
+    """Catches the start that filtered the closed loop A + sum_j B_j K_j instead of the plant (its predictor
+    gain was then about a + K_1 + K_2, not a, and every predictor-form start had an unstable closed loop):
+    the gain is the plant's steady-state predictor gain, from scipy's DARE here, and the internal dynamics
+    F = A + sum_j B_j K_j - L C."""
+    import scipy.linalg as sla
+
+    game = bg.examples.scalar_game(V=0.01)
+    gains = {e: g for e, g in zip(game.names, (np.array([[-0.2]]), np.array([[-4.6]])), strict=True)}
+    start = eq._certainty_equivalent(game, gains, {n: "predictor" for n in game.names})
+    A, C, W, V = 5.0, 1.0, 1.0, 0.01
+    S = float(sla.solve_discrete_are(np.array([[A]]), np.array([[C]]), np.array([[W]]), np.array([[V]]))[0, 0])
+    L = A * S * C / (C * S * C + V)
+    for name, s in start.items():
+        assert float(s.G[0, 0]) == pytest.approx(L, rel=1e-10)
+        assert float(s.F[0, 0]) == pytest.approx(A - 0.2 - 4.6 - L * C, rel=1e-10)
+        assert np.array_equal(s.H, gains[name])
