@@ -60,3 +60,13 @@ def test_a_failing_horizon_is_named_with_its_prior_and_the_finished_ones_are_kep
     assert "horizon T = 20" in saved["failure"]
     study = horizon_study(two_mass_spring(), "springs", [2, 10, 20], iterations=20, X0=1e6, throw=False)
     assert study.horizons == (2, 10) and [list(b) for b in study.brackets] == saved["brackets"]
+
+
+def test_a_game_files_name_is_printed_as_data(tmp_path, capsys):
+    """Catches a study that printed its game file's name raw: a name carrying an escape sequence (ESC [31m, a
+    colour change) reaches the terminal escaped, in the table's title line."""
+    path = tmp_path / "\x1b[31mred.toml"
+    bg.save_game(bg.examples.paper_game(), path)
+    assert bg.cli.main(["horizon", str(path), "--horizons", "2", "-k", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "\\x1b[31mred.toml: stationary value" in out

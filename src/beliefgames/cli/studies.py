@@ -49,7 +49,7 @@ def _run_studies(args: argparse.Namespace, check: Callable[[Game], Any], study_o
             show(name, game, study)
             if getattr(study, "failure", None) is not None:  # what finished is kept, the failure named
                 failed += 1
-                print(f"beliefgames: error: {name}: {printable(study.failure)}; the {len(study.horizons)} "
+                print(f"beliefgames: error: {printable(name)}: {printable(study.failure)}; the {len(study.horizons)} "
                       f"horizon(s) before it are kept", file=sys.stderr)
     except KeyboardInterrupt as exc:
         stopped = exc
@@ -92,7 +92,7 @@ def information_command(args: argparse.Namespace) -> int:
 
     def show(name: str, game: Game, study: Any) -> None:
         first, second = game.names
-        print(f"{name}: value brackets by information pattern ({first} / {second})")
+        print(f"{printable(name)}: value brackets by information pattern ({first} / {second})")
         for label, (low, high) in study.brackets.items():
             a, b = PATTERNS[label]
             print(f"  {a:>9} / {b:<9} [{low:.10f}, {high:.10f}]  ({study.iterations[label]} iterations, "
@@ -141,7 +141,7 @@ def horizon_command(args: argparse.Namespace) -> int:
 
     def show(name: str, game: Game, study: Any) -> None:
         lo, hi = study.stationary
-        print(f"{name}: stationary value (average cost per stage) in [{lo:.10f}, {hi:.10f}]")
+        print(f"{printable(name)}: stationary value (average cost per stage) in [{lo:.10f}, {hi:.10f}]")
         print(f"  every T-stage game starts from x0 ~ N(x0_mean, X0), {_prior(study.X0)}")
         print(f"  {'T':>6} {'value bracket (total)':>38} {'per stage':>14} {'minus stationary':>17} {'k':>3} "
               f"{'seconds':>8}")
