@@ -837,11 +837,16 @@ def _check_reduce_layout(data, game):
 
 
 def _check_simulation_layout(data, game):
+    """simulation.json: what ``--from`` and ``show`` read of it (the first defect is raised)."""
     names = game.names
     _check_players_key(data, names)
     _whole(data.get("runs"), "runs", 1)
-    _whole(data.get("steps"), "steps")
+    _whole(data.get("steps"), "steps", 1)
+    _whole(data.get("burn_in", 0), "burn_in")
     _by_player(data.get("average_costs"), "average_costs", names, _real_or_null)
+    for key, check in (("analytic_costs", _real_or_null), ("total_costs", _real_or_null), ("total_ci95", _interval)):
+        if data.get(key) is not None:  # analytic_costs null: an unstable closed loop; totals: a finite horizon
+            _by_player(data[key], key, names, check)
 
 
 def _check_equilibria_layout(data, game):
@@ -972,18 +977,6 @@ def _interval(value, where):
         _real(bound, f"{where}[{j}]", none=True)  # null: overflowed (null_reasons says why)
 
 
-def _check_simulation_summary(data, names):
-    """The keys of ``simulation.json`` that :func:`summary` reports, checked: the first defect is raised."""
-    _whole(data.get("runs"), "runs", 1)
-    _whole(data.get("steps"), "steps", 1)
-    _whole(data.get("burn_in", 0), "burn_in")
-    costs = lambda value, where: _real(value, where, none=True)  # noqa: E731 - null: overflowed
-    _by_player(data.get("average_costs"), "average_costs", names, costs)
-    for key, check in (("analytic_costs", costs), ("total_costs", costs), ("total_ci95", _interval)):
-        if data.get(key) is not None:  # analytic_costs null: an unstable closed loop; totals: a finite horizon
-            _by_player(data[key], key, names, check)
-
-
 # -- a summary of any saved file ---------------------------------------------------------------------
 
 def summary(path: PathLike) -> dict[str, Any]:
@@ -1054,8 +1047,7 @@ def summary(path: PathLike) -> dict[str, Any]:
     elif saved.kind == "reduce":
         out["orders"] = {row.get("order"): row.get("nash_conv") for row in data.get("orders", [])
                          if isinstance(row, dict)}
-    elif saved.kind == "simulate":
-        _check_simulation_summary(data, game.names)
+    elif saved.kind == "simulate":  # its layout checked by load_result
         out.update(runs=data.get("runs"), steps=data.get("steps"), burn_in=data.get("burn_in"),
                    average_costs=data.get("average_costs"), analytic_costs=data.get("analytic_costs"))
         if "total_costs" in data:  # a finite horizon: the exact costs are totals, compared with the totals
