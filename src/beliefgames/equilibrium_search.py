@@ -101,12 +101,9 @@ def frequency_response(strategy: LinearStrategy, z: ArrayLike | None = None) -> 
     (len(z), m, p) ndarray of complex
     """
     z = _grid() if z is None else np.asarray(z)
-    F, G, H = (np.asarray(M, dtype=float) for M in (strategy.F, strategy.G, strategy.H))
-    J = 0.0 if strategy.J is None else np.asarray(strategy.J, dtype=float)
-    q = F.shape[0]
-    if q == 0:
-        return np.broadcast_to(J + np.zeros((H.shape[0], G.shape[1])), (len(z), H.shape[0], G.shape[1])).astype(complex)
-    return H @ np.linalg.solve(z[:, None, None] * np.eye(q) - F, np.broadcast_to(G, (len(z),) + G.shape)) + J
+    F, G, H = (np.asarray(M, dtype=float)[None] for M in (strategy.F, strategy.G, strategy.H))
+    J = None if strategy.J is None else np.asarray(strategy.J, dtype=float)[None]
+    return _frequency_stack(F, G, H, J, z)[0]
 
 
 def same_strategy(a: LinearStrategy, b: LinearStrategy, rtol: float) -> bool:
@@ -356,20 +353,15 @@ class _Conditions:
     def profile(self):
         return self.chart.par.profile(self.x)
 
-    def residual(self, x=None):
-        """The stacked scaled conditions at ``self.x`` (or at the parameter vector x); None where a best
-        response fails."""
-        if x is None:
-            if not self.ok:
-                return None
-            return np.concatenate([(self.own[i] - self.response[i]) / self.scale[i] for i in self.game.names])
-        parts = []
-        for i in self.game.names:
-            rows, solved = _responses(self.game, self.chart.par, x[None], self.patterns, self.z, i)
-            if not solved.all():
-                return None
-            parts.append((_own(self.chart.par, x[None], i, self.z)[0] - rows[0]) / self.scale[i])
-        return np.concatenate(parts)
+    def residual(self):
+        """The stacked scaled conditions at ``self.x``; None where a best response fails."""
+        if not self.ok:
+            return None
+        return np.concatenate([(self.own[i] - self.response[i]) / self.scale[i] for i in self.game.names])
+
+    def at(self, x):
+        """The conditions at another parameter vector of the same chart."""
+        return _Conditions(self.game, self.chart, self.patterns, self.z, x)
 
     def derivatives(self, h=1e-7):
         """Forward differences along every chart coordinate, one batched solve per pair of players:
@@ -398,7 +390,7 @@ class _Conditions:
 
 
 def _conditions(game, profile, patterns, z):
-    """The conditions at a profile, in a chart of its own."""
+    """The conditions at a profile, in a chart of its own (feedthrough ``J`` a coordinate in filter form)."""
     return _Conditions(game, _Chart(profile, game.names, {n: patterns[n] == "filter" for n in game.names}),
                        patterns, z)
 
@@ -416,17 +408,14 @@ class _Solve(NamedTuple):
 def _newton(game, profile, patterns, *, steps=NEWTON_STEPS):
     """Levenberg-Marquardt on the equilibrium conditions in one chart of the starting profile (the
     orbit's complement is computed once), until they stop decreasing or reach round-off."""
-    z = _grid(NEWTON_POINTS)
-    chart = _Chart(profile, game.names, {n: patterns[n] == "filter" for n in game.names})
-    x, slow, last = chart.x0, 0, None
+    cond = _conditions(game, profile, patterns, _grid(NEWTON_POINTS))
+    r0, slow, last = cond.residual(), 0, None
+    if r0 is None:
+        return _Solve(cond.profile, math.inf, None, None)
     for _ in range(steps):
-        cond = _Conditions(game, chart, patterns, z, x)
-        r0 = cond.residual()
-        if r0 is None:
-            return _Solve(cond.profile, math.inf, None, None)
         norm = float(np.linalg.norm(r0))
         if float(np.abs(r0).max()) <= ROUNDOFF_RESIDUAL:
-            return _Solve(cond.profile, float(np.abs(r0).max()), cond, last)
+            break
         last = cond.derivatives()
         if last is None:
             return _Solve(cond.profile, float(np.abs(r0).max()), cond, None)
@@ -434,20 +423,17 @@ def _newton(game, profile, patterns, *, steps=NEWTON_STEPS):
         g = U.T @ r0
         for damping in (1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 1e-1, 1.0):
             lam = damping * sv[0]
-            trial = chart.step(x, -Vt.T @ (sv * g / (sv ** 2 + lam ** 2)))
-            r = cond.residual(trial)
+            trial = cond.at(cond.chart.step(cond.x, -Vt.T @ (sv * g / (sv ** 2 + lam ** 2))))
+            r = trial.residual()
             if r is not None and np.linalg.norm(r) < norm:
                 break
         else:
-            return _Solve(cond.profile, float(np.abs(r0).max()), cond, last)  # no step decreases them
-        x = trial
+            break  # no step decreases them
+        cond, r0 = trial, r  # the accepted trial's conditions are the next step's: solved once
         slow = slow + 1 if np.linalg.norm(r) > 0.5 * norm else 0
         if slow >= 3:
             break
-    final = _Conditions(game, chart, patterns, z, x)
-    r = final.residual()
-    return _Solve(final.profile, math.inf if r is None else float(np.abs(r).max()), final if r is not None else None,
-                  last)
+    return _Solve(cond.profile, float(np.abs(r0).max()), cond, last)
 
 
 def _round_map_radius(game, cond, derivatives=None):
