@@ -133,7 +133,7 @@ def add_horizon(sub: Any) -> None:
 
 def horizon_command(args: argparse.Namespace) -> int:
     """`horizon`: the T-stage values against T and the stationary value, for each game."""
-    from ..paper.studies import check_horizon_study, figure_horizons, horizon_prior, horizon_study
+    from ..paper.studies import check_horizon_study, figure_horizons, horizon_prior, horizon_study, prior_words
 
     def check(game: Game) -> None:
         check_horizon_study(game, args.horizons, args.iterations)
@@ -142,7 +142,7 @@ def horizon_command(args: argparse.Namespace) -> int:
     def show(name: str, game: Game, study: Any) -> None:
         lo, hi = study.stationary
         print(f"{printable(name)}: stationary value (average cost per stage) in [{lo:.10f}, {hi:.10f}]")
-        print(f"  every T-stage game starts from x0 ~ N(x0_mean, X0), {_prior(study.X0)}")
+        print(f"  every T-stage game starts from x0 ~ N(x0_mean, X0), {prior_words(study.X0)}")
         print(f"  {'T':>6} {'value bracket (total)':>38} {'per stage':>14} {'minus stationary':>17} {'k':>3} "
               f"{'seconds':>8}")
         for T, (a, b), mid, gap, k, sec in zip(study.horizons, study.brackets, study.value_per_stage,
@@ -154,15 +154,6 @@ def horizon_command(args: argparse.Namespace) -> int:
                                                          **study_tolerance(args), compression=compression(args),
                                                          X0=args.X0, throw=False),
                         show, "horizons", "horizon", figure_horizons)
-
-
-def _prior(X0: np.ndarray) -> str:
-    """The prior's covariance for the terminal: ``X0 = s I``, else its eigenvalues' range."""
-    s = float(X0[0, 0]) if X0.size else 0.0
-    if np.array_equal(X0, s * np.eye(X0.shape[0])):
-        return f"X0 = {s:g} I"
-    w = np.linalg.eigvalsh(X0)
-    return f"X0 with eigenvalues in [{w[0]:.3g}, {w[-1]:.3g}]"
 
 
 # --- threshold ------------------------------------------------------------------------------------

@@ -38,7 +38,7 @@ from ..validation import check_count, check_horizon_value, check_tolerance
 
 __all__ = ["PATTERNS", "InformationStudy", "information_study", "figure_information", "HorizonStudy",
            "horizon_study", "figure_horizons", "BoundednessThreshold", "boundedness_threshold", "check_horizon_study",
-           "HORIZON_STUDY_LIMIT", "check_information_study", "bounding_scales", "horizon_prior"]
+           "HORIZON_STUDY_LIMIT", "check_information_study", "bounding_scales", "horizon_prior", "prior_words"]
 
 #: label -> (minimiser's pattern, maximiser's pattern)
 PATTERNS = {"pp": ("predictor", "predictor"), "ff": ("filter", "filter"),
@@ -394,8 +394,10 @@ def horizon_study(game: Game, name: str = "game", horizons: Iterable[Any] = (1, 
                                             tol=None if tol is None else tol * T, rtol=rtol, compression=compression)
             bracket = _bracket(result, f"horizon {T}")
         except SolverError as exc:
-            failure = exc.restated(f"horizon T = {T}, from the prior x0 ~ N(x0_mean, X0) with {_prior_words(prior)}: "
-                                   f"{exc.condition}")
+            default = " (the finite-horizon default: the game gives no X0)" if X0 is None and \
+                np.array_equal(prior, np.eye(game.n)) else ""
+            failure = exc.restated(f"horizon T = {T}, from the prior x0 ~ N(x0_mean, X0) with "
+                                   f"{prior_words(prior)}{default}: {exc.condition}")
             if throw:
                 raise failure from None
             break
@@ -406,12 +408,23 @@ def horizon_study(game: Game, name: str = "game", horizons: Iterable[Any] = (1, 
                         _bracket(base, "the stationary game"), tuple(done), tuple(seconds), prior, failure)
 
 
-def _prior_words(X0: np.ndarray) -> str:
-    """``X0`` in words: ``X0 = s I`` when it is a multiple of the identity, else its largest eigenvalue."""
+def prior_words(X0: np.ndarray) -> str:
+    """A prior's covariance in words: ``X0 = s I`` when it is a multiple of the identity, else the range of
+    its eigenvalues (the one wording of the study's record, its failures and the command line).
+
+    Parameters
+    ----------
+    X0 : (n, n) ndarray
+
+    Returns
+    -------
+    str
+    """
     s = float(X0[0, 0]) if X0.size else 0.0
     if np.array_equal(X0, s * np.eye(X0.shape[0])):
-        return f"X0 = {s:g} I" + (" (the finite-horizon default: the game gives no X0)" if s == 1.0 else "")
-    return f"X0 of largest eigenvalue {float(np.linalg.eigvalsh(X0)[-1]):.3g}"
+        return f"X0 = {s:g} I"
+    w = np.linalg.eigvalsh(X0)
+    return f"X0 with eigenvalues in [{w[0]:.3g}, {w[-1]:.3g}]"
 
 
 def _bracket(result: DynamicsResult, what: str) -> tuple[float, float]:
